@@ -1,0 +1,174 @@
+//! Euclidean cluster extraction (PCL's EuclideanClusterExtraction): points closer than the
+//! radius to any member join its cluster; flood fill over a KD-tree.
+
+use crate::error::{Error, Result};
+use crate::search::NeighbourIndex;
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EuclideanConfig {
+    /// Largest gap between neighbouring points of one cluster, metres; must exceed the voxel
+    /// leaf (default: `0.015`).
+    pub radius_m: f64,
+    /// Smaller clusters are dropped as artefacts (default: `50`).
+    pub min_points: usize,
+    /// Larger clusters are dropped, as PCL does (default: `100000`).
+    pub max_points: usize,
+}
+
+impl Default for EuclideanConfig {
+    fn default() -> Self {
+        EuclideanConfig {
+            radius_m: 0.015,
+            min_points: 50,
+            max_points: 100_000,
+        }
+    }
+}
+
+impl EuclideanConfig {
+    pub fn validate(&self, leaf_m: f64) -> Result<()> {
+        if !(self.radius_m.is_finite() && self.radius_m > leaf_m) {
+            return Err(Error::config(
+                "clustering.euclidean.radius_m",
+                format!(
+                    "must be larger than the voxel leaf ({leaf_m} m) or neighbouring voxels never join, got {}",
+                    self.radius_m
+                ),
+            ));
+        }
+        if self.min_points == 0 || self.min_points > self.max_points {
+            return Err(Error::config(
+                "clustering.euclidean.min_points/max_points",
+                format!(
+                    "must satisfy 1 <= min <= max, got {} and {}",
+                    self.min_points, self.max_points
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Connected components at `radius_m`, every one regardless of size, in order of first member.
+pub fn connected_components(index: &NeighbourIndex<'_>, radius_m: f32) -> Vec<Vec<u32>> {
+    let points = index.points();
+    let mut visited = vec![false; points.len()];
+    let mut components = Vec::new();
+    let mut neighbours = Vec::new();
+    for seed in 0..points.len() {
+        if visited[seed] {
+            continue;
+        }
+        visited[seed] = true;
+        let mut members = vec![seed as u32];
+        let mut head = 0;
+        while head < members.len() {
+            let p = points[members[head] as usize];
+            head += 1;
+            index.within(&p, radius_m, &mut neighbours);
+            for &j in &neighbours {
+                if !visited[j as usize] {
+                    visited[j as usize] = true;
+                    members.push(j);
+                }
+            }
+        }
+        components.push(members);
+    }
+    components
+}
+
+/// Keeps clusters within the size bounds, largest first, each sorted by index.
+pub fn filter_and_order(
+    mut clusters: Vec<Vec<u32>>,
+    min_points: usize,
+    max_points: usize,
+) -> Vec<Vec<u32>> {
+    clusters.retain(|c| (min_points..=max_points).contains(&c.len()));
+    for c in &mut clusters {
+        c.sort_unstable();
+    }
+    clusters.sort_by(|a, b| b.len().cmp(&a.len()).then(a[0].cmp(&b[0])));
+    clusters
+}
+
+pub fn euclidean_clusters(index: &NeighbourIndex<'_>, config: &EuclideanConfig) -> Vec<Vec<u32>> {
+    let components = connected_components(index, config.radius_m as f32);
+    filter_and_order(components, config.min_points, config.max_points)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 5 mm grid block of `nx` x `ny` x `nz` points starting at `origin`.
+    pub(crate) fn block(origin: [f32; 3], n: [usize; 3]) -> Vec<[f32; 3]> {
+        let mut pts = Vec::new();
+        for i in 0..n[0] {
+            for j in 0..n[1] {
+                for k in 0..n[2] {
+                    pts.push([
+                        origin[0] + 0.005 * i as f32,
+                        origin[1] + 0.005 * j as f32,
+                        origin[2] + 0.005 * k as f32,
+                    ]);
+                }
+            }
+        }
+        pts
+    }
+
+    #[test]
+    fn separates_objects_two_centimetres_apart_and_merges_touching_ones() {
+        let a = block([0.0, 0.0, 1.0], [10, 10, 4]);
+        // 2 cm gap after a's last column at x = 0.045.
+        let b = block([0.065, 0.0, 1.0], [10, 10, 4]);
+        // Touching: starts one grid step after a.
+        let c = block([0.05, 0.0, 1.0], [10, 10, 4]);
+        let apart: Vec<_> = a.iter().chain(&b).copied().collect();
+        let index = NeighbourIndex::new(&apart);
+        assert_eq!(
+            euclidean_clusters(&index, &EuclideanConfig::default()).len(),
+            2
+        );
+        let touching: Vec<_> = a.iter().chain(&c).copied().collect();
+        let index = NeighbourIndex::new(&touching);
+        let clusters = euclidean_clusters(&index, &EuclideanConfig::default());
+        assert_eq!(clusters.len(), 1);
+        assert_eq!(clusters[0].len(), 800);
+    }
+
+    #[test]
+    fn size_bounds_drop_clusters() {
+        let mut pts = block([0.0, 0.0, 1.0], [10, 10, 1]);
+        pts.extend(block([0.5, 0.0, 1.0], [3, 3, 1]));
+        let index = NeighbourIndex::new(&pts);
+        let config = EuclideanConfig {
+            min_points: 10,
+            max_points: 99,
+            ..Default::default()
+        };
+        assert!(euclidean_clusters(&index, &config).is_empty());
+        let config = EuclideanConfig {
+            min_points: 10,
+            ..Default::default()
+        };
+        assert_eq!(euclidean_clusters(&index, &config).len(), 1);
+    }
+
+    #[test]
+    fn radius_not_above_leaf_is_rejected() {
+        let err = EuclideanConfig {
+            radius_m: 0.005,
+            ..Default::default()
+        }
+        .validate(0.005)
+        .unwrap_err();
+        assert!(
+            err.to_string().contains("larger than the voxel leaf"),
+            "{err}"
+        );
+    }
+}

@@ -1,0 +1,302 @@
+//! A clustering mode that separates touching objects, which Euclidean clustering merges.
+//!
+//! 1. Region growing on surface normals: a region spreads to a neighbour whose normal is within
+//!    `smoothness_deg` of the current point's; points of high curvature (creases, where the
+//!    normal estimate straddles two surfaces) join a region but do not spread it. This cuts
+//!    every surface at its creases: box faces, a can's side from its lid, and two objects where
+//!    they touch.
+//! 2. Convexity merging, after LCCP (Stein et al., 2014): two adjacent regions join when most
+//!    point pairs across their border meet convexly, `(n_i - n_j) · (p_i - p_j) > 0`, or nearly
+//!    flat. Faces of one object meet at convex edges; two objects pressed together meet in a
+//!    concave groove, so they stay apart.
+//! 3. Groups too small to be objects are absorbed by the neighbour they share most border with.
+
+use crate::error::{Error, Result};
+use crate::normals::{SurfaceNormal, estimate_normals};
+use crate::search::NeighbourIndex;
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SeparateConfig {
+    /// Neighbourhood radius for the surface normals, metres (default: `0.012`).
+    pub normal_radius_m: f64,
+    /// Neighbourhood radius for growing and for region adjacency, metres; just over the voxel
+    /// diagonal (default: `0.009`).
+    pub adjacency_radius_m: f64,
+    /// Largest angle between neighbouring normals inside one region, degrees (default: `10`).
+    pub smoothness_deg: f64,
+    /// Points with curvature above this join a region without spreading it (default: `0.04`).
+    pub max_spread_curvature: f64,
+    /// Normals closer than this count as a flat, hence convex, connection, degrees (default: `15`).
+    pub flat_tolerance_deg: f64,
+    /// Share of convex border pairs needed to merge two regions (default: `0.6`).
+    pub min_convex_fraction: f64,
+    /// Regions below this many points have too few reliable normals to vote on convexity
+    /// (default: `30`).
+    pub min_region_points: usize,
+    /// Groups below this many points after merging are fragments: they join the neighbour they
+    /// share most border with (default: `100`).
+    pub min_object_points: usize,
+}
+
+impl Default for SeparateConfig {
+    fn default() -> Self {
+        SeparateConfig {
+            normal_radius_m: 0.012,
+            adjacency_radius_m: 0.009,
+            smoothness_deg: 10.0,
+            max_spread_curvature: 0.04,
+            flat_tolerance_deg: 15.0,
+            min_convex_fraction: 0.6,
+            min_region_points: 30,
+            min_object_points: 100,
+        }
+    }
+}
+
+impl SeparateConfig {
+    pub fn validate(&self, leaf_m: f64) -> Result<()> {
+        let positive = |name: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(Error::config(
+                    format!("clustering.separate.{name}"),
+                    format!("must be positive, got {v}"),
+                ))
+            }
+        };
+        positive("normal_radius_m", self.normal_radius_m)?;
+        positive("smoothness_deg", self.smoothness_deg)?;
+        positive("max_spread_curvature", self.max_spread_curvature)?;
+        if !(self.adjacency_radius_m.is_finite() && self.adjacency_radius_m > leaf_m) {
+            return Err(Error::config(
+                "clustering.separate.adjacency_radius_m",
+                format!(
+                    "must be larger than the voxel leaf ({leaf_m} m), got {}",
+                    self.adjacency_radius_m
+                ),
+            ));
+        }
+        if !(0.0..=1.0).contains(&self.min_convex_fraction) {
+            return Err(Error::config(
+                "clustering.separate.min_convex_fraction",
+                format!("must be in [0, 1], got {}", self.min_convex_fraction),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Segments the points of `index` into objects; clusters are unfiltered by size.
+pub fn separate_clusters(index: &NeighbourIndex<'_>, config: &SeparateConfig) -> Vec<Vec<u32>> {
+    let points = index.points();
+    let n = points.len();
+    if n == 0 {
+        return Vec::new();
+    }
+    let normals = estimate_normals(index, config.normal_radius_m as f32, [0.0; 3]);
+    let radius = config.adjacency_radius_m as f32;
+    let labels = grow_regions(index, &normals, radius, config);
+    let region_count = labels.iter().max().map_or(0, |&m| m as usize + 1);
+
+    let mut region_size = vec![0usize; region_count];
+    for &l in &labels {
+        region_size[l as usize] += 1;
+    }
+    let adjacency = border_votes(index, &normals, &labels, radius, config, &|_| true);
+    // Only regions large enough to have trustworthy normals vote on convexity: crease points
+    // form small regions touching both sides, and would glue neighbours together.
+    let big = |r: u32| region_size[r as usize] >= config.min_region_points;
+    let convexity = border_votes(index, &normals, &labels, radius, config, &big);
+    let mut votes: Vec<(&(u32, u32), &Border)> = convexity.iter().collect();
+    votes.sort_by_key(|(k, _)| **k);
+    let mut sets = DisjointSets::new(region_count);
+    for &(&(a, b), border) in &votes {
+        if border.total > 0 && f64::from(border.convex) >= config.min_convex_fraction * f64::from(border.total) {
+            sets.union(a as usize, b as usize);
+        }
+    }
+
+    // Absorb fragments, smallest first, into the neighbour group they share most border with.
+    // A group that has grown past the threshold (by absorbing others) stays itself.
+    let mut group_size = vec![0usize; region_count];
+    for &l in &labels {
+        group_size[sets.find(l as usize)] += 1;
+    }
+    let mut small: Vec<usize> = (0..region_count)
+        .filter(|&g| {
+            sets.find(g) == g && group_size[g] > 0 && group_size[g] < config.min_object_points
+        })
+        .collect();
+    small.sort_by_key(|&g| (group_size[g], g));
+    for g in small {
+        let root = sets.find(g);
+        if group_size[root] >= config.min_object_points {
+            continue;
+        }
+        let mut shared: HashMap<usize, u32> = HashMap::new();
+        for (&(a, b), border) in &adjacency {
+            let (ra, rb) = (sets.find(a as usize), sets.find(b as usize));
+            if ra == root && rb != root {
+                *shared.entry(rb).or_default() += border.total;
+            } else if rb == root && ra != root {
+                *shared.entry(ra).or_default() += border.total;
+            }
+        }
+        let best = shared
+            .into_iter()
+            .max_by_key(|&(to, count)| (count, std::cmp::Reverse(to)))
+            .map(|(to, _)| to);
+        if let Some(to) = best {
+            let merged = group_size[root] + group_size[to];
+            sets.union(root, to);
+            let new_root = sets.find(root);
+            group_size[new_root] = merged;
+        }
+    }
+
+    let mut by_group: HashMap<usize, Vec<u32>> = HashMap::new();
+    for (i, &l) in labels.iter().enumerate() {
+        by_group
+            .entry(sets.find(l as usize))
+            .or_default()
+            .push(i as u32);
+    }
+    let mut clusters: Vec<Vec<u32>> = by_group.into_values().collect();
+    clusters.sort_by_key(|c| c[0]);
+    clusters
+}
+
+fn angle_cos(a: [f32; 3], b: [f32; 3]) -> f32 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+fn grow_regions(
+    index: &NeighbourIndex<'_>,
+    normals: &[SurfaceNormal],
+    radius: f32,
+    config: &SeparateConfig,
+) -> Vec<u32> {
+    let points = index.points();
+    let n = points.len();
+    let min_cos = config.smoothness_deg.to_radians().cos() as f32;
+    let max_curv = config.max_spread_curvature as f32;
+    let mut order: Vec<u32> = (0..n as u32).collect();
+    order.sort_by(|&a, &b| {
+        normals[a as usize]
+            .curvature
+            .total_cmp(&normals[b as usize].curvature)
+            .then(a.cmp(&b))
+    });
+    let mut labels = vec![u32::MAX; n];
+    let mut next = 0u32;
+    let mut queue = Vec::new();
+    let mut neighbours = Vec::new();
+    for &seed in &order {
+        if labels[seed as usize] != u32::MAX {
+            continue;
+        }
+        labels[seed as usize] = next;
+        queue.clear();
+        queue.push(seed);
+        let mut head = 0;
+        while head < queue.len() {
+            let i = queue[head] as usize;
+            head += 1;
+            if normals[i].curvature > max_curv && i != seed as usize {
+                continue;
+            }
+            index.within(&points[i], radius, &mut neighbours);
+            for &j in &neighbours {
+                let j = j as usize;
+                if labels[j] == u32::MAX
+                    && angle_cos(normals[i].normal, normals[j].normal) >= min_cos
+                {
+                    labels[j] = next;
+                    queue.push(j as u32);
+                }
+            }
+        }
+        next += 1;
+    }
+    labels
+}
+
+#[derive(Debug, Default, Clone, Copy)]
+struct Border {
+    convex: u32,
+    total: u32,
+}
+
+fn border_votes(
+    index: &NeighbourIndex<'_>,
+    normals: &[SurfaceNormal],
+    labels: &[u32],
+    radius: f32,
+    config: &SeparateConfig,
+    include: &dyn Fn(u32) -> bool,
+) -> HashMap<(u32, u32), Border> {
+    let points = index.points();
+    let flat_cos = config.flat_tolerance_deg.to_radians().cos() as f32;
+    let mut borders: HashMap<(u32, u32), Border> = HashMap::new();
+    let mut neighbours = Vec::new();
+    for i in 0..points.len() {
+        if !include(labels[i]) {
+            continue;
+        }
+        index.within(&points[i], radius, &mut neighbours);
+        for &j in &neighbours {
+            let j = j as usize;
+            // Each unordered pair once.
+            if j <= i || labels[i] == labels[j] || !include(labels[i]) || !include(labels[j]) {
+                continue;
+            }
+            let (ni, nj) = (normals[i].normal, normals[j].normal);
+            let convex = if angle_cos(ni, nj) >= flat_cos {
+                true
+            } else {
+                let d = [0, 1, 2].map(|k| points[i][k] - points[j][k]);
+                let dn = [0, 1, 2].map(|k| ni[k] - nj[k]);
+                angle_cos(dn, d) > 0.0
+            };
+            let key = (labels[i].min(labels[j]), labels[i].max(labels[j]));
+            let b = borders.entry(key).or_default();
+            b.total += 1;
+            b.convex += u32::from(convex);
+        }
+    }
+    borders
+}
+
+#[derive(Debug)]
+struct DisjointSets {
+    parent: Vec<usize>,
+}
+
+impl DisjointSets {
+    fn new(n: usize) -> Self {
+        DisjointSets {
+            parent: (0..n).collect(),
+        }
+    }
+
+    fn find(&mut self, mut x: usize) -> usize {
+        while self.parent[x] != x {
+            self.parent[x] = self.parent[self.parent[x]];
+            x = self.parent[x];
+        }
+        x
+    }
+
+    fn union(&mut self, a: usize, b: usize) {
+        let (ra, rb) = (self.find(a), self.find(b));
+        if ra != rb {
+            // The smaller root wins, so the result does not depend on the order of unions.
+            let (lo, hi) = (ra.min(rb), ra.max(rb));
+            self.parent[hi] = lo;
+        }
+    }
+}

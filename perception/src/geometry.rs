@@ -1,0 +1,130 @@
+//! Small geometric helpers shared by the stages: principal axes, planes, rotations.
+
+use nalgebra::{Matrix3, Rotation3, SymmetricEigen, Vector3};
+use serde::{Deserialize, Serialize};
+
+/// A plane `normal · p + offset = 0` with a unit normal.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Plane {
+    pub normal: [f64; 3],
+    pub offset: f64,
+}
+
+impl Plane {
+    /// Signed distance, positive on the side the normal points to.
+    pub fn signed_distance(&self, p: [f32; 3]) -> f64 {
+        let n = self.normal;
+        n[0] * f64::from(p[0]) + n[1] * f64::from(p[1]) + n[2] * f64::from(p[2]) + self.offset
+    }
+
+    /// The same plane with its normal turned toward `viewpoint` (so objects on it are positive).
+    pub fn facing(self, viewpoint: [f64; 3]) -> Plane {
+        let n = self.normal;
+        let side = n[0] * viewpoint[0] + n[1] * viewpoint[1] + n[2] * viewpoint[2] + self.offset;
+        if side < 0.0 {
+            Plane {
+                normal: n.map(|v| -v),
+                offset: -self.offset,
+            }
+        } else {
+            self
+        }
+    }
+
+    /// Orthonormal in-plane axes (u, v) so that (u, v, normal) is right-handed.
+    pub fn basis(&self) -> (Vector3<f64>, Vector3<f64>) {
+        let n = Vector3::from(self.normal);
+        let helper = if n.x.abs() < 0.9 {
+            Vector3::x()
+        } else {
+            Vector3::y()
+        };
+        let u = helper.cross(&n).normalize();
+        let v = n.cross(&u);
+        (u, v)
+    }
+
+    /// Orthogonal projection of `p` onto the plane.
+    pub fn project(&self, p: [f64; 3]) -> [f64; 3] {
+        let n = self.normal;
+        let s = n[0] * p[0] + n[1] * p[1] + n[2] * p[2] + self.offset;
+        [p[0] - s * n[0], p[1] - s * n[1], p[2] - s * n[2]]
+    }
+}
+
+/// Mean and covariance (divided by n) of a set of points, in f64.
+pub fn mean_and_covariance(
+    points: impl Iterator<Item = [f64; 3]>,
+) -> Option<(Vector3<f64>, Matrix3<f64>, usize)> {
+    // Shifted accumulation: subtracting the first point keeps the sums small and exact enough
+    // even for clouds far from the origin.
+    let mut shift: Option<Vector3<f64>> = None;
+    let mut sum = Vector3::zeros();
+    let mut outer = Matrix3::zeros();
+    let mut n = 0usize;
+    for p in points {
+        let p = Vector3::from(p);
+        let s = *shift.get_or_insert(p);
+        let d = p - s;
+        sum += d;
+        outer += d * d.transpose();
+        n += 1;
+    }
+    let shift = shift?;
+    let nf = n as f64;
+    let mean_d = sum / nf;
+    let cov = outer / nf - mean_d * mean_d.transpose();
+    Some((shift + mean_d, cov, n))
+}
+
+/// Eigenvalues ascending with their unit eigenvectors as columns.
+pub fn principal_axes(cov: &Matrix3<f64>) -> ([f64; 3], Matrix3<f64>) {
+    let eig = SymmetricEigen::new(*cov);
+    let mut order = [0usize, 1, 2];
+    order.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
+    let values = order.map(|i| eig.eigenvalues[i].max(0.0));
+    let mut axes = Matrix3::zeros();
+    for (col, &i) in order.iter().enumerate() {
+        axes.set_column(col, &eig.eigenvectors.column(i));
+    }
+    // Keep a right-handed frame so the axes can be used as a rotation.
+    if axes.determinant() < 0.0 {
+        let flipped = -axes.column(0);
+        axes.set_column(0, &flipped);
+    }
+    (values, axes)
+}
+
+/// Rotation from roll, pitch, yaw in degrees (applied about x, then y, then z: R = Rz·Ry·Rx).
+pub fn rotation_from_rpy_deg(rpy_deg: [f64; 3]) -> Rotation3<f64> {
+    let [r, p, y] = rpy_deg.map(f64::to_radians);
+    Rotation3::from_euler_angles(r, p, y)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn covariance_of_a_line_has_one_large_axis() {
+        let pts = (0..11).map(|i| [1000.0 + f64::from(i) * 0.1, 5.0, -3.0]);
+        let (mean, cov, n) = mean_and_covariance(pts).expect("non-empty");
+        assert_eq!(n, 11);
+        assert!((mean.x - 1000.5).abs() < 1e-9);
+        let (values, axes) = principal_axes(&cov);
+        assert!(values[0] < 1e-12 && values[1] < 1e-12 && values[2] > 0.09);
+        assert!((axes.column(2).x.abs() - 1.0).abs() < 1e-9);
+        assert!((axes.determinant() - 1.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn plane_faces_the_viewpoint() {
+        let plane = Plane {
+            normal: [0.0, 0.0, 1.0],
+            offset: -1.0,
+        }
+        .facing([0.0, 0.0, 0.0]);
+        assert_eq!(plane.normal, [0.0, 0.0, -1.0]);
+        assert!(plane.signed_distance([0.0, 0.0, 0.9]) > 0.0);
+    }
+}

@@ -1,0 +1,86 @@
+//! Surface normals and curvature from the principal axes of each point's neighbourhood,
+//! turned toward the viewpoint (the camera at the origin).
+
+use crate::geometry::{mean_and_covariance, principal_axes};
+use crate::search::NeighbourIndex;
+use rayon::prelude::*;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SurfaceNormal {
+    pub normal: [f32; 3],
+    /// λ0 / (λ0 + λ1 + λ2): 0 on a plane, 1/3 for isotropic scatter.
+    pub curvature: f32,
+}
+
+/// One normal per point of the index, from the neighbours within `radius_m`. Points with fewer
+/// than three neighbours get the view direction and curvature 1 (the least trusted value).
+pub fn estimate_normals(
+    index: &NeighbourIndex<'_>,
+    radius_m: f32,
+    viewpoint: [f32; 3],
+) -> Vec<SurfaceNormal> {
+    let points = index.points();
+    points
+        .par_iter()
+        .map_init(Vec::new, |scratch, p| {
+            index.within(p, radius_m, scratch);
+            let to_view = [
+                viewpoint[0] - p[0],
+                viewpoint[1] - p[1],
+                viewpoint[2] - p[2],
+            ];
+            let fallback = || {
+                let len = (to_view[0].powi(2) + to_view[1].powi(2) + to_view[2].powi(2))
+                    .sqrt()
+                    .max(1e-12);
+                SurfaceNormal {
+                    normal: to_view.map(|v| v / len),
+                    curvature: 1.0,
+                }
+            };
+            if scratch.len() < 3 {
+                return fallback();
+            }
+            let Some((_, cov, _)) =
+                mean_and_covariance(scratch.iter().map(|&i| points[i as usize].map(f64::from)))
+            else {
+                return fallback();
+            };
+            let (values, axes) = principal_axes(&cov);
+            let sum = values[0] + values[1] + values[2];
+            if sum <= 0.0 {
+                return fallback();
+            }
+            let mut n = [
+                axes[(0, 0)] as f32,
+                axes[(1, 0)] as f32,
+                axes[(2, 0)] as f32,
+            ];
+            if n[0] * to_view[0] + n[1] * to_view[1] + n[2] * to_view[2] < 0.0 {
+                n = n.map(|v| -v);
+            }
+            SurfaceNormal {
+                normal: n,
+                curvature: (values[0] / sum) as f32,
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn plane_normals_face_the_camera() {
+        let pts: Vec<[f32; 3]> = (0..100)
+            .map(|i| [0.005 * (i % 10) as f32, 0.005 * (i / 10) as f32, 1.0])
+            .collect();
+        let index = NeighbourIndex::new(&pts);
+        let normals = estimate_normals(&index, 0.012, [0.0; 3]);
+        for n in normals {
+            assert!((n.normal[2] + 1.0).abs() < 1e-5, "{n:?}");
+            assert!(n.curvature < 1e-6);
+        }
+    }
+}

@@ -1,0 +1,232 @@
+//! The order of the segmentation stages, written once, with the time each one took.
+//!
+//! back-projection (frames only) → ROI → voxel grid → RANSAC plane → clustering → objects
+//! (centroid, extents, image region, support centre).
+
+use crate::cloud::PointCloud;
+use crate::cluster::{ClusteringConfig, cluster};
+use crate::error::{Error, Result};
+use crate::frame::{BackProjectConfig, RgbdFrame, back_project};
+use crate::geometry::Plane;
+use crate::objects::{ClusterShape, ImageRegion, describe};
+use crate::ransac::{PlaneConfig, fit_plane};
+use crate::roi::{RoiConfig, inside_indices};
+use crate::search::NeighbourIndex;
+use crate::support::{SupportConfig, SupportEstimate, estimate_support};
+use crate::voxel::{VoxelConfig, downsample};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// Every stage's settings. The defaults work on any tabletop scan: no ROI, the largest plane,
+/// no normal constraint, the paper's 5 mm leaf, 1 cm plane threshold and 1.5 cm cluster radius.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PipelineConfig {
+    pub back_project: BackProjectConfig,
+    /// The belt's box in the camera frame (default: none, every point is kept).
+    pub roi: Option<RoiConfig>,
+    pub voxel: VoxelConfig,
+    pub plane: PlaneConfig,
+    pub clustering: ClusteringConfig,
+    pub support: SupportConfig,
+}
+
+impl PipelineConfig {
+    /// Checks every stage's values and the rules between them (cluster radius above the leaf).
+    pub fn validate(&self) -> Result<()> {
+        self.back_project.validate()?;
+        if let Some(roi) = &self.roi {
+            roi.validate()?;
+        }
+        self.voxel.validate()?;
+        self.plane.validate()?;
+        self.clustering.validate(self.voxel.leaf_m)?;
+        self.support.validate()
+    }
+}
+
+/// One located object.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DetectedObject {
+    pub shape: ClusterShape,
+    /// Source pixels of the object's points, when the input came from an image.
+    pub image_region: Option<ImageRegion>,
+    /// The object's centre on the support plane (corrects the centroid's camera bias).
+    pub support: Option<SupportEstimate>,
+}
+
+/// Milliseconds per stage, in pipeline order.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct StageTimes(pub Vec<(String, f64)>);
+
+impl StageTimes {
+    fn record(&mut self, stage: &str, since: Instant) -> Instant {
+        let now = Instant::now();
+        self.0
+            .push((stage.to_string(), (now - since).as_secs_f64() * 1e3));
+        now
+    }
+
+    pub fn total_ms(&self) -> f64 {
+        self.0.iter().map(|(_, ms)| ms).sum()
+    }
+}
+
+/// Point counts after each stage.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct StageCounts {
+    pub input: usize,
+    pub roi: usize,
+    pub voxels: usize,
+    pub plane_inliers: usize,
+    pub remaining: usize,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Perception {
+    pub objects: Vec<DetectedObject>,
+    pub plane: Plane,
+    pub counts: StageCounts,
+    pub times: StageTimes,
+    /// For each object, the indices of its points in the voxel cloud (for visualisation).
+    pub object_points: Vec<Vec<[f32; 3]>>,
+}
+
+/// A validated configuration, ready to run on frames or clouds.
+#[derive(Debug, Clone)]
+pub struct Pipeline {
+    config: PipelineConfig,
+}
+
+impl Pipeline {
+    pub fn new(config: PipelineConfig) -> Result<Self> {
+        config.validate()?;
+        Ok(Pipeline { config })
+    }
+
+    pub fn config(&self) -> &PipelineConfig {
+        &self.config
+    }
+
+    pub fn run_frame(&self, frame: &RgbdFrame) -> Result<Perception> {
+        let start = Instant::now();
+        let cloud = back_project(frame, &self.config.back_project);
+        let mut times = StageTimes::default();
+        times.record("back_project", start);
+        self.run_timed(&cloud, times)
+    }
+
+    pub fn run_cloud(&self, cloud: &PointCloud) -> Result<Perception> {
+        self.run_timed(cloud, StageTimes::default())
+    }
+
+    fn run_timed(&self, input: &PointCloud, mut times: StageTimes) -> Result<Perception> {
+        let c = &self.config;
+        let mut t = Instant::now();
+        let roi_cloud;
+        let cloud = match &c.roi {
+            Some(roi) => {
+                roi_cloud = input.select(&inside_indices(input, roi));
+                &roi_cloud
+            }
+            None => input,
+        };
+        t = times.record("roi", t);
+        if cloud.len() < 3 {
+            return Err(Error::Stage {
+                stage: "roi",
+                reason: format!(
+                    "{} of the {} input points lie inside the region of interest; check roi.center_m and roi.size_m",
+                    cloud.len(),
+                    input.len()
+                ),
+            });
+        }
+        let voxels = downsample(cloud, &c.voxel)?;
+        t = times.record("voxel", t);
+        let fit = fit_plane(&voxels.cloud, &c.plane)?;
+        t = times.record("plane", t);
+        let rest: Vec<[f32; 3]> = fit
+            .outliers
+            .iter()
+            .map(|&i| voxels.cloud.points[i as usize])
+            .collect();
+        let index = NeighbourIndex::new(&rest);
+        let clusters = cluster(&index, &c.clustering);
+        t = times.record("clustering", t);
+
+        let pixel_source = cloud.pixels.as_deref().zip(cloud.image_size);
+        let objects: Vec<(DetectedObject, Vec<[f32; 3]>)> = clusters
+            .par_iter()
+            .filter_map(|members| {
+                let pts: Vec<[f32; 3]> = members.iter().map(|&i| rest[i as usize]).collect();
+                let shape = describe(&pts)?;
+                let image_region = pixel_source.and_then(|(pixels, size)| {
+                    let source = members.iter().flat_map(|&i| {
+                        let voxel = fit.outliers[i as usize] as usize;
+                        voxels.members_of(voxel).iter().map(|&m| pixels[m as usize])
+                    });
+                    ImageRegion::from_pixels(source, size)
+                });
+                let support = estimate_support(&pts, &fit.plane, &c.support);
+                Some((
+                    DetectedObject {
+                        shape,
+                        image_region,
+                        support,
+                    },
+                    pts,
+                ))
+            })
+            .collect();
+        times.record("objects", t);
+        let counts = StageCounts {
+            input: input.len(),
+            roi: cloud.len(),
+            voxels: voxels.cloud.len(),
+            plane_inliers: fit.inliers.len(),
+            remaining: rest.len(),
+        };
+        let (objects, object_points) = objects.into_iter().unzip();
+        Ok(Perception {
+            objects,
+            plane: fit.plane,
+            counts,
+            times,
+            object_points,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_the_spec_values_and_validate() {
+        let c = PipelineConfig::default();
+        assert_eq!(c.voxel.leaf_m, 0.005);
+        assert_eq!(c.plane.distance_threshold_m, 0.01);
+        assert_eq!(c.clustering.euclidean.radius_m, 0.015);
+        assert!(c.roi.is_none() && c.plane.expected_normal.is_none());
+        c.validate().expect("defaults are valid");
+    }
+
+    #[test]
+    fn cluster_radius_not_above_leaf_is_rejected_by_the_pipeline() {
+        let mut c = PipelineConfig::default();
+        c.voxel.leaf_m = 0.02;
+        let err = Pipeline::new(c).unwrap_err().to_string();
+        assert!(err.contains("clustering.euclidean.radius_m"), "{err}");
+    }
+
+    #[test]
+    fn config_file_round_trips_and_rejects_unknown_fields() {
+        let text = toml::to_string(&PipelineConfig::default()).expect("serialises");
+        let back: PipelineConfig = toml::from_str(&text).expect("parses");
+        assert_eq!(back, PipelineConfig::default());
+        let err = toml::from_str::<PipelineConfig>("[voxel]\nleaf = 0.01\n").unwrap_err();
+        assert!(err.to_string().contains("leaf"), "{err}");
+    }
+}

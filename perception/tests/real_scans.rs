@@ -1,0 +1,109 @@
+//! The real scans in ../shared/data: each loads, the table plane is found, and the labelled
+//! mOSD objects come out of both clustering modes as the targets say.
+
+mod support;
+
+use support::{data_dir, match_centroids, mosd_objects};
+use twinpick_perception::cluster::ClusteringMode;
+use twinpick_perception::io::read_cloud;
+use twinpick_perception::{Pipeline, PipelineConfig};
+
+fn run(file: &str, mode: ClusteringMode) -> (usize, usize, usize) {
+    let path = data_dir().join(file);
+    let cloud = read_cloud(&path).unwrap_or_else(|e| panic!("{e}"));
+    let truth = mosd_objects(&cloud);
+    let mut config = PipelineConfig::default();
+    config.clustering.mode = mode;
+    let result = Pipeline::new(config)
+        .expect("valid")
+        .run_cloud(&cloud)
+        .expect("runs");
+    let found: Vec<[f64; 3]> = result.objects.iter().map(|o| o.shape.centroid_m).collect();
+    let (matched, extra) = match_centroids(&truth, &found, 0.05);
+    eprintln!(
+        "{file} {mode:?}: {matched} of {} objects, {extra} extra clusters",
+        truth.len()
+    );
+    (truth.len(), matched, extra)
+}
+
+#[test]
+fn every_real_scan_loads_and_has_its_table_plane() {
+    for (file, points, finite, organised) in [
+        (
+            "table_scene_mug_stereo_textured.pcd",
+            307_200,
+            209_280,
+            true,
+        ),
+        ("milk_cartoon_all_small_clorox.pcd", 307_200, 241_407, true),
+        ("mOSD/test31.pcd", 307_200, 170_909, true),
+        ("mOSD/test43.pcd", 170_986, 170_986, false),
+        ("mOSD/test55.pcd", 307_200, 175_178, true),
+    ] {
+        let cloud = read_cloud(&data_dir().join(file)).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(cloud.len(), finite, "{file}");
+        assert!(cloud.colors.is_some(), "{file} has colour");
+        assert_eq!(cloud.image_size.is_some(), organised, "{file}");
+        if let Some(size) = cloud.image_size {
+            assert_eq!(size.pixel_count(), points, "{file}");
+        }
+        let result = Pipeline::new(PipelineConfig::default())
+            .expect("valid")
+            .run_cloud(&cloud)
+            .expect("runs");
+        // The table is the largest plane: a fifth of the voxels at least, and it faces the camera.
+        assert!(
+            result.counts.plane_inliers * 5 > result.counts.voxels,
+            "{file}: {:?}",
+            result.counts
+        );
+        assert!(
+            result.plane.offset > 0.3,
+            "{file}: table {:?}",
+            result.plane
+        );
+        assert!(!result.objects.is_empty(), "{file}");
+    }
+}
+
+#[test]
+fn mosd_labels_are_read() {
+    let counts: Vec<usize> = ["test31", "test43", "test55"]
+        .iter()
+        .map(|f| {
+            mosd_objects(&read_cloud(&data_dir().join(format!("mOSD/{f}.pcd"))).expect("loads"))
+                .len()
+        })
+        .collect();
+    assert_eq!(counts, vec![3, 7, 14]);
+}
+
+#[test]
+fn euclidean_mode_finds_at_least_what_pcl_finds() {
+    // PCL's EuclideanClusterExtraction with the paper's settings: 1 of 3, 3 of 7, 9 of 14.
+    for (file, pcl) in [
+        ("mOSD/test31.pcd", 1),
+        ("mOSD/test43.pcd", 3),
+        ("mOSD/test55.pcd", 9),
+    ] {
+        let (_, matched, _) = run(file, ClusteringMode::Euclidean);
+        assert!(matched >= pcl, "{file}: {matched} < PCL's {pcl}");
+    }
+}
+
+#[test]
+fn separating_mode_splits_touching_objects() {
+    for (file, need) in [
+        ("mOSD/test31.pcd", 3),
+        ("mOSD/test43.pcd", 7),
+        ("mOSD/test55.pcd", 12),
+    ] {
+        let (_, matched, extra) = run(file, ClusteringMode::Separate);
+        assert!(
+            matched >= need,
+            "{file}: {matched} objects found, {need} needed"
+        );
+        assert!(extra <= 1, "{file}: {extra} spurious clusters");
+    }
+}
