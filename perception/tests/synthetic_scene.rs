@@ -76,7 +76,14 @@ fn add_noise(frame: &RgbdFrame, seed: u64) -> RgbdFrame {
 }
 
 fn check(scene: &Scene, frame: &RgbdFrame, ids: &[i32], centroid_tol_m: f64, support_tol_m: f64) {
-    check_with(PipelineConfig::default(), scene, frame, ids, centroid_tol_m, support_tol_m);
+    check_with(
+        PipelineConfig::default(),
+        scene,
+        frame,
+        ids,
+        centroid_tol_m,
+        support_tol_m,
+    );
 }
 
 fn check_with(
@@ -217,6 +224,63 @@ fn noisy_scene_still_within_targets() {
 }
 
 #[test]
+fn touching_cylinders_merge_in_euclidean_mode_and_split_in_separating_mode() {
+    let s = Scene {
+        shapes: vec![
+            Shape::Cylinder {
+                x: 0.0,
+                y: 0.02,
+                radius: 0.0325,
+                height: 0.20,
+            },
+            Shape::Cylinder {
+                x: 0.0655,
+                y: 0.02,
+                radius: 0.033,
+                height: 0.12,
+            },
+        ],
+        height_m: 1.0,
+        tilt_deg: 20.0,
+        table_half: [0.45, 0.3],
+    };
+    let (frame, ids) = s.render(&CameraIntrinsics::XTION);
+    let frame = add_noise(&frame, 11);
+    let run = |mode| {
+        let mut config = PipelineConfig::default();
+        config.clustering.mode = mode;
+        Pipeline::new(config)
+            .expect("valid")
+            .run_frame(&frame)
+            .expect("runs")
+    };
+    assert_eq!(run(ClusteringMode::Euclidean).objects.len(), 1);
+    let split = run(ClusteringMode::Separate);
+    assert_eq!(split.objects.len(), 2);
+    // Each cluster holds one cylinder's pixels, nearly all of them.
+    for object in &split.objects {
+        let region = object
+            .image_region
+            .as_ref()
+            .expect("frames give image regions");
+        let mut votes = [0usize; 2];
+        for y in 0..region.height {
+            for x in 0..region.width {
+                let id = ids[((region.y + y) * 640 + region.x + x) as usize];
+                if region.mask[(y * region.width + x) as usize] && id >= 0 {
+                    votes[id as usize] += 1;
+                }
+            }
+        }
+        let (major, minor) = (votes[0].max(votes[1]), votes[0].min(votes[1]));
+        assert!(
+            minor * 20 < major,
+            "a cluster mixes both cylinders: {votes:?}"
+        );
+    }
+}
+
+#[test]
 fn separating_mode_keeps_each_separate_object_whole() {
     let s = scene(15.0);
     let (frame, ids) = s.render(&CameraIntrinsics::XTION);
@@ -226,25 +290,65 @@ fn separating_mode_keeps_each_separate_object_whole() {
 }
 
 #[test]
-fn touching_objects_merge_in_euclidean_mode_and_split_in_separating_mode() {
+fn touching_boxes_and_cylinders_split_in_separating_mode() {
     let s = Scene {
         shapes: vec![
-            Shape::Cylinder { x: -0.15, y: 0.0, radius: 0.033, height: 0.12 },
-            Shape::Cuboid { x: -0.15 + 0.033 + 0.04, y: 0.0, size: [0.08, 0.07, 0.07], yaw: 0.0 },
-            Shape::Cylinder { x: 0.12, y: 0.02, radius: 0.0325, height: 0.20 },
-            Shape::Cylinder { x: 0.12 + 0.0655, y: 0.02, radius: 0.033, height: 0.12 },
+            Shape::Cylinder {
+                x: -0.15,
+                y: 0.0,
+                radius: 0.033,
+                height: 0.12,
+            },
+            Shape::Cuboid {
+                x: -0.15 + 0.033 + 0.04,
+                y: 0.0,
+                size: [0.08, 0.07, 0.07],
+                yaw: 0.0,
+            },
+            Shape::Cylinder {
+                x: 0.12,
+                y: 0.02,
+                radius: 0.0325,
+                height: 0.20,
+            },
+            Shape::Cylinder {
+                x: 0.12 + 0.0655,
+                y: 0.02,
+                radius: 0.033,
+                height: 0.12,
+            },
+            Shape::Sphere {
+                x: 0.0,
+                y: 0.15,
+                radius: 0.035,
+            },
+            Shape::Cuboid {
+                x: 0.2,
+                y: -0.15,
+                size: [0.07, 0.07, 0.05],
+                yaw: -0.3,
+            },
         ],
         height_m: 1.0,
         tilt_deg: 20.0,
         table_half: [0.45, 0.3],
     };
     let (frame, _) = s.render(&CameraIntrinsics::XTION);
-    let frame = add_noise(&frame, 11);
-    let count = |mode| {
-        let mut config = PipelineConfig::default();
-        config.clustering.mode = mode;
-        Pipeline::new(config).expect("valid").run_frame(&frame).expect("runs").objects.len()
-    };
-    assert_eq!(count(ClusteringMode::Euclidean), 2);
-    assert_eq!(count(ClusteringMode::Separate), 4);
+    for (name, frame) in [
+        ("noise-free", frame.clone()),
+        ("noisy", add_noise(&frame, 11)),
+    ] {
+        let count = |mode| {
+            let mut config = PipelineConfig::default();
+            config.clustering.mode = mode;
+            Pipeline::new(config)
+                .expect("valid")
+                .run_frame(&frame)
+                .expect("runs")
+                .objects
+                .len()
+        };
+        assert_eq!(count(ClusteringMode::Euclidean), 4, "{name}");
+        assert_eq!(count(ClusteringMode::Separate), 6, "{name}");
+    }
 }

@@ -4,11 +4,13 @@
 //!    `smoothness_deg` of the current point's; points of high curvature (creases, where the
 //!    normal estimate straddles two surfaces) join a region but do not spread it. This cuts
 //!    every surface at its creases: box faces, a can's side from its lid, and two objects where
-//!    they touch.
-//! 2. Convexity merging, after LCCP (Stein et al., 2014): two adjacent regions join when most
+//!    they touch. Regions below `min_region_points` are crease bands, not surfaces.
+//! 2. Convexity merging, after LCCP (Stein et al., 2014): two adjacent surfaces join when most
 //!    point pairs across their border meet convexly, `(n_i - n_j) · (p_i - p_j) > 0`, or nearly
 //!    flat. Faces of one object meet at convex edges; two objects pressed together meet in a
-//!    concave groove, so they stay apart.
+//!    concave groove, so they stay apart. Crease bands do not vote (their blended normals
+//!    would glue neighbours together); two surfaces that only a band connects vote across it
+//!    with the longer `bridge_radius_m`.
 //! 3. Groups too small to be objects are absorbed by the neighbour they share most border with.
 
 use crate::error::{Error, Result};
@@ -25,6 +27,9 @@ pub struct SeparateConfig {
     /// Neighbourhood radius for growing and for region adjacency, metres; just over the voxel
     /// diagonal (default: `0.009`).
     pub adjacency_radius_m: f64,
+    /// Reach of the convexity test between two surfaces that a band of crease points separates,
+    /// metres (default: `0.02`).
+    pub bridge_radius_m: f64,
     /// Largest angle between neighbouring normals inside one region, degrees (default: `10`).
     pub smoothness_deg: f64,
     /// Points with curvature above this join a region without spreading it (default: `0.04`).
@@ -37,7 +42,9 @@ pub struct SeparateConfig {
     /// (default: `30`).
     pub min_region_points: usize,
     /// Groups below this many points after merging are fragments: they join the neighbour they
-    /// share most border with (default: `100`).
+    /// share most border with. At the 5 mm leaf, 200 points are 50 cm², less than a face of
+    /// anything the cell picks; a small object on its own has no neighbour and stays
+    /// (default: `200`).
     pub min_object_points: usize,
 }
 
@@ -46,12 +53,13 @@ impl Default for SeparateConfig {
         SeparateConfig {
             normal_radius_m: 0.012,
             adjacency_radius_m: 0.009,
+            bridge_radius_m: 0.02,
             smoothness_deg: 10.0,
             max_spread_curvature: 0.04,
             flat_tolerance_deg: 15.0,
             min_convex_fraction: 0.6,
             min_region_points: 30,
-            min_object_points: 100,
+            min_object_points: 200,
         }
     }
 }
@@ -71,6 +79,7 @@ impl SeparateConfig {
         positive("normal_radius_m", self.normal_radius_m)?;
         positive("smoothness_deg", self.smoothness_deg)?;
         positive("max_spread_curvature", self.max_spread_curvature)?;
+        positive("bridge_radius_m", self.bridge_radius_m)?;
         if !(self.adjacency_radius_m.is_finite() && self.adjacency_radius_m > leaf_m) {
             return Err(Error::config(
                 "clustering.separate.adjacency_radius_m",
@@ -110,12 +119,59 @@ pub fn separate_clusters(index: &NeighbourIndex<'_>, config: &SeparateConfig) ->
     // Only regions large enough to have trustworthy normals vote on convexity: crease points
     // form small regions touching both sides, and would glue neighbours together.
     let big = |r: u32| region_size[r as usize] >= config.min_region_points;
-    let convexity = border_votes(index, &normals, &labels, radius, config, &big);
+    let direct = border_votes(index, &normals, &labels, radius, config, &big);
+    // Two faces of one object meeting at a crisp edge are kept apart by a band of crease points
+    // wider than the adjacency radius. Where such a band links two surfaces that do not touch
+    // directly, they vote across it, with a reach that spans it.
+    let mut bands = DisjointSets::new(region_count);
+    for &(a, b) in adjacency.keys() {
+        if !big(a) && !big(b) {
+            bands.union(a as usize, b as usize);
+        }
+    }
+    let mut band_surfaces: HashMap<usize, Vec<u32>> = HashMap::new();
+    for &(a, b) in adjacency.keys() {
+        match (big(a), big(b)) {
+            (true, false) => band_surfaces
+                .entry(bands.find(b as usize))
+                .or_default()
+                .push(a),
+            (false, true) => band_surfaces
+                .entry(bands.find(a as usize))
+                .or_default()
+                .push(b),
+            _ => {}
+        }
+    }
+    let mut linked: std::collections::HashSet<(u32, u32)> = Default::default();
+    for surfaces in band_surfaces.values() {
+        for &a in surfaces {
+            for &b in surfaces {
+                if a < b && !direct.contains_key(&(a, b)) {
+                    linked.insert((a, b));
+                }
+            }
+        }
+    }
+    let mut convexity = direct;
+    if !linked.is_empty() {
+        let across = border_votes(
+            index,
+            &normals,
+            &labels,
+            config.bridge_radius_m as f32,
+            config,
+            &big,
+        );
+        convexity.extend(across.into_iter().filter(|(k, _)| linked.contains(k)));
+    }
     let mut votes: Vec<(&(u32, u32), &Border)> = convexity.iter().collect();
     votes.sort_by_key(|(k, _)| **k);
     let mut sets = DisjointSets::new(region_count);
     for &(&(a, b), border) in &votes {
-        if border.total > 0 && f64::from(border.convex) >= config.min_convex_fraction * f64::from(border.total) {
+        if border.total > 0
+            && f64::from(border.convex) >= config.min_convex_fraction * f64::from(border.total)
+        {
             sets.union(a as usize, b as usize);
         }
     }
