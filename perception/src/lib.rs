@@ -15,10 +15,12 @@
 //! naming the file and where it went wrong.
 
 pub mod cloud;
+mod disjoint;
 pub mod error;
 pub mod frame;
 pub mod geometry;
 pub mod io;
+pub mod kdtree;
 pub mod ransac;
 pub mod rng;
 pub mod roi;

@@ -13,7 +13,7 @@ use crate::ransac::{PlaneConfig, fit_plane};
 use crate::roi::{RoiConfig, inside_indices};
 use crate::search::NeighbourIndex;
 use crate::support::{SupportConfig, SupportEstimate, estimate_support};
-use crate::voxel::{VoxelConfig, downsample};
+use crate::voxel::{VoxelConfig, downsample_subset};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
@@ -124,26 +124,19 @@ impl Pipeline {
     fn run_timed(&self, input: &PointCloud, mut times: StageTimes) -> Result<Perception> {
         let c = &self.config;
         let mut t = Instant::now();
-        let roi_cloud;
-        let cloud = match &c.roi {
-            Some(roi) => {
-                roi_cloud = input.select(&inside_indices(input, roi));
-                &roi_cloud
-            }
-            None => input,
-        };
+        let inside = c.roi.as_ref().map(|roi| inside_indices(input, roi));
+        let roi_count = inside.as_ref().map_or(input.len(), Vec::len);
         t = times.record("roi", t);
-        if cloud.len() < 3 {
+        if roi_count < 3 {
             return Err(Error::Stage {
                 stage: "roi",
                 reason: format!(
-                    "{} of the {} input points lie inside the region of interest; check roi.center_m and roi.size_m",
-                    cloud.len(),
+                    "{roi_count} of the {} input points lie inside the region of interest; check roi.center_m and roi.size_m",
                     input.len()
                 ),
             });
         }
-        let voxels = downsample(cloud, &c.voxel)?;
+        let voxels = downsample_subset(input, inside.as_deref(), &c.voxel)?;
         t = times.record("voxel", t);
         let fit = fit_plane(&voxels.cloud, &c.plane)?;
         t = times.record("plane", t);
@@ -156,7 +149,7 @@ impl Pipeline {
         let clusters = cluster(&index, &c.clustering);
         t = times.record("clustering", t);
 
-        let pixel_source = cloud.pixels.as_deref().zip(cloud.image_size);
+        let pixel_source = input.pixels.as_deref().zip(input.image_size);
         let objects: Vec<(DetectedObject, Vec<[f32; 3]>)> = clusters
             .par_iter()
             .filter_map(|members| {
@@ -183,7 +176,7 @@ impl Pipeline {
         times.record("objects", t);
         let counts = StageCounts {
             input: input.len(),
-            roi: cloud.len(),
+            roi: roi_count,
             voxels: voxels.cloud.len(),
             plane_inliers: fit.inliers.len(),
             remaining: rest.len(),

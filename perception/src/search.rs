@@ -1,26 +1,17 @@
-//! Radius search over a cloud with a KD-tree (kiddo's immutable tree: built once, queried
-//! from many threads).
+//! Radius search over a cloud's points, shared by clustering, normals and support fitting.
 
-use kiddo::SquaredEuclidean;
-use kiddo::immutable::float::kdtree::ImmutableKdTree;
+use crate::kdtree::KdTree;
 
+#[derive(Debug, Clone)]
 pub struct NeighbourIndex<'a> {
-    tree: ImmutableKdTree<f32, u32, 3, 32>,
+    tree: KdTree,
     points: &'a [[f32; 3]],
-}
-
-impl std::fmt::Debug for NeighbourIndex<'_> {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("NeighbourIndex")
-            .field("points", &self.points.len())
-            .finish()
-    }
 }
 
 impl<'a> NeighbourIndex<'a> {
     pub fn new(points: &'a [[f32; 3]]) -> Self {
         NeighbourIndex {
-            tree: ImmutableKdTree::new_from_slice(points),
+            tree: KdTree::new(points),
             points,
         }
     }
@@ -29,14 +20,15 @@ impl<'a> NeighbourIndex<'a> {
         self.points
     }
 
-    /// Indices of the points within `radius_m` of `query` (itself included), unordered.
+    /// Replaces `out` with the indices of the points within `radius_m` of `query` (itself
+    /// included), unordered.
     pub fn within(&self, query: &[f32; 3], radius_m: f32, out: &mut Vec<u32>) {
         out.clear();
-        out.extend(
-            self.tree
-                .within_unsorted::<SquaredEuclidean>(query, radius_m * radius_m)
-                .into_iter()
-                .map(|n| n.item),
-        );
+        self.tree.within(query, radius_m, out);
+    }
+
+    /// Every unordered pair of distinct points within `radius_m` of each other, once.
+    pub fn for_each_pair_within(&self, radius_m: f32, f: impl FnMut(u32, u32)) {
+        self.tree.for_each_pair_within(radius_m, f);
     }
 }

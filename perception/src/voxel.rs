@@ -4,7 +4,6 @@
 
 use crate::cloud::PointCloud;
 use crate::error::{Error, Result};
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -64,47 +63,74 @@ impl VoxelCloud {
 
 /// Downsamples `cloud` on a grid aligned with its frame's origin.
 pub fn downsample(cloud: &PointCloud, config: &VoxelConfig) -> Result<VoxelCloud> {
+    downsample_subset(cloud, None, config)
+}
+
+/// Downsamples the points `subset` of `cloud` (all points when `None`), without copying them
+/// out first; members refer to indices of `cloud`.
+pub fn downsample_subset(cloud: &PointCloud, subset: Option<&[u32]>, config: &VoxelConfig) -> Result<VoxelCloud> {
     config.validate()?;
-    let n = cloud.len();
+    let all: Vec<u32>;
+    let ids: &[u32] = match subset {
+        Some(ids) => ids,
+        None => {
+            all = (0..cloud.len() as u32).collect();
+            &all
+        }
+    };
+    let n = ids.len();
+    let empty = || VoxelCloud {
+        cloud: PointCloud {
+            image_size: cloud.image_size,
+            colors: cloud.colors.as_ref().map(|_| Vec::new()),
+            ..Default::default()
+        },
+        member_offsets: vec![0],
+        members: Vec::new(),
+    };
     if n == 0 {
-        return Ok(VoxelCloud {
-            cloud: PointCloud::default(),
-            member_offsets: vec![0],
-            members: Vec::new(),
-        });
+        return Ok(empty());
     }
     let inv_leaf = (1.0 / config.leaf_m) as f32;
-    let cells: Vec<[i64; 3]> = cloud
-        .points
-        .par_iter()
-        .map(|p| p.map(|v| (v * inv_leaf).floor() as i64))
-        .collect();
-    let mut lo = [i64::MAX; 3];
-    let mut hi = [i64::MIN; 3];
-    for c in &cells {
+    let cell = |i: u32| cloud.points[i as usize].map(|v| floor_to_i64(v * inv_leaf));
+    // Sequential on purpose: these passes take about a millisecond, less than handing them to
+    // another thread costs. Bounds on the coordinates, then one floor per axis: floor is monotonic, so the cell
+    // bounds follow without flooring every point twice.
+    let mut pmin = [f32::INFINITY; 3];
+    let mut pmax = [f32::NEG_INFINITY; 3];
+    for &i in ids {
+        let p = cloud.points[i as usize];
         for k in 0..3 {
-            lo[k] = lo[k].min(c[k]);
-            hi[k] = hi[k].max(c[k]);
+            pmin[k] = pmin[k].min(p[k]);
+            pmax[k] = pmax[k].max(p[k]);
         }
     }
+    let lo = pmin.map(|v| floor_to_i64(v * inv_leaf));
+    let hi = pmax.map(|v| floor_to_i64(v * inv_leaf));
     let dims = [0, 1, 2].map(|k| (hi[k] - lo[k] + 1) as u128);
     let total = dims[0] * dims[1] * dims[2];
-    if total > u128::from(u64::MAX) {
+    // Key and position share one u64 (key above bit 32), so the sort moves plain integers.
+    if total > 1 << 32 || n > u32::MAX as usize {
         return Err(Error::Stage {
             stage: "voxel",
             reason: format!(
-                "the cloud spans {}x{}x{} voxels of {} m, too many to index; crop it first",
+                "the cloud spans {}x{}x{} voxels of {} m, too many to index; crop it first (roi)",
                 dims[0], dims[1], dims[2], config.leaf_m
             ),
         });
     }
     let (dx, dy) = (dims[0] as u64, dims[1] as u64);
-    let keys: Vec<u64> = cells
-        .par_iter()
-        .map(|c| (c[0] - lo[0]) as u64 + dx * ((c[1] - lo[1]) as u64 + dy * (c[2] - lo[2]) as u64))
+    let mut keyed: Vec<u64> = ids
+        .iter()
+        .enumerate()
+        .map(|(pos, &i)| {
+            let c = cell(i);
+            let key = (c[0] - lo[0]) as u64 + dx * ((c[1] - lo[1]) as u64 + dy * (c[2] - lo[2]) as u64);
+            (key << 32) | pos as u64
+        })
         .collect();
     let key_bits = 64 - (total as u64 - 1).leading_zeros();
-    let order = radix_sort_indices(&keys, key_bits);
+    radix_sort_high(&mut keyed, 32, key_bits);
 
     let mut points = Vec::new();
     let mut colors = cloud.colors.as_ref().map(|_| Vec::new());
@@ -112,16 +138,16 @@ pub fn downsample(cloud: &PointCloud, config: &VoxelConfig) -> Result<VoxelCloud
     let mut members = Vec::with_capacity(n);
     let mut start = 0usize;
     while start < n {
-        let key = keys[order[start] as usize];
+        let key = keyed[start] >> 32;
         let mut end = start + 1;
-        while end < n && keys[order[end] as usize] == key {
+        while end < n && keyed[end] >> 32 == key {
             end += 1;
         }
-        let group = &order[start..end];
-        if group.len() >= config.min_points_per_voxel {
+        if end - start >= config.min_points_per_voxel {
             let mut sum = [0.0f64; 3];
             let mut csum = [0u32; 3];
-            for &i in group {
+            for &kp in &keyed[start..end] {
+                let i = ids[(kp & 0xffff_ffff) as usize];
                 let p = cloud.points[i as usize];
                 for k in 0..3 {
                     sum[k] += f64::from(p[k]);
@@ -131,14 +157,14 @@ pub fn downsample(cloud: &PointCloud, config: &VoxelConfig) -> Result<VoxelCloud
                         csum[k] += u32::from(c[i as usize][k]);
                     }
                 }
+                members.push(i);
             }
-            let m = group.len() as f64;
+            let m = (end - start) as f64;
             points.push(sum.map(|s| (s / m) as f32));
             if let Some(out) = colors.as_mut() {
-                let g = group.len() as u32;
+                let g = (end - start) as u32;
                 out.push(csum.map(|s| ((s + g / 2) / g) as u8));
             }
-            members.extend_from_slice(group);
             member_offsets.push(members.len() as u32);
         }
         start = end;
@@ -156,17 +182,25 @@ pub fn downsample(cloud: &PointCloud, config: &VoxelConfig) -> Result<VoxelCloud
     })
 }
 
-/// Indices that order `keys` ascending, stable; only the low `key_bits` bits are looked at.
-fn radix_sort_indices(keys: &[u64], key_bits: u32) -> Vec<u32> {
+/// `x.floor() as i64` without the libm call that baseline x86-64 (no SSE4.1 `roundss`) makes
+/// for `floor`: that call was most of this stage's time.
+#[inline]
+fn floor_to_i64(x: f32) -> i64 {
+    let t = x as i64;
+    if (t as f32) > x { t - 1 } else { t }
+}
+
+/// Sorts ascending by bits `shift..shift + bits` (LSD radix, 11-bit digits); stable, so equal
+/// keys keep the order of the bits below.
+fn radix_sort_high(values: &mut Vec<u64>, shift: u32, bits: u32) {
     const DIGIT: u32 = 11;
-    let mut order: Vec<u32> = (0..keys.len() as u32).collect();
-    let mut scratch = vec![0u32; keys.len()];
-    let mut shift = 0;
-    while shift < key_bits.max(1) {
+    let mut scratch = vec![0u64; values.len()];
+    let mut done = 0;
+    while done < bits.max(1) {
+        let s = shift + done;
         let mut counts = vec![0usize; 1 << DIGIT];
-        let digit = |i: u32| ((keys[i as usize] >> shift) & ((1 << DIGIT) - 1)) as usize;
-        for &i in &order {
-            counts[digit(i)] += 1;
+        for &v in values.iter() {
+            counts[((v >> s) & ((1 << DIGIT) - 1)) as usize] += 1;
         }
         let mut sum = 0;
         for c in counts.iter_mut() {
@@ -174,15 +208,14 @@ fn radix_sort_indices(keys: &[u64], key_bits: u32) -> Vec<u32> {
             *c = sum;
             sum += here;
         }
-        for &i in &order {
-            let d = digit(i);
-            scratch[counts[d]] = i;
+        for &v in values.iter() {
+            let d = ((v >> s) & ((1 << DIGIT) - 1)) as usize;
+            scratch[counts[d]] = v;
             counts[d] += 1;
         }
-        std::mem::swap(&mut order, &mut scratch);
-        shift += DIGIT;
+        std::mem::swap(values, &mut scratch);
+        done += DIGIT;
     }
-    order
 }
 
 #[cfg(test)]
@@ -217,6 +250,13 @@ mod tests {
     }
 
     #[test]
+    fn fast_floor_matches_floor() {
+        for x in [-2.5f32, -2.0, -0.5, -0.0, 0.0, 0.3, 1.0, 1.999, 123456.7, -1e-8] {
+            assert_eq!(floor_to_i64(x), x.floor() as i64, "{x}");
+        }
+    }
+
+    #[test]
     fn min_points_drops_sparse_voxels() {
         let cloud = PointCloud::from_points(vec![[0.001; 3], [0.002; 3], [0.5; 3]]);
         let config = VoxelConfig {
@@ -230,7 +270,18 @@ mod tests {
 
     #[test]
     fn radix_sort_is_stable_and_ordered() {
-        let keys = [5u64, 3, 5, 0, 4096, 3, 1 << 40];
-        assert_eq!(radix_sort_indices(&keys, 41), vec![3, 1, 5, 0, 2, 4, 6]);
+        let keys = [5u64, 3, 5, 0, 4096, 3, 1 << 30];
+        let mut packed: Vec<u64> = keys.iter().enumerate().map(|(i, k)| (k << 32) | i as u64).collect();
+        radix_sort_high(&mut packed, 32, 31);
+        let order: Vec<u64> = packed.iter().map(|v| v & 0xffff_ffff).collect();
+        assert_eq!(order, vec![3, 1, 5, 0, 2, 4, 6]);
+    }
+
+    #[test]
+    fn subset_downsampling_refers_to_the_full_cloud() {
+        let cloud = PointCloud::from_points(vec![[0.001; 3], [0.5; 3], [0.002; 3]]);
+        let out = downsample_subset(&cloud, Some(&[0, 2]), &VoxelConfig::default()).expect("valid");
+        assert_eq!(out.cloud.len(), 1);
+        assert_eq!(out.members, vec![0, 2]);
     }
 }

@@ -1,6 +1,7 @@
 //! Euclidean cluster extraction (PCL's EuclideanClusterExtraction): points closer than the
 //! radius to any member join its cluster; flood fill over a KD-tree.
 
+use crate::disjoint::DisjointSets;
 use crate::error::{Error, Result};
 use crate::search::NeighbourIndex;
 use serde::{Deserialize, Serialize};
@@ -52,30 +53,20 @@ impl EuclideanConfig {
 }
 
 /// Connected components at `radius_m`, every one regardless of size, in order of first member.
+/// The same components PCL's flood fill finds, built from the KD-tree's pairs with union-find.
 pub fn connected_components(index: &NeighbourIndex<'_>, radius_m: f32) -> Vec<Vec<u32>> {
-    let points = index.points();
-    let mut visited = vec![false; points.len()];
-    let mut components = Vec::new();
-    let mut neighbours = Vec::new();
-    for seed in 0..points.len() {
-        if visited[seed] {
-            continue;
+    let n = index.points().len();
+    let mut sets = DisjointSets::new(n);
+    index.for_each_pair_within(radius_m, |i, j| sets.union(i as usize, j as usize));
+    let mut slot = vec![u32::MAX; n];
+    let mut components: Vec<Vec<u32>> = Vec::new();
+    for i in 0..n {
+        let root = sets.find(i);
+        if slot[root] == u32::MAX {
+            slot[root] = components.len() as u32;
+            components.push(Vec::new());
         }
-        visited[seed] = true;
-        let mut members = vec![seed as u32];
-        let mut head = 0;
-        while head < members.len() {
-            let p = points[members[head] as usize];
-            head += 1;
-            index.within(&p, radius_m, &mut neighbours);
-            for &j in &neighbours {
-                if !visited[j as usize] {
-                    visited[j as usize] = true;
-                    members.push(j);
-                }
-            }
-        }
-        components.push(members);
+        components[slot[root] as usize].push(i as u32);
     }
     components
 }

@@ -13,6 +13,7 @@
 //!    with the longer `bridge_radius_m`.
 //! 3. Groups too small to be objects are absorbed by the neighbour they share most border with.
 
+use crate::disjoint::DisjointSets;
 use crate::error::{Error, Result};
 use crate::normals::{SurfaceNormal, estimate_normals};
 use crate::search::NeighbourIndex;
@@ -325,34 +326,4 @@ fn border_votes(
         }
     }
     borders
-}
-
-#[derive(Debug)]
-struct DisjointSets {
-    parent: Vec<usize>,
-}
-
-impl DisjointSets {
-    fn new(n: usize) -> Self {
-        DisjointSets {
-            parent: (0..n).collect(),
-        }
-    }
-
-    fn find(&mut self, mut x: usize) -> usize {
-        while self.parent[x] != x {
-            self.parent[x] = self.parent[self.parent[x]];
-            x = self.parent[x];
-        }
-        x
-    }
-
-    fn union(&mut self, a: usize, b: usize) {
-        let (ra, rb) = (self.find(a), self.find(b));
-        if ra != rb {
-            // The smaller root wins, so the result does not depend on the order of unions.
-            let (lo, hi) = (ra.min(rb), ra.max(rb));
-            self.parent[hi] = lo;
-        }
-    }
 }

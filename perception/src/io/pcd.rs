@@ -605,9 +605,11 @@ pub fn encode(cloud: &PointCloud, encoding: PcdEncoding) -> Result<Vec<u8>> {
     let mut types = vec!["F".to_string(); 3];
     let mut counts = vec!["1".to_string(); 3];
     if cloud.colors.is_some() {
-        names.push("rgb".into());
+        // `rgba` as an unsigned integer, opaque: PCL reads an ASCII `rgb` float field as a
+        // float value, not as the packed bits, so only the integer type survives every body.
+        names.push("rgba".into());
         sizes.push("4".into());
-        types.push("F".into());
+        types.push("U".into());
         counts.push("1".into());
     }
     for f in &extras {
@@ -648,7 +650,7 @@ pub fn encode(cloud: &PointCloud, encoding: PcdEncoding) -> Result<Vec<u8>> {
         let rgb = cloud.colors.as_ref().map(|c| {
             src.map_or(0u32, |k| {
                 let [r, g, b] = c[k];
-                (u32::from(r) << 16) | (u32::from(g) << 8) | u32::from(b)
+                0xff00_0000 | (u32::from(r) << 16) | (u32::from(g) << 8) | u32::from(b)
             })
         });
         match encoding {

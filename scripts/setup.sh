@@ -1,0 +1,16 @@
+#!/usr/bin/env bash
+# Installs the system packages twinpick's tests and jobs use, on Debian, when they are missing.
+#   pcl-tools: PCL's own command-line tools; the PCD round-trip test has PCL read our files.
+# Idempotent and quiet when everything is there. Needs root (or sudo) only to install.
+set -euo pipefail
+
+need=()
+command -v pcl_convert_pcd_ascii_binary >/dev/null 2>&1 || need+=(pcl-tools)
+
+if ((${#need[@]})); then
+  sudo=""
+  [[ $(id -u) -eq 0 ]] || sudo="sudo"
+  echo "setup: installing ${need[*]}" >&2
+  $sudo apt-get update -q >/dev/null
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -q --no-install-recommends "${need[@]}" >/dev/null
+fi
