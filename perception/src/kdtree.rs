@@ -101,10 +101,22 @@ impl KdTree {
     /// Calls `f(i, j)` once for every unordered pair of distinct points (original indices)
     /// within `radius` of each other. Works leaf against leaf: one traversal per leaf instead
     /// of one per point, which is what makes whole-cloud connectivity cheap.
-    pub fn for_each_pair_within(&self, radius: f32, mut f: impl FnMut(u32, u32)) {
+    pub fn for_each_pair_within(&self, radius: f32, f: impl FnMut(u32, u32)) {
+        self.for_each_pair_within_from(0..self.leaves.len(), radius, f);
+    }
+
+    /// Number of leaves; [`Self::for_each_pair_within_from`] splits the work by leaf ranges.
+    pub fn leaf_count(&self) -> usize {
+        self.leaves.len()
+    }
+
+    /// The pairs whose first point (in leaf order) lies in the given leaves; the ranges of a
+    /// partition of `0..leaf_count()` together give every pair once.
+    pub fn for_each_pair_within_from(&self, leaves: std::ops::Range<usize>, radius: f32, mut f: impl FnMut(u32, u32)) {
         let r2 = radius * radius;
         let mut stack: Vec<u32> = Vec::with_capacity(64);
-        for (li, leaf) in self.leaves.iter().enumerate() {
+        for li in leaves {
+            let leaf = &self.leaves[li];
             let lo = leaf.lo.map(|v| v - radius);
             let hi = leaf.hi.map(|v| v + radius);
             stack.clear();

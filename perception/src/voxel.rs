@@ -93,8 +93,7 @@ pub fn downsample_subset(cloud: &PointCloud, subset: Option<&[u32]>, config: &Vo
     }
     let inv_leaf = (1.0 / config.leaf_m) as f32;
     let cell = |i: u32| cloud.points[i as usize].map(|v| floor_to_i64(v * inv_leaf));
-    // Sequential on purpose: these passes take about a millisecond, less than handing them to
-    // another thread costs. Bounds on the coordinates, then one floor per axis: floor is monotonic, so the cell
+    // Bounds on the coordinates, then one floor per axis: floor is monotonic, so the cell
     // bounds follow without flooring every point twice.
     let mut pmin = [f32::INFINITY; 3];
     let mut pmax = [f32::NEG_INFINITY; 3];
@@ -120,15 +119,22 @@ pub fn downsample_subset(cloud: &PointCloud, subset: Option<&[u32]>, config: &Vo
         });
     }
     let (dx, dy) = (dims[0] as u64, dims[1] as u64);
-    let mut keyed: Vec<u64> = ids
-        .iter()
-        .enumerate()
-        .map(|(pos, &i)| {
-            let c = cell(i);
-            let key = (c[0] - lo[0]) as u64 + dx * ((c[1] - lo[1]) as u64 + dy * (c[2] - lo[2]) as u64);
-            (key << 32) | pos as u64
-        })
-        .collect();
+    let key_of = |pos: usize| {
+        let c = cell(ids[pos]);
+        let key = (c[0] - lo[0]) as u64 + dx * ((c[1] - lo[1]) as u64 + dy * (c[2] - lo[2]) as u64);
+        (key << 32) | pos as u64
+    };
+    // Large clouds split the key pass in two halves, one per core when there are two.
+    let mut keyed: Vec<u64> = vec![0; n];
+    if n >= 65_536 && rayon::current_num_threads() > 1 {
+        let (a, b) = keyed.split_at_mut(n / 2);
+        rayon::join(
+            || a.iter_mut().enumerate().for_each(|(pos, k)| *k = key_of(pos)),
+            || b.iter_mut().enumerate().for_each(|(pos, k)| *k = key_of(pos + n / 2)),
+        );
+    } else {
+        keyed.iter_mut().enumerate().for_each(|(pos, k)| *k = key_of(pos));
+    }
     let key_bits = 64 - (total as u64 - 1).leading_zeros();
     radix_sort_high(&mut keyed, 32, key_bits);
 

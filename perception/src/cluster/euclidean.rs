@@ -4,6 +4,7 @@
 use crate::disjoint::DisjointSets;
 use crate::error::{Error, Result};
 use crate::search::NeighbourIndex;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -56,8 +57,27 @@ impl EuclideanConfig {
 /// The same components PCL's flood fill finds, built from the KD-tree's pairs with union-find.
 pub fn connected_components(index: &NeighbourIndex<'_>, radius_m: f32) -> Vec<Vec<u32>> {
     let n = index.points().len();
-    let mut sets = DisjointSets::new(n);
-    index.for_each_pair_within(radius_m, |i, j| sets.union(i as usize, j as usize));
+    // Each thread joins the pairs of its share of the tree into its own sets; the shares'
+    // sets are then merged. Components do not depend on how the work was split.
+    let parts = rayon::current_num_threads().clamp(1, 8);
+    let shares: Vec<DisjointSets> = (0..parts)
+        .into_par_iter()
+        .map(|part| {
+            let mut sets = DisjointSets::new(n);
+            index.for_each_pair_within_part(radius_m, part, parts, |i, j| sets.union(i as usize, j as usize));
+            sets
+        })
+        .collect();
+    let mut shares = shares.into_iter();
+    let mut sets = shares.next().unwrap_or_else(|| DisjointSets::new(n));
+    for mut share in shares {
+        for i in 0..n {
+            let root = share.find(i);
+            if root != i {
+                sets.union(i, root);
+            }
+        }
+    }
     let mut slot = vec![u32::MAX; n];
     let mut components: Vec<Vec<u32>> = Vec::new();
     for i in 0..n {
