@@ -47,8 +47,8 @@ pub fn load_config(path: Option<&Path>) -> Result<PipelineConfig> {
     };
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("cannot read config {}", path.display()))?;
-    let config: PipelineConfig =
-        toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e))?;
+    let config: PipelineConfig = toml::from_str(&text)
+        .map_err(|e| anyhow::anyhow!("invalid config: {e}(file: {})", path.display()))?;
     Ok(config)
 }
 

@@ -5,11 +5,16 @@ use std::path::PathBuf;
 use std::process::Command;
 
 fn data(rel: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data").join(rel)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data")
+        .join(rel)
 }
 
 fn twinpick(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_twinpick")).args(args).output().expect("runs");
+    let out = Command::new(env!("CARGO_BIN_EXE_twinpick"))
+        .args(args)
+        .output()
+        .expect("runs");
     (
         out.status.code().unwrap_or(-1),
         String::from_utf8_lossy(&out.stdout).into_owned(),
@@ -20,7 +25,13 @@ fn twinpick(args: &[&str]) -> (i32, String, String) {
 #[test]
 fn json_output_has_objects_and_stage_times() {
     let path = data("mOSD/test55.pcd");
-    let (code, stdout, stderr) = twinpick(&["perceive", path.to_str().expect("utf8"), "--clustering", "separate", "--json"]);
+    let (code, stdout, stderr) = twinpick(&[
+        "perceive",
+        path.to_str().expect("utf8"),
+        "--clustering",
+        "separate",
+        "--json",
+    ]);
     assert_eq!(code, 0, "{stderr}");
     let v: serde_json::Value = serde_json::from_str(&stdout).expect("one JSON object");
     let objects = v["objects"].as_array().expect("objects");
@@ -33,9 +44,18 @@ fn json_output_has_objects_and_stage_times() {
         assert!(z > 0.3 && z < 2.0, "{o}");
         assert_eq!(o["extent"].as_array().expect("extent").len(), 3);
         assert!(o["points"].as_u64().expect("points") >= 50);
-        assert!(o["image_box"]["width"].as_u64().expect("organised input has pixels") > 0);
+        assert!(
+            o["image_box"]["width"]
+                .as_u64()
+                .expect("organised input has pixels")
+                > 0
+        );
     }
-    let stages: Vec<&String> = v["stage_ms"].as_object().expect("stage_ms").keys().collect();
+    let stages: Vec<&String> = v["stage_ms"]
+        .as_object()
+        .expect("stage_ms")
+        .keys()
+        .collect();
     assert_eq!(stages, ["roi", "voxel", "plane", "clustering", "objects"]);
     assert!(v["total_ms"].as_f64().expect("total") > 0.0);
 }
@@ -94,12 +114,20 @@ fn bad_inputs_fail_with_the_file_and_the_reason() {
     std::fs::write(&bad, "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA ascii\n1 2 3\n").expect("writes");
     let (code, _, stderr) = twinpick(&["perceive", bad.to_str().expect("utf8")]);
     assert_eq!(code, 2);
-    assert!(stderr.contains("truncated ASCII data") && stderr.contains("broken.pcd"), "{stderr}");
+    assert!(
+        stderr.contains("truncated ASCII data") && stderr.contains("broken.pcd"),
+        "{stderr}"
+    );
 
     let config = dir.path().join("bad.toml");
     std::fs::write(&config, "[voxel]\nleaf_m = 0.02\n").expect("writes");
     let path = data("mOSD/test31.pcd");
-    let (code, _, stderr) = twinpick(&["perceive", path.to_str().expect("utf8"), "--config", config.to_str().expect("utf8")]);
+    let (code, _, stderr) = twinpick(&[
+        "perceive",
+        path.to_str().expect("utf8"),
+        "--config",
+        config.to_str().expect("utf8"),
+    ]);
     assert_eq!(code, 2);
     assert!(stderr.contains("clustering.euclidean.radius_m"), "{stderr}");
 
@@ -112,6 +140,7 @@ fn bad_inputs_fail_with_the_file_and_the_reason() {
 fn print_config_round_trips() {
     let (code, stdout, _) = twinpick(&["perceive", "--print-config"]);
     assert_eq!(code, 0);
-    let parsed: twinpick_perception::PipelineConfig = toml::from_str(&stdout).expect("valid TOML config");
+    let parsed: twinpick_perception::PipelineConfig =
+        toml::from_str(&stdout).expect("valid TOML config");
     assert_eq!(parsed, twinpick_perception::PipelineConfig::default());
 }

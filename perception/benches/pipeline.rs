@@ -35,16 +35,29 @@ fn home() -> PathBuf {
 }
 
 fn inputs() -> Vec<Input> {
-    let manifest = std::env::var_os("TWINPICK_BENCH_MANIFEST")
-        .map_or_else(|| home().join(".cache/twinpick-bench/out/results/inputs.txt"), PathBuf::from);
+    let manifest = std::env::var_os("TWINPICK_BENCH_MANIFEST").map_or_else(
+        || home().join(".cache/twinpick-bench/out/results/inputs.txt"),
+        PathBuf::from,
+    );
     let lines: Vec<String> = match std::fs::read_to_string(&manifest) {
         Ok(text) => text.lines().map(str::to_string).collect(),
         Err(_) => {
-            eprintln!("no manifest at {}: benching the real scans only", manifest.display());
+            eprintln!(
+                "no manifest at {}: benching the real scans only",
+                manifest.display()
+            );
             let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data");
             [
-                ("mug_stereo", "table_scene_mug_stereo_textured.pcd", "-1 -1 0 1 1 1.5"),
-                ("milk_kinect", "milk_cartoon_all_small_clorox.pcd", "-1 -1 0 1 1 1.6"),
+                (
+                    "mug_stereo",
+                    "table_scene_mug_stereo_textured.pcd",
+                    "-1 -1 0 1 1 1.5",
+                ),
+                (
+                    "milk_kinect",
+                    "milk_cartoon_all_small_clorox.pcd",
+                    "-1 -1 0 1 1 1.6",
+                ),
                 ("mOSD_test31", "mOSD/test31.pcd", "-3 -3 0 3 3 3"),
                 ("mOSD_test43", "mOSD/test43.pcd", "-3 -3 0 3 3 3"),
                 ("mOSD_test55", "mOSD/test55.pcd", "-3 -3 0 3 3 3"),
@@ -58,7 +71,9 @@ fn inputs() -> Vec<Input> {
         .iter()
         .filter_map(|line| {
             let t: Vec<&str> = line.split_whitespace().collect();
-            let [name, path, rest @ ..] = &t[..] else { return None };
+            let [name, path, rest @ ..] = &t[..] else {
+                return None;
+            };
             let v: Vec<f64> = rest.iter().take(6).filter_map(|s| s.parse().ok()).collect();
             if v.len() != 6 {
                 return None;
@@ -78,9 +93,14 @@ fn inputs() -> Vec<Input> {
 /// The PCL harness's stages, in its order, returning the centroids.
 fn crop_to_centroids(cloud: &PointCloud, roi: &RoiConfig) -> Vec<[f64; 3]> {
     let inside = inside_indices(cloud, roi);
-    let voxels = downsample_subset(cloud, Some(&inside), &VoxelConfig::default()).expect("valid leaf");
+    let voxels =
+        downsample_subset(cloud, Some(&inside), &VoxelConfig::default()).expect("valid leaf");
     let fit = fit_plane(&voxels.cloud, &PlaneConfig::default()).expect("a plane");
-    let rest: Vec<[f32; 3]> = fit.outliers.iter().map(|&i| voxels.cloud.points[i as usize]).collect();
+    let rest: Vec<[f32; 3]> = fit
+        .outliers
+        .iter()
+        .map(|&i| voxels.cloud.points[i as usize])
+        .collect();
     let index = NeighbourIndex::new(&rest);
     euclidean_clusters(&index, &EuclideanConfig::default())
         .iter()
@@ -89,7 +109,10 @@ fn crop_to_centroids(cloud: &PointCloud, roi: &RoiConfig) -> Vec<[f64; 3]> {
 }
 
 fn pool(threads: usize) -> rayon::ThreadPool {
-    rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("thread pool")
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("thread pool")
 }
 
 fn benches(c: &mut Criterion) {
@@ -112,11 +135,22 @@ fn benches(c: &mut Criterion) {
     // Each stage alone, single-threaded, on the first synthetic frame and on mOSD test55.
     let one = &pools[0].1;
     let mut group = c.benchmark_group("stage");
-    for input in inputs.iter().filter(|i| i.name == "synth0" || i.name == "mOSD_test55") {
+    for input in inputs
+        .iter()
+        .filter(|i| i.name == "synth0" || i.name == "mOSD_test55")
+    {
         let n = &input.name;
         if let Some(png) = &input.depth_png {
-            let frame = rgbd::read_rgbd_pair(None, png, CameraIntrinsics { fx: 570.3, fy: 570.3, ..CameraIntrinsics::XTION })
-                .expect("depth png");
+            let frame = rgbd::read_rgbd_pair(
+                None,
+                png,
+                CameraIntrinsics {
+                    fx: 570.3,
+                    fy: 570.3,
+                    ..CameraIntrinsics::XTION
+                },
+            )
+            .expect("depth png");
             group.bench_function(BenchmarkId::new("back_project", n), |b| {
                 one.install(|| b.iter(|| back_project(&frame, &BackProjectConfig::default())))
             });
@@ -126,21 +160,35 @@ fn benches(c: &mut Criterion) {
         });
         let inside = inside_indices(&input.cloud, &input.roi);
         group.bench_function(BenchmarkId::new("voxel", n), |b| {
-            one.install(|| b.iter(|| downsample_subset(&input.cloud, Some(&inside), &VoxelConfig::default())))
+            one.install(|| {
+                b.iter(|| downsample_subset(&input.cloud, Some(&inside), &VoxelConfig::default()))
+            })
         });
-        let voxels = downsample_subset(&input.cloud, Some(&inside), &VoxelConfig::default()).expect("valid");
+        let voxels =
+            downsample_subset(&input.cloud, Some(&inside), &VoxelConfig::default()).expect("valid");
         group.bench_function(BenchmarkId::new("plane", n), |b| {
             one.install(|| b.iter(|| fit_plane(&voxels.cloud, &PlaneConfig::default())))
         });
         let fit = fit_plane(&voxels.cloud, &PlaneConfig::default()).expect("plane");
-        let rest: Vec<[f32; 3]> = fit.outliers.iter().map(|&i| voxels.cloud.points[i as usize]).collect();
+        let rest: Vec<[f32; 3]> = fit
+            .outliers
+            .iter()
+            .map(|&i| voxels.cloud.points[i as usize])
+            .collect();
         group.bench_function(BenchmarkId::new("euclidean", n), |b| {
-            one.install(|| b.iter(|| euclidean_clusters(&NeighbourIndex::new(&rest), &EuclideanConfig::default())))
+            one.install(|| {
+                b.iter(|| {
+                    euclidean_clusters(&NeighbourIndex::new(&rest), &EuclideanConfig::default())
+                })
+            })
         });
         group.bench_function(BenchmarkId::new("separate", n), |b| {
             one.install(|| {
                 b.iter(|| {
-                    twinpick_perception::cluster::separate_clusters(&NeighbourIndex::new(&rest), &Default::default())
+                    twinpick_perception::cluster::separate_clusters(
+                        &NeighbourIndex::new(&rest),
+                        &Default::default(),
+                    )
                 })
             })
         });

@@ -7,12 +7,17 @@
 //! a cloud allocates nothing per query. On our clouds it answers radius queries about twice
 //! as fast as kiddo's immutable tree (`cargo bench --bench kdtree`).
 
-const LEAF: usize = 12;
+const LEAF: usize = 16;
 
 #[derive(Debug, Clone, Copy)]
 enum Node {
     /// Children: indices into `nodes`; `left` holds coordinates at or below `value`.
-    Split { axis: u8, value: f32, left: u32, right: u32 },
+    Split {
+        axis: u8,
+        value: f32,
+        left: u32,
+        right: u32,
+    },
     /// Index into `leaves`.
     Leaf { leaf: u32 },
 }
@@ -39,11 +44,23 @@ pub struct KdTree {
 
 impl KdTree {
     pub fn new(points: &[[f32; 3]]) -> Self {
-        let mut entries: Vec<([f32; 3], u32)> = points.iter().enumerate().map(|(i, p)| (*p, i as u32)).collect();
+        let mut entries: Vec<([f32; 3], u32)> = points
+            .iter()
+            .enumerate()
+            .map(|(i, p)| (*p, i as u32))
+            .collect();
         let mut nodes = Vec::with_capacity(2 * points.len() / LEAF + 1);
         let mut leaves = Vec::with_capacity(points.len() / LEAF + 1);
         if !entries.is_empty() {
-            build(&mut entries, 0, &mut nodes, &mut leaves);
+            let mut lo = [f32::INFINITY; 3];
+            let mut hi = [f32::NEG_INFINITY; 3];
+            for p in points {
+                for k in 0..3 {
+                    lo[k] = lo[k].min(p[k]);
+                    hi[k] = hi[k].max(p[k]);
+                }
+            }
+            build(&mut entries, 0, (lo, hi), &mut nodes, &mut leaves);
         }
         KdTree {
             nodes,
@@ -83,10 +100,19 @@ impl KdTree {
                         }
                     }
                 }
-                Node::Split { axis, value, left, right } => {
+                Node::Split {
+                    axis,
+                    value,
+                    left,
+                    right,
+                } => {
                     let d = query[axis as usize] - value;
                     // Near side last, so it is popped first; the far side only if the ball crosses.
-                    let (near, far) = if d <= 0.0 { (left, right) } else { (right, left) };
+                    let (near, far) = if d <= 0.0 {
+                        (left, right)
+                    } else {
+                        (right, left)
+                    };
                     if d * d <= r2 {
                         stack[top] = far;
                         top += 1;
@@ -112,7 +138,12 @@ impl KdTree {
 
     /// The pairs whose first point (in leaf order) lies in the given leaves; the ranges of a
     /// partition of `0..leaf_count()` together give every pair once.
-    pub fn for_each_pair_within_from(&self, leaves: std::ops::Range<usize>, radius: f32, mut f: impl FnMut(u32, u32)) {
+    pub fn for_each_pair_within_from(
+        &self,
+        leaves: std::ops::Range<usize>,
+        radius: f32,
+        mut f: impl FnMut(u32, u32),
+    ) {
         let r2 = radius * radius;
         let mut stack: Vec<u32> = Vec::with_capacity(64);
         for li in leaves {
@@ -124,7 +155,9 @@ impl KdTree {
             while let Some(node) = stack.pop() {
                 match self.nodes[node as usize] {
                     Node::Leaf { leaf: other } => {
-                        if (other as usize) < li || box_distance2(leaf, &self.leaves[other as usize]) > r2 {
+                        if (other as usize) < li
+                            || box_distance2(leaf, &self.leaves[other as usize]) > r2
+                        {
                             continue;
                         }
                         let same = other as usize == li;
@@ -141,7 +174,12 @@ impl KdTree {
                             }
                         }
                     }
-                    Node::Split { axis, value, left, right } => {
+                    Node::Split {
+                        axis,
+                        value,
+                        left,
+                        right,
+                    } => {
                         let a = axis as usize;
                         if lo[a] <= value {
                             stack.push(left);
@@ -165,19 +203,26 @@ fn box_distance2(a: &LeafBox, b: &LeafBox) -> f32 {
         .sum()
 }
 
-/// Builds the subtree over `entries` (which start at `offset` in leaf order), returning its
-/// node index.
-fn build(entries: &mut [([f32; 3], u32)], offset: usize, nodes: &mut Vec<Node>, leaves: &mut Vec<LeafBox>) -> u32 {
+/// Builds the subtree over `entries` (which start at `offset` in leaf order) inside the cell
+/// `cell_lo..cell_hi`, returning its node index. Splits use the cell, not the points' own
+/// bounds, so no level rescans its points; leaves store their points' exact bounds.
+fn build(
+    entries: &mut [([f32; 3], u32)],
+    offset: usize,
+    cell: ([f32; 3], [f32; 3]),
+    nodes: &mut Vec<Node>,
+    leaves: &mut Vec<LeafBox>,
+) -> u32 {
     let id = nodes.len() as u32;
-    let mut lo = [f32::INFINITY; 3];
-    let mut hi = [f32::NEG_INFINITY; 3];
-    for (p, _) in entries.iter() {
-        for k in 0..3 {
-            lo[k] = lo[k].min(p[k]);
-            hi[k] = hi[k].max(p[k]);
-        }
-    }
     if entries.len() <= LEAF {
+        let mut lo = [f32::INFINITY; 3];
+        let mut hi = [f32::NEG_INFINITY; 3];
+        for (p, _) in entries.iter() {
+            for k in 0..3 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
         let (start, end) = (offset as u32, (offset + entries.len()) as u32);
         nodes.push(Node::Leaf {
             leaf: leaves.len() as u32,
@@ -185,6 +230,7 @@ fn build(entries: &mut [([f32; 3], u32)], offset: usize, nodes: &mut Vec<Node>, 
         leaves.push(LeafBox { start, end, lo, hi });
         return id;
     }
+    let (lo, hi) = cell;
     let axis = (0..3)
         .max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b])))
         .unwrap_or(0);
@@ -198,8 +244,12 @@ fn build(entries: &mut [([f32; 3], u32)], offset: usize, nodes: &mut Vec<Node>, 
         right: 0,
     });
     let (left_part, right_part) = entries.split_at_mut(mid);
-    let left = build(left_part, offset, nodes, leaves);
-    let right = build(right_part, offset + mid, nodes, leaves);
+    let mut left_hi = hi;
+    left_hi[axis] = value;
+    let mut right_lo = lo;
+    right_lo[axis] = value;
+    let left = build(left_part, offset, (lo, left_hi), nodes, leaves);
+    let right = build(right_part, offset + mid, (right_lo, hi), nodes, leaves);
     nodes[id as usize] = Node::Split {
         axis: axis as u8,
         value,
@@ -232,7 +282,8 @@ mod tests {
                 let truth: Vec<u32> = (0..points.len() as u32)
                     .filter(|&j| {
                         let p = points[j as usize];
-                        (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2) <= r * r
+                        (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)
+                            <= r * r
                     })
                     .collect();
                 assert_eq!(out, truth, "query {qi} radius {r}");
@@ -244,7 +295,9 @@ mod tests {
     fn pairs_within_match_brute_force() {
         let mut rng = SplitMix64::new(2);
         let mut unit = || (rng.next_u64() >> 40) as f32 / (1u64 << 24) as f32;
-        let mut points: Vec<[f32; 3]> = (0..800).map(|_| [unit() * 0.3, unit() * 0.3, unit() * 0.05]).collect();
+        let mut points: Vec<[f32; 3]> = (0..800)
+            .map(|_| [unit() * 0.3, unit() * 0.3, unit() * 0.05])
+            .collect();
         points.extend(std::iter::repeat_n([0.1, 0.1, 0.01], 20));
         let tree = KdTree::new(&points);
         let r = 0.02f32;

@@ -89,7 +89,7 @@ pub struct Perception {
     pub plane: Plane,
     pub counts: StageCounts,
     pub times: StageTimes,
-    /// For each object, the indices of its points in the voxel cloud (for visualisation).
+    /// For each object, its (voxel) points, for visualisation and shape fitting downstream.
     pub object_points: Vec<Vec<[f32; 3]>>,
 }
 

@@ -59,6 +59,27 @@ pub fn inside_indices(cloud: &PointCloud, roi: &RoiConfig) -> Vec<u32> {
     let c = roi.center_m.map(|v| v as f32);
     let half = roi.size_m.map(|v| 0.5 * v as f32);
     const CHUNK: usize = 16384;
+    if roi.rpy_deg == [0.0; 3] {
+        // Aligned with the camera: a bounds test, no rotation per point.
+        let lo = [0, 1, 2].map(|k| c[k] - half[k]);
+        let hi = [0, 1, 2].map(|k| c[k] + half[k]);
+        let inside = |p: &[f32; 3]| (0..3).all(|r| p[r] >= lo[r] && p[r] <= hi[r]);
+        if rayon::current_num_threads() == 1 {
+            return (0..cloud.len() as u32)
+                .filter(|&i| inside(&cloud.points[i as usize]))
+                .collect();
+        }
+        return cloud
+            .points
+            .par_chunks(CHUNK)
+            .enumerate()
+            .flat_map_iter(|(chunk, pts)| {
+                pts.iter()
+                    .enumerate()
+                    .filter_map(move |(k, p)| inside(p).then_some((chunk * CHUNK + k) as u32))
+            })
+            .collect();
+    }
     cloud
         .points
         .par_chunks(CHUNK)

@@ -34,7 +34,13 @@ impl<'a> NeighbourIndex<'a> {
 
     /// The pairs of [`Self::for_each_pair_within`] split into `parts` disjoint shares, for
     /// threads to take one each.
-    pub fn for_each_pair_within_part(&self, radius_m: f32, part: usize, parts: usize, f: impl FnMut(u32, u32)) {
+    pub fn for_each_pair_within_part(
+        &self,
+        radius_m: f32,
+        part: usize,
+        parts: usize,
+        f: impl FnMut(u32, u32),
+    ) {
         let leaves = self.tree.leaf_count();
         let range = leaves * part / parts..leaves * (part + 1) / parts;
         self.tree.for_each_pair_within_from(range, radius_m, f);

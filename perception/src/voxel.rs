@@ -68,7 +68,11 @@ pub fn downsample(cloud: &PointCloud, config: &VoxelConfig) -> Result<VoxelCloud
 
 /// Downsamples the points `subset` of `cloud` (all points when `None`), without copying them
 /// out first; members refer to indices of `cloud`.
-pub fn downsample_subset(cloud: &PointCloud, subset: Option<&[u32]>, config: &VoxelConfig) -> Result<VoxelCloud> {
+pub fn downsample_subset(
+    cloud: &PointCloud,
+    subset: Option<&[u32]>,
+    config: &VoxelConfig,
+) -> Result<VoxelCloud> {
     config.validate()?;
     let all: Vec<u32>;
     let ids: &[u32] = match subset {
@@ -129,11 +133,22 @@ pub fn downsample_subset(cloud: &PointCloud, subset: Option<&[u32]>, config: &Vo
     if n >= 65_536 && rayon::current_num_threads() > 1 {
         let (a, b) = keyed.split_at_mut(n / 2);
         rayon::join(
-            || a.iter_mut().enumerate().for_each(|(pos, k)| *k = key_of(pos)),
-            || b.iter_mut().enumerate().for_each(|(pos, k)| *k = key_of(pos + n / 2)),
+            || {
+                a.iter_mut()
+                    .enumerate()
+                    .for_each(|(pos, k)| *k = key_of(pos))
+            },
+            || {
+                b.iter_mut()
+                    .enumerate()
+                    .for_each(|(pos, k)| *k = key_of(pos + n / 2))
+            },
         );
     } else {
-        keyed.iter_mut().enumerate().for_each(|(pos, k)| *k = key_of(pos));
+        keyed
+            .iter_mut()
+            .enumerate()
+            .for_each(|(pos, k)| *k = key_of(pos));
     }
     let key_bits = 64 - (total as u64 - 1).leading_zeros();
     radix_sort_high(&mut keyed, 32, key_bits);
@@ -257,7 +272,9 @@ mod tests {
 
     #[test]
     fn fast_floor_matches_floor() {
-        for x in [-2.5f32, -2.0, -0.5, -0.0, 0.0, 0.3, 1.0, 1.999, 123456.7, -1e-8] {
+        for x in [
+            -2.5f32, -2.0, -0.5, -0.0, 0.0, 0.3, 1.0, 1.999, 123456.7, -1e-8,
+        ] {
             assert_eq!(floor_to_i64(x), x.floor() as i64, "{x}");
         }
     }
@@ -277,7 +294,11 @@ mod tests {
     #[test]
     fn radix_sort_is_stable_and_ordered() {
         let keys = [5u64, 3, 5, 0, 4096, 3, 1 << 30];
-        let mut packed: Vec<u64> = keys.iter().enumerate().map(|(i, k)| (k << 32) | i as u64).collect();
+        let mut packed: Vec<u64> = keys
+            .iter()
+            .enumerate()
+            .map(|(i, k)| (k << 32) | i as u64)
+            .collect();
         radix_sort_high(&mut packed, 32, 31);
         let order: Vec<u64> = packed.iter().map(|v| v & 0xffff_ffff).collect();
         assert_eq!(order, vec![3, 1, 5, 0, 2, 4, 6]);

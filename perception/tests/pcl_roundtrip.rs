@@ -19,8 +19,14 @@ fn pcl_convert(input: &Path, output: &Path, format: u8) {
         .arg(output)
         .arg(format.to_string())
         .output()
-        .unwrap_or_else(|e| panic!("cannot run {TOOL} ({e}): install Debian's pcl-tools (scripts/setup.sh does)"));
-    assert!(out.status.success(), "{TOOL} failed: {}", String::from_utf8_lossy(&out.stderr));
+        .unwrap_or_else(|e| {
+            panic!("cannot run {TOOL} ({e}): install Debian's pcl-tools (scripts/setup.sh does)")
+        });
+    assert!(
+        out.status.success(),
+        "{TOOL} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
 
 #[test]
@@ -38,12 +44,26 @@ fn written_pcd_files_load_back_through_pcl_unchanged() {
                 let back = read_cloud(&theirs).unwrap_or_else(|e| panic!("{e}"));
                 let case = format!("{rel}, written {encoding:?}, through PCL as format {format}");
                 assert_eq!(back.image_size, original.image_size, "{case}");
-                same(&case, "pixels", back.pixels.as_deref(), original.pixels.as_deref());
-                same(&case, "colours", back.colors.as_deref(), original.colors.as_deref());
+                same(
+                    &case,
+                    "pixels",
+                    back.pixels.as_deref(),
+                    original.pixels.as_deref(),
+                );
+                same(
+                    &case,
+                    "colours",
+                    back.colors.as_deref(),
+                    original.colors.as_deref(),
+                );
                 same(&case, "points", Some(&back.points), Some(&original.points));
                 assert_eq!(back.fields.len(), original.fields.len(), "{case}");
                 for (b, o) in back.fields.iter().zip(&original.fields) {
-                    assert_eq!((&b.name, b.kind, b.count), (&o.name, o.kind, o.count), "{case}");
+                    assert_eq!(
+                        (&b.name, b.kind, b.count),
+                        (&o.name, o.kind, o.count),
+                        "{case}"
+                    );
                     same(&case, &b.name, Some(&b.values), Some(&o.values));
                 }
             }
@@ -52,13 +72,25 @@ fn written_pcd_files_load_back_through_pcl_unchanged() {
 }
 
 /// Equal slices, or a short message naming the first difference.
-fn same<T: PartialEq + std::fmt::Debug>(case: &str, what: &str, got: Option<&[T]>, want: Option<&[T]>) {
+fn same<T: PartialEq + std::fmt::Debug>(
+    case: &str,
+    what: &str,
+    got: Option<&[T]>,
+    want: Option<&[T]>,
+) {
     let (Some(got), Some(want)) = (got, want) else {
-        assert_eq!(got.is_some(), want.is_some(), "{case}: {what} present in one cloud only");
+        assert_eq!(
+            got.is_some(),
+            want.is_some(),
+            "{case}: {what} present in one cloud only"
+        );
         return;
     };
     assert_eq!(got.len(), want.len(), "{case}: {what} count");
     if let Some(i) = (0..got.len()).find(|&i| got[i] != want[i]) {
-        panic!("{case}: {what} differ first at {i}: {:?} instead of {:?}", got[i], want[i]);
+        panic!(
+            "{case}: {what} differ first at {i}: {:?} instead of {:?}",
+            got[i], want[i]
+        );
     }
 }

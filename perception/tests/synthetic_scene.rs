@@ -6,7 +6,9 @@ mod support;
 use support::raycast::{Scene, Shape};
 use twinpick_perception::cluster::ClusteringMode;
 use twinpick_perception::rng::SplitMix64;
-use twinpick_perception::{CameraIntrinsics, DepthImage, Pipeline, PipelineConfig, RgbdFrame};
+use twinpick_perception::{
+    CameraIntrinsics, DepthImage, Perception, Pipeline, PipelineConfig, RgbdFrame,
+};
 
 fn scene(tilt_deg: f64) -> Scene {
     Scene {
@@ -207,6 +209,15 @@ fn check_with(
     }
 }
 
+fn perceive(frame: &RgbdFrame, mode: ClusteringMode) -> Perception {
+    let mut config = PipelineConfig::default();
+    config.clustering.mode = mode;
+    Pipeline::new(config)
+        .expect("valid")
+        .run_frame(frame)
+        .expect("runs")
+}
+
 #[test]
 fn noise_free_scene_every_object_found_and_located() {
     for tilt in [10.0, 20.0] {
@@ -246,16 +257,8 @@ fn touching_cylinders_merge_in_euclidean_mode_and_split_in_separating_mode() {
     };
     let (frame, ids) = s.render(&CameraIntrinsics::XTION);
     let frame = add_noise(&frame, 11);
-    let run = |mode| {
-        let mut config = PipelineConfig::default();
-        config.clustering.mode = mode;
-        Pipeline::new(config)
-            .expect("valid")
-            .run_frame(&frame)
-            .expect("runs")
-    };
-    assert_eq!(run(ClusteringMode::Euclidean).objects.len(), 1);
-    let split = run(ClusteringMode::Separate);
+    assert_eq!(perceive(&frame, ClusteringMode::Euclidean).objects.len(), 1);
+    let split = perceive(&frame, ClusteringMode::Separate);
     assert_eq!(split.objects.len(), 2);
     // Each cluster holds one cylinder's pixels, nearly all of them.
     for object in &split.objects {
@@ -338,16 +341,7 @@ fn touching_boxes_and_cylinders_split_in_separating_mode() {
         ("noise-free", frame.clone()),
         ("noisy", add_noise(&frame, 11)),
     ] {
-        let count = |mode| {
-            let mut config = PipelineConfig::default();
-            config.clustering.mode = mode;
-            Pipeline::new(config)
-                .expect("valid")
-                .run_frame(&frame)
-                .expect("runs")
-                .objects
-                .len()
-        };
+        let count = |mode| perceive(&frame, mode).objects.len();
         assert_eq!(count(ClusteringMode::Euclidean), 4, "{name}");
         assert_eq!(count(ClusteringMode::Separate), 6, "{name}");
     }

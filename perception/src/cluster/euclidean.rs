@@ -64,7 +64,9 @@ pub fn connected_components(index: &NeighbourIndex<'_>, radius_m: f32) -> Vec<Ve
         .into_par_iter()
         .map(|part| {
             let mut sets = DisjointSets::new(n);
-            index.for_each_pair_within_part(radius_m, part, parts, |i, j| sets.union(i as usize, j as usize));
+            index.for_each_pair_within_part(radius_m, part, parts, |i, j| {
+                sets.union(i as usize, j as usize)
+            });
             sets
         })
         .collect();

@@ -13,7 +13,8 @@ pub struct LzfError {
 
 /// Expands `input` into exactly `expected_len` bytes.
 pub fn decompress(input: &[u8], expected_len: usize) -> Result<Vec<u8>, LzfError> {
-    let mut out: Vec<u8> = Vec::with_capacity(expected_len);
+    // A declared size is only a claim: reserve what the block could at most expand to.
+    let mut out: Vec<u8> = Vec::with_capacity(expected_len.min(input.len().saturating_mul(132)));
     let mut ip = 0usize;
     while ip < input.len() {
         let ctrl = usize::from(input[ip]);

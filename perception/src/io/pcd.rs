@@ -275,7 +275,9 @@ fn parse_header(bytes: &[u8], path: &Path) -> Result<Header> {
 }
 
 fn point_step(header: &Header) -> usize {
-    header.fields.iter().map(|f| f.size * f.count).sum()
+    header.fields.iter().fold(0usize, |acc, f| {
+        acc.saturating_add(f.size.saturating_mul(f.count))
+    })
 }
 
 /// One decoded column per field: `count` values per point.
@@ -401,11 +403,15 @@ fn read_ascii(body: &[u8], header: &Header, path: &Path) -> Result<Columns> {
             "ASCII data is not text",
         ));
     };
-    let values_per_point: usize = header.fields.iter().map(|f| f.count).sum();
+    let values_per_point = header
+        .fields
+        .iter()
+        .fold(0usize, |acc, f| acc.saturating_add(f.count));
+    // Capacity from the text's size, not the header's claim.
     let mut columns: Columns = header
         .fields
         .iter()
-        .map(|f| Vec::with_capacity(header.points * f.count))
+        .map(|f| Vec::with_capacity(header.points.saturating_mul(f.count).min(body.len() / 2)))
         .collect();
     let mut read = 0usize;
     for (k, line) in text.lines().enumerate() {
@@ -515,9 +521,10 @@ fn assemble(columns: Columns, header: &Header, path: &Path) -> Result<PointCloud
     let mut points = Vec::with_capacity(header.points);
     let xyz = columns[ix].iter().zip(&columns[iy]).zip(&columns[iz]);
     for (i, ((&x, &y), &z)) in xyz.enumerate() {
-        let p = [x, y, z];
+        // Finite as f32, the type clouds are kept in: a double beyond its range is no point.
+        let p = [x, y, z].map(|v| v as f32);
         if p.iter().all(|v| v.is_finite()) {
-            points.push(p.map(|v| v as f32));
+            points.push(p);
             keep.push(i as u32);
         }
     }

@@ -252,6 +252,10 @@ fn read_binary(
         if is_vertex {
             rows.reserve(element.count.min(bytes.len()));
         }
+        if element.properties.is_empty() {
+            // Records of nothing take no bytes, however many the header claims.
+            continue;
+        }
         for _ in 0..element.count {
             let mut row = Vec::new();
             for property in &element.properties {
@@ -413,9 +417,10 @@ fn assemble(rows: &Rows, vertex: &Element, path: &Path) -> Result<PointCloud> {
     let mut points = Vec::with_capacity(rows.len());
     let mut keep = Vec::with_capacity(rows.len());
     for (i, row) in rows.iter().enumerate() {
-        let p = [row[ix], row[iy], row[iz]];
+        // Finite as f32, the type clouds are kept in: a double beyond its range is no point.
+        let p = [row[ix], row[iy], row[iz]].map(|v| v as f32);
         if p.iter().all(|v| v.is_finite()) {
-            points.push(p.map(|v| v as f32));
+            points.push(p);
             keep.push(i);
         }
     }

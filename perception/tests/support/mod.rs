@@ -27,8 +27,8 @@ pub fn mosd_objects(cloud: &PointCloud) -> Vec<[f64; 3]> {
         let l = label.value(i) as u64;
         if l >= 20 {
             let e = sums.entry(l / 10).or_insert(([0.0; 3], 0));
-            for k in 0..3 {
-                e.0[k] += f64::from(p[k]);
+            for (sum, v) in e.0.iter_mut().zip(p) {
+                *sum += f64::from(*v);
             }
             e.1 += 1;
         }
