@@ -159,8 +159,8 @@ fn check_with(
             }
             let key = p.map(|c| (c as f32 * (1.0 / 0.005f32)).floor() as i64);
             let e = voxels.entry(key).or_insert(([0.0; 3], 0));
-            for c in 0..3 {
-                e.0[c] += p[c];
+            for (sum, v) in e.0.iter_mut().zip(p) {
+                *sum += v;
             }
             e.1 += 1;
         }
