@@ -131,6 +131,19 @@ fn bad_inputs_fail_with_the_file_and_the_reason() {
     assert_eq!(code, 2);
     assert!(stderr.contains("clustering.euclidean.radius_m"), "{stderr}");
 
+    let missing = dir.path().join("missing.pcd");
+    let (code, _, stderr) = twinpick(&["perceive", missing.to_str().expect("utf8")]);
+    assert_eq!(code, 2);
+    assert!(
+        stderr.contains("cannot read point cloud") && stderr.trim_end().ends_with("missing.pcd"),
+        "{stderr}"
+    );
+    assert_eq!(
+        stderr.matches("os error").count(),
+        1,
+        "the OS error is said once: {stderr}"
+    );
+
     let (code, _, stderr) = twinpick(&["perceive", "cloud.xyz"]);
     assert_eq!(code, 2);
     assert!(stderr.contains("expected a .pcd or .ply"), "{stderr}");

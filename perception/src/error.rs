@@ -30,12 +30,13 @@ impl std::fmt::Display for Location {
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum Error {
-    #[error("cannot {action}: {source}: {path}")]
+    /// The OS error is part of the message, not an error `source`, so it is said once
+    /// however the error is printed.
+    #[error("cannot {action}: {cause}: {path}")]
     Io {
         action: &'static str,
         path: PathBuf,
-        #[source]
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     /// A file whose content does not follow its format.
     #[error("{location}: {reason}: {path}")]
@@ -80,12 +81,12 @@ impl Error {
     pub(crate) fn io(
         action: &'static str,
         path: impl Into<PathBuf>,
-        source: std::io::Error,
+        cause: std::io::Error,
     ) -> Self {
         Error::Io {
             action,
             path: path.into(),
-            source,
+            cause,
         }
     }
 }
