@@ -90,8 +90,8 @@ fn inputs() -> Vec<Input> {
         .collect()
 }
 
-/// The PCL harness's stages, in its order, returning the centroids.
-fn crop_to_centroids(cloud: &PointCloud, roi: &RoiConfig) -> Vec<[f64; 3]> {
+/// The PCL harness's stages, in its order, returning each cluster's centroid and size.
+fn crop_to_centroids(cloud: &PointCloud, roi: &RoiConfig) -> Vec<([f64; 3], usize)> {
     let inside = inside_indices(cloud, roi);
     let voxels =
         downsample_subset(cloud, Some(&inside), &VoxelConfig::default()).expect("valid leaf");
@@ -104,7 +104,7 @@ fn crop_to_centroids(cloud: &PointCloud, roi: &RoiConfig) -> Vec<[f64; 3]> {
     let index = NeighbourIndex::new(&rest);
     euclidean_clusters(&index, &EuclideanConfig::default())
         .iter()
-        .filter_map(|c| mean_of(c.iter().map(|&i| &rest[i as usize])))
+        .filter_map(|c| Some((mean_of(c.iter().map(|&i| &rest[i as usize]))?, c.len())))
         .collect()
 }
 
@@ -118,9 +118,10 @@ fn pool(threads: usize) -> rayon::ThreadPool {
 fn benches(c: &mut Criterion) {
     let inputs = inputs();
     let pools = [(1, pool(1)), (2, pool(2))];
+    // The clusters, to hold beside PCL's (`scripts/bench_vs_pcl.sh` reads this line).
     for input in &inputs {
-        let centroids = crop_to_centroids(&input.cloud, &input.roi);
-        eprintln!("{}: {} clusters", input.name, centroids.len());
+        let sizes: Vec<usize> = crop_to_centroids(&input.cloud, &input.roi).iter().map(|(_, n)| *n).collect();
+        eprintln!("clusters {} {sizes:?}", input.name);
     }
     let mut group = c.benchmark_group("crop_to_centroids");
     for (threads, pool) in &pools {
