@@ -120,7 +120,10 @@ fn benches(c: &mut Criterion) {
     let pools = [(1, pool(1)), (2, pool(2))];
     // The clusters, to hold beside PCL's (`scripts/bench_vs_pcl.sh` reads this line).
     for input in &inputs {
-        let sizes: Vec<usize> = crop_to_centroids(&input.cloud, &input.roi).iter().map(|(_, n)| *n).collect();
+        let sizes: Vec<usize> = crop_to_centroids(&input.cloud, &input.roi)
+            .iter()
+            .map(|(_, n)| *n)
+            .collect();
         eprintln!("clusters {} {sizes:?}", input.name);
     }
     let mut group = c.benchmark_group("crop_to_centroids");

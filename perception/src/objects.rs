@@ -31,6 +31,16 @@ pub struct ImageRegion {
 }
 
 impl ImageRegion {
+    /// The bounding box, as the classifier crop takes it.
+    pub fn pixel_box(&self) -> crate::crop::PixelBox {
+        crate::crop::PixelBox {
+            x: self.x,
+            y: self.y,
+            width: self.width,
+            height: self.height,
+        }
+    }
+
     /// The region of the given row-major pixel indices in an image of `size`; `None` if empty.
     pub fn from_pixels(pixels: impl Iterator<Item = u32> + Clone, size: ImageSize) -> Option<Self> {
         let w = size.width;

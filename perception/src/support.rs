@@ -4,7 +4,8 @@
 //! top and one side, so the side's points drag the mean sideways by several centimetres. Two
 //! shape models cover what stands on a belt:
 //! - **sphere** (balls, fruit): a least-squares sphere through the visible cap; accepted when it
-//!   fits tightly and rests on the plane (centre height ≈ radius). Its centre is the answer.
+//!   fits tightly, is seen from outside, spans the cluster and rests on the plane (centre
+//!   height ≈ radius). Its centre is the answer.
 //! - **top face** (anything upright with a flat top: cans, bottles' caps, boxes): from above,
 //!   the whole top face is visible and is sampled evenly by the voxel grid, so the in-plane
 //!   mean of the points that are both near the top and face up is the footprint centre.
@@ -24,6 +25,9 @@ pub struct SupportConfig {
     /// Largest RMS distance of the points from a fitted sphere, as a fraction of its radius
     /// (default: `0.08`).
     pub sphere_max_rms_ratio: f64,
+    /// ... and in metres: a large sphere loosely wrapped around a can or a box also fits within
+    /// the ratio; a ball fits to within the sensor's noise (default: `0.004`).
+    pub sphere_max_rms_m: f64,
     /// How far the sphere's centre height may differ from its radius, as a fraction of the
     /// radius, for it to be resting on the plane (default: `0.3`).
     pub sphere_rest_tolerance: f64,
@@ -42,6 +46,7 @@ impl Default for SupportConfig {
     fn default() -> Self {
         SupportConfig {
             sphere_max_rms_ratio: 0.08,
+            sphere_max_rms_m: 0.004,
             sphere_rest_tolerance: 0.3,
             top_band_m: 0.012,
             top_normal_deg: 30.0,
@@ -55,6 +60,7 @@ impl SupportConfig {
     pub fn validate(&self) -> Result<()> {
         for (name, v) in [
             ("sphere_max_rms_ratio", self.sphere_max_rms_ratio),
+            ("sphere_max_rms_m", self.sphere_max_rms_m),
             ("sphere_rest_tolerance", self.sphere_rest_tolerance),
             ("top_band_m", self.top_band_m),
             ("top_normal_deg", self.top_normal_deg),
@@ -124,7 +130,14 @@ pub fn estimate_support(
                 ((q[0] - c2[0]).powi(2) + (q[1] - c2[1]).powi(2)).sqrt()
             })
             .fold(0.0, f64::max);
+        // A ball shows the camera its outside: its centre lies beyond the surface points. The
+        // inside of a bowl fits a sphere as well, with the centre in front of them.
+        let norm = |p: [f64; 3]| (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt();
+        let mean_range =
+            points.iter().map(|p| norm(p.map(f64::from))).sum::<f64>() / points.len() as f64;
         if rms <= config.sphere_max_rms_ratio * radius
+            && rms <= config.sphere_max_rms_m
+            && norm(center) > mean_range
             && (center_height - radius).abs() <= config.sphere_rest_tolerance * radius
             && radius > 0.005
             && max_offset <= 1.25 * radius

@@ -346,3 +346,30 @@ fn touching_boxes_and_cylinders_split_in_separating_mode() {
         assert_eq!(count(ClusteringMode::Separate), 6, "{name}");
     }
 }
+
+#[test]
+fn every_object_of_a_frame_gives_a_classifier_input() {
+    use twinpick_perception::crop::{CropConfig, classifier_input};
+    let s = scene(15.0);
+    let (frame, _) = s.render(&CameraIntrinsics::XTION);
+    let result = perceive(&frame, ClusteringMode::Euclidean);
+    let rgb = frame.rgb.as_ref().expect("rendered with colour");
+    for object in &result.objects {
+        let region = object
+            .image_region
+            .as_ref()
+            .expect("frames give image regions");
+        let input = classifier_input(
+            rgb,
+            &frame.depth,
+            region.pixel_box(),
+            &CropConfig::default(),
+        )
+        .expect("fits");
+        assert_eq!((input.rgb.len(), input.depth.len()), (3 * 64 * 64, 64 * 64));
+        // The object's own pixels are in the crop: its colour (red channel 200) is present.
+        let red = (200.0 / 255.0 - 0.5446) / 0.2094;
+        assert!(input.rgb[..64 * 64].iter().any(|v| (v - red).abs() < 1e-4));
+        assert!(input.depth.iter().all(|v| v.is_finite()));
+    }
+}
