@@ -19,10 +19,7 @@ fn cloud() -> Vec<[f32; 3]> {
     let cloud = read_cloud(&path).unwrap_or_else(|e| panic!("{e}"));
     let voxels = downsample(&cloud, &VoxelConfig::default()).expect("valid");
     let fit = fit_plane(&voxels.cloud, &PlaneConfig::default()).expect("plane");
-    fit.outliers
-        .iter()
-        .map(|&i| voxels.cloud.points[i as usize])
-        .collect()
+    fit.outlier_points(&voxels.cloud)
 }
 
 fn benches(c: &mut Criterion) {

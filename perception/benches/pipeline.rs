@@ -96,11 +96,7 @@ fn crop_to_centroids(cloud: &PointCloud, roi: &RoiConfig) -> Vec<([f64; 3], usiz
     let voxels =
         downsample_subset(cloud, Some(&inside), &VoxelConfig::default()).expect("valid leaf");
     let fit = fit_plane(&voxels.cloud, &PlaneConfig::default()).expect("a plane");
-    let rest: Vec<[f32; 3]> = fit
-        .outliers
-        .iter()
-        .map(|&i| voxels.cloud.points[i as usize])
-        .collect();
+    let rest = fit.outlier_points(&voxels.cloud);
     let index = NeighbourIndex::new(&rest);
     euclidean_clusters(&index, &EuclideanConfig::default())
         .iter()
@@ -174,11 +170,7 @@ fn benches(c: &mut Criterion) {
             one.install(|| b.iter(|| fit_plane(&voxels.cloud, &PlaneConfig::default())))
         });
         let fit = fit_plane(&voxels.cloud, &PlaneConfig::default()).expect("plane");
-        let rest: Vec<[f32; 3]> = fit
-            .outliers
-            .iter()
-            .map(|&i| voxels.cloud.points[i as usize])
-            .collect();
+        let rest = fit.outlier_points(&voxels.cloud);
         group.bench_function(BenchmarkId::new("euclidean", n), |b| {
             one.install(|| {
                 b.iter(|| {

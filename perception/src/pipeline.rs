@@ -140,11 +140,7 @@ impl Pipeline {
         t = times.record("voxel", t);
         let fit = fit_plane(&voxels.cloud, &c.plane)?;
         t = times.record("plane", t);
-        let rest: Vec<[f32; 3]> = fit
-            .outliers
-            .iter()
-            .map(|&i| voxels.cloud.points[i as usize])
-            .collect();
+        let rest = fit.outlier_points(&voxels.cloud);
         let index = NeighbourIndex::new(&rest);
         let clusters = cluster(&index, &c.clustering);
         t = times.record("clustering", t);

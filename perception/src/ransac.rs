@@ -97,6 +97,16 @@ pub struct PlaneFit {
     pub iterations: usize,
 }
 
+impl PlaneFit {
+    /// The positions of the points off the plane (what clustering takes), in order.
+    pub fn outlier_points(&self, cloud: &PointCloud) -> Vec<[f32; 3]> {
+        self.outliers
+            .iter()
+            .map(|&i| cloud.points[i as usize])
+            .collect()
+    }
+}
+
 /// Hypotheses are scored in fixed-size batches: the batch, not the thread count, decides when
 /// the adaptive stop can happen, so results do not depend on the machine.
 const BATCH: usize = 16;
