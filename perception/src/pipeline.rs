@@ -128,12 +128,17 @@ impl Pipeline {
         let roi_count = inside.as_ref().map_or(input.len(), Vec::len);
         t = times.record("roi", t);
         if roi_count < 3 {
-            return Err(Error::Stage {
-                stage: "roi",
-                reason: format!(
+            let reason = if c.roi.is_some() {
+                format!(
                     "{roi_count} of the {} input points lie inside the region of interest; check roi.center_m and roi.size_m",
                     input.len()
-                ),
+                )
+            } else {
+                format!("the cloud has {roi_count} points; a plane needs at least 3")
+            };
+            return Err(Error::Stage {
+                stage: "roi",
+                reason,
             });
         }
         let voxels = downsample_subset(input, inside.as_deref(), &c.voxel)?;
@@ -208,6 +213,23 @@ mod tests {
         c.voxel.leaf_m = 0.02;
         let err = Pipeline::new(c).unwrap_err().to_string();
         assert!(err.contains("clustering.euclidean.radius_m"), "{err}");
+    }
+
+    #[test]
+    fn an_roi_that_misses_the_cloud_says_so() {
+        let cloud = PointCloud::from_points(vec![[0.0, 0.0, 1.0]; 10]);
+        let config = PipelineConfig {
+            roi: Some(RoiConfig::from_corners([1.0, 1.0, 1.0], [2.0, 2.0, 2.0])),
+            ..Default::default()
+        };
+        let err = Pipeline::new(config)
+            .expect("valid")
+            .run_cloud(&cloud)
+            .unwrap_err();
+        assert!(
+            err.to_string().contains("0 of the 10 input points"),
+            "{err}"
+        );
     }
 
     #[test]
