@@ -1,5 +1,6 @@
 //! `twinpick`: the cell's command line.
 
+mod calibrate;
 mod perceive;
 
 use clap::{Parser, Subcommand};
@@ -19,12 +20,15 @@ struct Cli {
 enum Command {
     /// Run the perception pipeline on a cloud (.pcd, .ply) or an RGB-D PNG pair.
     Perceive(perceive::PerceiveArgs),
+    /// Fit the camera-to-base transform from marker point pairs; print it and its residuals.
+    Calibrate(calibrate::CalibrateArgs),
 }
 
 fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Perceive(args) => perceive::run(&args),
+        Command::Calibrate(args) => calibrate::run(&args),
     };
     if let Err(err) = result {
         eprintln!("error: {err:#}");
