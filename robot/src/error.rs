@@ -14,6 +14,15 @@ pub enum Error {
     },
     #[error("{reason}: {path}")]
     Format { path: PathBuf, reason: String },
+    /// A pose no joint solution reaches.
+    #[error("unreachable: {0}")]
+    Unreachable(String),
+    /// A pose at a kinematic singularity, where joint angles are not determined.
+    #[error("singular pose: {0}")]
+    Singular(String),
+    /// Solutions exist but none within the joint limits.
+    #[error("joint limits: {0}")]
+    LimitViolation(String),
     /// Points that cannot determine a transform (too few, repeated, on a line or in a plane).
     #[error("degenerate calibration points: {0}")]
     Degenerate(String),

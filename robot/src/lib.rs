@@ -4,6 +4,7 @@
 
 pub mod calibration;
 pub mod error;
+pub mod ur;
 
 pub use calibration::{Calibration, CalibrationMethod, PointPair};
 pub use error::{Error, Result};
