@@ -1,10 +1,19 @@
-//! twinpick's robot side. So far: the camera-to-base calibration of the cell ([`calibration`]),
-//! from marker positions seen by the camera and reported by the robot. The UR10 model,
-//! kinematics, motion and the `Arm`/`Gripper` traits come with the robot issue.
+//! twinpick's robot side:
+//! - [`calibration`]: the camera-to-base transform from marker positions seen by the camera and
+//!   reported by the robot;
+//! - [`ur`]: the UR10's closed-form kinematics (the controller's DH model);
+//! - [`motion`]: synchronised trapezoidal joint moves within velocity and acceleration limits;
+//! - [`arm`]: the `Arm` and `Gripper` traits the twin and the real cell implement.
+//!
+//! Still to come with the robot issue: the URDF model, Cartesian moves, pick primitives and the
+//! safety envelope.
 
+pub mod arm;
 pub mod calibration;
 pub mod error;
+pub mod motion;
 pub mod ur;
 
+pub use arm::{Arm, ArmError, Gripper, GripperError, GripperState, MoveSpeed};
 pub use calibration::{Calibration, CalibrationMethod, PointPair};
 pub use error::{Error, Result};

@@ -1,0 +1,89 @@
+//! What the cell drives: an arm and a gripper. The twin and the real UR10 implement the same
+//! traits, so the cell never knows which one it has. Calls block until the motion ends, fails
+//! or runs out of time, as a controller's `movej`/`movel` do.
+
+use nalgebra::Isometry3;
+
+/// How fast a move may go, as the controller's speed slider and move arguments do.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MoveSpeed {
+    /// Fraction of every joint's velocity limit, (0, 1]; accelerations scale with its square.
+    pub scale: f64,
+    /// Cap on the tool speed for linear moves, m/s.
+    pub max_tool_speed_mps: f64,
+}
+
+impl Default for MoveSpeed {
+    /// 30 % of nominal speed, as in the paper's cell; tool at most 0.25 m/s.
+    fn default() -> Self {
+        MoveSpeed {
+            scale: 0.3,
+            max_tool_speed_mps: 0.25,
+        }
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ArmError {
+    #[error("unreachable: {0}")]
+    Unreachable(String),
+    /// A plan or command that would leave the safety envelope: which limit, and by how much.
+    #[error("limit violation: {0}")]
+    LimitViolation(String),
+    #[error("no completion within {timeout_secs} s")]
+    Timeout { timeout_secs: f64 },
+    /// The arm stopped itself (collision, force limit), as a UR's protective stop.
+    #[error("protective stop: {0}")]
+    ProtectiveStop(String),
+    #[error("connection lost: {0}")]
+    ConnectionLost(String),
+}
+
+pub trait Arm: Send {
+    /// Moves in joint space to `goal` (radians).
+    fn move_joints(
+        &mut self,
+        goal: [f64; 6],
+        speed: MoveSpeed,
+        timeout_secs: f64,
+    ) -> Result<(), ArmError>;
+    /// Moves the TCP along a straight line to `base_from_tcp`.
+    fn move_linear(
+        &mut self,
+        base_from_tcp: Isometry3<f64>,
+        speed: MoveSpeed,
+        timeout_secs: f64,
+    ) -> Result<(), ArmError>;
+    /// Stops as fast as the limits allow.
+    fn stop(&mut self) -> Result<(), ArmError>;
+    fn joint_positions(&self) -> Result<[f64; 6], ArmError>;
+    fn tcp_pose(&self) -> Result<Isometry3<f64>, ArmError>;
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GripperState {
+    Open,
+    /// Closed on nothing.
+    Closed,
+    /// Stopped on an object before closing fully.
+    Holding,
+}
+
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum GripperError {
+    #[error("no completion within {timeout_secs} s")]
+    Timeout { timeout_secs: f64 },
+    #[error("gripper fault: {0}")]
+    Fault(String),
+    #[error("connection lost: {0}")]
+    ConnectionLost(String),
+}
+
+pub trait Gripper: Send {
+    fn open(&mut self, timeout_secs: f64) -> Result<GripperState, GripperError>;
+    /// Closes with at most `force_n` newtons; returns `Holding` when it stopped on an object.
+    fn close(&mut self, force_n: f64, timeout_secs: f64) -> Result<GripperState, GripperError>;
+    fn state(&self) -> Result<GripperState, GripperError>;
+}
