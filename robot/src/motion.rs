@@ -4,6 +4,7 @@
 
 use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
 
 /// Velocity and acceleration limits per joint.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -20,7 +21,7 @@ impl DynamicLimits {
     /// UR publishes no acceleration limits; 4 rad/s² is well inside what the controller's
     /// `movej` accepts (its clamp is 40) and what a loaded arm does smoothly.
     pub const UR10: DynamicLimits = DynamicLimits {
-        max_velocity: [2.0944, 2.0944, 3.1416, 3.1416, 3.1416, 3.1416],
+        max_velocity: [2.0 * PI / 3.0, 2.0 * PI / 3.0, PI, PI, PI, PI],
         max_acceleration: [4.0; 6],
     };
 }
@@ -178,8 +179,8 @@ mod tests {
         let start = [0.0; 6];
         let goal = [1.0, -0.5, 0.2, 0.0, 2.0, -3.0];
         let traj = plan_joint_move(start, goal, &limits, 1.0).expect("plans");
-        // Joint 5 (3 rad at pi rad/s, 4 rad/s²) is the slowest: 3/pi + pi/4.
-        let expect = 3.0 / 3.1416 + 3.1416 / 4.0;
+        // Joint 6 (3 rad at π rad/s, 4 rad/s²) is the slowest: 3/π + π/4.
+        let expect = 3.0 / PI + PI / 4.0;
         assert!(
             (traj.duration_secs - expect).abs() < 1e-9,
             "{}",
