@@ -40,9 +40,7 @@ impl Profile {
     fn position(&self, t: f64, duration: f64) -> f64 {
         let sign = self.distance.signum();
         let (v, a, ta) = (self.v, self.a, self.ta);
-        let s = if self.distance == 0.0 || duration == 0.0 {
-            0.0
-        } else if t <= 0.0 {
+        let s = if self.distance == 0.0 || duration == 0.0 || t <= 0.0 {
             0.0
         } else if t < ta {
             0.5 * a * t * t
