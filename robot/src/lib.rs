@@ -3,15 +3,17 @@
 //!   reported by the robot;
 //! - [`ur`]: the UR10's closed-form kinematics (the controller's DH model);
 //! - [`motion`]: synchronised trapezoidal joint moves within velocity and acceleration limits;
+//! - [`safety`]: the envelope every plan is checked against (joints, workspace box, floor,
+//!   speeds), refusing with the limit and by how much;
 //! - [`arm`]: the `Arm` and `Gripper` traits the twin and the real cell implement.
 //!
-//! Still to come with the robot issue: the URDF model, Cartesian moves, pick primitives and the
-//! safety envelope.
+//! Still to come with the robot issue: the URDF model, Cartesian moves and pick primitives.
 
 pub mod arm;
 pub mod calibration;
 pub mod error;
 pub mod motion;
+pub mod safety;
 pub mod ur;
 
 pub use arm::{Arm, ArmError, Gripper, GripperError, GripperState, MoveSpeed};
