@@ -4,17 +4,20 @@
 //! - [`ur`]: the UR10's closed-form kinematics (the controller's DH model);
 //! - [`motion`]: synchronised trapezoidal joint moves within velocity and acceleration limits;
 //! - [`cartesian`]: straight-line TCP moves, refused where the IK branch would flip;
+//! - [`pick`]: the top-down pick primitives, planned and checked end to end;
 //! - [`safety`]: the envelope every plan is checked against (joints, workspace box, floor,
 //!   speeds), refusing with the limit and by how much;
 //! - [`arm`]: the `Arm` and `Gripper` traits the twin and the real cell implement.
 //!
-//! Still to come with the robot issue: the URDF model and the pick primitives.
+//! Still to come with the robot issue: the URDF model (and the chain, Jacobian and numeric IK
+//! built from it) and the gripper's description.
 
 pub mod arm;
 pub mod calibration;
 pub mod cartesian;
 pub mod error;
 pub mod motion;
+pub mod pick;
 pub mod safety;
 pub mod ur;
 
