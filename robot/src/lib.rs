@@ -2,6 +2,8 @@
 //! - [`calibration`]: the camera-to-base transform from marker positions seen by the camera and
 //!   reported by the robot;
 //! - [`ur`]: the UR10's closed-form kinematics (the controller's DH model);
+//! - [`chain`]: any serial chain from a URDF (`assets/ur10/ur10.urdf` for the UR10): forward
+//!   kinematics of every link and the geometric Jacobian;
 //! - [`motion`]: synchronised trapezoidal joint moves within velocity and acceleration limits;
 //! - [`cartesian`]: straight-line TCP moves, refused where the IK branch would flip;
 //! - [`pick`]: the top-down pick primitives, planned and checked end to end;
@@ -9,12 +11,13 @@
 //!   speeds), refusing with the limit and by how much;
 //! - [`arm`]: the `Arm` and `Gripper` traits the twin and the real cell implement.
 //!
-//! Still to come with the robot issue: the URDF model (and the chain, Jacobian and numeric IK
-//! built from it) and the gripper's description.
+//! Still to come with the robot issue: numeric IK for other chains, generated link meshes and
+//! the gripper's description.
 
 pub mod arm;
 pub mod calibration;
 pub mod cartesian;
+pub mod chain;
 pub mod error;
 pub mod motion;
 pub mod pick;

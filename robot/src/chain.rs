@@ -1,0 +1,262 @@
+//! A serial kinematic chain read from a URDF (through urdf-rs): forward kinematics of every
+//! link and the geometric Jacobian, for any serial robot description, not only UR arms.
+//!
+//! The chain runs between two links of the tree. When the base link is not an ancestor of the
+//! tip (the UR description's `base` hangs off `base_link` beside the arm), the path climbs
+//! from the base to the common ancestor through fixed joints, then descends to the tip.
+
+use crate::error::{Error, Result};
+use nalgebra::{DMatrix, Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
+use std::collections::HashMap;
+use std::path::Path;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum JointKind {
+    Revolute,
+    Prismatic,
+    Fixed,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChainJoint {
+    pub name: String,
+    /// The link this joint moves.
+    pub child: String,
+    pub kind: JointKind,
+    /// Child frame in the parent frame at zero joint value.
+    pub origin: Isometry3<f64>,
+    pub axis: Unit<Vector3<f64>>,
+    pub lower: f64,
+    pub upper: f64,
+    pub max_velocity: f64,
+    pub max_effort: f64,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct SerialChain {
+    pub base: String,
+    pub tip: String,
+    /// Fixed transform from the base link to the start of `joints` (the climb, if any).
+    base_offset: Isometry3<f64>,
+    pub joints: Vec<ChainJoint>,
+}
+
+fn pose(p: &urdf_rs::Pose) -> Isometry3<f64> {
+    let [x, y, z] = *p.xyz;
+    let [r, pi, ya] = *p.rpy;
+    Isometry3::from_parts(
+        Translation3::new(x, y, z),
+        UnitQuaternion::from_euler_angles(r, pi, ya),
+    )
+}
+
+impl SerialChain {
+    pub fn from_urdf_file(path: &Path, base: &str, tip: &str) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|cause| Error::Io {
+            action: "read robot description",
+            path: path.to_path_buf(),
+            cause,
+        })?;
+        let robot = urdf_rs::read_from_string(&text).map_err(|e| Error::Format {
+            path: path.to_path_buf(),
+            reason: format!("invalid URDF: {e}"),
+        })?;
+        Self::from_urdf(&robot, base, tip).map_err(|e| match e {
+            Error::Format { reason, .. } => Error::Format {
+                path: path.to_path_buf(),
+                reason,
+            },
+            other => other,
+        })
+    }
+
+    pub fn from_urdf(robot: &urdf_rs::Robot, base: &str, tip: &str) -> Result<Self> {
+        let bad = |reason: String| Error::Format {
+            path: "<urdf>".into(),
+            reason,
+        };
+        let by_child: HashMap<&str, &urdf_rs::Joint> = robot
+            .joints
+            .iter()
+            .map(|j| (j.child.link.as_str(), j))
+            .collect();
+        for name in [base, tip] {
+            if !robot.links.iter().any(|l| l.name == name) {
+                return Err(bad(format!("no link named `{name}`")));
+            }
+        }
+        let ancestors = |from: &str| -> Result<Vec<String>> {
+            let mut path = vec![from.to_string()];
+            let mut at = from;
+            while let Some(j) = by_child.get(at) {
+                at = j.parent.link.as_str();
+                if path.iter().any(|p| p == at) {
+                    return Err(bad(format!("the joints form a loop through `{at}`")));
+                }
+                path.push(at.to_string());
+            }
+            Ok(path)
+        };
+        let up = ancestors(base)?;
+        let down = ancestors(tip)?;
+        let Some(common) = up.iter().find(|l| down.contains(l)).cloned() else {
+            return Err(bad(format!("`{base}` and `{tip}` are not in one tree")));
+        };
+        // Climb from the base to the common ancestor: only fixed joints can be inverted.
+        let mut base_offset = Isometry3::identity();
+        for link in up.iter().take_while(|l| **l != common) {
+            let j = by_child[link.as_str()];
+            if j.joint_type != urdf_rs::JointType::Fixed {
+                return Err(bad(format!(
+                    "joint `{}` between `{base}` and the arm's root is not fixed; choose a base on the arm's path",
+                    j.name
+                )));
+            }
+            base_offset = base_offset * pose(&j.origin).inverse();
+        }
+        // Then descend to the tip, root first.
+        let mut joints = Vec::new();
+        for link in down
+            .iter()
+            .take_while(|l| **l != common)
+            .collect::<Vec<_>>()
+            .into_iter()
+            .rev()
+        {
+            let j = by_child[link.as_str()];
+            let kind = match j.joint_type {
+                urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
+                    JointKind::Revolute
+                }
+                urdf_rs::JointType::Prismatic => JointKind::Prismatic,
+                urdf_rs::JointType::Fixed => JointKind::Fixed,
+                ref other => {
+                    return Err(bad(format!(
+                        "joint `{}` is {other:?}: a serial chain takes revolute, continuous, prismatic and fixed joints",
+                        j.name
+                    )));
+                }
+            };
+            let axis = Vector3::from(*j.axis.xyz);
+            let Some(axis) = Unit::try_new(axis, 1e-12) else {
+                return Err(bad(format!("joint `{}` has a zero axis", j.name)));
+            };
+            let continuous = j.joint_type == urdf_rs::JointType::Continuous;
+            joints.push(ChainJoint {
+                name: j.name.clone(),
+                child: j.child.link.clone(),
+                kind,
+                origin: pose(&j.origin),
+                axis,
+                lower: if continuous {
+                    f64::NEG_INFINITY
+                } else {
+                    j.limit.lower
+                },
+                upper: if continuous {
+                    f64::INFINITY
+                } else {
+                    j.limit.upper
+                },
+                max_velocity: j.limit.velocity,
+                max_effort: j.limit.effort,
+            });
+        }
+        Ok(SerialChain {
+            base: base.to_string(),
+            tip: tip.to_string(),
+            base_offset,
+            joints,
+        })
+    }
+
+    /// The moving joints, in chain order.
+    pub fn movable(&self) -> impl Iterator<Item = &ChainJoint> {
+        self.joints.iter().filter(|j| j.kind != JointKind::Fixed)
+    }
+
+    pub fn dof(&self) -> usize {
+        self.movable().count()
+    }
+
+    fn check(&self, q: &[f64]) -> Result<()> {
+        if q.len() != self.dof() {
+            return Err(Error::LimitViolation(format!(
+                "the chain `{}` -> `{}` has {} moving joints, got {} values",
+                self.base,
+                self.tip,
+                self.dof(),
+                q.len()
+            )));
+        }
+        Ok(())
+    }
+
+    /// Pose of every link on the chain in the base frame, in chain order: `(link, base_from_link)`.
+    pub fn forward_all(&self, q: &[f64]) -> Result<Vec<(String, Isometry3<f64>)>> {
+        self.check(q)?;
+        let mut t = self.base_offset;
+        let mut values = q.iter();
+        let mut out = Vec::with_capacity(self.joints.len());
+        for j in &self.joints {
+            t *= j.origin;
+            match j.kind {
+                JointKind::Revolute => {
+                    let v = *values.next().unwrap_or(&0.0);
+                    t *= UnitQuaternion::from_axis_angle(&j.axis, v);
+                }
+                JointKind::Prismatic => {
+                    let v = *values.next().unwrap_or(&0.0);
+                    t *= Translation3::from(j.axis.into_inner() * v);
+                }
+                JointKind::Fixed => {}
+            }
+            out.push((j.child.clone(), t));
+        }
+        Ok(out)
+    }
+
+    /// `base_from_tip`.
+    pub fn forward(&self, q: &[f64]) -> Result<Isometry3<f64>> {
+        Ok(self
+            .forward_all(q)?
+            .last()
+            .map_or(self.base_offset, |(_, t)| *t))
+    }
+
+    /// Geometric Jacobian of the tip in the base frame: rows 0–2 linear velocity, 3–5 angular,
+    /// one column per moving joint.
+    pub fn jacobian(&self, q: &[f64]) -> Result<DMatrix<f64>> {
+        let frames = self.forward_all(q)?;
+        let tip = frames
+            .last()
+            .map_or(self.base_offset, |(_, t)| *t)
+            .translation
+            .vector;
+        let mut jac = DMatrix::zeros(6, self.dof());
+        let mut col = 0;
+        for (j, (_, frame)) in self.joints.iter().zip(&frames) {
+            // The joint's axis and position after it has moved: the child frame's.
+            let axis = frame.rotation * j.axis.into_inner();
+            let at = frame.translation.vector;
+            match j.kind {
+                JointKind::Revolute => {
+                    let lin = axis.cross(&(tip - at));
+                    for k in 0..3 {
+                        jac[(k, col)] = lin[k];
+                        jac[(k + 3, col)] = axis[k];
+                    }
+                    col += 1;
+                }
+                JointKind::Prismatic => {
+                    for k in 0..3 {
+                        jac[(k, col)] = axis[k];
+                    }
+                    col += 1;
+                }
+                JointKind::Fixed => {}
+            }
+        }
+        Ok(jac)
+    }
+}
