@@ -112,7 +112,7 @@ impl SerialChain {
                     j.name
                 )));
             }
-            base_offset = base_offset * pose(&j.origin).inverse();
+            base_offset *= pose(&j.origin).inverse();
         }
         // Then descend to the tip, root first.
         let mut joints = Vec::new();
