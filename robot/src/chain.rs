@@ -6,7 +6,8 @@
 //! from the base to the common ancestor through fixed joints, then descends to the tip.
 
 use crate::error::{Error, Result};
-use nalgebra::{DMatrix, Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
+use nalgebra::{DMatrix, DVector, Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::path::Path;
 
@@ -258,5 +259,101 @@ impl SerialChain {
             }
         }
         Ok(jac)
+    }
+}
+
+/// Settings of the damped least-squares IK.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DlsConfig {
+    /// Damping λ of `Jᵀ (J Jᵀ + λ² I)⁻¹`: larger is steadier near singularities, slower
+    /// (default: `0.01`).
+    pub damping: f64,
+    /// Most iterations (default: `200`).
+    pub max_iterations: usize,
+    /// Position tolerance, metres (default: `1e-9`).
+    pub position_tolerance_m: f64,
+    /// Orientation tolerance, radians (default: `1e-9`).
+    pub rotation_tolerance_rad: f64,
+    /// Largest joint step per iteration, radians or metres (default: `0.2`).
+    pub max_step: f64,
+    /// Smallest singular value of the Jacobian at the solution below which it counts as
+    /// singular (default: `1e-6`).
+    pub singular_value_threshold: f64,
+}
+
+impl Default for DlsConfig {
+    fn default() -> Self {
+        DlsConfig {
+            damping: 0.01,
+            max_iterations: 200,
+            position_tolerance_m: 1e-9,
+            rotation_tolerance_rad: 1e-9,
+            max_step: 0.2,
+            singular_value_threshold: 1e-6,
+        }
+    }
+}
+
+impl SerialChain {
+    /// Joint values putting the tip at `base_from_tip`, from `start` by damped least squares:
+    /// for chains without a closed form. Unreachable targets, singular solutions and solutions
+    /// outside the joint limits are errors.
+    pub fn inverse_dls(
+        &self,
+        base_from_tip: &Isometry3<f64>,
+        start: &[f64],
+        config: &DlsConfig,
+    ) -> Result<Vec<f64>> {
+        self.check(start)?;
+        let n = self.dof();
+        let mut q = DVector::from_column_slice(start);
+        let mut best = f64::INFINITY;
+        for _ in 0..config.max_iterations {
+            let t = self.forward(q.as_slice())?;
+            let dp = base_from_tip.translation.vector - t.translation.vector;
+            let dr = (base_from_tip.rotation * t.rotation.inverse()).scaled_axis();
+            best = best.min(dp.norm());
+            if dp.norm() < config.position_tolerance_m && dr.norm() < config.rotation_tolerance_rad
+            {
+                let jac = self.jacobian(q.as_slice())?;
+                let smallest = jac.clone().svd(false, false).singular_values.min();
+                if n >= 6 && smallest < config.singular_value_threshold {
+                    return Err(Error::Singular(format!(
+                        "the solution is singular (smallest singular value of the Jacobian {smallest:.2e})"
+                    )));
+                }
+                for (j, (joint, v)) in self.movable().zip(q.iter()).enumerate() {
+                    if *v < joint.lower || *v > joint.upper {
+                        return Err(Error::LimitViolation(format!(
+                            "joint {} (`{}`) at {v:.4} is outside [{:.4}, {:.4}]",
+                            j + 1,
+                            joint.name,
+                            joint.lower,
+                            joint.upper
+                        )));
+                    }
+                }
+                return Ok(q.as_slice().to_vec());
+            }
+            let e = DVector::from_iterator(6, dp.iter().chain(dr.iter()).copied());
+            let jac = self.jacobian(q.as_slice())?;
+            let jjt = &jac * jac.transpose() + DMatrix::identity(6, 6) * config.damping.powi(2);
+            let Some(y) = jjt.lu().solve(&e) else {
+                return Err(Error::Singular(
+                    "the damped system could not be solved".into(),
+                ));
+            };
+            let mut dq = jac.transpose() * y;
+            let largest = dq.amax();
+            if largest > config.max_step {
+                dq *= config.max_step / largest;
+            }
+            q += dq;
+        }
+        Err(Error::Unreachable(format!(
+            "no convergence in {} iterations; the closest the tip came was {best:.4} m",
+            config.max_iterations
+        )))
     }
 }

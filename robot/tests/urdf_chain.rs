@@ -91,3 +91,23 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn damped_least_squares_reaches_what_the_closed_form_reaches() {
+    use twinpick_robot::chain::DlsConfig;
+    let c = chain("tool0");
+    let q = [0.3, -1.2, 1.4, -1.9, -1.5, 0.7];
+    let target = forward(&UrParameters::UR10, &q);
+    let start = [0.4, -1.1, 1.3, -2.0, -1.4, 0.8];
+    let solved = c
+        .inverse_dls(&target, &start, &DlsConfig::default())
+        .expect("converges");
+    let (dp, da) = gap(&c.forward(&solved).expect("six values"), &target);
+    assert!(dp < 1e-9 && da < 1e-9, "{dp} m, {da} rad");
+    let far = Isometry3::translation(3.0, 0.0, 0.5);
+    let err = c
+        .inverse_dls(&far, &start, &DlsConfig::default())
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("no convergence"), "{err}");
+}
