@@ -11,14 +11,14 @@
 //!   speeds), refusing with the limit and by how much;
 //! - [`arm`]: the `Arm` and `Gripper` traits the twin and the real cell implement.
 //!
-//! Still to come with the robot issue: numeric IK for other chains, generated link meshes and
-//! the gripper's description.
+//! - [`mesh`]: the generated visual meshes of the UR10's links.
 
 pub mod arm;
 pub mod calibration;
 pub mod cartesian;
 pub mod chain;
 pub mod error;
+pub mod mesh;
 pub mod motion;
 pub mod pick;
 pub mod safety;
