@@ -41,3 +41,36 @@ fn every_mesh_the_urdf_names_exists() {
     }
     assert_eq!(named, 7, "one mesh per moving link and the base");
 }
+
+#[test]
+fn the_gripper_closes_its_three_fingers_onto_the_axis() {
+    use twinpick_robot::chain::SerialChain;
+    let urdf = assets().join("gripper/three_finger.urdf");
+    let tcp = SerialChain::from_urdf_file(&urdf, "gripper_base", "gripper_tcp").expect("chain");
+    assert_eq!(tcp.dof(), 0);
+    let tcp_z = tcp.forward(&[]).expect("no joints").translation.vector.z;
+    assert!((tcp_z - 0.16).abs() < 1e-12);
+    for i in 0..3 {
+        let finger = SerialChain::from_urdf_file(&urdf, "gripper_base", &format!("finger_{i}_tip"))
+            .expect("chain");
+        assert_eq!(finger.dof(), 1);
+        let joint = finger.movable().next().expect("one joint");
+        assert_eq!((joint.lower, joint.max_effort), (0.0, 1.5));
+        let open = finger
+            .forward(&[0.0])
+            .expect("one value")
+            .translation
+            .vector;
+        let closed = finger
+            .forward(&[joint.upper])
+            .expect("one value")
+            .translation
+            .vector;
+        assert!(
+            (open.xy().norm() - 0.04).abs() < 1e-9 && (open.z - 0.16).abs() < 1e-9,
+            "{open}"
+        );
+        // Closed on nothing, the tips meet on the axis (within a tenth of a millimetre).
+        assert!(closed.xy().norm() < 1e-4, "finger {i}: {closed}");
+    }
+}
