@@ -2,15 +2,15 @@
 //! - [`calibration`]: the camera-to-base transform from marker positions seen by the camera and
 //!   reported by the robot;
 //! - [`ur`]: the UR10's closed-form kinematics (the controller's DH model);
-//! - [`chain`]: any serial chain from a URDF (`assets/ur10/ur10.urdf` for the UR10): forward
-//!   kinematics of every link and the geometric Jacobian;
+//! - [`chain`]: any serial chain from a URDF (`assets/ur10/ur10.urdf` for the UR10,
+//!   `assets/gripper/three_finger.urdf` for the gripper): forward kinematics of every link, the
+//!   geometric Jacobian, damped least-squares IK;
 //! - [`motion`]: synchronised trapezoidal joint moves within velocity and acceleration limits;
 //! - [`cartesian`]: straight-line TCP moves, refused where the IK branch would flip;
 //! - [`pick`]: the top-down pick primitives, planned and checked end to end;
 //! - [`safety`]: the envelope every plan is checked against (joints, workspace box, floor,
 //!   speeds), refusing with the limit and by how much;
-//! - [`arm`]: the `Arm` and `Gripper` traits the twin and the real cell implement.
-//!
+//! - [`arm`]: the `Arm` and `Gripper` traits the twin and the real cell implement;
 //! - [`mesh`]: the generated visual meshes of the UR10's links.
 
 pub mod arm;
