@@ -1,18 +1,8 @@
 //! `twinpick calibrate` end to end: a known transform comes back, and bad files are named.
 
-use std::process::Command;
+mod common;
 
-fn twinpick(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_twinpick"))
-        .args(args)
-        .output()
-        .expect("runs");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
+use common::twinpick;
 
 #[test]
 fn recovers_a_translation_and_writes_the_file() {
