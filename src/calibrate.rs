@@ -11,7 +11,7 @@ use twinpick_robot::{Calibration, CalibrationMethod};
     after_help = "POINTS.toml holds one [[pair]] table per marker position, in metres:\n  [[pair]]\n  camera = [0.12, -0.05, 1.03]   # seen by the camera (its optical frame)\n  base = [0.61, 0.20, 0.05]      # the TCP as the robot reports it (base frame)"
 )]
 pub struct CalibrateArgs {
-    /// Point pairs (TOML, [[pair]] tables with `camera` and `base`).
+    /// Point pairs (TOML, `[[pair]]` tables with `camera` and `base`).
     pub points: PathBuf,
     /// `least-squares` over all pairs (Kabsch; default) or `four-point` (the paper's
     /// construction from exactly four pairs).

@@ -10,7 +10,7 @@ use crate::cloud::{ExtraField, ImageSize, PointCloud, ScalarKind};
 use crate::error::{Error, Location, Result};
 use std::path::Path;
 
-/// Body encoding for [`write`].
+/// Body encoding for [`write()`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum PcdEncoding {
     Ascii,
@@ -580,7 +580,7 @@ pub fn write(cloud: &PointCloud, path: &Path, encoding: PcdEncoding) -> Result<(
     std::fs::write(path, bytes).map_err(|e| Error::io("write point cloud", path, e))
 }
 
-/// The PCD bytes [`write`] would write.
+/// The PCD bytes [`write()`] would write.
 pub fn encode(cloud: &PointCloud, encoding: PcdEncoding) -> Result<Vec<u8>> {
     let layout = match (&cloud.pixels, cloud.image_size) {
         (Some(pixels), Some(size)) => {
