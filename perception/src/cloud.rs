@@ -159,11 +159,6 @@ impl PointCloud {
                 .collect(),
         }
     }
-
-    /// Mean position in f64 (so large clouds do not lose precision); `None` when empty.
-    pub fn centroid(&self) -> Option<[f64; 3]> {
-        mean_of(self.points.iter())
-    }
 }
 
 /// Mean of a set of points, accumulated in f64; `None` for an empty set.

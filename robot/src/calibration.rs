@@ -191,8 +191,9 @@ pub fn read_points(path: &Path) -> Result<Vec<PointPair>> {
 /// Smallest distance treated as a real separation between calibration points.
 const MIN_SEPARATION_M: f64 = 1e-6;
 
-/// The paper's frame through a, b, c, d: rotation columns and origin a.
-fn intermediate_frame(p: [Vector3<f64>; 4], which: &str) -> Result<Isometry3<f64>> {
+/// The paper's frame through a, b, c, d: rotation columns and origin a; and whether its z axis
+/// had to be flipped to make it right-handed.
+fn intermediate_frame(p: [Vector3<f64>; 4], which: &str) -> Result<(Isometry3<f64>, bool)> {
     let [a, b, c, d] = p;
     let ab = a - b;
     if ab.norm() < MIN_SEPARATION_M {
@@ -217,16 +218,15 @@ fn intermediate_frame(p: [Vector3<f64>; 4], which: &str) -> Result<Isometry3<f64
         )));
     }
     let z = z_raw.normalize();
-    let r = Matrix3::from_columns(&[x, y, z]);
     // The construction may give a left-handed frame (d on the other side); flipping z in both
     // frames alike keeps the chained rotation the same and makes each a rotation.
-    let r = if r.determinant() < 0.0 {
-        Matrix3::from_columns(&[x, y, -z])
-    } else {
-        r
-    };
+    let flipped = Matrix3::from_columns(&[x, y, z]).determinant() < 0.0;
+    let r = Matrix3::from_columns(&[x, y, if flipped { -z } else { z }]);
     let rotation = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r));
-    Ok(Isometry3::from_parts(Translation3::from(a), rotation))
+    Ok((
+        Isometry3::from_parts(Translation3::from(a), rotation),
+        flipped,
+    ))
 }
 
 fn four_point(pairs: &[PointPair]) -> Result<Isometry3<f64>> {
@@ -238,37 +238,15 @@ fn four_point(pairs: &[PointPair]) -> Result<Isometry3<f64>> {
     }
     let cam = [0, 1, 2, 3].map(|i| Vector3::from(pairs[i].camera));
     let base = [0, 1, 2, 3].map(|i| Vector3::from(pairs[i].base));
-    let camera_from_w = intermediate_frame(cam, "camera")?;
-    let base_from_w = intermediate_frame(base, "base")?;
-    let flipped_c = camera_from_w
-        .rotation
-        .to_rotation_matrix()
-        .matrix()
-        .column(2)
-        .dot(&column_z(cam));
-    let flipped_b = base_from_w
-        .rotation
-        .to_rotation_matrix()
-        .matrix()
-        .column(2)
-        .dot(&column_z(base));
-    if (flipped_c < 0.0) != (flipped_b < 0.0) {
+    let (camera_from_w, flipped_c) = intermediate_frame(cam, "camera")?;
+    let (base_from_w, flipped_b) = intermediate_frame(base, "base")?;
+    if flipped_c != flipped_b {
         // One frame flipped and the other not: the two point sets are mirror images.
         return Err(Error::Degenerate(
             "the camera and base points are mirror images of each other (check the pairing and axis signs)".into(),
         ));
     }
     Ok(base_from_w * camera_from_w.inverse())
-}
-
-/// The unflipped z axis of the paper's construction, to compare handedness between frames.
-fn column_z(p: [Vector3<f64>; 4]) -> Vector3<f64> {
-    let [a, b, c, d] = p;
-    let x = (a - b).normalize();
-    let ac = a - c;
-    let y = (ac - x * x.dot(&ac)).normalize();
-    let ad = a - d;
-    (ad - x * x.dot(&ad) - y * y.dot(&ad)).normalize()
 }
 
 fn least_squares(pairs: &[PointPair]) -> Result<Isometry3<f64>> {

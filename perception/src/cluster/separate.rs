@@ -120,7 +120,13 @@ pub fn separate_clusters(index: &NeighbourIndex<'_>, config: &SeparateConfig) ->
     // Only regions large enough to have trustworthy normals vote on convexity: crease points
     // form small regions touching both sides, and would glue neighbours together.
     let big = |r: u32| region_size[r as usize] >= config.min_region_points;
-    let direct = border_votes(index, &normals, &labels, radius, config, &big);
+    // Votes between two surfaces are the adjacency's own for that pair: the points of both lie
+    // in big regions, whatever the other points do.
+    let direct: HashMap<(u32, u32), Border> = adjacency
+        .iter()
+        .filter(|((a, b), _)| big(*a) && big(*b))
+        .map(|(k, v)| (*k, *v))
+        .collect();
     // Two faces of one object meeting at a crisp edge are kept apart by a band of crease points
     // wider than the adjacency radius. Where such a band links two surfaces that do not touch
     // directly, they vote across it, with a reach that spans it.
