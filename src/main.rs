@@ -2,6 +2,7 @@
 
 mod calibrate;
 mod perceive;
+mod sim;
 
 use clap::{Parser, Subcommand};
 
@@ -22,6 +23,9 @@ enum Command {
     Perceive(perceive::PerceiveArgs),
     /// Fit the camera-to-base transform from marker point pairs; print it and its residuals.
     Calibrate(calibrate::CalibrateArgs),
+    /// Run the twin's world from a scene file: the belt and its objects, or scripted picks of
+    /// every object from its ground-truth pose.
+    Sim(sim::SimArgs),
 }
 
 fn main() {
@@ -29,6 +33,7 @@ fn main() {
     let result = match cli.command {
         Command::Perceive(args) => perceive::run(&args),
         Command::Calibrate(args) => calibrate::run(&args),
+        Command::Sim(args) => sim::run(&args),
     };
     if let Err(err) = result {
         eprintln!("error: {err:#}");

@@ -5,8 +5,8 @@
 
 use crate::error::{Error, Result};
 use crate::motion::DynamicLimits;
-use crate::ur::{JointLimits, UrParameters, forward, inverse_nearest};
-use nalgebra::{Isometry3, Vector3};
+use crate::ur::{JointLimits, UrParameters, branch, forward, inverse_nearest};
+use nalgebra::Isometry3;
 
 /// Parameters of a linear move.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -34,15 +34,6 @@ impl Default for LinearMove {
 
 /// Largest joint change between neighbouring waypoints that still counts as continuous.
 const MAX_STEP_RAD: f64 = 0.3;
-
-/// Which of the eight IK branches a configuration is on.
-fn branch(params: &UrParameters, q: &[f64; 6]) -> (bool, bool, bool) {
-    let t = forward(params, q);
-    let z = t.rotation * Vector3::z();
-    let p05 = t.translation.vector - z * params.d6;
-    let phi = p05.y.atan2(p05.x);
-    ((q[0] - phi).cos() > 0.0, q[2].sin() > 0.0, q[4].sin() > 0.0)
-}
 
 /// Joint waypoints `(t, q)` moving `tool0` from `forward(start)` to `goal` in a straight line.
 pub fn plan_linear_move(
@@ -134,6 +125,7 @@ pub fn plan_linear_move(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::Vector3;
 
     const START: [f64; 6] = [0.3, -1.4, 1.6, -1.8, -1.57, 0.2];
 

@@ -7,7 +7,7 @@ use crate::cartesian::{LinearMove, plan_linear_move};
 use crate::error::Result;
 use crate::motion::{DynamicLimits, plan_joint_move};
 use crate::safety::SafetyEnvelope;
-use crate::ur::{JointLimits, UrParameters, forward, inverse_nearest};
+use crate::ur::{JointLimits, UrParameters, forward, inverse_on_branch};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -15,7 +15,8 @@ use std::f64::consts::PI;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PickConfig {
-    /// Joint angles of the home pose, radians (default: arm up, tool down).
+    /// Joint angles of the home pose, radians (default: upper arm up, forearm out towards -y
+    /// beside the belt, tool down, out of the camera's view of the belt).
     pub home_joints: [f64; 6],
     /// Pre-grasp and lift: this high above the grasp point, metres (default: `0.15`).
     pub approach_height_m: f64,
@@ -36,7 +37,7 @@ pub struct PickConfig {
 impl Default for PickConfig {
     fn default() -> Self {
         PickConfig {
-            home_joints: [0.0, -PI / 2.0, PI / 2.0, -PI / 2.0, -PI / 2.0, 0.0],
+            home_joints: [PI / 2.0, -PI / 2.0, PI / 2.0, -PI / 2.0, -PI / 2.0, 0.0],
             approach_height_m: 0.15,
             grasp_depth_m: 0.03,
             place_m: [-0.4, 0.6, 0.35],
@@ -136,7 +137,7 @@ impl PickPlanner {
         let grasp = [x, y, z - c.grasp_depth_m];
         let above = [x, y, z + c.approach_height_m];
         let over_bin = c.place_m;
-        let q_above = inverse_nearest(&self.params, &self.limits, &self.tool0_at(above), &start)?;
+        let q_above = inverse_on_branch(&self.params, &self.limits, &self.tool0_at(above), &start)?;
         let mut steps = vec![PickStep::OpenGripper];
         let (s, q) = self.joint_move("pre-grasp", start, q_above)?;
         steps.push(s);
@@ -145,7 +146,7 @@ impl PickPlanner {
         steps.push(PickStep::CloseGripper);
         let (s, q) = self.line("lift", q, above)?;
         steps.push(s);
-        let q_bin = inverse_nearest(&self.params, &self.limits, &self.tool0_at(over_bin), &q)?;
+        let q_bin = inverse_on_branch(&self.params, &self.limits, &self.tool0_at(over_bin), &q)?;
         let (s, q) = self.joint_move("transfer", q, q_bin)?;
         steps.push(s);
         steps.push(PickStep::OpenGripper);

@@ -199,6 +199,28 @@ impl JointLimits {
     };
 }
 
+/// Which of the eight IK families a configuration belongs to: shoulder (wrist centre in front
+/// of or behind the base's first axis), elbow (up or down) and wrist (flipped or not). Moving
+/// between families means passing a singularity; a cell keeps its arm in one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct Branch {
+    pub shoulder_front: bool,
+    pub elbow_positive: bool,
+    pub wrist_positive: bool,
+}
+
+pub fn branch(params: &UrParameters, q: &[f64; 6]) -> Branch {
+    let t = forward(params, q);
+    let z = t.rotation * Vector3::z();
+    let p05 = t.translation.vector - z * params.d6;
+    let phi = p05.y.atan2(p05.x);
+    Branch {
+        shoulder_front: (q[0] - phi).cos() > 0.0,
+        elbow_positive: q[2].sin() > 0.0,
+        wrist_positive: q[4].sin() > 0.0,
+    }
+}
+
 /// The IK solution nearest `current` (largest single-joint move smallest, then the sum), each
 /// angle shifted by whole turns toward `current` inside the limits.
 pub fn inverse_nearest(
@@ -207,8 +229,40 @@ pub fn inverse_nearest(
     base_from_tool0: &Isometry3<f64>,
     current: &[f64; 6],
 ) -> Result<[f64; 6]> {
+    nearest_of(params, limits, base_from_tool0, current, |_| true).ok_or_else(|| {
+        Error::LimitViolation("every IK solution is outside the joint limits".into())
+    })
+}
+
+/// As [`inverse_nearest`], but only among solutions on `current`'s [`Branch`], so the arm
+/// keeps its shoulder, elbow and wrist configuration (nearest in joint space can flip it over
+/// the top, sweeping the upper arm through the cell).
+pub fn inverse_on_branch(
+    params: &UrParameters,
+    limits: &JointLimits,
+    base_from_tool0: &Isometry3<f64>,
+    current: &[f64; 6],
+) -> Result<[f64; 6]> {
+    let want = branch(params, current);
+    nearest_of(params, limits, base_from_tool0, current, |q| {
+        branch(params, q) == want
+    })
+    .ok_or_else(|| {
+        Error::Unreachable(format!(
+            "no IK solution within the joint limits on the current arm configuration ({want:?})"
+        ))
+    })
+}
+
+fn nearest_of(
+    params: &UrParameters,
+    limits: &JointLimits,
+    base_from_tool0: &Isometry3<f64>,
+    current: &[f64; 6],
+    accept: impl Fn(&[f64; 6]) -> bool,
+) -> Option<[f64; 6]> {
     let mut best: Option<([f64; 6], f64, f64)> = None;
-    for sol in inverse(params, base_from_tool0)? {
+    for sol in inverse(params, base_from_tool0).ok()? {
         let mut q = [0.0; 6];
         let mut ok = true;
         for j in 0..6 {
@@ -228,7 +282,7 @@ pub fn inverse_nearest(
                 None => ok = false,
             }
         }
-        if !ok {
+        if !ok || !accept(&q) {
             continue;
         }
         let worst = (0..6)
@@ -239,9 +293,7 @@ pub fn inverse_nearest(
             best = Some((q, worst, total));
         }
     }
-    best.map(|(q, _, _)| q).ok_or_else(|| {
-        Error::LimitViolation("every IK solution is outside the joint limits".into())
-    })
+    best.map(|(q, _, _)| q)
 }
 
 #[cfg(test)]

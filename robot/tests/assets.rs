@@ -55,19 +55,28 @@ fn the_gripper_closes_its_three_fingers_onto_the_axis() {
             .expect("chain");
         assert_eq!(finger.dof(), 1);
         let joint = finger.movable().next().expect("one joint");
-        assert_eq!((joint.lower, joint.max_effort), (0.0, 1.5));
+        assert_eq!((joint.lower, joint.max_effort), (-0.7, 1.5));
         let open = finger
             .forward(&[0.0])
             .expect("one value")
             .translation
             .vector;
+        let wide = finger
+            .forward(&[joint.lower])
+            .expect("one value")
+            .translation
+            .vector;
+        assert!(
+            (wide.xy().norm() - (0.06 + 0.1 * 0.7f64.sin())).abs() < 1e-9,
+            "{wide}"
+        );
         let closed = finger
             .forward(&[joint.upper])
             .expect("one value")
             .translation
             .vector;
         assert!(
-            (open.xy().norm() - 0.04).abs() < 1e-9 && (open.z - 0.16).abs() < 1e-9,
+            (open.xy().norm() - 0.06).abs() < 1e-9 && (open.z - 0.16).abs() < 1e-9,
             "{open}"
         );
         // Closed on nothing, the tips meet on the axis (within a tenth of a millimetre).

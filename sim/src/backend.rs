@@ -1,0 +1,288 @@
+//! The robot crate's `Arm` and `Gripper` over the simulated world. A call steps the physics
+//! until the motion ends, fails or runs out of (simulated) time, as the controller's `movej`,
+//! `movel` and a gripper's close do; the cell cannot tell it from the real robot.
+
+use crate::world::{ArmPath, GripperCommand, World};
+use nalgebra::Isometry3;
+use std::sync::{Arc, Mutex, MutexGuard};
+use twinpick_robot::cartesian::{LinearMove, plan_linear_move};
+use twinpick_robot::motion::{DynamicLimits, plan_joint_move};
+use twinpick_robot::ur::{JointLimits, UrParameters, forward};
+use twinpick_robot::{Arm, ArmError, Gripper, GripperError, GripperState, MoveSpeed};
+
+/// The world the backends (and later the camera) share.
+pub type SharedWorld = Arc<Mutex<World>>;
+
+pub fn share(world: World) -> SharedWorld {
+    Arc::new(Mutex::new(world))
+}
+
+fn lock(world: &SharedWorld) -> MutexGuard<'_, World> {
+    // A panic elsewhere while stepping leaves the world as it was after its last whole step.
+    world
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+/// A move has arrived when every joint is this close to its goal and this slow.
+const ARRIVED_RAD: f64 = 1e-3;
+const ARRIVED_RAD_PER_S: f64 = 0.02;
+
+#[derive(Debug, Clone)]
+pub struct SimArm {
+    world: SharedWorld,
+    pub params: UrParameters,
+    pub limits: JointLimits,
+    pub dynamics: DynamicLimits,
+    /// From the URDF: where the TCP link is relative to `tool0`.
+    pub tool0_from_tcp: Isometry3<f64>,
+}
+
+impl SimArm {
+    pub fn new(world: SharedWorld) -> Self {
+        let tool0_from_tcp = {
+            let w = lock(&world);
+            let model = &w.rig().model;
+            match (model.link("tool0"), Some(w.rig().tcp)) {
+                (Some((b0, body_from_tool0)), Some((b1, body_from_tcp))) if b0 == b1 => {
+                    body_from_tool0.inverse() * body_from_tcp
+                }
+                _ => Isometry3::translation(0.0, 0.0, 0.16),
+            }
+        };
+        SimArm {
+            world,
+            params: UrParameters::UR10,
+            limits: JointLimits::UR10,
+            dynamics: DynamicLimits::UR10,
+            tool0_from_tcp,
+        }
+    }
+
+    fn run(&self, world: &mut World, path: ArmPath, timeout_secs: f64) -> Result<(), ArmError> {
+        let goal = path.end();
+        let deadline = world.time_s() + timeout_secs;
+        world.follow(path);
+        loop {
+            if let Some(stop) = world.protective_stop() {
+                return Err(ArmError::ProtectiveStop(stop.to_string()));
+            }
+            if world.path_remaining_s() <= 0.0 {
+                let q = world.joint_positions();
+                let qd = world.joint_velocities();
+                let near = q
+                    .iter()
+                    .zip(&goal)
+                    .all(|(a, b)| (a - b).abs() < ARRIVED_RAD);
+                let still = qd.iter().all(|v| v.abs() < ARRIVED_RAD_PER_S);
+                if near && still {
+                    return Ok(());
+                }
+            }
+            if world.time_s() >= deadline {
+                world.hold();
+                return Err(ArmError::Timeout { timeout_secs });
+            }
+            world.step();
+        }
+    }
+
+    fn check_speed(speed: &MoveSpeed) -> Result<(), ArmError> {
+        if !(speed.scale > 0.0 && speed.scale <= 1.0) {
+            return Err(ArmError::LimitViolation(format!(
+                "speed scale {} outside (0, 1]",
+                speed.scale
+            )));
+        }
+        Ok(())
+    }
+}
+
+fn planning(e: twinpick_robot::Error) -> ArmError {
+    match e {
+        twinpick_robot::Error::Unreachable(m) | twinpick_robot::Error::Singular(m) => {
+            ArmError::Unreachable(m)
+        }
+        other => ArmError::LimitViolation(other.to_string()),
+    }
+}
+
+impl Arm for SimArm {
+    fn move_joints(
+        &mut self,
+        goal: [f64; 6],
+        speed: MoveSpeed,
+        timeout_secs: f64,
+    ) -> Result<(), ArmError> {
+        Self::check_speed(&speed)?;
+        for (j, &q) in goal.iter().enumerate() {
+            let (lo, hi) = (self.limits.lower[j], self.limits.upper[j]);
+            if !(lo..=hi).contains(&q) {
+                return Err(ArmError::LimitViolation(format!(
+                    "joint {} goal {q:.4} rad outside [{lo:.4}, {hi:.4}]",
+                    j + 1
+                )));
+            }
+        }
+        let world = self.world.clone();
+        let mut w = lock(&world);
+        if let Some(stop) = w.protective_stop() {
+            return Err(ArmError::ProtectiveStop(stop.to_string()));
+        }
+        let start = w.joint_positions();
+        let traj = plan_joint_move(start, goal, &self.dynamics, speed.scale).map_err(planning)?;
+        self.run(&mut w, ArmPath::Joint(Box::new(traj)), timeout_secs)
+    }
+
+    fn move_linear(
+        &mut self,
+        base_from_tcp: Isometry3<f64>,
+        speed: MoveSpeed,
+        timeout_secs: f64,
+    ) -> Result<(), ArmError> {
+        Self::check_speed(&speed)?;
+        let world = self.world.clone();
+        let mut w = lock(&world);
+        if let Some(stop) = w.protective_stop() {
+            return Err(ArmError::ProtectiveStop(stop.to_string()));
+        }
+        let start = w.joint_positions();
+        let goal = base_from_tcp * self.tool0_from_tcp.inverse();
+        let motion = LinearMove {
+            max_speed_mps: speed.max_tool_speed_mps,
+            ..LinearMove::default()
+        };
+        let path = plan_linear_move(
+            &self.params,
+            &self.limits,
+            &self.dynamics,
+            start,
+            &goal,
+            &motion,
+        )
+        .map_err(planning)?;
+        self.run(&mut w, ArmPath::Samples(path), timeout_secs)
+    }
+
+    fn stop(&mut self) -> Result<(), ArmError> {
+        lock(&self.world).hold();
+        Ok(())
+    }
+
+    fn joint_positions(&self) -> Result<[f64; 6], ArmError> {
+        Ok(lock(&self.world).joint_positions())
+    }
+
+    fn tcp_pose(&self) -> Result<Isometry3<f64>, ArmError> {
+        let q = lock(&self.world).joint_positions();
+        // The controller reports the TCP from its encoders through its own kinematics.
+        Ok(forward(&self.params, &q) * self.tool0_from_tcp)
+    }
+}
+
+/// Fingers slower than this for `STALL_S` have stopped: on an object that may still creep as
+/// the contacts settle, or at their limit.
+const STALL_RAD_PER_S: f64 = 0.15;
+const STALL_S: f64 = 0.1;
+/// A finger this far short of fully closed is on an object.
+const HOLDING_MARGIN_RAD: f64 = 0.03;
+
+#[derive(Debug, Clone)]
+pub struct SimGripper {
+    world: SharedWorld,
+    /// Hinge to fingertip, metres: turns a fingertip force into a joint torque.
+    pub finger_length_m: f64,
+}
+
+impl SimGripper {
+    pub fn new(world: SharedWorld) -> Self {
+        let finger_length_m = {
+            let w = lock(&world);
+            w.rig()
+                .model
+                .link("finger_0_tip")
+                .map_or(0.1, |(_, body_from_tip)| {
+                    body_from_tip.translation.vector.norm()
+                })
+        };
+        SimGripper {
+            world,
+            finger_length_m,
+        }
+    }
+
+    fn state_of(world: &World) -> GripperState {
+        match world.gripper_command() {
+            GripperCommand::Open => GripperState::Open,
+            GripperCommand::Close { .. } => {
+                let limits = world.finger_limits();
+                let q = world.finger_positions();
+                if q.iter()
+                    .zip(&limits)
+                    .any(|(q, (_, closed))| closed - q > HOLDING_MARGIN_RAD)
+                {
+                    GripperState::Holding
+                } else {
+                    GripperState::Closed
+                }
+            }
+        }
+    }
+
+    /// Steps until the fingers stop moving, or the deadline.
+    fn settle(
+        world: &mut World,
+        timeout_secs: f64,
+        done: impl Fn(&World) -> bool,
+    ) -> Result<(), GripperError> {
+        let deadline = world.time_s() + timeout_secs;
+        let window = (STALL_S / world.dt()).ceil() as usize;
+        let mut slow_steps = 0;
+        loop {
+            world.step();
+            let slow = world
+                .finger_velocities()
+                .iter()
+                .all(|v| v.abs() < STALL_RAD_PER_S);
+            slow_steps = if slow { slow_steps + 1 } else { 0 };
+            if slow_steps >= window || done(world) {
+                return Ok(());
+            }
+            if world.time_s() >= deadline {
+                return Err(GripperError::Timeout { timeout_secs });
+            }
+        }
+    }
+}
+
+impl Gripper for SimGripper {
+    fn open(&mut self, timeout_secs: f64) -> Result<GripperState, GripperError> {
+        let mut w = lock(&self.world);
+        w.command_gripper(GripperCommand::Open);
+        Self::settle(&mut w, timeout_secs, |w| {
+            w.finger_positions()
+                .iter()
+                .zip(w.finger_limits())
+                .all(|(q, (open, _))| (q - open).abs() < 0.01)
+        })?;
+        Ok(GripperState::Open)
+    }
+
+    fn close(&mut self, force_n: f64, timeout_secs: f64) -> Result<GripperState, GripperError> {
+        if !(force_n.is_finite() && force_n > 0.0) {
+            return Err(GripperError::Fault(format!(
+                "grip force {force_n} N: expected > 0"
+            )));
+        }
+        let mut w = lock(&self.world);
+        w.command_gripper(GripperCommand::Close {
+            torque_nm: force_n * self.finger_length_m,
+        });
+        Self::settle(&mut w, timeout_secs, |_| false)?;
+        Ok(Self::state_of(&w))
+    }
+
+    fn state(&self) -> Result<GripperState, GripperError> {
+        Ok(Self::state_of(&lock(&self.world)))
+    }
+}

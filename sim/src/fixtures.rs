@@ -1,0 +1,251 @@
+//! The cell's fixed parts: the belt (which carries what lies on it through its contacts'
+//! tangent velocity, as a moving belt's surface does), its side rails, the bin and the floor.
+
+use crate::convert::vector;
+use crate::scene::Scene;
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use rapier3d::math::Vector;
+use rapier3d::prelude::*;
+
+/// What a collider is, stored in its `user_data`: the role in the high bits, an index below.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Role {
+    Belt,
+    Rail,
+    Bin,
+    Floor,
+    /// A robot body, by its index in the robot model.
+    Robot(usize),
+    /// An object, by id.
+    Object(usize),
+}
+
+impl Role {
+    pub fn tag(self) -> u128 {
+        let (kind, index) = match self {
+            Role::Belt => (1u128, 0),
+            Role::Rail => (2, 0),
+            Role::Bin => (3, 0),
+            Role::Floor => (4, 0),
+            Role::Robot(i) => (5, i),
+            Role::Object(i) => (6, i),
+        };
+        (kind << 64) | index as u128
+    }
+
+    pub fn from_tag(tag: u128) -> Option<Role> {
+        let index = (tag & u128::from(u64::MAX)) as usize;
+        Some(match tag >> 64 {
+            1 => Role::Belt,
+            2 => Role::Rail,
+            3 => Role::Bin,
+            4 => Role::Floor,
+            5 => Role::Robot(index),
+            6 => Role::Object(index),
+            _ => return None,
+        })
+    }
+
+    pub fn is_fixture(self) -> bool {
+        matches!(self, Role::Belt | Role::Rail | Role::Bin | Role::Floor)
+    }
+}
+
+/// Drives the belt's contacts at its speed.
+#[derive(Debug, Clone, Copy)]
+pub struct BeltHooks {
+    pub belt: ColliderHandle,
+    /// Surface velocity, world frame.
+    pub velocity: Vector,
+}
+
+impl PhysicsHooks for BeltHooks {
+    fn modify_solver_contacts(&self, context: &mut ContactModificationContext) {
+        // The tangent velocity is that of the first collider's surface relative to the second.
+        let sign = if context.collider1 == self.belt {
+            1.0
+        } else if context.collider2 == self.belt {
+            -1.0
+        } else {
+            return;
+        };
+        if let Some(rigid) = context.rigid_mut() {
+            for contact in rigid.solver_contacts.iter_mut() {
+                contact.tangent_velocity = self.velocity * sign;
+            }
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct Fixtures {
+    pub belt: ColliderHandle,
+    pub hooks: BeltHooks,
+    /// Current surface speed, m/s.
+    pub speed_mps: f64,
+    /// The bin's inside, world frame: min and max corners.
+    pub bin_inside: ([f64; 3], [f64; 3]),
+    /// The belt's top surface: centre, running direction, half length and half width.
+    pub belt_top: (Vector3<f64>, Vector3<f64>, f64, f64),
+}
+
+fn slab(
+    bodies: &mut RigidBodySet,
+    colliders: &mut ColliderSet,
+    centre: Vector3<f64>,
+    yaw: f64,
+    half: [f64; 3],
+    role: Role,
+    friction: f64,
+) -> ColliderHandle {
+    let pose = Isometry3::from_parts(
+        Translation3::from(centre),
+        UnitQuaternion::from_euler_angles(0.0, 0.0, yaw),
+    );
+    let body = bodies.insert(RigidBodyBuilder::fixed().pose(crate::convert::pose_from_iso(&pose)));
+    let collider = ColliderBuilder::cuboid(half[0] as f32, half[1] as f32, half[2] as f32)
+        .friction(friction as f32)
+        .user_data(role.tag());
+    let collider = if role == Role::Belt {
+        collider.active_hooks(ActiveHooks::MODIFY_SOLVER_CONTACTS)
+    } else {
+        collider
+    };
+    colliders.insert_with_parent(collider, body, bodies)
+}
+
+pub fn build(scene: &Scene, bodies: &mut RigidBodySet, colliders: &mut ColliderSet) -> Fixtures {
+    let c = &scene.conveyor;
+    let yaw = c.direction_deg.to_radians();
+    let along = Vector3::new(yaw.cos(), yaw.sin(), 0.0);
+    let across = Vector3::new(-yaw.sin(), yaw.cos(), 0.0);
+    let top = Vector3::from(c.centre_m);
+    let (hl, hw) = (c.length_m / 2.0, c.width_m / 2.0);
+    let belt = slab(
+        bodies,
+        colliders,
+        top - Vector3::z() * (c.thickness_m / 2.0),
+        yaw,
+        [hl, hw, c.thickness_m / 2.0],
+        Role::Belt,
+        c.friction,
+    );
+    if c.rail_height_m > 0.0 {
+        let rail = 0.01;
+        for side in [-1.0, 1.0] {
+            slab(
+                bodies,
+                colliders,
+                top + across * (side * (hw + rail / 2.0))
+                    + Vector3::z() * (c.rail_height_m / 2.0 - c.thickness_m / 2.0),
+                yaw,
+                [hl, rail / 2.0, (c.rail_height_m + c.thickness_m) / 2.0],
+                Role::Rail,
+                0.3,
+            );
+        }
+    }
+    let b = &scene.bin;
+    let floor_top = Vector3::from(b.centre_m);
+    let [sx, sy, sz] = b.size_m;
+    let w = b.wall_m;
+    let base = 0.03;
+    slab(
+        bodies,
+        colliders,
+        floor_top - Vector3::z() * (base / 2.0),
+        0.0,
+        [sx / 2.0 + w, sy / 2.0 + w, base / 2.0],
+        Role::Bin,
+        0.6,
+    );
+    for (dx, dy, half) in [
+        (1.0, 0.0, [w / 2.0, sy / 2.0 + w, sz / 2.0]),
+        (-1.0, 0.0, [w / 2.0, sy / 2.0 + w, sz / 2.0]),
+        (0.0, 1.0, [sx / 2.0, w / 2.0, sz / 2.0]),
+        (0.0, -1.0, [sx / 2.0, w / 2.0, sz / 2.0]),
+    ] {
+        let offset = Vector3::new(dx * (sx + w) / 2.0, dy * (sy + w) / 2.0, sz / 2.0);
+        slab(
+            bodies,
+            colliders,
+            floor_top + offset,
+            0.0,
+            half,
+            Role::Bin,
+            0.6,
+        );
+    }
+    slab(
+        bodies,
+        colliders,
+        Vector3::new(0.0, 0.0, scene.floor_z_m - 0.05),
+        0.0,
+        [5.0, 5.0, 0.05],
+        Role::Floor,
+        0.7,
+    );
+    Fixtures {
+        belt,
+        hooks: BeltHooks {
+            belt,
+            velocity: vector(&(along * c.speed_mps)),
+        },
+        speed_mps: c.speed_mps,
+        bin_inside: (
+            [floor_top.x - sx / 2.0, floor_top.y - sy / 2.0, floor_top.z],
+            [
+                floor_top.x + sx / 2.0,
+                floor_top.y + sy / 2.0,
+                floor_top.z + sz,
+            ],
+        ),
+        belt_top: (top, along, hl, hw),
+    }
+}
+
+impl Fixtures {
+    pub fn set_speed(&mut self, speed_mps: f64) {
+        self.speed_mps = speed_mps;
+        self.hooks.velocity = vector(&(self.belt_top.1 * speed_mps));
+    }
+
+    /// Whether an object's centre of mass is inside the bin's walls; up to 0.15 m over the rim
+    /// still counts, for objects standing on a pile.
+    pub fn in_bin(&self, p: &Vector3<f64>) -> bool {
+        let (lo, hi) = self.bin_inside;
+        (0..2).all(|k| p[k] >= lo[k] && p[k] <= hi[k]) && p.z >= lo[2] && p.z <= hi[2] + 0.15
+    }
+
+    /// Whether `p` is over the belt's surface (within its length and width).
+    pub fn over_belt(&self, p: &Vector3<f64>) -> bool {
+        let (top, along, hl, hw) = self.belt_top;
+        let d = p - top;
+        let across = Vector3::new(-along.y, along.x, 0.0);
+        d.dot(&along).abs() <= hl && d.dot(&across).abs() <= hw
+    }
+
+    pub fn belt_height(&self) -> f64 {
+        self.belt_top.0.z
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn roles_survive_their_tags() {
+        for role in [
+            Role::Belt,
+            Role::Rail,
+            Role::Bin,
+            Role::Floor,
+            Role::Robot(7),
+            Role::Object(123),
+        ] {
+            assert_eq!(Role::from_tag(role.tag()), Some(role));
+        }
+        assert_eq!(Role::from_tag(0), None);
+    }
+}

@@ -1,0 +1,26 @@
+//! twinpick's twin: the conveyor cell simulated in rapier.
+//! - [`scene`]: the scene file (cell geometry, robot, object placements);
+//! - [`objects`]: object families from `assets/objects/`, their meshes and colliders;
+//! - [`robot_model`] and [`rig`]: the UR10 and gripper from their URDF files, as one motorised
+//!   multibody;
+//! - [`world`]: the simulation and its clock, the commands the backends give it, ground truth;
+//! - [`backend`]: `SimArm` and `SimGripper`, the robot crate's `Arm` and `Gripper` over the world.
+
+pub mod backend;
+pub mod convert;
+pub mod error;
+pub mod fixtures;
+pub mod objects;
+pub mod placement;
+pub mod rig;
+pub mod robot_model;
+pub mod scene;
+pub mod scripted;
+pub mod truth;
+pub mod world;
+
+pub use backend::{SharedWorld, SimArm, SimGripper};
+pub use error::{Error, Result};
+pub use scene::Scene;
+pub use truth::{EventKind, GroundTruth, ObjectState, WorldEvent};
+pub use world::World;
