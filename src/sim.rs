@@ -5,6 +5,7 @@ use anyhow::{Context, Result};
 use clap::Args;
 use serde::Serialize;
 use std::collections::BTreeMap;
+use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::time::Instant;
 use twinpick_sim::backend::share;
@@ -131,12 +132,15 @@ pub fn run(args: &SimArgs) -> Result<()> {
         by_family: picks.as_deref().map(score),
         picks,
     };
+    let mut out = String::new();
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
-        return Ok(());
+        out = serde_json::to_string_pretty(&report)?;
+        out.push('\n');
+        return emit(&out);
     }
-    println!(
-        "{}: {} run(s), {:.1} s simulated in {:.1} s ({:.0}x real time); last run: {} objects, {} events",
+    writeln!(
+        out,
+        "{}: {} run(s), {:.1} s simulated in {:.1} s ({:.0}x real time); last run: {} object(s), {} event(s)",
         report.scene.display(),
         args.seeds,
         report.sim_seconds,
@@ -144,19 +148,21 @@ pub fn run(args: &SimArgs) -> Result<()> {
         report.sim_seconds / report.wall_seconds.max(1e-9),
         report.truth.objects.len(),
         report.events.len()
-    );
+    )?;
     if let Some(stop) = &report.truth.protective_stop {
-        println!("protective stop: {stop}");
+        writeln!(out, "protective stop: {stop}")?;
     }
     match (&report.picks, &report.by_family) {
         (Some(picks), Some(by_family)) => {
-            println!(
+            writeln!(
+                out,
                 "{:<4} {:<16} {:>8} {:>8} {:>7} {:>7} {:>8} {:>8}  note",
                 "id", "instance", "reached", "grasped", "lifted", "in bin", "slipped", "error mm"
-            );
+            )?;
             for p in picks {
                 let yes = |b: bool| if b { "yes" } else { "-" };
-                println!(
+                writeln!(
+                    out,
                     "{:<4} {:<16} {:>8} {:>8} {:>7} {:>7} {:>8} {:>8.2}  {}",
                     p.object,
                     p.instance,
@@ -167,48 +173,62 @@ pub fn run(args: &SimArgs) -> Result<()> {
                     yes(p.slipped),
                     p.tcp_error_m * 1e3,
                     p.error.as_deref().unwrap_or("")
-                );
+                )?;
             }
-            println!(
+            writeln!(
+                out,
                 "\n{:<14} {:>6} {:>8} {:>8}",
                 "family", "picks", "in bin", "rate"
-            );
+            )?;
             let (mut total, mut good) = (0, 0);
             for (family, s) in by_family {
                 total += s.picked;
                 good += s.in_bin;
-                println!(
+                writeln!(
+                    out,
                     "{family:<14} {:>6} {:>8} {:>7.1}%",
                     s.picked,
                     s.in_bin,
                     100.0 * s.in_bin as f64 / s.picked.max(1) as f64
-                );
+                )?;
             }
-            println!(
+            writeln!(
+                out,
                 "{:<14} {total:>6} {good:>8} {:>7.1}%",
                 "all",
                 100.0 * good as f64 / total.max(1) as f64
-            );
+            )?;
         }
         _ => {
-            println!(
+            writeln!(
+                out,
                 "{:<4} {:<16} {:<10} {:>26} {:>9}",
                 "id", "instance", "state", "position m", "yaw deg"
-            );
+            )?;
             for o in &report.truth.objects {
                 let [x, y, z] = o.pose.xyz_m;
-                println!(
+                writeln!(
+                    out,
                     "{:<4} {:<16} {:<10} {:>8.3} {:>8.3} {:>8.3} {:>9.1}",
                     o.id,
                     o.instance,
-                    format!("{:?}", o.state),
+                    serde_json::to_string(&o.state)?.trim_matches('"'),
                     x,
                     y,
                     z,
                     o.pose.yaw_deg
-                );
+                )?;
             }
         }
     }
-    Ok(())
+    emit(&out)
+}
+
+/// Writes the report to stdout; a reader that went away (`| head`) is not an error.
+fn emit(text: &str) -> Result<()> {
+    use std::io::Write;
+    match std::io::stdout().lock().write_all(text.as_bytes()) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        other => Ok(other?),
+    }
 }

@@ -3,7 +3,7 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::path::Path;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 use twinpick_robot::motion::{DynamicLimits, plan_joint_move};
 use twinpick_sim::world::ArmPath;
 use twinpick_sim::{Scene, World};
@@ -42,35 +42,44 @@ fn keep_moving(world: &mut World, toggle: &mut bool) {
     }
 }
 
-fn bench(c: &mut Criterion) {
-    let mut world = busy_world();
+/// Steps timed in fresh worlds, at most ten simulated seconds each, so that every timed step
+/// has the ten objects on the belt (left running, they ride off its end onto the floor and
+/// fall asleep, which is cheaper).
+fn timed_steps(n: u64) -> Duration {
+    let per_world = 2400;
+    let mut total = Duration::ZERO;
+    let mut left = n;
     let mut toggle = false;
-    c.bench_function("world_step/ur10_gripper_10_objects_moving_belt", |b| {
-        b.iter(|| {
+    while left > 0 {
+        let mut world = busy_world();
+        let steps = left.min(per_world);
+        let started = Instant::now();
+        for _ in 0..steps {
             keep_moving(&mut world, &mut toggle);
             world.step();
-        })
-    });
-    // The same stepping timed over ten simulated seconds, for the real-time factor.
-    let mut world = busy_world();
-    let steps = (10.0 / world.dt()).round() as u32;
-    let started = Instant::now();
-    for _ in 0..steps {
-        keep_moving(&mut world, &mut toggle);
-        world.step();
+        }
+        total += started.elapsed();
+        left -= steps;
     }
-    let wall = started.elapsed().as_secs_f64();
-    let on_belt = world.truth().objects.len();
+    total
+}
+
+fn bench(c: &mut Criterion) {
+    c.bench_function("world_step/ur10_gripper_10_objects_moving_belt", |b| {
+        b.iter_custom(timed_steps)
+    });
+    let steps = 2400;
+    let wall = timed_steps(steps).as_secs_f64();
     println!(
-        "10 s simulated ({steps} steps, {on_belt} objects) in {wall:.3} s: {:.0} steps/s, {:.1}x real time",
-        f64::from(steps) / wall,
+        "10 s simulated ({steps} steps at 240 Hz, 10 objects on the belt): {wall:.3} s, {:.0} steps/s, {:.1}x real time",
+        steps as f64 / wall,
         10.0 / wall
     );
 }
 
 criterion_group! {
     name = benches;
-    config = Criterion::default().sample_size(30);
+    config = Criterion::default().sample_size(20);
     targets = bench
 }
 criterion_main!(benches);

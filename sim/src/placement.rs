@@ -4,6 +4,7 @@
 use crate::error::{Error, Result};
 use crate::objects::{Catalog, ObjectModel, Shape};
 use crate::scene::Scene;
+use twinpick_perception::rng::SplitMix64;
 
 #[derive(Debug, Clone)]
 pub struct Spawn {
@@ -33,26 +34,9 @@ impl Shape {
     }
 }
 
-/// SplitMix64: small, seeded, the same on every platform.
-struct Rng(u64);
-
-impl Rng {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in [0, 1).
-    fn unit(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    fn below(&mut self, n: usize) -> usize {
-        ((u128::from(self.next_u64()) * n as u128) >> 64) as usize
-    }
+/// Uniform in [0, 1) from the perception crate's seeded generator (53 random bits).
+fn unit(rng: &mut SplitMix64) -> f64 {
+    (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64
 }
 
 fn overlaps(a: &Spawn, b: &Spawn, gap: f64) -> bool {
@@ -98,19 +82,19 @@ pub fn expand(scene: &Scene, catalog: &Catalog) -> Result<Vec<Spawn>> {
                 .family(name)
                 .map_err(|e| Error::format(path, at("families"), e.to_string()))?;
         }
-        let mut rng = Rng(r.seed);
+        let mut rng = SplitMix64::new(r.seed);
         for k in 0..r.count {
             let family = catalog.family(families[rng.below(families.len())])?;
             let instances = &family.spec.instances;
             let instance = &instances[rng.below(instances.len())].name;
             let model = catalog.model(family.name(), instance)?;
             let at_s = r.start_s + r.interval_s * k as f64;
-            let yaw_rad = std::f64::consts::TAU * rng.unit();
+            let yaw_rad = std::f64::consts::TAU * unit(&mut rng);
             let mut placed = None;
             for _ in 0..1000 {
                 let xy = [
-                    r.region_min_m[0] + (r.region_max_m[0] - r.region_min_m[0]) * rng.unit(),
-                    r.region_min_m[1] + (r.region_max_m[1] - r.region_min_m[1]) * rng.unit(),
+                    r.region_min_m[0] + (r.region_max_m[0] - r.region_min_m[0]) * unit(&mut rng),
+                    r.region_min_m[1] + (r.region_max_m[1] - r.region_min_m[1]) * unit(&mut rng),
                 ];
                 let candidate = Spawn {
                     at_s,

@@ -74,7 +74,7 @@ pub enum EventKind {
         from: ObjectState,
         to: ObjectState,
     },
-    /// Left the gripper while it was still closed.
+    /// Fell out of the gripper while it was still closed.
     Slipped,
     /// The arm stopped itself on contact.
     ProtectiveStop {

@@ -471,7 +471,8 @@ impl World {
                 obj.state = to;
                 let closed = matches!(self.gripper, GripperCommand::Close { .. });
                 self.event(Some(i), EventKind::StateChanged { from, to });
-                if from == ObjectState::Held && closed {
+                // Set down onto something while still gripped is not a slip; falling is.
+                if from == ObjectState::Held && to == ObjectState::Moving && closed {
                     self.event(Some(i), EventKind::Slipped);
                 }
             }
