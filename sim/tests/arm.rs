@@ -139,3 +139,36 @@ fn a_move_that_cannot_finish_in_time_times_out() {
         .unwrap_err();
     assert!(matches!(err, ArmError::Timeout { .. }), "{err}");
 }
+
+#[test]
+fn lowering_the_gripper_onto_the_bin_wall_is_a_protective_stop() {
+    let shared = share(world(""));
+    let mut arm = SimArm::new(shared.clone());
+    let (x, y, rim) = {
+        let w = shared.lock().expect("world");
+        let bin = &w.scene().bin;
+        // Over the middle of the bin's +x wall.
+        (
+            bin.centre_m[0] + (bin.size_m[0] + bin.wall_m) / 2.0,
+            bin.centre_m[1],
+            bin.centre_m[2] + bin.size_m[2],
+        )
+    };
+    let q = arm.joint_positions().expect("joints");
+    let above = inverse_on_branch(
+        &UrParameters::UR10,
+        &JointLimits::UR10,
+        &(down_at(x, y, rim + 0.3) * Translation3::new(0.0, 0.0, -0.16)),
+        &q,
+    )
+    .expect("reachable");
+    arm.move_joints(above, MoveSpeed::default(), 30.0)
+        .expect("moves");
+    let err = arm
+        .move_linear(down_at(x, y, rim - 0.2), MoveSpeed::default(), 30.0)
+        .unwrap_err();
+    assert!(
+        matches!(err, ArmError::ProtectiveStop(ref m) if m.contains("bin")),
+        "{err}"
+    );
+}
