@@ -2,6 +2,7 @@
 
 mod calibrate;
 mod perceive;
+mod render;
 mod sim;
 
 use clap::{Parser, Subcommand};
@@ -26,6 +27,9 @@ enum Command {
     /// Run the twin's world from a scene file: the belt and its objects, or scripted picks of
     /// every object from its ground-truth pose.
     Sim(sim::SimArgs),
+    /// Render one synthetic Xtion frame of a scene: rgb.png, depth.png, ids.png and
+    /// intrinsics.toml, the pair `perceive --rgb --depth` reads.
+    Render(render::RenderArgs),
 }
 
 fn main() {
@@ -34,6 +38,7 @@ fn main() {
         Command::Perceive(args) => perceive::run(&args),
         Command::Calibrate(args) => calibrate::run(&args),
         Command::Sim(args) => sim::run(&args),
+        Command::Render(args) => render::run(&args),
     };
     if let Err(err) = result {
         eprintln!("error: {err:#}");

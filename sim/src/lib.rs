@@ -4,9 +4,12 @@
 //! - [`robot_model`] and [`rig`]: the UR10 and gripper from their URDF files, as one motorised
 //!   multibody;
 //! - [`world`]: the simulation and its clock, the commands the backends give it, ground truth;
-//! - [`backend`]: `SimArm` and `SimGripper`, the robot crate's `Arm` and `Gripper` over the world.
+//! - [`backend`]: `SimArm` and `SimGripper`, the robot crate's `Arm` and `Gripper` over the world;
+//! - [`camera`]: `XtionSim`, the synthetic Asus Xtion rendered with wgpu, the perception crate's
+//!   `Camera`.
 
 pub mod backend;
+pub mod camera;
 pub mod convert;
 pub mod error;
 pub mod fixtures;
@@ -20,6 +23,7 @@ pub mod truth;
 pub mod world;
 
 pub use backend::{SharedWorld, SimArm, SimGripper};
+pub use camera::XtionSim;
 pub use error::{Error, Result};
 pub use scene::Scene;
 pub use truth::{EventKind, GroundTruth, ObjectState, WorldEvent};

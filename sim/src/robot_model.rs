@@ -29,6 +29,23 @@ pub enum CollisionShape {
     },
 }
 
+/// What a link looks like, in its body's frame.
+#[derive(Debug, Clone, PartialEq)]
+pub enum VisualShape {
+    /// A mesh file (OBJ), resolved against the URDF's folder.
+    Mesh(PathBuf),
+    Cylinder {
+        radius: f64,
+        length: f64,
+    },
+    Box {
+        size: [f64; 3],
+    },
+    Sphere {
+        radius: f64,
+    },
+}
+
 /// Mass, centre of mass and inertia tensor about it, in a body's frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Inertia {
@@ -95,6 +112,7 @@ pub struct BodySpec {
     pub joint: Option<BodyJoint>,
     pub inertia: Inertia,
     pub colliders: Vec<(Isometry3<f64>, CollisionShape)>,
+    pub visuals: Vec<(Isometry3<f64>, VisualShape)>,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -243,6 +261,7 @@ impl RobotModel {
                         joint,
                         inertia: Inertia::ZERO,
                         colliders: Vec::new(),
+                        visuals: Vec::new(),
                     });
                     (model.bodies.len() - 1, Isometry3::identity())
                 }
@@ -360,6 +379,25 @@ fn add_link(
         }
         .transformed(&pose(&i.origin));
         body.inertia = body.inertia.combine(local.transformed(body_from_link));
+    }
+    for v in &link.visual {
+        let shape = match &v.geometry {
+            urdf_rs::Geometry::Cylinder { radius, length } => VisualShape::Cylinder {
+                radius: *radius,
+                length: *length,
+            },
+            urdf_rs::Geometry::Box { size } => VisualShape::Box { size: **size },
+            urdf_rs::Geometry::Sphere { radius } => VisualShape::Sphere { radius: *radius },
+            urdf_rs::Geometry::Capsule { radius, length } => VisualShape::Cylinder {
+                radius: *radius,
+                length: *length,
+            },
+            urdf_rs::Geometry::Mesh { filename, .. } => {
+                let file = filename.strip_prefix("file://").unwrap_or(filename);
+                VisualShape::Mesh(path.parent().unwrap_or(Path::new(".")).join(file))
+            }
+        };
+        body.visuals.push((body_from_link * pose(&v.origin), shape));
     }
     for c in &link.collision {
         let shape = match &c.geometry {

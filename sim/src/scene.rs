@@ -179,6 +179,8 @@ struct RawScene {
     objects: Vec<ObjectPlacement>,
     #[serde(default, rename = "random")]
     random: Vec<RandomPlacement>,
+    #[serde(default)]
+    camera: crate::camera::CameraConfig,
 }
 
 /// A validated scene; paths are absolute or relative to the working directory.
@@ -193,6 +195,8 @@ pub struct Scene {
     pub floor_z_m: f64,
     pub objects: Vec<ObjectPlacement>,
     pub random: Vec<RandomPlacement>,
+    /// The synthetic Xtion's pose, intrinsics, light and noise.
+    pub camera: crate::camera::CameraConfig,
     /// Where the scene came from, for messages.
     pub source: PathBuf,
 }
@@ -298,6 +302,35 @@ impl Scene {
             "robot.protective_stop_force_n",
             &[r.protective_stop_force_n],
         )?;
+        let cam = &raw.camera;
+        finite(path, "camera.position_m", &cam.position_m)?;
+        finite(path, "camera.look_at_m", &cam.look_at_m)?;
+        finite(path, "camera.right_m", &cam.right_m)?;
+        cam.intrinsics
+            .validate()
+            .map_err(|e| Error::format(path, "camera.intrinsics", e.to_string()))?;
+        if !(cam.near_m > 0.0 && cam.far_m > cam.near_m) {
+            return Err(Error::format(
+                path,
+                "camera.far_m",
+                "expected 0 < near_m < far_m",
+            ));
+        }
+        let n = &cam.noise;
+        if !(n.min_range_m >= 0.0 && n.max_range_m > n.min_range_m) {
+            return Err(Error::format(
+                path,
+                "camera.noise.max_range_m",
+                "expected 0 <= min_range_m < max_range_m",
+            ));
+        }
+        if n.disparity_step_px.is_nan() || n.disparity_step_px <= 0.0 {
+            return Err(Error::format(
+                path,
+                "camera.noise.disparity_step_px",
+                "expected a step > 0",
+            ));
+        }
         let floor_z_m = raw.floor_z_m.unwrap_or(c.centre_m[2] - 0.75);
         finite(path, "floor_z_m", &[floor_z_m])?;
         let lowest = (c.centre_m[2] - c.thickness_m).min(raw.bin.centre_m[2]);
@@ -377,6 +410,7 @@ impl Scene {
             floor_z_m,
             objects: raw.objects,
             random: raw.random,
+            camera: raw.camera,
             source: path.to_path_buf(),
         })
     }

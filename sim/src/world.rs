@@ -229,6 +229,11 @@ impl World {
         &self.rig
     }
 
+    /// The rigid bodies, for reading poses (the renderer draws the robot's links from them).
+    pub fn bodies(&self) -> &RigidBodySet {
+        &self.physics.bodies
+    }
+
     /// Objects still to appear.
     pub fn pending(&self) -> usize {
         self.pending.len()

@@ -192,7 +192,8 @@ fn sweep(path: &[[f64; 3]], radii: &[f64], frames: &[([f64; 3], [f64; 3])]) -> M
     mesh
 }
 
-fn cuboid(size: [f64; 3]) -> Mesh {
+/// A box of `size` resting on z = 0, centred in x and y.
+pub fn cuboid(size: [f64; 3]) -> Mesh {
     let mut mesh = Mesh::default();
     let h = [size[0] / 2.0, size[1] / 2.0, size[2] / 2.0];
     for axis in 0..3 {
@@ -251,6 +252,31 @@ pub(crate) fn banana_centre_line(
             ([x, y, radius_m], radius_m * taper)
         })
         .collect()
+}
+
+/// A closed cylinder along z from 0 to `height`.
+pub fn cylinder(radius: f64, height: f64) -> Mesh {
+    lathe(
+        &[(0.0, 0.0), (radius, 0.0), (radius, height), (0.0, height)],
+        None,
+    )
+}
+
+/// A sphere of `radius` resting on z = 0.
+pub fn sphere(radius: f64) -> Mesh {
+    ellipsoid([radius; 3])
+}
+
+impl Mesh {
+    /// Every vertex moved by `offset` (metres).
+    pub fn shifted(mut self, offset: [f32; 3]) -> Mesh {
+        for p in &mut self.positions {
+            for k in 0..3 {
+                p[k] += offset[k];
+            }
+        }
+        self
+    }
 }
 
 /// The render mesh of an instance's shape.

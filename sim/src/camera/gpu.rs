@@ -1,0 +1,526 @@
+//! The offscreen wgpu renderer behind the synthetic Xtion: meshes uploaded once, one draw per
+//! visible item with its pose and look in a storage buffer, four targets read back per frame.
+
+use crate::objects::Mesh;
+use std::fmt;
+
+/// A view of the scene: world to camera (optical frame), intrinsics and image size, light.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct View {
+    /// Column-major 4x4, world to camera.
+    pub camera_from_world: [[f32; 4]; 4],
+    pub fx: f32,
+    pub fy: f32,
+    pub cx: f32,
+    pub cy: f32,
+    pub width: u32,
+    pub height: u32,
+    pub near_m: f32,
+    pub far_m: f32,
+    /// Towards the light, world frame, and its intensity.
+    pub light_direction: [f32; 3],
+    pub light_intensity: f32,
+    pub light_colour: [f32; 3],
+    pub ambient: f32,
+}
+
+/// One thing to draw: a mesh, its pose and its look.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Item {
+    pub mesh: usize,
+    /// Column-major 4x4, model to world.
+    pub world_from_model: [[f32; 4]; 4],
+    pub colour: [f32; 3],
+    pub accent: [f32; 3],
+    /// 0 plain, 1 band, 2 stripes, 3 checker, 4 speckle.
+    pub pattern: u32,
+    pub pattern_scale_m: f32,
+    pub band_centre_m: f32,
+    /// Written to the id image (0: background).
+    pub id: u32,
+}
+
+/// What one frame gives back, row-major, `width * height` each.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Frame {
+    pub width: u32,
+    pub height: u32,
+    pub rgb: Vec<u8>,
+    /// Metric z along the optical axis; 0 where nothing was drawn.
+    pub depth_m: Vec<f32>,
+    pub ids: Vec<u32>,
+    /// |cos| of the angle between the surface normal and the viewing ray.
+    pub cos_view: Vec<f32>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum RenderError {
+    #[error(
+        "no GPU adapter ({0}): install a Vulkan driver; without a GPU, Mesa's software driver \
+         (Debian: apt-get install mesa-vulkan-drivers)"
+    )]
+    NoAdapter(String),
+    #[error("GPU device: {0}")]
+    Device(String),
+    #[error("reading the frame back: {0}")]
+    Readback(String),
+}
+
+struct Targets {
+    width: u32,
+    height: u32,
+    colour: wgpu::Texture,
+    depth_m: wgpu::Texture,
+    ids: wgpu::Texture,
+    cos_view: wgpu::Texture,
+    zbuffer: wgpu::Texture,
+    readback: wgpu::Buffer,
+}
+
+struct GpuMesh {
+    first_index: u32,
+    index_count: u32,
+    base_vertex: i32,
+}
+
+pub struct Renderer {
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    pipeline: wgpu::RenderPipeline,
+    layout: wgpu::BindGroupLayout,
+    camera: wgpu::Buffer,
+    items: wgpu::Buffer,
+    items_capacity: usize,
+    vertices: wgpu::Buffer,
+    indices: wgpu::Buffer,
+    meshes: Vec<GpuMesh>,
+    targets: Option<Targets>,
+    pub adapter_name: String,
+}
+
+impl fmt::Debug for Renderer {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Renderer")
+            .field("adapter", &self.adapter_name)
+            .field("meshes", &self.meshes.len())
+            .finish_non_exhaustive()
+    }
+}
+
+const COLOUR: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+const DEPTH_M: wgpu::TextureFormat = wgpu::TextureFormat::R32Float;
+const IDS: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
+const ZBUFFER: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+/// Size of one item in the storage buffer: a 4x4 matrix and three vec4.
+const ITEM_BYTES: usize = 16 * 4 + 3 * 16;
+const CAMERA_BYTES: usize = 16 * 4 + 4 * 16;
+
+fn bytes_of_f32(values: &[f32]) -> Vec<u8> {
+    values.iter().flat_map(|v| v.to_le_bytes()).collect()
+}
+
+impl Renderer {
+    /// A renderer for `meshes` (drawn by index in [`Item::mesh`]).
+    pub fn new(meshes: &[Mesh]) -> Result<Renderer, RenderError> {
+        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor {
+            backends: wgpu::Backends::VULKAN,
+            ..wgpu::InstanceDescriptor::new_without_display_handle()
+        });
+        let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
+            power_preference: wgpu::PowerPreference::HighPerformance,
+            force_fallback_adapter: false,
+            compatible_surface: None,
+            ..Default::default()
+        }))
+        .map_err(|e| RenderError::NoAdapter(e.to_string()))?;
+        let adapter_name = adapter.get_info().name;
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("xtion"),
+            required_limits: wgpu::Limits::downlevel_defaults(),
+            ..Default::default()
+        }))
+        .map_err(|e| RenderError::Device(e.to_string()))?;
+
+        let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("xtion shader"),
+            source: wgpu::ShaderSource::Wgsl(include_str!("shader.wgsl").into()),
+        });
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("xtion bindings"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Storage { read_only: true },
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
+                },
+            ],
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("xtion layout"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let vertex_layout = wgpu::VertexBufferLayout {
+            array_stride: 8 * 4,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x2],
+        };
+        let target = |format| {
+            Some(wgpu::ColorTargetState {
+                format,
+                blend: None,
+                write_mask: wgpu::ColorWrites::ALL,
+            })
+        };
+        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("xtion pipeline"),
+            layout: Some(&pipeline_layout),
+            vertex: wgpu::VertexState {
+                module: &shader,
+                entry_point: Some("vs_main"),
+                compilation_options: Default::default(),
+                buffers: &[Some(vertex_layout)],
+            },
+            primitive: wgpu::PrimitiveState {
+                // Meshes are closed, but the bowl and mug are seen inside too: no culling.
+                cull_mode: None,
+                ..Default::default()
+            },
+            depth_stencil: Some(wgpu::DepthStencilState {
+                format: ZBUFFER,
+                depth_write_enabled: Some(true),
+                depth_compare: Some(wgpu::CompareFunction::Less),
+                stencil: Default::default(),
+                bias: Default::default(),
+            }),
+            multisample: Default::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &shader,
+                entry_point: Some("fs_main"),
+                compilation_options: Default::default(),
+                targets: &[
+                    target(COLOUR),
+                    target(DEPTH_M),
+                    target(IDS),
+                    target(DEPTH_M),
+                ],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+
+        let mut vertex_data: Vec<f32> = Vec::new();
+        let mut index_data: Vec<u32> = Vec::new();
+        let mut gpu_meshes = Vec::with_capacity(meshes.len());
+        for mesh in meshes {
+            let base_vertex = (vertex_data.len() / 8) as i32;
+            for ((p, n), uv) in mesh.positions.iter().zip(&mesh.normals).zip(&mesh.uvs) {
+                vertex_data.extend_from_slice(p);
+                vertex_data.extend_from_slice(n);
+                vertex_data.extend_from_slice(uv);
+            }
+            let first_index = index_data.len() as u32;
+            index_data.extend(mesh.triangles.iter().flatten());
+            gpu_meshes.push(GpuMesh {
+                first_index,
+                index_count: (mesh.triangles.len() * 3) as u32,
+                base_vertex,
+            });
+        }
+        let upload = |label, bytes: &[u8], usage| {
+            let buffer = device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size: (bytes.len().max(16) as u64).next_multiple_of(4),
+                usage: usage | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
+            queue.write_buffer(&buffer, 0, bytes);
+            buffer
+        };
+        let index_bytes: Vec<u8> = index_data.iter().flat_map(|i| i.to_le_bytes()).collect();
+        let vertices = upload(
+            "vertices",
+            &bytes_of_f32(&vertex_data),
+            wgpu::BufferUsages::VERTEX,
+        );
+        let indices = upload("indices", &index_bytes, wgpu::BufferUsages::INDEX);
+        let camera = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("camera"),
+            size: CAMERA_BYTES as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let items_capacity = 64;
+        let items = Self::items_buffer(&device, items_capacity);
+        Ok(Renderer {
+            device,
+            queue,
+            pipeline,
+            layout,
+            camera,
+            items,
+            items_capacity,
+            vertices,
+            indices,
+            meshes: gpu_meshes,
+            targets: None,
+            adapter_name,
+        })
+    }
+
+    fn items_buffer(device: &wgpu::Device, capacity: usize) -> wgpu::Buffer {
+        device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("items"),
+            size: (capacity * ITEM_BYTES) as u64,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        })
+    }
+
+    fn targets(&mut self, width: u32, height: u32) -> &Targets {
+        if self
+            .targets
+            .as_ref()
+            .is_none_or(|t| t.width != width || t.height != height)
+        {
+            let texture = |label, format, usage| {
+                self.device.create_texture(&wgpu::TextureDescriptor {
+                    label: Some(label),
+                    size: wgpu::Extent3d {
+                        width,
+                        height,
+                        depth_or_array_layers: 1,
+                    },
+                    mip_level_count: 1,
+                    sample_count: 1,
+                    dimension: wgpu::TextureDimension::D2,
+                    format,
+                    usage,
+                    view_formats: &[],
+                })
+            };
+            let out = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC;
+            let row = u64::from(width * 4).next_multiple_of(256);
+            self.targets = Some(Targets {
+                width,
+                height,
+                colour: texture("colour", COLOUR, out),
+                depth_m: texture("depth", DEPTH_M, out),
+                ids: texture("ids", IDS, out),
+                cos_view: texture("cos_view", DEPTH_M, out),
+                zbuffer: texture("zbuffer", ZBUFFER, wgpu::TextureUsages::RENDER_ATTACHMENT),
+                readback: self.device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some("readback"),
+                    size: row * u64::from(height) * 4,
+                    usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+                    mapped_at_creation: false,
+                }),
+            });
+        }
+        self.targets
+            .as_ref()
+            .unwrap_or_else(|| unreachable!("just made"))
+    }
+
+    /// Renders `items` as `view` sees them.
+    pub fn render(&mut self, view: &View, items: &[Item]) -> Result<Frame, RenderError> {
+        let mut camera: Vec<f32> = view.camera_from_world.iter().flatten().copied().collect();
+        camera.extend([view.fx, view.fy, view.cx, view.cy]);
+        camera.extend([
+            view.width as f32,
+            view.height as f32,
+            view.near_m,
+            view.far_m,
+        ]);
+        camera.extend(view.light_direction);
+        camera.push(view.light_intensity);
+        camera.extend(view.light_colour);
+        camera.push(view.ambient);
+        self.queue
+            .write_buffer(&self.camera, 0, &bytes_of_f32(&camera));
+        let drawn: Vec<&Item> = items
+            .iter()
+            .filter(|i| i.mesh < self.meshes.len())
+            .collect();
+        if drawn.len() > self.items_capacity {
+            self.items_capacity = drawn.len().next_power_of_two();
+            self.items = Self::items_buffer(&self.device, self.items_capacity);
+        }
+        let mut data: Vec<f32> = Vec::with_capacity(drawn.len() * ITEM_BYTES / 4);
+        for item in &drawn {
+            data.extend(item.world_from_model.iter().flatten());
+            data.extend(item.colour);
+            data.push(1.0);
+            data.extend(item.accent);
+            data.push(item.pattern as f32);
+            data.extend([
+                item.pattern_scale_m,
+                item.band_centre_m,
+                item.id as f32,
+                0.0,
+            ]);
+        }
+        if !data.is_empty() {
+            self.queue
+                .write_buffer(&self.items, 0, &bytes_of_f32(&data));
+        }
+        let bind_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("xtion bindings"),
+            layout: &self.layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: self.camera.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: self.items.as_entire_binding(),
+                },
+            ],
+        });
+        let (width, height) = (view.width, view.height);
+        self.targets(width, height);
+        let t = self
+            .targets
+            .as_ref()
+            .unwrap_or_else(|| unreachable!("made above"));
+        let views = [&t.colour, &t.depth_m, &t.ids, &t.cos_view]
+            .map(|tex| tex.create_view(&wgpu::TextureViewDescriptor::default()));
+        let zview = t
+            .zbuffer
+            .create_view(&wgpu::TextureViewDescriptor::default());
+        let mut encoder = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("frame"),
+            });
+        {
+            let clear = |view| {
+                Some(wgpu::RenderPassColorAttachment {
+                    view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                        store: wgpu::StoreOp::Store,
+                    },
+                })
+            };
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("xtion"),
+                color_attachments: &[
+                    clear(&views[0]),
+                    clear(&views[1]),
+                    clear(&views[2]),
+                    clear(&views[3]),
+                ],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &zview,
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(1.0),
+                        store: wgpu::StoreOp::Discard,
+                    }),
+                    stencil_ops: None,
+                }),
+                ..Default::default()
+            });
+            pass.set_pipeline(&self.pipeline);
+            pass.set_bind_group(0, &bind_group, &[]);
+            pass.set_vertex_buffer(0, self.vertices.slice(..));
+            pass.set_index_buffer(self.indices.slice(..), wgpu::IndexFormat::Uint32);
+            for (k, item) in drawn.iter().enumerate() {
+                let mesh = &self.meshes[item.mesh];
+                if mesh.index_count == 0 {
+                    continue;
+                }
+                let range = mesh.first_index..mesh.first_index + mesh.index_count;
+                pass.draw_indexed(range, mesh.base_vertex, k as u32..k as u32 + 1);
+            }
+        }
+        let row = (width * 4).next_multiple_of(256);
+        let plane = u64::from(row) * u64::from(height);
+        for (k, tex) in [&t.colour, &t.depth_m, &t.ids, &t.cos_view]
+            .iter()
+            .enumerate()
+        {
+            encoder.copy_texture_to_buffer(
+                wgpu::TexelCopyTextureInfo {
+                    texture: tex,
+                    mip_level: 0,
+                    origin: wgpu::Origin3d::ZERO,
+                    aspect: wgpu::TextureAspect::All,
+                },
+                wgpu::TexelCopyBufferInfo {
+                    buffer: &t.readback,
+                    layout: wgpu::TexelCopyBufferLayout {
+                        offset: plane * k as u64,
+                        bytes_per_row: Some(row),
+                        rows_per_image: Some(height),
+                    },
+                },
+                wgpu::Extent3d {
+                    width,
+                    height,
+                    depth_or_array_layers: 1,
+                },
+            );
+        }
+        self.queue.submit([encoder.finish()]);
+        let slice = t.readback.slice(..);
+        let (sender, receiver) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = sender.send(r);
+        });
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| RenderError::Readback(e.to_string()))?;
+        receiver
+            .recv()
+            .map_err(|e| RenderError::Readback(e.to_string()))?
+            .map_err(|e| RenderError::Readback(e.to_string()))?;
+        let n = (width * height) as usize;
+        let mut frame = Frame {
+            width,
+            height,
+            rgb: Vec::with_capacity(n * 3),
+            depth_m: Vec::with_capacity(n),
+            ids: Vec::with_capacity(n),
+            cos_view: Vec::with_capacity(n),
+        };
+        {
+            let mapped = slice
+                .get_mapped_range()
+                .map_err(|e| RenderError::Readback(e.to_string()))?;
+            let word = |plane_index: u64, y: u32, x: u32| -> [u8; 4] {
+                let at = (plane * plane_index + u64::from(y * row + x * 4)) as usize;
+                [mapped[at], mapped[at + 1], mapped[at + 2], mapped[at + 3]]
+            };
+            for y in 0..height {
+                for x in 0..width {
+                    let c = word(0, y, x);
+                    frame.rgb.extend_from_slice(&c[..3]);
+                    frame.depth_m.push(f32::from_le_bytes(word(1, y, x)));
+                    frame.ids.push(u32::from_le_bytes(word(2, y, x)));
+                    frame.cos_view.push(f32::from_le_bytes(word(3, y, x)));
+                }
+            }
+        }
+        t.readback.unmap();
+        Ok(frame)
+    }
+}

@@ -1,0 +1,465 @@
+//! The synthetic Asus Xtion: the twin's current state rendered with wgpu into colour, metric
+//! depth and instance ids from the camera pose in the scene, through the sensor's geometry and
+//! noise model ([`noise`]), as an [`RgbdFrame`] the perception crate reads like a real one.
+
+pub mod gpu;
+pub mod noise;
+pub mod obj;
+
+use crate::backend::SharedWorld;
+use crate::objects::{Mesh, Pattern, mesh as shapes};
+use crate::robot_model::VisualShape;
+use crate::world::World;
+use gpu::{Frame, Item, Renderer, View};
+use nalgebra::{Isometry3, Matrix3, Matrix4, Rotation3, Translation3, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use twinpick_perception::{Camera, CameraError, CameraIntrinsics, DepthImage, RgbImage, RgbdFrame};
+
+pub use gpu::RenderError;
+pub use noise::NoiseConfig;
+
+/// The scene's `[camera]` table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CameraConfig {
+    /// Optical centre, base frame, metres (default 1.3 m over the belt's middle).
+    pub position_m: [f64; 3],
+    /// A point on the optical axis.
+    pub look_at_m: [f64; 3],
+    /// Which way the image's +u (right) points, roughly; made square to the axis.
+    pub right_m: [f64; 3],
+    pub intrinsics: CameraIntrinsics,
+    /// Nearest and farthest surfaces drawn at all, metres.
+    pub near_m: f64,
+    pub far_m: f64,
+    pub light: LightConfig,
+    pub noise: NoiseConfig,
+}
+
+impl Default for CameraConfig {
+    fn default() -> Self {
+        CameraConfig {
+            position_m: [0.7, 0.0, 1.3],
+            look_at_m: [0.7, 0.0, 0.0],
+            right_m: [0.0, -1.0, 0.0],
+            intrinsics: CameraIntrinsics::XTION,
+            near_m: 0.1,
+            far_m: 10.0,
+            light: LightConfig::default(),
+            noise: NoiseConfig::default(),
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LightConfig {
+    /// Towards the light, base frame.
+    pub direction: [f64; 3],
+    pub intensity: f64,
+    pub colour: [f64; 3],
+    pub ambient: f64,
+}
+
+impl Default for LightConfig {
+    fn default() -> Self {
+        LightConfig {
+            direction: [0.3, -0.2, 1.0],
+            intensity: 0.75,
+            colour: [1.0, 1.0, 1.0],
+            ambient: 0.35,
+        }
+    }
+}
+
+impl CameraConfig {
+    /// The camera's pose in the base frame (optical frame: z forward, x right, y down).
+    pub fn base_from_camera(&self) -> Isometry3<f64> {
+        let p = Vector3::from(self.position_m);
+        let z = (Vector3::from(self.look_at_m) - p)
+            .try_normalize(1e-9)
+            .unwrap_or(-Vector3::z());
+        let hint = Vector3::from(self.right_m);
+        let x = (hint - z * hint.dot(&z))
+            .try_normalize(1e-9)
+            .unwrap_or_else(|| z.cross(&Vector3::x()).normalize());
+        let y = z.cross(&x);
+        let r = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z]));
+        Isometry3::from_parts(
+            Translation3::from(p),
+            UnitQuaternion::from_rotation_matrix(&r),
+        )
+    }
+}
+
+fn columns(m: &Matrix4<f64>) -> [[f32; 4]; 4] {
+    let mut out = [[0.0; 4]; 4];
+    for (c, col) in out.iter_mut().enumerate() {
+        for (r, v) in col.iter_mut().enumerate() {
+            *v = m[(r, c)] as f32;
+        }
+    }
+    out
+}
+
+fn pattern_code(p: Pattern) -> u32 {
+    match p {
+        Pattern::Plain => 0,
+        Pattern::Band => 1,
+        Pattern::Stripes => 2,
+        Pattern::Checker => 3,
+        Pattern::Speckle => 4,
+    }
+}
+
+/// A drawable part of the robot: which body carries it, where, and its mesh.
+#[derive(Debug, Clone)]
+struct RobotPart {
+    body: usize,
+    body_from_part: Isometry3<f64>,
+    mesh: usize,
+    colour: [f32; 3],
+}
+
+/// The synthetic Xtion over a shared world. Ids in the id image: 0 background, 1 the cell
+/// (belt, rails, bin, floor), 2 the robot, 100 + i object i.
+pub struct XtionSim {
+    world: SharedWorld,
+    pub config: CameraConfig,
+    renderer: Renderer,
+    fixtures: Vec<Item>,
+    robot: Vec<RobotPart>,
+    object_meshes: BTreeMap<(String, String), usize>,
+    frames: u64,
+}
+
+impl std::fmt::Debug for XtionSim {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("XtionSim")
+            .field("renderer", &self.renderer)
+            .field("frames", &self.frames)
+            .finish_non_exhaustive()
+    }
+}
+
+pub const ID_CELL: u32 = 1;
+pub const ID_ROBOT: u32 = 2;
+pub const ID_FIRST_OBJECT: u32 = 100;
+
+fn unit_box() -> Mesh {
+    shapes::cuboid([1.0, 1.0, 1.0]).shifted([0.0, 0.0, -0.5])
+}
+
+fn fixture_item(centre: Vector3<f64>, yaw: f64, size: [f64; 3], colour: [f32; 3]) -> Item {
+    let m = Isometry3::from_parts(
+        Translation3::from(centre),
+        UnitQuaternion::from_euler_angles(0.0, 0.0, yaw),
+    )
+    .to_homogeneous()
+        * Matrix4::new_nonuniform_scaling(&Vector3::from(size));
+    Item {
+        mesh: 0,
+        world_from_model: columns(&m),
+        colour,
+        accent: colour,
+        pattern: 0,
+        pattern_scale_m: 1.0,
+        band_centre_m: 0.0,
+        id: ID_CELL,
+    }
+}
+
+impl XtionSim {
+    /// A camera over `world`, configured by its scene's `[camera]` table.
+    pub fn new(world: SharedWorld) -> Result<XtionSim, crate::Error> {
+        let w = world.lock().unwrap_or_else(|p| p.into_inner());
+        let config = w.scene().camera.clone();
+        let mut meshes = vec![unit_box()];
+        // Every instance of every family, so objects that appear later need no upload.
+        let mut object_meshes = BTreeMap::new();
+        for family in &w.catalog().families {
+            for instance in &family.spec.instances {
+                object_meshes.insert(
+                    (family.name().to_string(), instance.name.clone()),
+                    meshes.len(),
+                );
+                meshes.push(shapes::shape_mesh(&instance.shape));
+            }
+        }
+        let mut robot = Vec::new();
+        for (body, spec) in w.rig().model.bodies.iter().enumerate() {
+            for (pose, shape) in &spec.visuals {
+                let (mesh, fix) = match shape {
+                    VisualShape::Mesh(path) => (obj::read_obj(path)?, Isometry3::identity()),
+                    VisualShape::Cylinder { radius, length } => (
+                        shapes::cylinder(*radius, *length),
+                        Isometry3::translation(0.0, 0.0, -length / 2.0),
+                    ),
+                    VisualShape::Box { .. } => (unit_box(), Isometry3::identity()),
+                    VisualShape::Sphere { radius } => (
+                        shapes::sphere(*radius),
+                        Isometry3::translation(0.0, 0.0, -radius),
+                    ),
+                };
+                let scale = match shape {
+                    VisualShape::Box { size } => *size,
+                    _ => [1.0; 3],
+                };
+                let mesh = if scale == [1.0; 3] {
+                    mesh
+                } else {
+                    let mut m = mesh;
+                    for p in &mut m.positions {
+                        for k in 0..3 {
+                            p[k] *= scale[k] as f32;
+                        }
+                    }
+                    m
+                };
+                robot.push(RobotPart {
+                    body,
+                    body_from_part: pose * fix,
+                    mesh: meshes.len(),
+                    colour: if spec.link.starts_with("finger") || spec.link.starts_with("wrist_3") {
+                        [0.15, 0.15, 0.17]
+                    } else {
+                        [0.72, 0.74, 0.78]
+                    },
+                });
+                meshes.push(mesh);
+            }
+        }
+        let fixtures = Self::fixture_items(&w);
+        drop(w);
+        let renderer = Renderer::new(&meshes).map_err(|e| crate::Error::Physics(e.to_string()))?;
+        Ok(XtionSim {
+            world,
+            config,
+            renderer,
+            fixtures,
+            robot,
+            object_meshes,
+            frames: 0,
+        })
+    }
+
+    pub fn adapter_name(&self) -> &str {
+        &self.renderer.adapter_name
+    }
+
+    fn fixture_items(w: &World) -> Vec<Item> {
+        let scene = w.scene();
+        let c = &scene.conveyor;
+        let yaw = c.direction_deg.to_radians();
+        let top = Vector3::from(c.centre_m);
+        let across = Vector3::new(-yaw.sin(), yaw.cos(), 0.0);
+        let mut items = vec![fixture_item(
+            top - Vector3::z() * (c.thickness_m / 2.0),
+            yaw,
+            [c.length_m, c.width_m, c.thickness_m],
+            [0.12, 0.12, 0.13],
+        )];
+        if c.rail_height_m > 0.0 {
+            for side in [-1.0, 1.0] {
+                items.push(fixture_item(
+                    top + across * (side * (c.width_m / 2.0 + 0.005))
+                        + Vector3::z() * (c.rail_height_m / 2.0 - c.thickness_m / 2.0),
+                    yaw,
+                    [c.length_m, 0.01, c.rail_height_m + c.thickness_m],
+                    [0.55, 0.56, 0.58],
+                ));
+            }
+        }
+        let b = &scene.bin;
+        let floor_top = Vector3::from(b.centre_m);
+        let [sx, sy, sz] = b.size_m;
+        let wall = b.wall_m;
+        let blue = [0.15, 0.3, 0.65];
+        items.push(fixture_item(
+            floor_top - Vector3::z() * 0.015,
+            0.0,
+            [sx + 2.0 * wall, sy + 2.0 * wall, 0.03],
+            blue,
+        ));
+        for (dx, dy, size) in [
+            (1.0, 0.0, [wall, sy + 2.0 * wall, sz]),
+            (-1.0, 0.0, [wall, sy + 2.0 * wall, sz]),
+            (0.0, 1.0, [sx, wall, sz]),
+            (0.0, -1.0, [sx, wall, sz]),
+        ] {
+            let offset = Vector3::new(dx * (sx + wall) / 2.0, dy * (sy + wall) / 2.0, sz / 2.0);
+            items.push(fixture_item(floor_top + offset, 0.0, size, blue));
+        }
+        items.push(fixture_item(
+            Vector3::new(0.0, 0.0, scene.floor_z_m - 0.05),
+            0.0,
+            [10.0, 10.0, 0.1],
+            [0.45, 0.43, 0.40],
+        ));
+        items
+    }
+
+    fn items(&self, w: &World) -> Vec<Item> {
+        let mut items = self.fixtures.clone();
+        for part in &self.robot {
+            let pose = w
+                .rig()
+                .link_pose(w.bodies(), part.body, &part.body_from_part);
+            items.push(Item {
+                mesh: part.mesh,
+                world_from_model: columns(&pose.to_homogeneous()),
+                colour: part.colour,
+                accent: part.colour,
+                pattern: 0,
+                pattern_scale_m: 1.0,
+                band_centre_m: 0.0,
+                id: ID_ROBOT,
+            });
+        }
+        for id in 0..w.object_count() {
+            let (Some(model), Some(pose)) = (w.object_model(id), w.object_pose(id)) else {
+                continue;
+            };
+            let Some(&mesh) = self
+                .object_meshes
+                .get(&(model.family.clone(), model.instance.clone()))
+            else {
+                continue;
+            };
+            let look = &model.spec.appearance;
+            items.push(Item {
+                mesh,
+                world_from_model: columns(&pose.to_homogeneous()),
+                colour: look.colour.map(|c| c as f32),
+                accent: look.accent.map(|c| c as f32),
+                pattern: pattern_code(look.pattern),
+                pattern_scale_m: look.pattern_scale_m as f32,
+                band_centre_m: (model.spec.shape.height_m() / 2.0) as f32,
+                id: ID_FIRST_OBJECT + id as u32,
+            });
+        }
+        items
+    }
+
+    fn view(&self, base_from_camera: &Isometry3<f64>) -> View {
+        let k = &self.config.intrinsics;
+        let l = &self.config.light;
+        View {
+            camera_from_world: columns(&base_from_camera.inverse().to_homogeneous()),
+            fx: k.fx as f32,
+            fy: k.fy as f32,
+            cx: k.cx as f32,
+            cy: k.cy as f32,
+            width: k.width,
+            height: k.height,
+            near_m: self.config.near_m as f32,
+            far_m: self.config.far_m as f32,
+            light_direction: l.direction.map(|v| v as f32),
+            light_intensity: l.intensity as f32,
+            light_colour: l.colour.map(|v| v as f32),
+            ambient: l.ambient as f32,
+        }
+    }
+
+    /// The perfect render of the world as it is: colour, depth, ids, viewing angles.
+    pub fn render_truth(&mut self) -> Result<(Frame, f64), RenderError> {
+        let world = self.world.clone();
+        let w = world.lock().unwrap_or_else(|p| p.into_inner());
+        let items = self.items(&w);
+        let time = w.time_s();
+        drop(w);
+        let view = self.view(&self.config.base_from_camera());
+        Ok((self.renderer.render(&view, &items)?, time))
+    }
+
+    /// Which camera pixels the projector lights: each pixel's point, seen from the projector
+    /// (the camera moved by `projector_offset_m` in its own frame), must be the nearest thing
+    /// the projector sees along that ray.
+    fn lit(&mut self, frame: &Frame, items: &[Item]) -> Result<Vec<bool>, RenderError> {
+        let offset = Vector3::from(self.config.noise.projector_offset_m);
+        let base_from_projector = self.config.base_from_camera() * Translation3::from(offset);
+        let view = self.view(&base_from_projector);
+        let projector = self.renderer.render(&view, items)?;
+        let k = self.config.intrinsics;
+        let tol = self.config.noise.shadow_tolerance_m as f32;
+        let (w, h) = (k.width as usize, k.height as usize);
+        let mut lit = vec![false; w * h];
+        for v in 0..h {
+            for u in 0..w {
+                let i = v * w + u;
+                let z = frame.depth_m[i];
+                if z <= 0.0 {
+                    continue;
+                }
+                let p = k.back_project(u as f64, v as f64, f64::from(z));
+                let q = Vector3::from(p) - offset;
+                if q.z <= 0.0 {
+                    continue;
+                }
+                let pu = (k.fx * q.x / q.z + k.cx).round();
+                let pv = (k.fy * q.y / q.z + k.cy).round();
+                if pu < 0.0 || pv < 0.0 || pu >= w as f64 || pv >= h as f64 {
+                    continue;
+                }
+                let seen = projector.depth_m[pv as usize * w + pu as usize];
+                lit[i] = seen > 0.0 && (q.z as f32) <= seen + tol;
+            }
+        }
+        Ok(lit)
+    }
+
+    /// One frame as the sensor gives it, and the perfect render's instance ids beside it.
+    pub fn capture_with_ids(&mut self) -> Result<(RgbdFrame, Vec<u32>), RenderError> {
+        let world = self.world.clone();
+        let w = world.lock().unwrap_or_else(|p| p.into_inner());
+        let items = self.items(&w);
+        let time = w.time_s();
+        drop(w);
+        let view = self.view(&self.config.base_from_camera());
+        let frame = self.renderer.render(&view, &items)?;
+        let lit = if self.config.noise.shadows {
+            Some(self.lit(&frame, &items)?)
+        } else {
+            None
+        };
+        self.frames += 1;
+        let k = self.config.intrinsics;
+        let depth = noise::apply(
+            &self.config.noise,
+            self.frames,
+            &noise::Perfect {
+                width: k.width as usize,
+                height: k.height as usize,
+                fx: k.fx,
+                depth_m: &frame.depth_m,
+                cos_view: &frame.cos_view,
+                lit: lit.as_deref(),
+            },
+        );
+        let depth_mm: Vec<u16> = depth
+            .iter()
+            .map(|z| (f64::from(*z) * 1000.0).round().clamp(0.0, 65535.0) as u16)
+            .collect();
+        let rgb = RgbImage {
+            width: k.width,
+            height: k.height,
+            pixels: frame
+                .rgb
+                .chunks_exact(3)
+                .map(|c| [c[0], c[1], c[2]])
+                .collect(),
+        };
+        let rgbd = RgbdFrame::new(k, DepthImage::Millimetres(depth_mm), Some(rgb), time)
+            .map_err(|e| RenderError::Readback(e.to_string()))?;
+        Ok((rgbd, frame.ids))
+    }
+}
+
+impl Camera for XtionSim {
+    fn capture(&mut self) -> Result<RgbdFrame, CameraError> {
+        self.capture_with_ids()
+            .map(|(frame, _)| frame)
+            .map_err(|e| CameraError::Device(e.to_string()))
+    }
+}

@@ -1,0 +1,222 @@
+//! The synthetic Xtion: geometry (pixels where the intrinsics put them, depth on the true
+//! surfaces), the noise model's published figures, projector shadows on the right side, and
+//! rendered frames that the perception crate locates objects in.
+
+mod support;
+
+use nalgebra::{Point3, Vector3};
+use support::{object, world};
+use twinpick_perception::{DepthImage, Pipeline, PipelineConfig};
+use twinpick_sim::XtionSim;
+use twinpick_sim::backend::share;
+use twinpick_sim::camera::{ID_CELL, ID_FIRST_OBJECT, noise};
+
+/// A camera `height_m` over a wide still belt, looking straight down, with the given noise
+/// switches (TOML lines for `[camera.noise]`).
+fn scene(height_m: f64, noise: &str, objects: &str) -> String {
+    format!(
+        "[conveyor]\nwidth_m = 3.0\nlength_m = 4.0\nrail_height_m = 0.0\ncentre_m = [0.7, 0.0, 0.0]\n\
+         [camera]\nposition_m = [0.7, 0.0, {height_m}]\nlook_at_m = [0.7, 0.0, 0.0]\n\
+         [camera.noise]\n{noise}\n{objects}"
+    )
+}
+
+const ALL_OFF: &str =
+    "shadows = false\naxial = false\nlateral = false\nquantise = false\ngrazing_dropout = false\n";
+
+fn depth_mm(frame: &twinpick_perception::RgbdFrame) -> &[u16] {
+    match &frame.depth {
+        DepthImage::Millimetres(d) => d,
+        DepthImage::Metres(_) => panic!("the Xtion gives millimetres"),
+    }
+}
+
+#[test]
+fn a_plane_reads_its_distance_and_the_published_noise() {
+    for z in [1.0, 2.0] {
+        // Quantisation only: every pixel within one disparity step of the truth.
+        let mut camera = XtionSim::new(share(world(&scene(
+            z,
+            "shadows = false\naxial = false\nlateral = false\ngrazing_dropout = false\n",
+            "",
+        ))))
+        .expect("camera");
+        let (frame, ids) = camera.capture_with_ids().expect("frame");
+        let step = z * z * 0.125 / (570.3422 * 0.075);
+        // The belt fills the view but for the robot at its side.
+        let on_belt: Vec<u16> = depth_mm(&frame)
+            .iter()
+            .zip(&ids)
+            .filter(|(_, id)| **id == ID_CELL)
+            .map(|(d, _)| *d)
+            .collect();
+        assert!(on_belt.len() > 250_000, "{} belt pixels", on_belt.len());
+        for &d in &on_belt {
+            assert!(d > 0, "the plane reads everywhere");
+            assert!(
+                (f64::from(d) / 1000.0 - z).abs() <= step / 2.0 + 0.0006,
+                "{d} mm at {z} m"
+            );
+        }
+        // Axial noise only: its standard deviation is the model's within 15 %.
+        let mut camera = XtionSim::new(share(world(&scene(
+            z,
+            "shadows = false\nlateral = false\nquantise = false\ngrazing_dropout = false\n",
+            "",
+        ))))
+        .expect("camera");
+        let (frame, ids) = camera.capture_with_ids().expect("frame");
+        let errors: Vec<f64> = depth_mm(&frame)
+            .iter()
+            .zip(&ids)
+            .filter(|(d, id)| **id == ID_CELL && **d > 0)
+            .map(|(&v, _)| f64::from(v) / 1000.0 - z)
+            .collect();
+        let mean = errors.iter().sum::<f64>() / errors.len() as f64;
+        let sd =
+            (errors.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / errors.len() as f64).sqrt();
+        // 1 mm output steps add 0.29 mm in quadrature.
+        let model = (noise::axial_sigma_m(z, 0.0).powi(2) + 0.001f64.powi(2) / 12.0).sqrt();
+        assert!(
+            (sd / model - 1.0).abs() < 0.15,
+            "at {z} m: sd {:.2} mm, model {:.2} mm",
+            sd * 1e3,
+            model * 1e3
+        );
+        assert!(mean.abs() < 0.0005, "unbiased: {mean}");
+    }
+}
+
+#[test]
+fn a_ball_lands_where_the_intrinsics_put_it_and_its_depth_lies_on_it() {
+    let shared = share(world(&scene(
+        1.2,
+        ALL_OFF,
+        &object("ball", "ball_3", [0.85, 0.1], 0.0),
+    )));
+    shared.lock().expect("world").run_for(0.3);
+    let centre = {
+        let w = shared.lock().expect("world");
+        let pose = w.object_pose(0).expect("ball");
+        pose.translation.vector + pose.rotation * Vector3::new(0.0, 0.0, 0.048)
+    };
+    let mut camera = XtionSim::new(shared).expect("camera");
+    let camera_from_base = camera.config.base_from_camera().inverse();
+    let k = camera.config.intrinsics;
+    let c = camera_from_base * Point3::from(centre);
+    let expected = [k.fx * c.x / c.z + k.cx, k.fy * c.y / c.z + k.cy];
+    let (frame, ids) = camera.capture_with_ids().expect("frame");
+    let d = depth_mm(&frame);
+    let (mut su, mut sv, mut n) = (0.0, 0.0, 0.0);
+    let mut worst: f64 = 0.0;
+    for (i, &id) in ids.iter().enumerate() {
+        if id != ID_FIRST_OBJECT {
+            continue;
+        }
+        let (u, v) = ((i % k.width as usize) as f64, (i / k.width as usize) as f64);
+        su += u;
+        sv += v;
+        n += 1.0;
+        let p = k.back_project(u, v, f64::from(d[i]) / 1000.0);
+        let off = (Vector3::from(p) - c.coords).norm() - 0.048;
+        worst = worst.max(off.abs());
+    }
+    assert!(n > 100.0, "the ball is in view");
+    // The silhouette of a sphere is an ellipse whose centre sits a little off the centre's
+    // image; at this size and angle under a pixel.
+    let (u, v) = (su / n, sv / n);
+    assert!(
+        (u - expected[0]).hypot(v - expected[1]) < 1.0,
+        "({u:.2}, {v:.2}) vs {expected:?}"
+    );
+    // 1 mm depth steps, and the collider's sphere is the mesh's 32-gon.
+    assert!(worst < 0.0025, "a point {worst:.4} m off the surface");
+}
+
+#[test]
+fn projector_shadows_fall_beside_edges_on_the_side_away_from_the_projector() {
+    let objects = object("cereal_box", "cereal_box_3", [0.7, 0.0], 0.0);
+    let mut camera = XtionSim::new(share(world(&scene(
+        1.0,
+        "axial = false\nlateral = false\nquantise = false\ngrazing_dropout = false\n",
+        &objects,
+    ))))
+    .expect("camera");
+    // The projector sits 75 mm along the camera's +x (image right).
+    let (frame, ids) = camera.capture_with_ids().expect("frame");
+    let k = camera.config.intrinsics;
+    let w = k.width as usize;
+    let d = depth_mm(&frame);
+    let (mut left, mut right) = (0, 0);
+    for v in 0..k.height as usize {
+        let row = &ids[v * w..(v + 1) * w];
+        let Some(first) = row.iter().position(|&i| i == ID_FIRST_OBJECT) else {
+            continue;
+        };
+        let last = w
+            - 1
+            - row
+                .iter()
+                .rev()
+                .position(|&i| i == ID_FIRST_OBJECT)
+                .unwrap_or(0);
+        let holes = |range: std::ops::Range<usize>| range.filter(|&u| d[v * w + u] == 0).count();
+        left += holes(first.saturating_sub(30)..first);
+        right += holes(last + 1..(last + 31).min(w));
+    }
+    assert!(left > 200, "a shadow on the far side: {left} holes");
+    assert_eq!(right, 0, "none on the projector's side");
+}
+
+#[test]
+fn perception_locates_every_rendered_object_within_5_mm() {
+    let mut objects = String::new();
+    let placed = [
+        ("soda_can", "soda_can_1", [0.6, -0.25]),
+        ("food_can", "food_can_3", [0.85, -0.2]),
+        ("cereal_box", "cereal_box_2", [0.65, 0.1]),
+        ("ball", "ball_2", [0.85, 0.2]),
+        ("bowl", "bowl_1", [0.6, 0.35]),
+    ];
+    for (k, (f, i, xy)) in placed.iter().enumerate() {
+        objects += &object(f, i, *xy, 25.0 * k as f64);
+    }
+    let shared = share(world(&scene(1.2, "seed = 3\n", &objects)));
+    shared.lock().expect("world").run_for(0.3);
+    let truth: Vec<[f64; 2]> = {
+        let w = shared.lock().expect("world");
+        (0..placed.len())
+            .map(|i| {
+                let model = w.object_model(i).expect("model");
+                let pose = w.object_pose(i).expect("pose");
+                let h = model.spec.shape.height_m();
+                let p = pose * Point3::new(0.0, 0.0, h / 2.0);
+                [p.x, p.y]
+            })
+            .collect()
+    };
+    let mut camera = XtionSim::new(shared).expect("camera");
+    let base_from_camera = camera.config.base_from_camera();
+    let (frame, _) = camera.capture_with_ids().expect("frame");
+    let perception = Pipeline::new(PipelineConfig::default())
+        .expect("pipeline")
+        .run_frame(&frame)
+        .expect("perceives");
+    for (k, t) in truth.iter().enumerate() {
+        let nearest = perception
+            .objects
+            .iter()
+            .filter_map(|o| {
+                let c = o.support.as_ref()?.center_on_plane_m;
+                let p = base_from_camera * Point3::new(c[0], c[1], c[2]);
+                Some((p.x - t[0]).hypot(p.y - t[1]))
+            })
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            nearest < 0.005,
+            "{}: nearest detection {:.1} mm away",
+            placed[k].1,
+            nearest * 1e3
+        );
+    }
+}
