@@ -176,7 +176,7 @@ fn perception_locates_every_rendered_object_within_5_mm() {
         ("food_can", "food_can_3", [0.85, -0.2]),
         ("cereal_box", "cereal_box_2", [0.65, 0.1]),
         ("ball", "ball_2", [0.85, 0.2]),
-        ("bowl", "bowl_1", [0.6, 0.35]),
+        ("water_bottle", "water_bottle_1", [0.6, 0.35]),
     ];
     for (k, (f, i, xy)) in placed.iter().enumerate() {
         objects += &object(f, i, *xy, 25.0 * k as f64);

@@ -87,6 +87,8 @@ pub struct Renderer {
     device: wgpu::Device,
     queue: wgpu::Queue,
     pipeline: wgpu::RenderPipeline,
+    /// Depth only, no fragment stage: the projector's view for shadows.
+    depth_pipeline: wgpu::RenderPipeline,
     layout: wgpu::BindGroupLayout,
     camera: wgpu::Buffer,
     items: wgpu::Buffer,
@@ -111,6 +113,18 @@ const COLOUR: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 const DEPTH_M: wgpu::TextureFormat = wgpu::TextureFormat::R32Float;
 const IDS: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
 const ZBUFFER: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+/// Every mesh is closed and wound counter-clockwise seen from outside, and the projection keeps
+/// the camera frame's handedness (y down in the image is y up in clip space, seen from behind),
+/// so outside faces stay counter-clockwise. Culling the inside halves what the rasteriser shades.
+const PRIMITIVE: wgpu::PrimitiveState = wgpu::PrimitiveState {
+    topology: wgpu::PrimitiveTopology::TriangleList,
+    strip_index_format: None,
+    front_face: wgpu::FrontFace::Ccw,
+    cull_mode: Some(wgpu::Face::Back),
+    unclipped_depth: false,
+    polygon_mode: wgpu::PolygonMode::Fill,
+    conservative: false,
+};
 /// Size of one item in the storage buffer: a 4x4 matrix and three vec4.
 const ITEM_BYTES: usize = 16 * 4 + 3 * 16;
 const CAMERA_BYTES: usize = 16 * 4 + 4 * 16;
@@ -194,13 +208,9 @@ impl Renderer {
                 module: &shader,
                 entry_point: Some("vs_main"),
                 compilation_options: Default::default(),
-                buffers: &[Some(vertex_layout)],
+                buffers: &[Some(vertex_layout.clone())],
             },
-            primitive: wgpu::PrimitiveState {
-                // Meshes are closed, but the bowl and mug are seen inside too: no culling.
-                cull_mode: None,
-                ..Default::default()
-            },
+            primitive: PRIMITIVE,
             depth_stencil: Some(wgpu::DepthStencilState {
                 format: ZBUFFER,
                 depth_write_enabled: Some(true),
@@ -220,6 +230,29 @@ impl Renderer {
                     target(DEPTH_M),
                 ],
             }),
+            multiview_mask: None,
+            cache: None,
+        });
+
+        let depth_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("xtion depth pipeline"),
+            layout: Some(&pipeline_layout),
+            vertex: wgpu::VertexState {
+                module: &shader,
+                entry_point: Some("vs_main"),
+                compilation_options: Default::default(),
+                buffers: &[Some(vertex_layout.clone())],
+            },
+            primitive: PRIMITIVE,
+            depth_stencil: Some(wgpu::DepthStencilState {
+                format: ZBUFFER,
+                depth_write_enabled: Some(true),
+                depth_compare: Some(wgpu::CompareFunction::Less),
+                stencil: Default::default(),
+                bias: Default::default(),
+            }),
+            multisample: Default::default(),
+            fragment: None,
             multiview_mask: None,
             cache: None,
         });
@@ -271,6 +304,7 @@ impl Renderer {
             device,
             queue,
             pipeline,
+            depth_pipeline,
             layout,
             camera,
             items,
@@ -323,7 +357,7 @@ impl Renderer {
                 depth_m: texture("depth", DEPTH_M, out),
                 ids: texture("ids", IDS, out),
                 cos_view: texture("cos_view", DEPTH_M, out),
-                zbuffer: texture("zbuffer", ZBUFFER, wgpu::TextureUsages::RENDER_ATTACHMENT),
+                zbuffer: texture("zbuffer", ZBUFFER, out),
                 readback: self.device.create_buffer(&wgpu::BufferDescriptor {
                     label: Some("readback"),
                     size: row * u64::from(height) * 4,
@@ -339,6 +373,20 @@ impl Renderer {
 
     /// Renders `items` as `view` sees them.
     pub fn render(&mut self, view: &View, items: &[Item]) -> Result<Frame, RenderError> {
+        self.render_planes(view, items, false)
+    }
+
+    /// Renders and reads back the depth image only (the other planes come back empty).
+    pub fn render_depth(&mut self, view: &View, items: &[Item]) -> Result<Frame, RenderError> {
+        self.render_planes(view, items, true)
+    }
+
+    fn render_planes(
+        &mut self,
+        view: &View,
+        items: &[Item],
+        depth_only: bool,
+    ) -> Result<Frame, RenderError> {
         let mut camera: Vec<f32> = view.camera_from_world.iter().flatten().copied().collect();
         camera.extend([view.fx, view.fy, view.cx, view.cy]);
         camera.extend([
@@ -421,25 +469,34 @@ impl Renderer {
                     },
                 })
             };
+            let colour_attachments = [
+                clear(&views[0]),
+                clear(&views[1]),
+                clear(&views[2]),
+                clear(&views[3]),
+            ];
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("xtion"),
-                color_attachments: &[
-                    clear(&views[0]),
-                    clear(&views[1]),
-                    clear(&views[2]),
-                    clear(&views[3]),
-                ],
+                color_attachments: if depth_only { &[] } else { &colour_attachments },
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                     view: &zview,
                     depth_ops: Some(wgpu::Operations {
                         load: wgpu::LoadOp::Clear(1.0),
-                        store: wgpu::StoreOp::Discard,
+                        store: if depth_only {
+                            wgpu::StoreOp::Store
+                        } else {
+                            wgpu::StoreOp::Discard
+                        },
                     }),
                     stencil_ops: None,
                 }),
                 ..Default::default()
             });
-            pass.set_pipeline(&self.pipeline);
+            pass.set_pipeline(if depth_only {
+                &self.depth_pipeline
+            } else {
+                &self.pipeline
+            });
             pass.set_bind_group(0, &bind_group, &[]);
             pass.set_vertex_buffer(0, self.vertices.slice(..));
             pass.set_index_buffer(self.indices.slice(..), wgpu::IndexFormat::Uint32);
@@ -454,16 +511,23 @@ impl Renderer {
         }
         let row = (width * 4).next_multiple_of(256);
         let plane = u64::from(row) * u64::from(height);
-        for (k, tex) in [&t.colour, &t.depth_m, &t.ids, &t.cos_view]
-            .iter()
-            .enumerate()
-        {
+        let planes = [&t.colour, &t.depth_m, &t.ids, &t.cos_view];
+        for (k, tex) in planes.iter().enumerate() {
+            if depth_only && k != 1 {
+                continue;
+            }
+            // Depth only: the z-buffer itself goes into the depth plane.
+            let (texture, aspect) = if depth_only {
+                (&t.zbuffer, wgpu::TextureAspect::DepthOnly)
+            } else {
+                (*tex, wgpu::TextureAspect::All)
+            };
             encoder.copy_texture_to_buffer(
                 wgpu::TexelCopyTextureInfo {
-                    texture: tex,
+                    texture,
                     mip_level: 0,
                     origin: wgpu::Origin3d::ZERO,
-                    aspect: wgpu::TextureAspect::All,
+                    aspect,
                 },
                 wgpu::TexelCopyBufferInfo {
                     buffer: &t.readback,
@@ -497,26 +561,59 @@ impl Renderer {
         let mut frame = Frame {
             width,
             height,
-            rgb: Vec::with_capacity(n * 3),
+            rgb: Vec::with_capacity(if depth_only { 0 } else { n * 3 }),
             depth_m: Vec::with_capacity(n),
-            ids: Vec::with_capacity(n),
-            cos_view: Vec::with_capacity(n),
+            ids: Vec::with_capacity(if depth_only { 0 } else { n }),
+            cos_view: Vec::with_capacity(if depth_only { 0 } else { n }),
         };
         {
             let mapped = slice
                 .get_mapped_range()
                 .map_err(|e| RenderError::Readback(e.to_string()))?;
-            let word = |plane_index: u64, y: u32, x: u32| -> [u8; 4] {
-                let at = (plane * plane_index + u64::from(y * row + x * 4)) as usize;
-                [mapped[at], mapped[at + 1], mapped[at + 2], mapped[at + 3]]
+            let rows = |plane_index: u64| {
+                let start = (plane * plane_index) as usize;
+                let used = (width * 4) as usize;
+                (0..height as usize)
+                    .map(move |y| start + y * row as usize..start + y * row as usize + used)
             };
-            for y in 0..height {
-                for x in 0..width {
-                    let c = word(0, y, x);
-                    frame.rgb.extend_from_slice(&c[..3]);
-                    frame.depth_m.push(f32::from_le_bytes(word(1, y, x)));
-                    frame.ids.push(u32::from_le_bytes(word(2, y, x)));
-                    frame.cos_view.push(f32::from_le_bytes(word(3, y, x)));
+            let word = |c: &[u8]| [c[0], c[1], c[2], c[3]];
+            let (near, far) = (view.near_m, view.far_m);
+            for r in rows(1) {
+                let values = mapped[r]
+                    .chunks_exact(4)
+                    .map(|c| f32::from_le_bytes(word(c)));
+                if depth_only {
+                    // The z-buffer holds far (Z - near) / (Z (far - near)); 1 is the clear.
+                    frame.depth_m.extend(values.map(|d| {
+                        if d >= 1.0 {
+                            0.0
+                        } else {
+                            far * near / (far - d * (far - near))
+                        }
+                    }));
+                } else {
+                    frame.depth_m.extend(values);
+                }
+            }
+            if !depth_only {
+                for r in rows(0) {
+                    for c in mapped[r].chunks_exact(4) {
+                        frame.rgb.extend_from_slice(&c[..3]);
+                    }
+                }
+                for r in rows(2) {
+                    frame.ids.extend(
+                        mapped[r]
+                            .chunks_exact(4)
+                            .map(|c| u32::from_le_bytes(word(c))),
+                    );
+                }
+                for r in rows(3) {
+                    frame.cos_view.extend(
+                        mapped[r]
+                            .chunks_exact(4)
+                            .map(|c| f32::from_le_bytes(word(c))),
+                    );
                 }
             }
         }

@@ -12,6 +12,7 @@ use crate::robot_model::VisualShape;
 use crate::world::World;
 use gpu::{Frame, Item, Renderer, View};
 use nalgebra::{Isometry3, Matrix3, Matrix4, Rotation3, Translation3, UnitQuaternion, Vector3};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use twinpick_perception::{Camera, CameraError, CameraIntrinsics, DepthImage, RgbImage, RgbdFrame};
@@ -300,8 +301,9 @@ impl XtionSim {
         items
     }
 
+    /// What to draw, nearest things first so the z-test spares the belt and floor under them.
     fn items(&self, w: &World) -> Vec<Item> {
-        let mut items = self.fixtures.clone();
+        let mut items = Vec::with_capacity(self.fixtures.len() + self.robot.len() + 16);
         for part in &self.robot {
             let pose = w
                 .rig()
@@ -339,6 +341,7 @@ impl XtionSim {
                 id: ID_FIRST_OBJECT + id as u32,
             });
         }
+        items.extend_from_slice(&self.fixtures);
         items
     }
 
@@ -380,15 +383,14 @@ impl XtionSim {
         let offset = Vector3::from(self.config.noise.projector_offset_m);
         let base_from_projector = self.config.base_from_camera() * Translation3::from(offset);
         let view = self.view(&base_from_projector);
-        let projector = self.renderer.render(&view, items)?;
+        let projector = self.renderer.render_depth(&view, items)?;
         let k = self.config.intrinsics;
         let tol = self.config.noise.shadow_tolerance_m as f32;
         let (w, h) = (k.width as usize, k.height as usize);
         let mut lit = vec![false; w * h];
-        for v in 0..h {
-            for u in 0..w {
-                let i = v * w + u;
-                let z = frame.depth_m[i];
+        lit.par_chunks_mut(w).enumerate().for_each(|(v, row)| {
+            for (u, slot) in row.iter_mut().enumerate() {
+                let z = frame.depth_m[v * w + u];
                 if z <= 0.0 {
                     continue;
                 }
@@ -403,9 +405,9 @@ impl XtionSim {
                     continue;
                 }
                 let seen = projector.depth_m[pv as usize * w + pu as usize];
-                lit[i] = seen > 0.0 && (q.z as f32) <= seen + tol;
+                *slot = seen > 0.0 && (q.z as f32) <= seen + tol;
             }
-        }
+        });
         Ok(lit)
     }
 

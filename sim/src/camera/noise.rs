@@ -4,6 +4,7 @@
 //! (../shared/docs/facts-ur10-xtion.md §4). Every effect has a switch and a strength; a seed
 //! makes it reproducible.
 
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::FRAC_PI_2;
 use twinpick_perception::rng::SplitMix64;
@@ -135,18 +136,34 @@ pub fn apply(config: &NoiseConfig, frame_seed: u64, perfect: &Perfect<'_>) -> Ve
         cos_view,
         lit,
     } = *perfect;
-    let mut noise = Gaussian::new(config.seed ^ frame_seed.wrapping_mul(0x9E37_79B9_7F4A_7C15));
     let baseline = config.projector_offset_m[0]
         .hypot(config.projector_offset_m[1])
         .max(1e-3);
     let angle = |i: usize| f64::from(cos_view[i]).clamp(0.0, 1.0).acos();
+    // A depth step this large between neighbours is an edge, where lateral noise shows; on
+    // smooth surfaces moving a sample by a pixel changes nothing measurable.
+    let edge_step_m = 0.01f32;
+    let is_edge = |x: usize, y: usize| {
+        let z = depth_m[y * width + x];
+        let mut edge = false;
+        for (dx, dy) in [(-1isize, 0isize), (1, 0), (0, -1), (0, 1)] {
+            let (nx, ny) = (x as isize + dx, y as isize + dy);
+            if nx >= 0 && ny >= 0 && (nx as usize) < width && (ny as usize) < height {
+                let n = depth_m[ny as usize * width + nx as usize];
+                edge |= (n - z).abs() > edge_step_m;
+            }
+        }
+        edge
+    };
+    let frame_key = config.seed ^ frame_seed.wrapping_mul(0x9E37_79B9_7F4A_7C15);
     let mut out = vec![0.0f32; width * height];
-    for y in 0..height {
-        for x in 0..width {
+    // Rows in parallel, each with its own stream: the same frame whatever the thread count.
+    out.par_chunks_mut(width).enumerate().for_each(|(y, row)| {
+        let mut noise = Gaussian::new(frame_key ^ (y as u64).wrapping_mul(0xD1B5_4A32_D192_ED03));
+        for (x, slot) in row.iter_mut().enumerate() {
             let i = y * width + x;
             let mut source = i;
-            if config.lateral && depth_m[i] > 0.0 {
-                // Edges wander: the depth of a neighbour, as far as the lateral noise reaches.
+            if config.lateral && depth_m[i] > 0.0 && is_edge(x, y) {
                 let s = lateral_sigma_px(angle(i)) * config.lateral_scale;
                 let dx = (noise.normal() * s).round() as isize;
                 let dy = (noise.normal() * s).round() as isize;
@@ -181,10 +198,10 @@ pub fn apply(config: &NoiseConfig, frame_seed: u64, perfect: &Perfect<'_>) -> Ve
                 z = (z * 1000.0).round() / 1000.0;
             }
             if z >= config.min_range_m && z <= config.max_range_m {
-                out[i] = z as f32;
+                *slot = z as f32;
             }
         }
-    }
+    });
     out
 }
 
