@@ -220,3 +220,57 @@ fn perception_locates_every_rendered_object_within_5_mm() {
         );
     }
 }
+
+#[test]
+fn a_cans_top_lands_where_the_intrinsics_put_it_and_its_depth_lies_on_it() {
+    let (radius, height) = (0.0495, 0.118);
+    let shared = share(world(&scene(
+        1.2,
+        ALL_OFF,
+        &object("food_can", "food_can_3", [0.6, -0.15], 0.0),
+    )));
+    shared.lock().expect("world").run_for(0.3);
+    let (top_centre, axis_xy) = {
+        let w = shared.lock().expect("world");
+        let pose = w.object_pose(0).expect("can");
+        (
+            pose * Point3::new(0.0, 0.0, height),
+            [pose.translation.x, pose.translation.y],
+        )
+    };
+    let mut camera = XtionSim::new(shared).expect("camera");
+    let base_from_camera = camera.config.base_from_camera();
+    let k = camera.config.intrinsics;
+    let c = base_from_camera.inverse() * top_centre;
+    let expected = [k.fx * c.x / c.z + k.cx, k.fy * c.y / c.z + k.cy];
+    let (frame, ids) = camera.capture_with_ids().expect("frame");
+    let d = depth_mm(&frame);
+    let (mut su, mut sv, mut n) = (0.0, 0.0, 0.0);
+    let mut worst: f64 = 0.0;
+    for (i, &id) in ids.iter().enumerate() {
+        if id != ID_FIRST_OBJECT {
+            continue;
+        }
+        let (u, v) = ((i % k.width as usize) as f64, (i / k.width as usize) as f64);
+        let p = base_from_camera * Point3::from(k.back_project(u, v, f64::from(d[i]) / 1000.0));
+        let r = (p.x - axis_xy[0]).hypot(p.y - axis_xy[1]);
+        // Each point on the lid (z = height) or on the side (r = radius).
+        let off = if (p.z - height).abs() < 0.003 {
+            su += u;
+            sv += v;
+            n += 1.0;
+            (r - radius).max(0.0)
+        } else {
+            (r - radius).abs()
+        };
+        worst = worst.max(off);
+    }
+    assert!(n > 100.0, "the lid is in view");
+    let (u, v) = (su / n, sv / n);
+    assert!(
+        (u - expected[0]).hypot(v - expected[1]) < 1.0,
+        "({u:.2}, {v:.2}) vs {expected:?}"
+    );
+    // The mesh's 32-gon lies up to 0.5 % inside the circle; depth comes in whole millimetres.
+    assert!(worst < 0.003, "a point {worst:.4} m off the surface");
+}
