@@ -81,6 +81,8 @@ impl SupportConfig {
 #[serde(rename_all = "snake_case")]
 pub enum SupportMethod {
     Sphere,
+    /// An open rim (a bowl's, a cup's): the centre of the circle through the highest points.
+    Rim,
     TopFace,
     /// Neither model fitted: the centroid's projection, with the camera bias left in.
     CentroidProjection,
@@ -152,6 +154,15 @@ pub fn estimate_support(
         }
     }
 
+    if let Some(center) = rim_center(points, &heights, top, plane, config) {
+        return Some(SupportEstimate {
+            center_on_plane_m: center,
+            height_m: top,
+            radius_m: None,
+            method: SupportMethod::Rim,
+        });
+    }
+
     let index = NeighbourIndex::new(points);
     let normals = estimate_normals(&index, config.normal_radius_m as f32, [0.0; 3]);
     let up = plane.normal.map(|v| v as f32);
@@ -182,6 +193,81 @@ pub fn estimate_support(
         radius_m: None,
         method: SupportMethod::CentroidProjection,
     })
+}
+
+/// The centre of an open rim: the highest points (within the top band, whatever their normals:
+/// a rim a few millimetres wide has none of its own at the normal radius) fitted with a circle
+/// in the plane (Kåsa's algebraic fit). Only a ring counts: most points near the circle and
+/// spread around it; a lid or a box top fills its outline and is left to the top-face estimate.
+fn rim_center(
+    points: &[[f32; 3]],
+    heights: &[f64],
+    top: f64,
+    plane: &Plane,
+    config: &SupportConfig,
+) -> Option<[f64; 3]> {
+    let (u, v) = plane.basis();
+    let band: Vec<[f64; 2]> = points
+        .iter()
+        .zip(heights)
+        .filter(|(_, h)| **h >= top - config.top_band_m)
+        .map(|(p, _)| {
+            let q = Vector3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
+            [u.dot(&q), v.dot(&q)]
+        })
+        .collect();
+    if band.len() < 12 {
+        return None;
+    }
+    // Kåsa: x² + y² = 2 a x + 2 b y + c, least squares about the mean for conditioning.
+    let n = band.len() as f64;
+    let (mx, my) = (
+        band.iter().map(|q| q[0]).sum::<f64>() / n,
+        band.iter().map(|q| q[1]).sum::<f64>() / n,
+    );
+    let (mut sxx, mut sxy, mut syy, mut sxz, mut syz) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for q in &band {
+        let (x, y) = (q[0] - mx, q[1] - my);
+        let z = x * x + y * y;
+        sxx += x * x;
+        sxy += x * y;
+        syy += y * y;
+        sxz += x * z;
+        syz += y * z;
+    }
+    let det = sxx * syy - sxy * sxy;
+    if det.abs() < 1e-18 {
+        return None;
+    }
+    let a = (sxz * syy - syz * sxy) / (2.0 * det);
+    let b = (syz * sxx - sxz * sxy) / (2.0 * det);
+    let radii: Vec<f64> = band
+        .iter()
+        .map(|q| (q[0] - mx - a).hypot(q[1] - my - b))
+        .collect();
+    let r = radii.iter().sum::<f64>() / n;
+    if r < 0.02 {
+        return None;
+    }
+    let near = radii.iter().filter(|d| (*d - r).abs() <= 0.15 * r).count() as f64;
+    // Spread around the circle: the points' mean direction from the centre stays short.
+    let (cx, cy) = band
+        .iter()
+        .zip(&radii)
+        .fold((0.0, 0.0), |(sx, sy), (q, d)| {
+            let d = d.max(1e-9);
+            (sx + (q[0] - mx - a) / d, sy + (q[1] - my - b) / d)
+        });
+    let spread = (cx.hypot(cy) / n) < 0.5;
+    if near < 0.85 * n || !spread {
+        return None;
+    }
+    let centre_in_plane = [mx + a, my + b];
+    // Back to 3-D on the plane: the in-plane coordinates plus the plane's own offset.
+    let origin = plane.project([0.0, 0.0, 0.0]);
+    let o = Vector3::from(origin);
+    let p = o + u * (centre_in_plane[0] - u.dot(&o)) + v * (centre_in_plane[1] - v.dot(&o));
+    Some([p.x, p.y, p.z])
 }
 
 /// Centre of a flat face: the middle of its extent along its own principal axes, in the plane.

@@ -10,6 +10,7 @@ use twinpick_perception::{DepthImage, Pipeline, PipelineConfig};
 use twinpick_sim::XtionSim;
 use twinpick_sim::backend::share;
 use twinpick_sim::camera::{ID_CELL, ID_FIRST_OBJECT, noise};
+use twinpick_sim::objects::Shape;
 
 /// A camera `height_m` over a wide still belt, looking straight down, with the given noise
 /// switches (TOML lines for `[camera.noise]`).
@@ -168,16 +169,8 @@ fn projector_shadows_fall_beside_edges_on_the_side_away_from_the_projector() {
     assert_eq!(right, 0, "none on the projector's side");
 }
 
-#[test]
-fn perception_locates_every_rendered_object_within_5_mm() {
+fn locate_within_5_mm(placed: &[(&str, &str, [f64; 2])]) {
     let mut objects = String::new();
-    let placed = [
-        ("soda_can", "soda_can_1", [0.6, -0.25]),
-        ("food_can", "food_can_3", [0.85, -0.2]),
-        ("cereal_box", "cereal_box_2", [0.65, 0.1]),
-        ("ball", "ball_2", [0.85, 0.2]),
-        ("water_bottle", "water_bottle_1", [0.6, 0.35]),
-    ];
     for (k, (f, i, xy)) in placed.iter().enumerate() {
         objects += &object(f, i, *xy, 25.0 * k as f64);
     }
@@ -189,8 +182,18 @@ fn perception_locates_every_rendered_object_within_5_mm() {
             .map(|i| {
                 let model = w.object_model(i).expect("model");
                 let pose = w.object_pose(i).expect("pose");
+                // The footprint's centre: the middle of the mesh's extent (a banana's lies
+                // inside its curve), but a mug's is its cup's axis, handle aside.
+                let (lo, hi) = model.mesh().bounds();
+                let centre = match model.spec.shape {
+                    Shape::Mug { .. } => [0.0, 0.0],
+                    _ => [
+                        f64::from(lo[0] + hi[0]) / 2.0,
+                        f64::from(lo[1] + hi[1]) / 2.0,
+                    ],
+                };
                 let h = model.spec.shape.height_m();
-                let p = pose * Point3::new(0.0, 0.0, h / 2.0);
+                let p = pose * Point3::new(centre[0], centre[1], h / 2.0);
                 [p.x, p.y]
             })
             .collect()
@@ -219,6 +222,25 @@ fn perception_locates_every_rendered_object_within_5_mm() {
             nearest * 1e3
         );
     }
+}
+
+#[test]
+fn perception_locates_every_rendered_object_within_5_mm() {
+    locate_within_5_mm(&[
+        ("soda_can", "soda_can_1", [0.6, -0.25]),
+        ("food_can", "food_can_3", [0.85, -0.2]),
+        ("cereal_box", "cereal_box_2", [0.65, 0.1]),
+        ("ball", "ball_2", [0.85, 0.2]),
+        ("bowl", "bowl_1", [0.6, 0.35]),
+        ("water_bottle", "water_bottle_1", [0.85, 0.4]),
+    ]);
+    locate_within_5_mm(&[
+        ("coffee_mug", "coffee_mug_1", [0.6, -0.3]),
+        ("apple", "apple_1", [0.85, -0.25]),
+        ("orange", "orange_2", [0.6, 0.0]),
+        ("lemon", "lemon_1", [0.85, 0.05]),
+        ("banana", "banana_1", [0.6, 0.3]),
+    ]);
 }
 
 #[test]
