@@ -129,7 +129,7 @@ pub struct RigParts<'a> {
 
 impl Rig {
     /// Builds the robot of `model` into the sets; `user_data(body index)` tags each collider,
-    /// `finger_friction` is the fingertips' (rubber pads), `groups` the colliders' interactions.
+    /// `finger_friction` is the fingertip pads' friction coefficient.
     pub fn build(
         model: RobotModel,
         urdf: &Path,
