@@ -42,7 +42,8 @@ pub struct SerialChain {
     pub joints: Vec<ChainJoint>,
 }
 
-fn pose(p: &urdf_rs::Pose) -> Isometry3<f64> {
+/// A URDF `<origin>` (xyz, then roll-pitch-yaw about fixed x, y, z) as a pose.
+pub fn urdf_pose(p: &urdf_rs::Pose) -> Isometry3<f64> {
     let [x, y, z] = *p.xyz;
     let [r, pi, ya] = *p.rpy;
     Isometry3::from_parts(
@@ -113,7 +114,7 @@ impl SerialChain {
                     j.name
                 )));
             }
-            base_offset *= pose(&j.origin).inverse();
+            base_offset *= urdf_pose(&j.origin).inverse();
         }
         // Then descend to the tip, root first.
         let mut joints = Vec::new();
@@ -147,7 +148,7 @@ impl SerialChain {
                 name: j.name.clone(),
                 child: j.child.link.clone(),
                 kind,
-                origin: pose(&j.origin),
+                origin: urdf_pose(&j.origin),
                 axis,
                 lower: if continuous {
                     f64::NEG_INFINITY

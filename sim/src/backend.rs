@@ -17,7 +17,7 @@ pub fn share(world: World) -> SharedWorld {
     Arc::new(Mutex::new(world))
 }
 
-fn lock(world: &SharedWorld) -> MutexGuard<'_, World> {
+pub(crate) fn lock(world: &SharedWorld) -> MutexGuard<'_, World> {
     // A panic elsewhere while stepping leaves the world as it was after its last whole step.
     world
         .lock()
@@ -43,8 +43,9 @@ impl SimArm {
         let tool0_from_tcp = {
             let w = lock(&world);
             let model = &w.rig().model;
-            match (model.link("tool0"), Some(w.rig().tcp)) {
-                (Some((b0, body_from_tool0)), Some((b1, body_from_tcp))) if b0 == b1 => {
+            let (tcp_body, body_from_tcp) = w.rig().tcp;
+            match model.link("tool0") {
+                Some((body, body_from_tool0)) if body == tcp_body => {
                     body_from_tool0.inverse() * body_from_tcp
                 }
                 _ => Isometry3::translation(0.0, 0.0, 0.16),

@@ -1,6 +1,6 @@
 //! The robot crate plans in f64 nalgebra; rapier runs in f32 glam. Conversions live here only.
 
-use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Vector3};
 use rapier3d::math::{Pose, Rotation, Vector};
 
 pub fn pose_from_iso(iso: &Isometry3<f64>) -> Pose {
@@ -20,19 +20,6 @@ pub fn vector3(v: Vector) -> Vector3<f64> {
     Vector3::new(f64::from(v.x), f64::from(v.y), f64::from(v.z))
 }
 
-pub fn point3(v: Vector) -> Point3<f64> {
-    Point3::from(vector3(v))
-}
-
-/// A pose from a position and roll-pitch-yaw (radians, applied x then y then z), as URDF
-/// origins and scene files write them.
-pub fn iso_xyz_rpy(xyz: [f64; 3], rpy: [f64; 3]) -> Isometry3<f64> {
-    Isometry3::from_parts(
-        Translation3::new(xyz[0], xyz[1], xyz[2]),
-        UnitQuaternion::from_euler_angles(rpy[0], rpy[1], rpy[2]),
-    )
-}
-
 /// The rotation taking rapier's shape axis (y, for cylinders, cones and capsules) onto z, the
 /// axis URDF and our object files use.
 pub fn y_to_z() -> Rotation {
@@ -45,7 +32,10 @@ mod tests {
 
     #[test]
     fn poses_survive_the_round_trip_to_single_precision() {
-        let iso = iso_xyz_rpy([0.3, -0.2, 1.1], [0.1, -0.4, 2.0]);
+        let iso = Isometry3::from_parts(
+            nalgebra::Translation3::new(0.3, -0.2, 1.1),
+            nalgebra::UnitQuaternion::from_euler_angles(0.1, -0.4, 2.0),
+        );
         let back = iso_from_pose(&pose_from_iso(&iso));
         assert!((back.translation.vector - iso.translation.vector).norm() < 1e-6);
         assert!(back.rotation.angle_to(&iso.rotation) < 1e-6);

@@ -1,7 +1,7 @@
 //! The cell's fixed parts: the belt (which carries what lies on it through its contacts'
 //! tangent velocity, as a moving belt's surface does), its side rails, the bin and the floor.
 
-use crate::convert::vector;
+use crate::convert::{pose_from_iso, vector};
 use crate::scene::Scene;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rapier3d::math::Vector;
@@ -89,24 +89,94 @@ pub struct Fixtures {
     pub belt_top: (Vector3<f64>, Vector3<f64>, f64, f64),
 }
 
-fn slab(
-    bodies: &mut RigidBodySet,
-    colliders: &mut ColliderSet,
-    centre: Vector3<f64>,
-    yaw: f64,
-    half: [f64; 3],
-    role: Role,
-    friction: f64,
-) -> ColliderHandle {
+/// One fixed box of the cell, as the physics and the camera both take it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CellBox {
+    pub role: Role,
+    pub centre: Vector3<f64>,
+    /// About z, radians.
+    pub yaw: f64,
+    /// Full size along the box's own axes, metres.
+    pub size: [f64; 3],
+    pub friction: f64,
+}
+
+/// Side rails' thickness, the bin floor's and the floor's, metres.
+const RAIL_M: f64 = 0.01;
+const BIN_BASE_M: f64 = 0.03;
+const FLOOR_M: f64 = 0.1;
+
+/// The belt first, then its rails, the bin's floor and walls, and the floor.
+pub fn cell_boxes(scene: &Scene) -> Vec<CellBox> {
+    let c = &scene.conveyor;
+    let yaw = c.direction_deg.to_radians();
+    let across = Vector3::new(-yaw.sin(), yaw.cos(), 0.0);
+    let top = Vector3::from(c.centre_m);
+    let mut boxes = vec![CellBox {
+        role: Role::Belt,
+        centre: top - Vector3::z() * (c.thickness_m / 2.0),
+        yaw,
+        size: [c.length_m, c.width_m, c.thickness_m],
+        friction: c.friction,
+    }];
+    if c.rail_height_m > 0.0 {
+        for side in [-1.0, 1.0] {
+            boxes.push(CellBox {
+                role: Role::Rail,
+                centre: top
+                    + across * (side * (c.width_m / 2.0 + RAIL_M / 2.0))
+                    + Vector3::z() * (c.rail_height_m / 2.0 - c.thickness_m / 2.0),
+                yaw,
+                size: [c.length_m, RAIL_M, c.rail_height_m + c.thickness_m],
+                friction: 0.3,
+            });
+        }
+    }
+    let b = &scene.bin;
+    let floor_top = Vector3::from(b.centre_m);
+    let [sx, sy, sz] = b.size_m;
+    let w = b.wall_m;
+    let bin = |centre, size| CellBox {
+        role: Role::Bin,
+        centre,
+        yaw: 0.0,
+        size,
+        friction: 0.6,
+    };
+    boxes.push(bin(
+        floor_top - Vector3::z() * (BIN_BASE_M / 2.0),
+        [sx + 2.0 * w, sy + 2.0 * w, BIN_BASE_M],
+    ));
+    for (dx, dy, size) in [
+        (1.0, 0.0, [w, sy + 2.0 * w, sz]),
+        (-1.0, 0.0, [w, sy + 2.0 * w, sz]),
+        (0.0, 1.0, [sx, w, sz]),
+        (0.0, -1.0, [sx, w, sz]),
+    ] {
+        let offset = Vector3::new(dx * (sx + w) / 2.0, dy * (sy + w) / 2.0, sz / 2.0);
+        boxes.push(bin(floor_top + offset, size));
+    }
+    boxes.push(CellBox {
+        role: Role::Floor,
+        centre: Vector3::new(0.0, 0.0, scene.floor_z_m - FLOOR_M / 2.0),
+        yaw: 0.0,
+        size: [10.0, 10.0, FLOOR_M],
+        friction: 0.7,
+    });
+    boxes
+}
+
+fn insert(bodies: &mut RigidBodySet, colliders: &mut ColliderSet, b: &CellBox) -> ColliderHandle {
     let pose = Isometry3::from_parts(
-        Translation3::from(centre),
-        UnitQuaternion::from_euler_angles(0.0, 0.0, yaw),
+        Translation3::from(b.centre),
+        UnitQuaternion::from_euler_angles(0.0, 0.0, b.yaw),
     );
-    let body = bodies.insert(RigidBodyBuilder::fixed().pose(crate::convert::pose_from_iso(&pose)));
-    let collider = ColliderBuilder::cuboid(half[0] as f32, half[1] as f32, half[2] as f32)
-        .friction(friction as f32)
-        .user_data(role.tag());
-    let collider = if role == Role::Belt {
+    let body = bodies.insert(RigidBodyBuilder::fixed().pose(pose_from_iso(&pose)));
+    let [hx, hy, hz] = b.size.map(|s| (s / 2.0) as f32);
+    let collider = ColliderBuilder::cuboid(hx, hy, hz)
+        .friction(b.friction as f32)
+        .user_data(b.role.tag());
+    let collider = if b.role == Role::Belt {
         collider.active_hooks(ActiveHooks::MODIFY_SOLVER_CONTACTS)
     } else {
         collider
@@ -115,76 +185,17 @@ fn slab(
 }
 
 pub fn build(scene: &Scene, bodies: &mut RigidBodySet, colliders: &mut ColliderSet) -> Fixtures {
+    let boxes = cell_boxes(scene);
+    let handles: Vec<ColliderHandle> = boxes.iter().map(|b| insert(bodies, colliders, b)).collect();
+    let belt = handles[0];
     let c = &scene.conveyor;
     let yaw = c.direction_deg.to_radians();
     let along = Vector3::new(yaw.cos(), yaw.sin(), 0.0);
-    let across = Vector3::new(-yaw.sin(), yaw.cos(), 0.0);
     let top = Vector3::from(c.centre_m);
     let (hl, hw) = (c.length_m / 2.0, c.width_m / 2.0);
-    let belt = slab(
-        bodies,
-        colliders,
-        top - Vector3::z() * (c.thickness_m / 2.0),
-        yaw,
-        [hl, hw, c.thickness_m / 2.0],
-        Role::Belt,
-        c.friction,
-    );
-    if c.rail_height_m > 0.0 {
-        let rail = 0.01;
-        for side in [-1.0, 1.0] {
-            slab(
-                bodies,
-                colliders,
-                top + across * (side * (hw + rail / 2.0))
-                    + Vector3::z() * (c.rail_height_m / 2.0 - c.thickness_m / 2.0),
-                yaw,
-                [hl, rail / 2.0, (c.rail_height_m + c.thickness_m) / 2.0],
-                Role::Rail,
-                0.3,
-            );
-        }
-    }
     let b = &scene.bin;
     let floor_top = Vector3::from(b.centre_m);
     let [sx, sy, sz] = b.size_m;
-    let w = b.wall_m;
-    let base = 0.03;
-    slab(
-        bodies,
-        colliders,
-        floor_top - Vector3::z() * (base / 2.0),
-        0.0,
-        [sx / 2.0 + w, sy / 2.0 + w, base / 2.0],
-        Role::Bin,
-        0.6,
-    );
-    for (dx, dy, half) in [
-        (1.0, 0.0, [w / 2.0, sy / 2.0 + w, sz / 2.0]),
-        (-1.0, 0.0, [w / 2.0, sy / 2.0 + w, sz / 2.0]),
-        (0.0, 1.0, [sx / 2.0, w / 2.0, sz / 2.0]),
-        (0.0, -1.0, [sx / 2.0, w / 2.0, sz / 2.0]),
-    ] {
-        let offset = Vector3::new(dx * (sx + w) / 2.0, dy * (sy + w) / 2.0, sz / 2.0);
-        slab(
-            bodies,
-            colliders,
-            floor_top + offset,
-            0.0,
-            half,
-            Role::Bin,
-            0.6,
-        );
-    }
-    slab(
-        bodies,
-        colliders,
-        Vector3::new(0.0, 0.0, scene.floor_z_m - 0.05),
-        0.0,
-        [5.0, 5.0, 0.05],
-        Role::Floor,
-        0.7,
-    );
     Fixtures {
         belt,
         hooks: BeltHooks {

@@ -3,11 +3,11 @@
 //! two URDF files; the tool's root link is fixed to a link of the arm (`tool0`), as a flange
 //! bolts it on.
 
-use crate::convert::iso_xyz_rpy;
 use crate::error::{Error, Result};
 use nalgebra::{Isometry3, Matrix3, Point3, Unit, Vector3};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
+use twinpick_robot::chain::urdf_pose;
 
 /// A collision primitive of a link, in its body's frame.
 #[derive(Debug, Clone, PartialEq)]
@@ -136,10 +136,6 @@ fn read(path: &Path) -> Result<Source> {
         robot,
         path: path.to_path_buf(),
     })
-}
-
-fn pose(p: &urdf_rs::Pose) -> Isometry3<f64> {
-    iso_xyz_rpy(*p.xyz, *p.rpy)
 }
 
 impl RobotModel {
@@ -282,7 +278,7 @@ impl RobotModel {
                 .filter(|(j, _)| j.parent.link == link_name)
                 .collect();
             for (j, jpath) in children.into_iter().rev() {
-                let origin = body_from_link * pose(&j.origin);
+                let origin = body_from_link * urdf_pose(&j.origin);
                 match j.joint_type {
                     urdf_rs::JointType::Fixed => {
                         stack.push((j.child.link.clone(), Some((body, origin)), None));
@@ -377,7 +373,7 @@ fn add_link(
             com: Point3::origin(),
             tensor,
         }
-        .transformed(&pose(&i.origin));
+        .transformed(&urdf_pose(&i.origin));
         body.inertia = body.inertia.combine(local.transformed(body_from_link));
     }
     for v in &link.visual {
@@ -397,7 +393,8 @@ fn add_link(
                 VisualShape::Mesh(path.parent().unwrap_or(Path::new(".")).join(file))
             }
         };
-        body.visuals.push((body_from_link * pose(&v.origin), shape));
+        body.visuals
+            .push((body_from_link * urdf_pose(&v.origin), shape));
     }
     for c in &link.collision {
         let shape = match &c.geometry {
@@ -422,7 +419,7 @@ fn add_link(
             }
         };
         body.colliders
-            .push((body_from_link * pose(&c.origin), shape));
+            .push((body_from_link * urdf_pose(&c.origin), shape));
     }
     Ok(())
 }

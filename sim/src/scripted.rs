@@ -2,7 +2,7 @@
 //! crate's primitives, through the `Arm` and `Gripper` traits, and scored from ground truth.
 //! This measures the physics (reach, grasp, hold, release), before perception is involved.
 
-use crate::backend::SharedWorld;
+use crate::backend::{SharedWorld, lock};
 use crate::objects::Shape;
 use crate::truth::{EventKind, ObjectState};
 use crate::world::World;
@@ -83,10 +83,6 @@ pub struct PickOutcome {
     pub duration_s: f64,
     /// Why the pick stopped early, if it did.
     pub error: Option<String>,
-}
-
-fn lock(world: &SharedWorld) -> std::sync::MutexGuard<'_, World> {
-    world.lock().unwrap_or_else(|p| p.into_inner())
 }
 
 /// Yaw steps at which the three fingers (120° apart) meet the shape the same way; `None` for

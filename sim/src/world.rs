@@ -652,38 +652,36 @@ impl World {
         self.objects.get(id).map(|o| o.state)
     }
 
-    /// Highest point of the object's collider, base-frame z, metres (part by part, as
-    /// [`World::object_bottom_z`]).
-    pub fn object_top_z(&self, id: usize) -> Option<f64> {
+    /// Lowest and highest point of the object's collider, base-frame z, metres, part by part:
+    /// a compound's own box is the union of its parts' boxes taken before rotation, and loose.
+    pub fn object_z_range(&self, id: usize) -> Option<(f64, f64)> {
         let obj = self.objects.get(id)?;
         let collider = self.physics.colliders.get(obj.collider)?;
         let pose = collider.position();
-        let highest = match collider.shape().as_compound() {
-            Some(compound) => compound
-                .shapes()
-                .iter()
-                .map(|(part_pose, part)| part.compute_aabb(&(*pose * *part_pose)).maxs.z)
-                .fold(f32::NEG_INFINITY, f32::max),
-            None => collider.compute_aabb().maxs.z,
+        let (lo, hi) = match collider.shape().as_compound() {
+            Some(compound) => compound.shapes().iter().fold(
+                (f32::INFINITY, f32::NEG_INFINITY),
+                |(lo, hi), (part_pose, part)| {
+                    let aabb = part.compute_aabb(&(*pose * *part_pose));
+                    (lo.min(aabb.mins.z), hi.max(aabb.maxs.z))
+                },
+            ),
+            None => {
+                let aabb = collider.compute_aabb();
+                (aabb.mins.z, aabb.maxs.z)
+            }
         };
-        Some(f64::from(highest))
+        Some((f64::from(lo), f64::from(hi)))
     }
 
-    /// Lowest point of the object's collider, base-frame z, metres (part by part: a compound's
-    /// own box is the union of its parts' boxes taken before rotation, and loose).
+    /// Lowest point of the object's collider, base-frame z, metres.
     pub fn object_bottom_z(&self, id: usize) -> Option<f64> {
-        let obj = self.objects.get(id)?;
-        let collider = self.physics.colliders.get(obj.collider)?;
-        let pose = collider.position();
-        let lowest = match collider.shape().as_compound() {
-            Some(compound) => compound
-                .shapes()
-                .iter()
-                .map(|(part_pose, part)| part.compute_aabb(&(*pose * *part_pose)).mins.z)
-                .fold(f32::INFINITY, f32::min),
-            None => collider.compute_aabb().mins.z,
-        };
-        Some(f64::from(lowest))
+        self.object_z_range(id).map(|(lo, _)| lo)
+    }
+
+    /// Highest point of the object's collider, base-frame z, metres.
+    pub fn object_top_z(&self, id: usize) -> Option<f64> {
+        self.object_z_range(id).map(|(_, hi)| hi)
     }
 
     fn object_truth(&self, id: usize) -> Option<ObjectTruth> {

@@ -6,7 +6,8 @@ pub mod gpu;
 pub mod noise;
 pub mod obj;
 
-use crate::backend::SharedWorld;
+use crate::backend::{SharedWorld, lock};
+use crate::fixtures::{Role, cell_boxes};
 use crate::objects::{Mesh, Pattern, mesh as shapes};
 use crate::robot_model::VisualShape;
 use crate::world::World;
@@ -174,7 +175,7 @@ fn fixture_item(centre: Vector3<f64>, yaw: f64, size: [f64; 3], colour: [f32; 3]
 impl XtionSim {
     /// A camera over `world`, configured by its scene's `[camera]` table.
     pub fn new(world: SharedWorld) -> Result<XtionSim, crate::Error> {
-        let w = world.lock().unwrap_or_else(|p| p.into_inner());
+        let w = lock(&world);
         let config = w.scene().camera.clone();
         let mut meshes = vec![unit_box()];
         // Every instance of every family, so objects that appear later need no upload.
@@ -197,26 +198,14 @@ impl XtionSim {
                         shapes::cylinder(*radius, *length),
                         Isometry3::translation(0.0, 0.0, -length / 2.0),
                     ),
-                    VisualShape::Box { .. } => (unit_box(), Isometry3::identity()),
+                    VisualShape::Box { size } => (
+                        shapes::cuboid(*size),
+                        Isometry3::translation(0.0, 0.0, -size[2] / 2.0),
+                    ),
                     VisualShape::Sphere { radius } => (
                         shapes::sphere(*radius),
                         Isometry3::translation(0.0, 0.0, -radius),
                     ),
-                };
-                let scale = match shape {
-                    VisualShape::Box { size } => *size,
-                    _ => [1.0; 3],
-                };
-                let mesh = if scale == [1.0; 3] {
-                    mesh
-                } else {
-                    let mut m = mesh;
-                    for p in &mut m.positions {
-                        for k in 0..3 {
-                            p[k] *= scale[k] as f32;
-                        }
-                    }
-                    m
                 };
                 robot.push(RobotPart {
                     body,
@@ -250,55 +239,18 @@ impl XtionSim {
     }
 
     fn fixture_items(w: &World) -> Vec<Item> {
-        let scene = w.scene();
-        let c = &scene.conveyor;
-        let yaw = c.direction_deg.to_radians();
-        let top = Vector3::from(c.centre_m);
-        let across = Vector3::new(-yaw.sin(), yaw.cos(), 0.0);
-        let mut items = vec![fixture_item(
-            top - Vector3::z() * (c.thickness_m / 2.0),
-            yaw,
-            [c.length_m, c.width_m, c.thickness_m],
-            [0.12, 0.12, 0.13],
-        )];
-        if c.rail_height_m > 0.0 {
-            for side in [-1.0, 1.0] {
-                items.push(fixture_item(
-                    top + across * (side * (c.width_m / 2.0 + 0.005))
-                        + Vector3::z() * (c.rail_height_m / 2.0 - c.thickness_m / 2.0),
-                    yaw,
-                    [c.length_m, 0.01, c.rail_height_m + c.thickness_m],
-                    [0.55, 0.56, 0.58],
-                ));
-            }
-        }
-        let b = &scene.bin;
-        let floor_top = Vector3::from(b.centre_m);
-        let [sx, sy, sz] = b.size_m;
-        let wall = b.wall_m;
-        let blue = [0.15, 0.3, 0.65];
-        items.push(fixture_item(
-            floor_top - Vector3::z() * 0.015,
-            0.0,
-            [sx + 2.0 * wall, sy + 2.0 * wall, 0.03],
-            blue,
-        ));
-        for (dx, dy, size) in [
-            (1.0, 0.0, [wall, sy + 2.0 * wall, sz]),
-            (-1.0, 0.0, [wall, sy + 2.0 * wall, sz]),
-            (0.0, 1.0, [sx, wall, sz]),
-            (0.0, -1.0, [sx, wall, sz]),
-        ] {
-            let offset = Vector3::new(dx * (sx + wall) / 2.0, dy * (sy + wall) / 2.0, sz / 2.0);
-            items.push(fixture_item(floor_top + offset, 0.0, size, blue));
-        }
-        items.push(fixture_item(
-            Vector3::new(0.0, 0.0, scene.floor_z_m - 0.05),
-            0.0,
-            [10.0, 10.0, 0.1],
-            [0.45, 0.43, 0.40],
-        ));
-        items
+        cell_boxes(w.scene())
+            .iter()
+            .map(|b| {
+                let colour = match b.role {
+                    Role::Belt => [0.12, 0.12, 0.13],
+                    Role::Rail => [0.55, 0.56, 0.58],
+                    Role::Bin => [0.15, 0.3, 0.65],
+                    _ => [0.45, 0.43, 0.40],
+                };
+                fixture_item(b.centre, b.yaw, b.size, colour)
+            })
+            .collect()
     }
 
     /// What to draw, nearest things first so the z-test spares the belt and floor under them.
@@ -365,17 +317,6 @@ impl XtionSim {
         }
     }
 
-    /// The perfect render of the world as it is: colour, depth, ids, viewing angles.
-    pub fn render_truth(&mut self) -> Result<(Frame, f64), RenderError> {
-        let world = self.world.clone();
-        let w = world.lock().unwrap_or_else(|p| p.into_inner());
-        let items = self.items(&w);
-        let time = w.time_s();
-        drop(w);
-        let view = self.view(&self.config.base_from_camera());
-        Ok((self.renderer.render(&view, &items)?, time))
-    }
-
     /// Which camera pixels the projector lights: each pixel's point, seen from the projector
     /// (the camera moved by `projector_offset_m` in its own frame), must be the nearest thing
     /// the projector sees along that ray.
@@ -414,7 +355,7 @@ impl XtionSim {
     /// One frame as the sensor gives it, and the perfect render's instance ids beside it.
     pub fn capture_with_ids(&mut self) -> Result<(RgbdFrame, Vec<u32>), RenderError> {
         let world = self.world.clone();
-        let w = world.lock().unwrap_or_else(|p| p.into_inner());
+        let w = lock(&world);
         let items = self.items(&w);
         let time = w.time_s();
         drop(w);
