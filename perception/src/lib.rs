@@ -14,6 +14,7 @@
 //! [`io`] reads and writes PCD, PLY and RGB-D PNG pairs; every malformed input is an [`Error`]
 //! naming the file and where it went wrong.
 
+pub mod classifier;
 pub mod cloud;
 mod disjoint;
 pub mod error;
@@ -31,6 +32,7 @@ pub use error::{Error, Result};
 pub use frame::{Camera, CameraError, CameraIntrinsics, DepthImage, RgbImage, RgbdFrame};
 pub mod cluster;
 pub mod crop;
+pub mod dataset;
 pub mod normals;
 pub mod objects;
 pub mod pipeline;

@@ -1,0 +1,57 @@
+//! Labelled crops for the classifier: the Washington RGB-D Object layout, read and written, and
+//! the leave-one-instance-out splits over it.
+
+pub mod washington;
+
+use crate::crop::ClassifierInput;
+use std::path::PathBuf;
+
+/// One crop pair, pre-processed exactly as inference crops are.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sample {
+    pub class: usize,
+    /// Instance id, `<category>_<n>` (`apple_2`).
+    pub instance: String,
+    pub input: ClassifierInput,
+    /// The colour crop's file, for messages.
+    pub source: PathBuf,
+}
+
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Dataset {
+    /// Category names, sorted; a sample's `class` indexes this list.
+    pub classes: Vec<String>,
+    pub samples: Vec<Sample>,
+    /// Leave-one-instance-out trials: for each, the instance held out of every category.
+    pub trials: Vec<Vec<String>>,
+}
+
+impl Dataset {
+    /// Sample indices for training and for testing when `held_out` instances are left out.
+    pub fn split(&self, held_out: &[String]) -> (Vec<usize>, Vec<usize>) {
+        (0..self.samples.len()).partition(|&i| !held_out.contains(&self.samples[i].instance))
+    }
+
+    /// Instance ids of each class, sorted by their number.
+    pub fn instances(&self) -> Vec<Vec<String>> {
+        let mut out = vec![Vec::new(); self.classes.len()];
+        for s in &self.samples {
+            if !out[s.class].contains(&s.instance) {
+                out[s.class].push(s.instance.clone());
+            }
+        }
+        for list in &mut out {
+            list.sort_by_key(|id| washington::instance_number(id).unwrap_or(u32::MAX));
+        }
+        out
+    }
+
+    /// Samples per class.
+    pub fn class_counts(&self) -> Vec<usize> {
+        let mut counts = vec![0; self.classes.len()];
+        for s in &self.samples {
+            counts[s.class] += 1;
+        }
+        counts
+    }
+}
