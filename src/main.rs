@@ -1,9 +1,15 @@
 //! `twinpick`: the cell's command line.
 
 mod calibrate;
+mod classify;
+mod eval;
+mod model;
 mod perceive;
+mod progress;
 mod render;
 mod sim;
+mod synth;
+mod train;
 
 use clap::{Parser, Subcommand};
 
@@ -30,6 +36,25 @@ enum Command {
     /// Render one synthetic Xtion frame of a scene: rgb.png, depth.png, ids.png and
     /// intrinsics.toml, the pair `perceive --rgb --depth` reads.
     Render(render::RenderArgs),
+    /// Data sets for the classifier.
+    #[command(subcommand)]
+    Dataset(DatasetCommand),
+    /// Classify colour + depth crop pairs with the shipped model (or --model).
+    Classify(classify::ClassifyArgs),
+    /// The classifier network.
+    #[command(subcommand)]
+    Model(model::ModelCommand),
+    /// Train the two-stream classifier stage-wise on a data set in the Washington RGB-D layout.
+    Train(train::TrainArgs),
+    /// Leave-one-instance-out evaluation: retrain per split with a model's recipe and score
+    /// each stream and the fused network on the held-out instances.
+    Eval(eval::EvalArgs),
+}
+
+#[derive(Debug, Subcommand)]
+enum DatasetCommand {
+    /// Render a training set in the twin, cropped by the perception pipeline.
+    Synth(synth::SynthArgs),
 }
 
 fn main() {
@@ -39,6 +64,11 @@ fn main() {
         Command::Calibrate(args) => calibrate::run(&args),
         Command::Sim(args) => sim::run(&args),
         Command::Render(args) => render::run(&args),
+        Command::Dataset(DatasetCommand::Synth(args)) => synth::run(&args),
+        Command::Classify(args) => classify::run(&args),
+        Command::Model(command) => model::run(&command),
+        Command::Train(args) => train::run(&args),
+        Command::Eval(args) => eval::run(&args),
     };
     if let Err(err) = result {
         eprintln!("error: {err:#}");

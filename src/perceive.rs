@@ -4,9 +4,11 @@ use anyhow::{Context as _, Result, bail};
 use clap::Args;
 use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
+use twinpick_perception::classifier::Prediction;
 use twinpick_perception::cluster::ClusteringMode;
+use twinpick_perception::crop::{PixelBox, classifier_input};
 use twinpick_perception::io::{read_cloud, rgbd};
-use twinpick_perception::{CameraIntrinsics, Perception, Pipeline, PipelineConfig};
+use twinpick_perception::{CameraIntrinsics, Perception, Pipeline, PipelineConfig, RgbdFrame};
 
 #[derive(Debug, Args)]
 #[command(
@@ -33,6 +35,13 @@ pub struct PerceiveArgs {
     /// (also splits objects that touch).
     #[arg(long)]
     pub clustering: Option<ClusteringMode>,
+    /// Classify each object with the two-stream network (needs --rgb): the shipped model, or
+    /// --model.
+    #[arg(long, requires = "rgb")]
+    pub classify: bool,
+    /// Model folder for --classify (default: assets/models/twinpick).
+    #[arg(long, requires = "classify")]
+    pub model: Option<PathBuf>,
     /// Print one JSON object (objects, stage_ms, total_ms) instead of text.
     #[arg(long)]
     pub json: bool,
@@ -62,6 +71,7 @@ pub fn run(args: &PerceiveArgs) -> Result<()> {
         return Ok(());
     }
     let pipeline = Pipeline::new(config).context("invalid pipeline configuration")?;
+    let mut labels = Vec::new();
     let (source, result) = match (&args.input, &args.depth) {
         (Some(path), _) => {
             let cloud = read_cloud(path)?;
@@ -73,19 +83,63 @@ pub fn run(args: &PerceiveArgs) -> Result<()> {
                 None => CameraIntrinsics::XTION,
             };
             let frame = rgbd::read_rgbd_pair(args.rgb.as_deref(), depth, intrinsics)?;
-            (depth.display().to_string(), pipeline.run_frame(&frame)?)
+            let result = pipeline.run_frame(&frame)?;
+            if args.classify {
+                labels = classify_objects(&frame, &result, args.model.as_deref())?;
+            }
+            (depth.display().to_string(), result)
         }
         (None, None) => bail!("give a cloud file, or --depth (and optionally --rgb)"),
     };
     if args.json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&to_json(&source, &result))?
-        );
+        let mut value = to_json(&source, &result);
+        if let Some(objects) = value["objects"].as_array_mut() {
+            for (o, p) in objects.iter_mut().zip(&labels) {
+                if let Some(p) = p {
+                    o["label"] = json!(p.label);
+                    o["confidence"] = json!(round(f64::from(p.confidence), 4));
+                }
+            }
+        }
+        println!("{}", serde_json::to_string_pretty(&value)?);
     } else {
-        print_text(&source, &result);
+        print_text(&source, &result, &labels);
     }
     Ok(())
+}
+
+/// The class of each object that has an image region, in object order.
+fn classify_objects(
+    frame: &RgbdFrame,
+    result: &Perception,
+    model: Option<&Path>,
+) -> Result<Vec<Option<Prediction>>> {
+    let classifier = crate::classify::load_classifier(model)?;
+    let rgb = frame.rgb.as_ref().context("--classify needs --rgb")?;
+    let mut inputs = Vec::new();
+    let mut owners = Vec::new();
+    for (i, o) in result.objects.iter().enumerate() {
+        if let Some(r) = &o.image_region {
+            let region = PixelBox {
+                x: r.x,
+                y: r.y,
+                width: r.width,
+                height: r.height,
+            };
+            inputs.push(classifier_input(
+                rgb,
+                &frame.depth,
+                region,
+                &classifier.meta().crop,
+            )?);
+            owners.push(i);
+        }
+    }
+    let mut labels = vec![None; result.objects.len()];
+    for (i, p) in owners.into_iter().zip(classifier.classify(&inputs)?) {
+        labels[i] = Some(p);
+    }
+    Ok(labels)
 }
 
 fn round(v: f64, digits: i32) -> f64 {
@@ -138,7 +192,7 @@ pub fn to_json(source: &str, result: &Perception) -> Value {
     })
 }
 
-fn print_text(source: &str, result: &Perception) {
+fn print_text(source: &str, result: &Perception, labels: &[Option<Prediction>]) {
     let c = &result.counts;
     println!(
         "{source}: {} objects ({} points, {} in ROI, {} voxels, {} on the plane, {} clustered)",
@@ -161,6 +215,9 @@ fn print_text(source: &str, result: &Perception) {
             "#{i:<2} centroid ({:+.4}, {:+.4}, {:+.4}) m  extent {:.3} x {:.3} x {:.3} m  points {:>5}",
             s.centroid_m[0], s.centroid_m[1], s.centroid_m[2], e[0], e[1], e[2], s.points
         );
+        if let Some(Some(p)) = labels.get(i) {
+            line.push_str(&format!("  {} ({:.0} %)", p.label, p.confidence * 100.0));
+        }
         if let Some(r) = &o.image_region {
             line.push_str(&format!(
                 "  image box {}x{} at ({}, {})",

@@ -15,7 +15,10 @@ const CATEGORIES: [&str; 3] = ["apple", "cereal_box", "soda_can"];
 /// A crop of category `c`: a red disc on a high dome, a blue box on a flat top, or green
 /// stripes on a ridge; each frame shifted and sized at random, with noise.
 fn crop(c: usize, rng: &mut SplitMix64) -> CropImages {
-    let (w, h) = (24 + (rng.next_u64() % 12) as u32, 24 + (rng.next_u64() % 12) as u32);
+    let (w, h) = (
+        24 + (rng.next_u64() % 12) as u32,
+        24 + (rng.next_u64() % 12) as u32,
+    );
     let mut rgb = Vec::new();
     let mut depth = Vec::new();
     let mut mask = Vec::new();
@@ -26,10 +29,18 @@ fn crop(c: usize, rng: &mut SplitMix64) -> CropImages {
             let noise = (rng.next_u64() % 30) as u8;
             let (colour, z, inside) = match c {
                 0 => ([200, 30 + noise, 30], 900.0 + 400.0 * r2, r2 < 0.2),
-                1 => ([30, 40 + noise, 190], 880.0, fx.abs() < 0.4 && fy.abs() < 0.4),
+                1 => (
+                    [30, 40 + noise, 190],
+                    880.0,
+                    fx.abs() < 0.4 && fy.abs() < 0.4,
+                ),
                 _ => {
                     let stripe = if (x / 3) % 2 == 0 { 220 } else { 60 };
-                    ([40, stripe, 50 + noise], 900.0 + 150.0 * fx.abs(), fx.abs() < 0.3)
+                    (
+                        [40, stripe, 50 + noise],
+                        900.0 + 150.0 * fx.abs(),
+                        fx.abs() < 0.3,
+                    )
                 }
             };
             rgb.push(if inside { colour } else { [90 + noise, 90, 90] });
@@ -62,8 +73,11 @@ fn write_tree(root: &Path, frames: u32) {
     let trials: Vec<Vec<String>> = (1..=2)
         .map(|n| CATEGORIES.iter().map(|c| format!("{c}_{n}")).collect())
         .collect();
-    std::fs::write(root.join(washington::TRIALS_FILE), washington::format_trials(&trials))
-        .expect("trials");
+    std::fs::write(
+        root.join(washington::TRIALS_FILE),
+        washington::format_trials(&trials),
+    )
+    .expect("trials");
 }
 
 #[test]
@@ -75,15 +89,25 @@ fn the_loader_reads_the_layout_keeps_every_fifth_frame_and_the_trials() {
     // Frames 1, 6 and 11 of each instance's video.
     assert_eq!(data.samples.len(), 3 * 2 * 3);
     let (_, frames) = washington::scan(dir.path(), 5).expect("scan");
-    let kept: Vec<u32> = frames.iter().filter(|f| f.instance == "apple_1").map(|f| f.frame).collect();
+    let kept: Vec<u32> = frames
+        .iter()
+        .filter(|f| f.instance == "apple_1")
+        .map(|f| f.frame)
+        .collect();
     assert_eq!(kept, [1, 6, 11]);
     assert_eq!(data.trials.len(), 2);
     assert_eq!(data.trials[1], ["apple_2", "cereal_box_2", "soda_can_2"]);
     let (train, test) = data.split(&data.trials[0]);
     assert_eq!((train.len(), test.len()), (9, 9));
-    assert!(test.iter().all(|&i| data.samples[i].instance.ends_with("_1")));
+    assert!(
+        test.iter()
+            .all(|&i| data.samples[i].instance.ends_with("_1"))
+    );
     let s = &data.samples[0];
-    assert_eq!((s.input.rgb.len(), s.input.depth.len()), (3 * 64 * 64, 64 * 64));
+    assert_eq!(
+        (s.input.rgb.len(), s.input.depth.len()),
+        (3 * 64 * 64, 64 * 64)
+    );
 }
 
 #[test]
@@ -92,16 +116,28 @@ fn the_loader_names_what_is_wrong() {
     write_tree(dir.path(), 2);
     let lonely = dir.path().join("apple/apple_1/apple_1_1_1_depthcrop.png");
     std::fs::remove_file(&lonely).expect("rm");
-    let err = washington::scan(dir.path(), 1).expect_err("no depth").to_string();
-    assert!(err.contains("apple_1_1_1_depthcrop.png") && err.contains("apple_1_1_1_crop.png"), "{err}");
+    let err = washington::scan(dir.path(), 1)
+        .expect_err("no depth")
+        .to_string();
+    assert!(
+        err.contains("apple_1_1_1_depthcrop.png") && err.contains("apple_1_1_1_crop.png"),
+        "{err}"
+    );
 
     let dir = tempfile::tempdir().expect("tmp");
     write_tree(dir.path(), 2);
     std::fs::create_dir_all(dir.path().join("apple/pear_3")).expect("mkdir");
-    let err = washington::scan(dir.path(), 1).expect_err("bad folder").to_string();
-    assert!(err.contains("pear_3") && err.contains("apple_<number>"), "{err}");
+    let err = washington::scan(dir.path(), 1)
+        .expect_err("bad folder")
+        .to_string();
+    assert!(
+        err.contains("pear_3") && err.contains("apple_<number>"),
+        "{err}"
+    );
 
-    let err = washington::parse_trials("apple_1\n", Path::new("t.txt")).expect_err("no header").to_string();
+    let err = washington::parse_trials("apple_1\n", Path::new("t.txt"))
+        .expect_err("no header")
+        .to_string();
     assert!(err.contains("line 1") && err.contains("trial"), "{err}");
 }
 
@@ -120,16 +156,33 @@ fn a_short_run_learns_the_tiny_set_and_its_files_reload_to_the_same_outputs() {
     let dir = tempfile::tempdir().expect("tmp");
     let data_dir = dir.path().join("data");
     write_tree(&data_dir, 10);
-    let data = washington::load(&data_dir, &LoadConfig { every: 1, ..LoadConfig::default() }).expect("loads");
+    let data = washington::load(
+        &data_dir,
+        &LoadConfig {
+            every: 1,
+            ..LoadConfig::default()
+        },
+    )
+    .expect("loads");
     let (train_idx, test_idx) = data.split(&data.trials[0]);
-    let run = RunDir {
-        dir: dir.path().join("run"),
-    };
-    let trained = train::train(&data, &train_idx, &test_idx, &quick_config(4), &run, false, &mut Quiet)
-        .expect("trains");
+    let run = RunDir::in_folder(&dir.path().join("run"));
+    let trained = train::train(
+        &data,
+        &train_idx,
+        &test_idx,
+        &quick_config(4),
+        &run,
+        false,
+        &mut Quiet,
+    )
+    .expect("trains");
 
-    let metrics = std::fs::read_to_string(run.dir.join(train::METRICS_FILE)).expect("csv");
-    let rows: Vec<Vec<&str>> = metrics.lines().skip(1).map(|l| l.split(',').collect()).collect();
+    let metrics = std::fs::read_to_string(&run.metrics).expect("csv");
+    let rows: Vec<Vec<&str>> = metrics
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
     assert_eq!(rows.len(), 12, "{metrics}");
     for stage in ["rgb", "depth", "fusion"] {
         let loss: Vec<f64> = rows
@@ -140,14 +193,20 @@ fn a_short_run_learns_the_tiny_set_and_its_files_reload_to_the_same_outputs() {
         assert!(loss[3] < loss[0] * 0.8, "{stage} loss falls: {loss:?}");
     }
     let fused_test: f64 = rows[11][6].parse().expect("accuracy");
-    assert!(fused_test > 0.8, "held-out accuracy {fused_test} against 1/3 by chance\n{metrics}");
+    assert!(
+        fused_test > 0.8,
+        "held-out accuracy {fused_test} against 1/3 by chance\n{metrics}"
+    );
 
     let meta = ModelMeta::new(data.classes.clone(), CropConfig::default());
     let model_dir = dir.path().join("model");
     store::save(&trained.model, &meta, &model_dir).expect("save");
     let device = burn::tensor::Device::flex();
     let classifier = Classifier::from_model(trained.model.clone(), meta.clone(), device.clone());
-    let inputs: Vec<_> = test_idx.iter().map(|&i| data.samples[i].input.clone()).collect();
+    let inputs: Vec<_> = test_idx
+        .iter()
+        .map(|&i| data.samples[i].input.clone())
+        .collect();
     let before = classifier.classify(&inputs).expect("classify");
     let loaded = Classifier::load(&model_dir, &ClassifierConfig::default(), &device).expect("load");
     let after = loaded.classify(&inputs).expect("classify");
@@ -155,7 +214,15 @@ fn a_short_run_learns_the_tiny_set_and_its_files_reload_to_the_same_outputs() {
 
     // Half-precision weights: the same classes, probabilities within 1e-2.
     let half_dir = dir.path().join("half");
-    store::save(&trained.model, &ModelMeta { precision: Precision::F16, ..meta }, &half_dir).expect("save");
+    store::save(
+        &trained.model,
+        &ModelMeta {
+            precision: Precision::F16,
+            ..meta
+        },
+        &half_dir,
+    )
+    .expect("save");
     let half = Classifier::load(&half_dir, &ClassifierConfig::default(), &device).expect("load");
     for (a, b) in before.iter().zip(half.classify(&inputs).expect("classify")) {
         assert_eq!(a.class, b.class);
@@ -167,8 +234,13 @@ fn a_short_run_learns_the_tiny_set_and_its_files_reload_to_the_same_outputs() {
         classes: vec!["apple".into(), "bowl".into(), "soda_can".into()],
         ..ClassifierConfig::default()
     };
-    let err = Classifier::load(&model_dir, &wrong, &device).expect_err("classes differ").to_string();
-    assert!(err.contains("bowl") && err.contains("cereal_box") && err.contains("model.json"), "{err}");
+    let err = Classifier::load(&model_dir, &wrong, &device)
+        .expect_err("classes differ")
+        .to_string();
+    assert!(
+        err.contains("bowl") && err.contains("cereal_box") && err.contains("model.json"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -176,19 +248,32 @@ fn an_interrupted_run_resumes_after_its_last_epoch() {
     let dir = tempfile::tempdir().expect("tmp");
     let data_dir = dir.path().join("data");
     write_tree(&data_dir, 4);
-    let data = washington::load(&data_dir, &LoadConfig { every: 1, ..LoadConfig::default() }).expect("loads");
+    let data = washington::load(
+        &data_dir,
+        &LoadConfig {
+            every: 1,
+            ..LoadConfig::default()
+        },
+    )
+    .expect("loads");
     let all: Vec<usize> = (0..data.samples.len()).collect();
-    let run = RunDir {
-        dir: dir.path().join("run"),
-    };
+    let run = RunDir::in_folder(&dir.path().join("run"));
     // One epoch per stage, then the same run asked for two: each stage continues at epoch 2.
     train::train(&data, &all, &[], &quick_config(1), &run, false, &mut Quiet).expect("first");
     let mut config = quick_config(2);
     config.drop_epoch = 2;
     train::train(&data, &all, &[], &config, &run, true, &mut Quiet).expect("resumed");
-    let metrics = std::fs::read_to_string(run.dir.join(train::METRICS_FILE)).expect("csv");
-    let keys: Vec<String> = metrics.lines().skip(1).map(|l| l.split(',').take(2).collect::<Vec<_>>().join(" ")).collect();
+    let metrics = std::fs::read_to_string(&run.metrics).expect("csv");
+    let keys: Vec<String> = metrics
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').take(2).collect::<Vec<_>>().join(" "))
+        .collect();
     // The checkpoint says fusion finished epoch 1, so earlier stages count as done and only
     // fusion's second epoch runs.
-    assert_eq!(keys, ["rgb 1", "depth 1", "fusion 1", "fusion 2"], "{metrics}");
+    assert_eq!(
+        keys,
+        ["rgb 1", "depth 1", "fusion 1", "fusion 2"],
+        "{metrics}"
+    );
 }

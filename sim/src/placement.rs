@@ -34,11 +34,6 @@ impl Shape {
     }
 }
 
-/// Uniform in [0, 1) from the perception crate's seeded generator (53 random bits).
-fn unit(rng: &mut SplitMix64) -> f64 {
-    (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-}
-
 fn overlaps(a: &Spawn, b: &Spawn, gap: f64) -> bool {
     let d = (a.xy_m[0] - b.xy_m[0]).hypot(a.xy_m[1] - b.xy_m[1]);
     d < a.model.spec.shape.footprint_radius_m() + b.model.spec.shape.footprint_radius_m() + gap
@@ -89,12 +84,12 @@ pub fn expand(scene: &Scene, catalog: &Catalog) -> Result<Vec<Spawn>> {
             let instance = &instances[rng.below(instances.len())].name;
             let model = catalog.model(family.name(), instance)?;
             let at_s = r.start_s + r.interval_s * k as f64;
-            let yaw_rad = std::f64::consts::TAU * unit(&mut rng);
+            let yaw_rad = std::f64::consts::TAU * rng.unit();
             let mut placed = None;
             for _ in 0..1000 {
                 let xy = [
-                    r.region_min_m[0] + (r.region_max_m[0] - r.region_min_m[0]) * unit(&mut rng),
-                    r.region_min_m[1] + (r.region_max_m[1] - r.region_min_m[1]) * unit(&mut rng),
+                    r.region_min_m[0] + (r.region_max_m[0] - r.region_min_m[0]) * rng.unit(),
+                    r.region_min_m[1] + (r.region_max_m[1] - r.region_min_m[1]) * rng.unit(),
                 ];
                 let candidate = Spawn {
                     at_s,

@@ -1,7 +1,8 @@
 //! The classifier as the cell uses it: a stored model, checked against what the cell expects,
 //! turning pre-processed crops into class predictions.
 
-use super::batch::{rows, stack};
+use super::batch::{argmax, rows, stack};
+use super::fused::{self, FoldedTwoStream};
 use super::model::TwoStream;
 use super::store::{self, ModelMeta};
 use crate::crop::{ClassifierInput, CropConfig};
@@ -46,6 +47,9 @@ pub struct Prediction {
 #[derive(Debug)]
 pub struct Classifier {
     model: TwoStream,
+    /// The same network with batch norm folded into fused convolutions, where the device
+    /// runs them.
+    folded: Option<FoldedTwoStream>,
     meta: ModelMeta,
     device: Device,
 }
@@ -81,8 +85,10 @@ impl Classifier {
     }
 
     pub fn from_model(model: TwoStream, meta: ModelMeta, device: Device) -> Self {
+        let model = model.valid();
         Classifier {
-            model: model.valid(),
+            folded: fused::supports(&device).then(|| FoldedTwoStream::fold(&model)),
+            model,
             meta,
             device,
         }
@@ -104,20 +110,23 @@ impl Classifier {
         if let Some(bad) = inputs.iter().find(|i| i.size != self.meta.input_size) {
             return Err(Error::Mismatch {
                 what: "classifier input",
-                reason: format!("a {0}x{0} crop for a {1}x{1} network", bad.size, self.meta.input_size),
+                reason: format!(
+                    "a {0}x{0} crop for a {1}x{1} network",
+                    bad.size, self.meta.input_size
+                ),
             });
         }
         let refs: Vec<&ClassifierInput> = inputs.iter().collect();
-        let (rgb, depth) = stack(&refs, &[], &self.device);
-        let probabilities = rows(softmax(self.model.forward(rgb, depth), 1));
+        let (rgb, depth) = stack(&refs, &[], &self.meta.crop, &self.device);
+        let logits = match &self.folded {
+            Some(folded) => folded.forward(rgb, depth),
+            None => self.model.forward(rgb, depth),
+        };
+        let probabilities = rows(softmax(logits, 1));
         Ok(probabilities
             .into_iter()
             .map(|p| {
-                let (class, confidence) = p
-                    .iter()
-                    .copied()
-                    .enumerate()
-                    .fold((0, f32::NEG_INFINITY), |b, (i, v)| if v > b.1 { (i, v) } else { b });
+                let (class, confidence) = argmax(&p);
                 Prediction {
                     class,
                     label: self.meta.classes[class].clone(),

@@ -14,7 +14,11 @@ pub fn by_name(name: &str) -> Result<Device> {
             "device",
             format!(
                 "expected `cpu`{}, got `{other}`",
-                if cfg!(feature = "gpu") { " or `gpu`" } else { " (build with the `gpu` feature for `gpu`)" }
+                if cfg!(feature = "gpu") {
+                    " or `gpu`"
+                } else {
+                    " (build with the `gpu` feature for `gpu`)"
+                }
             ),
         )),
     }

@@ -43,7 +43,9 @@ impl Confusion {
     }
 
     pub fn accuracy(&self) -> f64 {
-        let hits: u64 = (0..self.classes).map(|c| self.counts[c * self.classes + c]).sum();
+        let hits: u64 = (0..self.classes)
+            .map(|c| self.counts[c * self.classes + c])
+            .sum();
         hits as f64 / self.total().max(1) as f64
     }
 
@@ -80,7 +82,8 @@ impl Confusion {
             for (p, &count) in row.iter().enumerate() {
                 let share = count as f64 / sum;
                 let shade = |white: f64, full: f64| (white + (full - white) * share).round() as u8;
-                let colour = image::Rgb([shade(255.0, 8.0), shade(255.0, 48.0), shade(255.0, 107.0)]);
+                let colour =
+                    image::Rgb([shade(255.0, 8.0), shade(255.0, 48.0), shade(255.0, 107.0)]);
                 for dy in 1..CELL {
                     for dx in 1..CELL {
                         img.put_pixel(p as u32 * CELL + dx, t as u32 * CELL + dy, colour);
@@ -116,7 +119,13 @@ pub struct Predictions {
     pub fused: Vec<usize>,
 }
 
-pub fn predict(trained: &Trained, data: &Dataset, idx: &[usize], batch: usize, device: &Device) -> Predictions {
+pub fn predict(
+    trained: &Trained,
+    data: &Dataset,
+    idx: &[usize],
+    batch: usize,
+    device: &Device,
+) -> Predictions {
     let mut p = Predictions {
         truth: idx.iter().map(|&i| data.samples[i].class).collect(),
         rgb: Vec::new(),
@@ -125,10 +134,12 @@ pub fn predict(trained: &Trained, data: &Dataset, idx: &[usize], batch: usize, d
     };
     for chunk in idx.chunks(batch.max(1)) {
         let inputs: Vec<_> = chunk.iter().map(|&i| &data.samples[i].input).collect();
-        let (rgb, depth) = stack(&inputs, &[], device);
+        let (rgb, depth) = stack(&inputs, &[], &data.crop, device);
         p.rgb.extend(argmax_rows(trained.rgb.forward(rgb.clone())));
-        p.depth.extend(argmax_rows(trained.depth.forward(depth.clone())));
-        p.fused.extend(argmax_rows(trained.model.forward(rgb, depth)));
+        p.depth
+            .extend(argmax_rows(trained.depth.forward(depth.clone())));
+        p.fused
+            .extend(argmax_rows(trained.model.forward(rgb, depth)));
     }
     p
 }
@@ -144,7 +155,10 @@ mod tests {
         assert_eq!(c.recall(0), Some(0.5));
         assert_eq!(c.recall(1), Some(1.0));
         let names: Vec<String> = ["a", "b", "c"].map(String::from).to_vec();
-        assert_eq!(c.to_csv(&names), "truth\\predicted,a,b,c\na,1,1,0\nb,0,2,0\nc,1,0,1\n");
+        assert_eq!(
+            c.to_csv(&names),
+            "truth\\predicted,a,b,c\na,1,1,0\nb,0,2,0\nc,1,0,1\n"
+        );
         assert_eq!(Confusion::new(2).recall(1), None);
     }
 

@@ -5,6 +5,8 @@ pub mod batch;
 pub mod classify;
 pub mod device;
 pub mod eval;
+pub mod fused;
+pub mod kernel;
 pub mod model;
 pub mod store;
 pub mod summary;

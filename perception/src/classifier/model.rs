@@ -31,9 +31,12 @@ fn no_trace() -> impl FnMut(&str, &[usize], usize) {
 
 /// Side of the map after the last convolution: 64 -5+1-> 60 /2-> 30 -5+1-> 26 /2-> 13 -5+1-> 9.
 pub const fn final_map_side() -> usize {
-    let after_first = (INPUT_SIZE - KERNEL + 1) / 2;
-    let after_second = (after_first - KERNEL + 1) / 2;
-    after_second - KERNEL + 1
+    const fn valid(side: usize) -> usize {
+        side + 1 - KERNEL
+    }
+    let after_first = valid(INPUT_SIZE) / 2;
+    let after_second = valid(after_first) / 2;
+    valid(after_second)
 }
 
 /// Inputs to a stream's first fully connected layer: 128 x 9 x 9 = 10,368.
@@ -65,7 +68,11 @@ impl ConvBlock {
         let x = self.conv.forward(x);
         trace(&format!("{name}.conv"), &x.dims(), self.conv.num_params());
         let x = self.norm.forward(x);
-        trace(&format!("{name}.norm"), &x.dims(), batch_norm_params(&self.norm));
+        trace(
+            &format!("{name}.norm"),
+            &x.dims(),
+            batch_norm_params(&self.norm),
+        );
         let x = relu(x);
         trace(&format!("{name}.relu"), &x.dims(), 0);
         x
@@ -172,7 +179,11 @@ impl Fusion {
         let x = self.fc1.forward(x);
         trace(&format!("{name}.fc1"), &x.dims(), self.fc1.num_params());
         let x = self.norm.forward(x);
-        trace(&format!("{name}.norm"), &x.dims(), batch_norm_params(&self.norm));
+        trace(
+            &format!("{name}.norm"),
+            &x.dims(),
+            batch_norm_params(&self.norm),
+        );
         let x = relu(x);
         trace(&format!("{name}.relu"), &x.dims(), 0);
         let x = self.dropout.forward(x);
@@ -205,7 +216,12 @@ impl TwoStream {
         self.forward_traced(rgb, depth, &mut no_trace())
     }
 
-    pub fn forward_traced(&self, rgb: Tensor<4>, depth: Tensor<4>, trace: LayerTrace<'_>) -> Tensor<2> {
+    pub fn forward_traced(
+        &self,
+        rgb: Tensor<4>,
+        depth: Tensor<4>,
+        trace: LayerTrace<'_>,
+    ) -> Tensor<2> {
         let features = self.features_traced(rgb, depth, trace);
         self.fusion.forward_traced(features, "fusion", trace)
     }
@@ -215,7 +231,12 @@ impl TwoStream {
         self.features_traced(rgb, depth, &mut no_trace())
     }
 
-    fn features_traced(&self, rgb: Tensor<4>, depth: Tensor<4>, trace: LayerTrace<'_>) -> Tensor<2> {
+    fn features_traced(
+        &self,
+        rgb: Tensor<4>,
+        depth: Tensor<4>,
+        trace: LayerTrace<'_>,
+    ) -> Tensor<2> {
         let r = self.rgb.forward_traced(rgb, "rgb", trace);
         let d = self.depth.forward_traced(depth, "depth", trace);
         let x = Tensor::cat(vec![r, d], 1);

@@ -73,22 +73,31 @@ pub fn save(model: &TwoStream, meta: &ModelMeta, dir: &Path) -> Result<()> {
         .map_err(|e| record_error(&weights, e))?;
     let meta_path = dir.join(META_FILE);
     let text = serde_json::to_string_pretty(meta).map_err(|e| record_error(&meta_path, e))?;
-    std::fs::write(&meta_path, text).map_err(|e| Error::io("write model description", &meta_path, e))
+    std::fs::write(&meta_path, text)
+        .map_err(|e| Error::io("write model description", &meta_path, e))
 }
 
 /// Reads `dir/model.json`, checking what can be checked without the weights.
 pub fn read_meta(dir: &Path) -> Result<ModelMeta> {
     let path = dir.join(META_FILE);
-    let text = std::fs::read_to_string(&path).map_err(|e| Error::io("read model description", &path, e))?;
-    let meta: ModelMeta = serde_json::from_str(&text).map_err(|e| {
-        Error::format(&path, Location::Line(e.line()), e.to_string())
-    })?;
-    let bad = |field: &str, reason: String| Error::format(&path, Location::File, format!("`{field}`: {reason}"));
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| Error::io("read model description", &path, e))?;
+    let meta: ModelMeta = serde_json::from_str(&text)
+        .map_err(|e| Error::format(&path, Location::Line(e.line()), e.to_string()))?;
+    let bad = |field: &str, reason: String| {
+        Error::format(&path, Location::File, format!("`{field}`: {reason}"))
+    };
     if meta.architecture != ARCHITECTURE {
-        return Err(bad("architecture", format!("expected `{ARCHITECTURE}`, got `{}`", meta.architecture)));
+        return Err(bad(
+            "architecture",
+            format!("expected `{ARCHITECTURE}`, got `{}`", meta.architecture),
+        ));
     }
     if meta.classes.len() < 2 {
-        return Err(bad("classes", format!("expected at least 2 classes, got {}", meta.classes.len())));
+        return Err(bad(
+            "classes",
+            format!("expected at least 2 classes, got {}", meta.classes.len()),
+        ));
     }
     if meta.input_size as usize != INPUT_SIZE || meta.crop.size != meta.input_size {
         return Err(bad(
@@ -118,6 +127,14 @@ pub fn load(dir: &Path, device: &Device) -> Result<(TwoStream, ModelMeta)> {
         .cast_to_module_dtype();
     let model = TwoStream::new(meta.classes.len(), device)
         .try_load_record(record)
-        .map_err(|e| record_error(&weights, format!("weights do not fit a {}-class network: {e}", meta.classes.len())))?;
+        .map_err(|e| {
+            record_error(
+                &weights,
+                format!(
+                    "weights do not fit a {}-class network: {e}",
+                    meta.classes.len()
+                ),
+            )
+        })?;
     Ok((model, meta))
 }

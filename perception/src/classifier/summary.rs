@@ -37,13 +37,17 @@ pub fn summarise(classes: usize, device: &Device) -> Summary {
     let rgb = Tensor::<4>::zeros([1, 3, INPUT_SIZE, INPUT_SIZE], device);
     let depth = Tensor::<4>::zeros([1, 1, INPUT_SIZE, INPUT_SIZE], device);
     let mut layers = Vec::new();
-    model.forward_traced(rgb, depth, &mut |name: &str, shape: &[usize], params: usize| {
-        layers.push(LayerRow {
-            name: name.trim_start_matches('.').to_string(),
-            shape: shape.to_vec(),
-            params,
-        });
-    });
+    model.forward_traced(
+        rgb,
+        depth,
+        &mut |name: &str, shape: &[usize], params: usize| {
+            layers.push(LayerRow {
+                name: name.trim_start_matches('.').to_string(),
+                shape: shape.to_vec(),
+                params,
+            });
+        },
+    );
     let batch_norm_params = layers
         .iter()
         .filter(|l| l.name.ends_with(".norm"))

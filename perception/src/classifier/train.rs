@@ -10,7 +10,7 @@
 //! flips and dropout draw from generators seeded by (seed, stage, epoch), so a resumed run takes
 //! the same batches a run without the interruption would have taken.
 
-use super::batch::{argmax_rows, labels, stack};
+use super::batch::{Augment, ColourShift, argmax_rows, labels, stack};
 use super::model::{Fusion, StreamClassifier, TwoStream};
 use crate::dataset::Dataset;
 use crate::error::{Error, Location, Result};
@@ -43,6 +43,40 @@ pub struct TrainConfig {
     pub weight_decay: f64,
     /// Random horizontal flips, each crop with probability one half.
     pub flip: bool,
+    /// Random colour shifts of the colour crops (domain randomisation; the paper has none).
+    pub colour_jitter: ColourJitter,
+}
+
+/// With `probability`, a colour crop's hue turns by up to `hue_deg` either way and its
+/// saturation and value scale by factors drawn from their ranges.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ColourJitter {
+    pub probability: f64,
+    pub hue_deg: f64,
+    pub saturation: [f64; 2],
+    pub value: [f64; 2],
+}
+
+impl Default for ColourJitter {
+    fn default() -> Self {
+        ColourJitter {
+            probability: 0.0,
+            hue_deg: 180.0,
+            saturation: [0.5, 1.3],
+            value: [0.7, 1.3],
+        }
+    }
+}
+
+impl ColourJitter {
+    fn draw(&self, rng: &mut SplitMix64) -> ColourShift {
+        ColourShift {
+            hue_deg: rng.between(-self.hue_deg, self.hue_deg) as f32,
+            saturation: rng.between(self.saturation[0], self.saturation[1]) as f32,
+            value: rng.between(self.value[0], self.value[1]) as f32,
+        }
+    }
 }
 
 impl Default for TrainConfig {
@@ -58,6 +92,7 @@ impl Default for TrainConfig {
             dampening: 0.0,
             weight_decay: 0.0,
             flip: true,
+            colour_jitter: ColourJitter::default(),
         }
     }
 }
@@ -68,7 +103,10 @@ impl TrainConfig {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err(Error::config(field, format!("must be a positive number, got {v}")))
+                Err(Error::config(
+                    field,
+                    format!("must be a positive number, got {v}"),
+                ))
             }
         };
         if self.batch_size == 0 {
@@ -80,13 +118,35 @@ impl TrainConfig {
         positive("learning_rate", self.learning_rate)?;
         positive("late_learning_rate", self.late_learning_rate)?;
         if !(0.0..1.0).contains(&self.momentum) {
-            return Err(Error::config("momentum", format!("must be in [0, 1), got {}", self.momentum)));
+            return Err(Error::config(
+                "momentum",
+                format!("must be in [0, 1), got {}", self.momentum),
+            ));
         }
         if !(0.0..=1.0).contains(&self.dampening) {
-            return Err(Error::config("dampening", format!("must be in [0, 1], got {}", self.dampening)));
+            return Err(Error::config(
+                "dampening",
+                format!("must be in [0, 1], got {}", self.dampening),
+            ));
+        }
+        let j = &self.colour_jitter;
+        let ordered =
+            |r: [f64; 2]| r[0].is_finite() && r[1].is_finite() && 0.0 <= r[0] && r[0] <= r[1];
+        if !((0.0..=1.0).contains(&j.probability)
+            && j.hue_deg.is_finite()
+            && ordered(j.saturation)
+            && ordered(j.value))
+        {
+            return Err(Error::config(
+                "colour_jitter",
+                "expects a probability in [0, 1], a finite hue_deg and ordered non-negative saturation and value ranges",
+            ));
         }
         if !(self.weight_decay.is_finite() && self.weight_decay >= 0.0) {
-            return Err(Error::config("weight_decay", format!("must be >= 0, got {}", self.weight_decay)));
+            return Err(Error::config(
+                "weight_decay",
+                format!("must be >= 0, got {}", self.weight_decay),
+            ));
         }
         Ok(())
     }
@@ -104,7 +164,8 @@ impl TrainConfig {
         let momentum = MomentumConfig::new()
             .with_momentum(self.momentum)
             .with_dampening(self.dampening);
-        let decay = (self.weight_decay > 0.0).then(|| WeightDecayConfig::new(self.weight_decay as f32));
+        let decay =
+            (self.weight_decay > 0.0).then(|| WeightDecayConfig::new(self.weight_decay as f32));
         SgdConfig::new()
             .with_momentum((self.momentum > 0.0).then_some(momentum))
             .with_weight_decay(decay)
@@ -171,7 +232,13 @@ impl EpochMetrics {
 
 /// What the caller shows while training runs.
 pub trait Progress {
-    fn stage_started(&mut self, stage: Stage, epochs: usize, batches_per_epoch: usize, first_epoch: usize);
+    fn stage_started(
+        &mut self,
+        stage: Stage,
+        epochs: usize,
+        batches_per_epoch: usize,
+        first_epoch: usize,
+    );
     fn batch_done(&mut self, stage: Stage, epoch: usize, batch: usize, loss: f64, accuracy: f64);
     fn epoch_done(&mut self, metrics: &EpochMetrics);
 }
@@ -203,10 +270,21 @@ struct Checkpoint {
 const PROGRESS_FILE: &str = "progress.json";
 pub const METRICS_FILE: &str = "metrics.csv";
 
-/// Where a run keeps its checkpoints and metrics.
+/// Where a run keeps its checkpoints and its metrics CSV.
 #[derive(Debug, Clone)]
 pub struct RunDir {
     pub dir: PathBuf,
+    pub metrics: PathBuf,
+}
+
+impl RunDir {
+    /// Checkpoints and metrics in one folder.
+    pub fn in_folder(dir: &Path) -> Self {
+        RunDir {
+            dir: dir.to_path_buf(),
+            metrics: dir.join(METRICS_FILE),
+        }
+    }
 }
 
 impl RunDir {
@@ -223,7 +301,8 @@ impl RunDir {
         if !path.is_file() {
             return Ok(None);
         }
-        let text = std::fs::read_to_string(&path).map_err(|e| Error::io("read checkpoint", &path, e))?;
+        let text =
+            std::fs::read_to_string(&path).map_err(|e| Error::io("read checkpoint", &path, e))?;
         serde_json::from_str(&text)
             .map(Some)
             .map_err(|e| Error::format(&path, Location::Line(e.line()), e.to_string()))
@@ -231,34 +310,36 @@ impl RunDir {
 
     fn write_checkpoint(&self, c: Checkpoint) -> Result<()> {
         let path = self.dir.join(PROGRESS_FILE);
-        let text = serde_json::to_string(&c).map_err(|e| Error::format(&path, Location::File, e.to_string()))?;
+        let text = serde_json::to_string(&c)
+            .map_err(|e| Error::format(&path, Location::File, e.to_string()))?;
         std::fs::write(&path, text).map_err(|e| Error::io("write checkpoint", &path, e))
     }
 
     fn append_metrics(&self, m: &EpochMetrics) -> Result<()> {
         use std::io::Write;
-        let path = self.dir.join(METRICS_FILE);
+        let path = &self.metrics;
         let new = !path.is_file();
         let mut f = std::fs::OpenOptions::new()
             .create(true)
             .append(true)
-            .open(&path)
-            .map_err(|e| Error::io("open metrics", &path, e))?;
+            .open(path)
+            .map_err(|e| Error::io("open metrics", path, e))?;
         let text = if new {
             format!("{METRICS_HEADER}\n{}\n", m.csv_row())
         } else {
             format!("{}\n", m.csv_row())
         };
-        f.write_all(text.as_bytes()).map_err(|e| Error::io("write metrics", &path, e))
+        f.write_all(text.as_bytes())
+            .map_err(|e| Error::io("write metrics", path, e))
     }
 
     /// Drops metric rows past the checkpoint (an epoch that ran but was not saved).
     fn trim_metrics(&self, keep: &dyn Fn(Stage, usize) -> bool) -> Result<()> {
-        let path = self.dir.join(METRICS_FILE);
+        let path = &self.metrics;
         if !path.is_file() {
             return Ok(());
         }
-        let text = std::fs::read_to_string(&path).map_err(|e| Error::io("read metrics", &path, e))?;
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io("read metrics", path, e))?;
         let kept: Vec<&str> = text
             .lines()
             .filter(|line| {
@@ -272,7 +353,8 @@ impl RunDir {
                 }
             })
             .collect();
-        std::fs::write(&path, kept.join("\n") + "\n").map_err(|e| Error::io("write metrics", &path, e))
+        std::fs::write(path, kept.join("\n") + "\n")
+            .map_err(|e| Error::io("write metrics", path, e))
     }
 }
 
@@ -288,24 +370,47 @@ fn load_module<M: Module>(m: M, path: &Path) -> Result<M> {
         .map_err(|e| Error::format(path, Location::File, e.to_string()))
 }
 
-/// A shuffled epoch: batches of sample positions and, per sample, whether it is flipped.
-fn epoch_plan(n: usize, config: &TrainConfig, stage: Stage, epoch: usize) -> (Vec<usize>, Vec<bool>) {
-    let mut rng = SplitMix64::new(config.seed ^ stage.code().wrapping_mul(0x9E37_79B9) ^ (epoch as u64) << 32);
+/// A shuffled epoch: the order of sample positions and, per position, its augmentation.
+fn epoch_plan(
+    n: usize,
+    config: &TrainConfig,
+    stage: Stage,
+    epoch: usize,
+) -> (Vec<usize>, Vec<Augment>) {
+    let mut rng = SplitMix64::new(
+        config.seed ^ stage.code().wrapping_mul(0x9E37_79B9) ^ (epoch as u64) << 32,
+    );
     let mut order: Vec<usize> = (0..n).collect();
     for i in (1..n).rev() {
         let j = (rng.next_u64() % (i as u64 + 1)) as usize;
         order.swap(i, j);
     }
-    let flips = (0..n).map(|_| config.flip && rng.next_u64() & 1 == 1).collect();
-    (order, flips)
+    let jitter = &config.colour_jitter;
+    let augments = (0..n)
+        .map(|_| {
+            let flip = config.flip && rng.next_u64() & 1 == 1;
+            let colour = (rng.unit() < jitter.probability).then(|| jitter.draw(&mut rng));
+            Augment { flip, colour }
+        })
+        .collect();
+    (order, augments)
 }
 
 fn scalar(t: Tensor<1>) -> f64 {
-    t.into_data().convert::<f32>().try_to_vec::<f32>().ok().and_then(|v| v.first().copied()).map_or(f64::NAN, f64::from)
+    t.into_data()
+        .convert::<f32>()
+        .try_to_vec::<f32>()
+        .ok()
+        .and_then(|v| v.first().copied())
+        .map_or(f64::NAN, f64::from)
 }
 
 fn correct(logits: Tensor<2>, truth: &[usize]) -> usize {
-    argmax_rows(logits).iter().zip(truth).filter(|(p, t)| p == t).count()
+    argmax_rows(logits)
+        .iter()
+        .zip(truth)
+        .filter(|(p, t)| p == t)
+        .count()
 }
 
 struct Context<'a> {
@@ -327,19 +432,57 @@ impl Context<'_> {
         idx.iter().map(|&i| self.data.samples[i].class).collect()
     }
 
-    fn stream_input(&self, stage: Stage, idx: &[usize], flips: &[bool], device: &Device) -> Tensor<4> {
+    fn stream_input(
+        &self,
+        stage: Stage,
+        idx: &[usize],
+        augments: &[Augment],
+        device: &Device,
+    ) -> Tensor<4> {
         let inputs: Vec<_> = idx.iter().map(|&i| &self.data.samples[i].input).collect();
-        let (rgb, depth) = stack(&inputs, flips, device);
+        let (rgb, depth) = stack(&inputs, augments, &self.data.crop, device);
         if stage == Stage::Rgb { rgb } else { depth }
     }
 
-    fn finish_epoch(&self, metrics: &EpochMetrics, progress: &mut dyn Progress) -> Result<()> {
-        self.run.append_metrics(metrics)?;
+    /// A stage's module and optimizer, fresh or from the checkpoint when resuming this stage,
+    /// and the first epoch to run.
+    fn start_stage<M: Module>(
+        &self,
+        stage: Stage,
+        fresh: M,
+        resume: Option<Checkpoint>,
+    ) -> Result<(M, ModuleOptimizer, usize)> {
+        let optim = self.config.optimizer();
+        let Some(c) = resume.filter(|c| c.stage == stage) else {
+            return Ok((fresh, optim, 1));
+        };
+        let module = load_module(fresh, &self.run.stage_weights(stage))?;
+        let path = self.run.stage_optimizer(stage);
+        let optim = optim
+            .load(&path)
+            .map_err(|e| Error::format(&path, Location::File, e.to_string()))?;
+        Ok((module, optim, c.epochs_done + 1))
+    }
+
+    /// Checkpoints the stage after an epoch, then records and reports its metrics.
+    fn end_epoch<M: Module>(
+        &self,
+        module: &M,
+        optim: &ModuleOptimizer,
+        metrics: EpochMetrics,
+        progress: &mut dyn Progress,
+    ) -> Result<()> {
+        save_module(module, &self.run.stage_weights(metrics.stage))?;
+        let path = self.run.stage_optimizer(metrics.stage);
+        optim
+            .save(&path)
+            .map_err(|e| Error::format(&path, Location::File, e.to_string()))?;
+        self.run.append_metrics(&metrics)?;
         self.run.write_checkpoint(Checkpoint {
             stage: metrics.stage,
             epochs_done: metrics.epoch,
         })?;
-        progress.epoch_done(metrics);
+        progress.epoch_done(&metrics);
         Ok(())
     }
 
@@ -354,40 +497,42 @@ impl Context<'_> {
         let positions: Vec<usize> = (0..self.test.len()).collect();
         for chunk in positions.chunks(self.config.batch_size) {
             let logits = forward(chunk);
-            let truth: Vec<usize> = chunk.iter().map(|&p| self.data.samples[self.test[p]].class).collect();
-            loss += scalar(loss_fn.forward(logits.clone(), labels(&truth, &self.device))) * chunk.len() as f64;
+            let truth: Vec<usize> = chunk
+                .iter()
+                .map(|&p| self.data.samples[self.test[p]].class)
+                .collect();
+            loss += scalar(loss_fn.forward(logits.clone(), labels(&truth, &self.device)))
+                * chunk.len() as f64;
             hits += correct(logits, &truth);
         }
         let n = self.test.len() as f64;
         (Some(loss / n), Some(hits as f64 / n))
     }
 
-    fn train_stream(&self, stage: Stage, resume: Option<Checkpoint>, progress: &mut dyn Progress) -> Result<StreamClassifier> {
+    fn train_stream(
+        &self,
+        stage: Stage,
+        resume: Option<Checkpoint>,
+        progress: &mut dyn Progress,
+    ) -> Result<StreamClassifier> {
         let channels = if stage == Stage::Rgb { 3 } else { 1 };
-        let weights = self.run.stage_weights(stage);
-        let mut model = StreamClassifier::new(channels, self.classes(), &self.autodiff);
-        let mut optim = self.config.optimizer();
-        let mut first = 1;
-        if let Some(c) = resume.filter(|c| c.stage == stage) {
-            model = load_module(model, &weights)?;
-            let path = self.run.stage_optimizer(stage);
-            optim = optim.load(&path).map_err(|e| Error::format(&path, Location::File, e.to_string()))?;
-            first = c.epochs_done + 1;
-        }
+        let fresh = StreamClassifier::new(channels, self.classes(), &self.autodiff);
+        let (mut model, mut optim, first) = self.start_stage(stage, fresh, resume)?;
         let batches = self.train.len().div_ceil(self.config.batch_size);
         progress.stage_started(stage, self.config.epochs, batches, first);
         let loss_fn = CrossEntropyLossConfig::new().init(&self.autodiff);
         for epoch in first..=self.config.epochs {
             let started = Instant::now();
             let lr = self.config.learning_rate_at(epoch);
-            self.autodiff.seed(self.config.seed ^ stage.code() << 40 ^ epoch as u64);
-            let (order, flips) = epoch_plan(self.train.len(), self.config, stage, epoch);
+            self.autodiff
+                .seed(self.config.seed ^ stage.code() << 40 ^ epoch as u64);
+            let (order, augments) = epoch_plan(self.train.len(), self.config, stage, epoch);
             let (mut loss_sum, mut hits) = (0.0, 0);
             for (b, chunk) in order.chunks(self.config.batch_size).enumerate() {
                 let idx: Vec<usize> = chunk.iter().map(|&k| self.train[k]).collect();
-                let flip: Vec<bool> = chunk.iter().map(|&k| flips[k]).collect();
+                let aug: Vec<Augment> = chunk.iter().map(|&k| augments[k]).collect();
                 let truth = self.truth(&idx);
-                let logits = model.forward(self.stream_input(stage, &idx, &flip, &self.autodiff));
+                let logits = model.forward(self.stream_input(stage, &idx, &aug, &self.autodiff));
                 let loss = loss_fn.forward(logits.clone(), labels(&truth, &self.autodiff));
                 let batch_loss = scalar(loss.clone());
                 let batch_hits = correct(logits, &truth);
@@ -395,25 +540,28 @@ impl Context<'_> {
                 model = optim.step(lr, model, grads);
                 loss_sum += batch_loss * idx.len() as f64;
                 hits += batch_hits;
-                progress.batch_done(stage, epoch, b + 1, batch_loss, batch_hits as f64 / idx.len() as f64);
+                progress.batch_done(
+                    stage,
+                    epoch,
+                    b + 1,
+                    batch_loss,
+                    batch_hits as f64 / idx.len() as f64,
+                );
             }
             let valid = model.valid();
-            let (test_loss, test_accuracy) =
-                self.test_metrics(&|pos| {
-                    let idx: Vec<usize> = pos.iter().map(|&p| self.test[p]).collect();
-                    valid.forward(self.stream_input(stage, &idx, &[], &self.device))
-                });
-            save_module(&model, &weights)?;
-            let path = self.run.stage_optimizer(stage);
-            optim.save(&path).map_err(|e| Error::format(&path, Location::File, e.to_string()))?;
-            let n = self.train.len() as f64;
-            self.finish_epoch(
-                &EpochMetrics {
+            let (test_loss, test_accuracy) = self.test_metrics(&|pos| {
+                let idx: Vec<usize> = pos.iter().map(|&p| self.test[p]).collect();
+                valid.forward(self.stream_input(stage, &idx, &[], &self.device))
+            });
+            self.end_epoch(
+                &model,
+                &optim,
+                EpochMetrics {
                     stage,
                     epoch,
                     learning_rate: lr,
-                    train_loss: loss_sum / n,
-                    train_accuracy: hits as f64 / n,
+                    train_loss: loss_sum / self.train.len() as f64,
+                    train_accuracy: hits as f64 / self.train.len() as f64,
                     test_loss,
                     test_accuracy,
                     seconds: started.elapsed().as_secs_f64(),
@@ -424,17 +572,59 @@ impl Context<'_> {
         Ok(model.valid())
     }
 
-    /// Both frozen streams' features of `idx`, flipped or not, on the autodiff device.
-    fn cached_features(&self, streams: &TwoStream, idx: &[usize], flipped: bool) -> Tensor<2> {
+    /// Both frozen streams' features of `idx`, each sample augmented as `augment` gives, on
+    /// the autodiff device.
+    fn cached_features(
+        &self,
+        streams: &TwoStream,
+        idx: &[usize],
+        augment: &dyn Fn(usize) -> Augment,
+    ) -> Tensor<2> {
         let mut rows: Vec<f32> = Vec::with_capacity(idx.len() * 1024);
-        for chunk in idx.chunks(self.config.batch_size) {
+        for (c, chunk) in idx.chunks(self.config.batch_size).enumerate() {
             let inputs: Vec<_> = chunk.iter().map(|&i| &self.data.samples[i].input).collect();
-            let (rgb, depth) = stack(&inputs, &vec![flipped; chunk.len()], &self.device);
+            let aug: Vec<Augment> = (0..chunk.len())
+                .map(|k| augment(c * self.config.batch_size + k))
+                .collect();
+            let (rgb, depth) = stack(&inputs, &aug, &self.data.crop, &self.device);
             let f = streams.features(rgb, depth);
-            rows.extend(f.into_data().convert::<f32>().try_to_vec::<f32>().unwrap_or_default());
+            rows.extend(
+                f.into_data()
+                    .convert::<f32>()
+                    .try_to_vec::<f32>()
+                    .unwrap_or_default(),
+            );
         }
         let width = rows.len() / idx.len().max(1);
         Tensor::from_data(TensorData::new(rows, [idx.len(), width]), &self.autodiff)
+    }
+
+    /// The training samples' features under each augmentation variant, stacked: variant
+    /// `flip + 2 * colour` of sample k is row `variant * n + k`. A sample's colour variant uses
+    /// one shift drawn for it, since features are computed once.
+    fn feature_cache(&self, streams: &TwoStream) -> (Tensor<2>, usize) {
+        let jitter = &self.config.colour_jitter;
+        let shifts: Vec<ColourShift> = (0..self.train.len())
+            .map(|k| {
+                jitter.draw(&mut SplitMix64::new(
+                    self.config.seed ^ (k as u64).wrapping_mul(0x2545_F491_4F6C_DD1D),
+                ))
+            })
+            .collect();
+        let variants = match (self.config.flip, jitter.probability > 0.0) {
+            (_, true) => 4,
+            (true, false) => 2,
+            (false, false) => 1,
+        };
+        let parts: Vec<Tensor<2>> = (0..variants)
+            .map(|v| {
+                self.cached_features(streams, self.train, &|k| Augment {
+                    flip: v & 1 == 1,
+                    colour: (v & 2 == 2).then(|| shifts[k]),
+                })
+            })
+            .collect();
+        (Tensor::cat(parts, 0), variants)
     }
 
     fn train_fusion(
@@ -443,24 +633,14 @@ impl Context<'_> {
         resume: Option<Checkpoint>,
         progress: &mut dyn Progress,
     ) -> Result<TwoStream> {
-        let weights = self.run.stage_weights(Stage::Fusion);
-        let mut fusion = Fusion::new(self.classes(), &self.autodiff);
-        let mut optim = self.config.optimizer();
-        let mut first = 1;
-        if let Some(c) = resume.filter(|c| c.stage == Stage::Fusion) {
-            fusion = load_module(fusion, &weights)?;
-            let path = self.run.stage_optimizer(Stage::Fusion);
-            optim = optim.load(&path).map_err(|e| Error::format(&path, Location::File, e.to_string()))?;
-            first = c.epochs_done + 1;
-        }
-        let plain = self.cached_features(&streams, self.train, false);
-        let mirrored = if self.config.flip {
-            Some(self.cached_features(&streams, self.train, true))
-        } else {
-            None
-        };
+        let fresh = Fusion::new(self.classes(), &self.autodiff);
+        let (mut fusion, mut optim, first) = self.start_stage(Stage::Fusion, fresh, resume)?;
+        let (cache, _) = self.feature_cache(&streams);
+        let n = self.train.len();
         let test_features = (!self.test.is_empty()).then(|| {
-            self.cached_features(&streams, self.test, false).without_autodiff().to_device(&self.device)
+            self.cached_features(&streams, self.test, &|_| Augment::default())
+                .without_autodiff()
+                .to_device(&self.device)
         });
         let batches = self.train.len().div_ceil(self.config.batch_size);
         progress.stage_started(Stage::Fusion, self.config.epochs, batches, first);
@@ -468,28 +648,28 @@ impl Context<'_> {
         for epoch in first..=self.config.epochs {
             let started = Instant::now();
             let lr = self.config.learning_rate_at(epoch);
-            self.autodiff.seed(self.config.seed ^ Stage::Fusion.code() << 40 ^ epoch as u64);
-            let (order, flips) = epoch_plan(self.train.len(), self.config, Stage::Fusion, epoch);
+            self.autodiff
+                .seed(self.config.seed ^ Stage::Fusion.code() << 40 ^ epoch as u64);
+            let (order, augments) = epoch_plan(n, self.config, Stage::Fusion, epoch);
             let (mut loss_sum, mut hits) = (0.0, 0);
             for (b, chunk) in order.chunks(self.config.batch_size).enumerate() {
-                let pick = |rows: &[usize]| -> Tensor<1, Int> {
-                    let v: Vec<i64> = rows.iter().map(|&k| k as i64).collect();
-                    Tensor::from_data(TensorData::new(v, [rows.len()]), &self.autodiff)
-                };
-                let (flip_rows, plain_rows): (Vec<usize>, Vec<usize>) = chunk.iter().partition(|&&k| flips[k]);
-                let mut parts = Vec::new();
-                if !plain_rows.is_empty() {
-                    parts.push(plain.clone().select(0, pick(&plain_rows)));
-                }
-                if let (Some(m), false) = (&mirrored, flip_rows.is_empty()) {
-                    parts.push(m.clone().select(0, pick(&flip_rows)));
-                }
-                let truth: Vec<usize> = plain_rows
+                let rows: Vec<i64> = chunk
                     .iter()
-                    .chain(flip_rows.iter().filter(|_| mirrored.is_some()))
+                    .map(|&k| {
+                        let a = augments[k];
+                        let variant = usize::from(a.flip) + 2 * usize::from(a.colour.is_some());
+                        (variant * n + k) as i64
+                    })
+                    .collect();
+                let rows = Tensor::<1, Int>::from_data(
+                    TensorData::new(rows, [chunk.len()]),
+                    &self.autodiff,
+                );
+                let truth: Vec<usize> = chunk
+                    .iter()
                     .map(|&k| self.data.samples[self.train[k]].class)
                     .collect();
-                let x = Tensor::cat(parts, 0);
+                let x = cache.clone().select(0, rows);
                 let logits = fusion.forward(x);
                 let loss = loss_fn.forward(logits.clone(), labels(&truth, &self.autodiff));
                 let batch_loss = scalar(loss.clone());
@@ -498,7 +678,13 @@ impl Context<'_> {
                 fusion = optim.step(lr, fusion, grads);
                 loss_sum += batch_loss * truth.len() as f64;
                 hits += batch_hits;
-                progress.batch_done(Stage::Fusion, epoch, b + 1, batch_loss, batch_hits as f64 / truth.len().max(1) as f64);
+                progress.batch_done(
+                    Stage::Fusion,
+                    epoch,
+                    b + 1,
+                    batch_loss,
+                    batch_hits as f64 / truth.len().max(1) as f64,
+                );
             }
             let valid = fusion.valid();
             let (test_loss, test_accuracy) = match &test_features {
@@ -509,17 +695,15 @@ impl Context<'_> {
                 }),
                 None => (None, None),
             };
-            save_module(&fusion, &weights)?;
-            let path = self.run.stage_optimizer(Stage::Fusion);
-            optim.save(&path).map_err(|e| Error::format(&path, Location::File, e.to_string()))?;
-            let n = self.train.len() as f64;
-            self.finish_epoch(
-                &EpochMetrics {
+            self.end_epoch(
+                &fusion,
+                &optim,
+                EpochMetrics {
                     stage: Stage::Fusion,
                     epoch,
                     learning_rate: lr,
-                    train_loss: loss_sum / n,
-                    train_accuracy: hits as f64 / n,
+                    train_loss: loss_sum / n as f64,
+                    train_accuracy: hits as f64 / n as f64,
                     test_loss,
                     test_accuracy,
                     seconds: started.elapsed().as_secs_f64(),
@@ -568,16 +752,25 @@ pub fn train(
     let checkpoint = if resume { run.read_checkpoint()? } else { None };
     let order = |s: Stage| Stage::ALL.iter().position(|&x| x == s).unwrap_or(0);
     // A stage before the checkpoint's is finished; the checkpoint's own may be part-way.
-    let finished = |s: Stage| checkpoint.is_some_and(|c| order(s) < order(c.stage) || (s == c.stage && c.epochs_done >= config.epochs));
+    let finished = |s: Stage| {
+        checkpoint.is_some_and(|c| {
+            order(s) < order(c.stage) || (s == c.stage && c.epochs_done >= config.epochs)
+        })
+    };
     match checkpoint {
-        Some(c) => run.trim_metrics(&|s, e| order(s) < order(c.stage) || (s == c.stage && e <= c.epochs_done))?,
+        Some(c) => run.trim_metrics(&|s, e| {
+            order(s) < order(c.stage) || (s == c.stage && e <= c.epochs_done)
+        })?,
         None => run.trim_metrics(&|_, _| false)?,
     }
     let mut streams = Vec::new();
     for stage in [Stage::Rgb, Stage::Depth] {
         let channels = if stage == Stage::Rgb { 3 } else { 1 };
         let m = if finished(stage) {
-            load_module(StreamClassifier::new(channels, ctx.classes(), &device), &run.stage_weights(stage))?
+            load_module(
+                StreamClassifier::new(channels, ctx.classes(), &device),
+                &run.stage_weights(stage),
+            )?
         } else {
             ctx.train_stream(stage, checkpoint, progress)?
         };
@@ -594,7 +787,10 @@ pub fn train(
     }
     .valid();
     let model = if finished(Stage::Fusion) {
-        let fusion = load_module(Fusion::new(ctx.classes(), &device), &run.stage_weights(Stage::Fusion))?;
+        let fusion = load_module(
+            Fusion::new(ctx.classes(), &device),
+            &run.stage_weights(Stage::Fusion),
+        )?;
         TwoStream { fusion, ..frozen }
     } else {
         ctx.train_fusion(frozen, checkpoint, progress)?

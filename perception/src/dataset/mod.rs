@@ -3,7 +3,7 @@
 
 pub mod washington;
 
-use crate::crop::ClassifierInput;
+use crate::crop::{ClassifierInput, CropConfig};
 use std::path::PathBuf;
 
 /// One crop pair, pre-processed exactly as inference crops are.
@@ -24,6 +24,8 @@ pub struct Dataset {
     pub samples: Vec<Sample>,
     /// Leave-one-instance-out trials: for each, the instance held out of every category.
     pub trials: Vec<Vec<String>>,
+    /// The pre-processing the samples went through.
+    pub crop: CropConfig,
 }
 
 impl Dataset {

@@ -114,8 +114,8 @@ pub fn scan(root: &Path, every: usize) -> Result<(Vec<String>, Vec<FrameFiles>)>
             for (video, mut list) in by_video {
                 list.sort();
                 for (frame, crop) in list.into_iter().step_by(every) {
-                    let depth = instance_dir
-                        .join(format!("{instance}_{video}_{frame}_depthcrop.png"));
+                    let depth =
+                        instance_dir.join(format!("{instance}_{video}_{frame}_depthcrop.png"));
                     if !depth.is_file() {
                         return Err(Error::format(
                             &crop,
@@ -202,7 +202,11 @@ pub fn parse_trials(text: &str, path: &Path) -> Result<Vec<Vec<String>>> {
         }
     }
     if trials.iter().all(Vec::is_empty) {
-        return Err(Error::format(path, Location::File, "no trial lists an instance"));
+        return Err(Error::format(
+            path,
+            Location::File,
+            "no trial lists an instance",
+        ));
     }
     Ok(trials)
 }
@@ -250,6 +254,7 @@ pub fn load(root: &Path, config: &LoadConfig) -> Result<Dataset> {
         classes,
         samples,
         trials,
+        crop: config.crop,
     })
 }
 
@@ -280,9 +285,18 @@ pub fn write_frame(
     let (w, h) = (images.rgb.width, images.rgb.height);
     let crop = dir.join(format!("{base}_crop.png"));
     write_rgb_png(&crop, &images.rgb)?;
-    write_depth_png(&dir.join(format!("{base}_depthcrop.png")), w, h, &images.depth_mm)?;
+    write_depth_png(
+        &dir.join(format!("{base}_depthcrop.png")),
+        w,
+        h,
+        &images.depth_mm,
+    )?;
     let mask_path = dir.join(format!("{base}_maskcrop.png"));
-    let bytes = images.mask.iter().map(|&m| if m { 255 } else { 0 }).collect();
+    let bytes = images
+        .mask
+        .iter()
+        .map(|&m| if m { 255 } else { 0 })
+        .collect();
     image::GrayImage::from_raw(w, h, bytes)
         .ok_or_else(|| Error::Mismatch {
             what: "mask crop",

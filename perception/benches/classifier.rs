@@ -1,0 +1,76 @@
+//! The two-stream classifier on the CPU (burn flex): inference at batch 1 and 8 (a frame's
+//! objects), and one SGD step of the whole network at batch 64, as ../shared/bench/bench_cnn.py
+//! times PyTorch and ONNX Runtime. Threads: rayon's pool (`RAYON_NUM_THREADS`).
+
+use burn::module::Module;
+use burn::nn::loss::CrossEntropyLossConfig;
+use burn::optim::momentum::MomentumConfig;
+use burn::optim::{GradientsParams, SgdConfig};
+use burn::tensor::{Device, Distribution, Int, Tensor, TensorData};
+use criterion::{Criterion, criterion_group, criterion_main};
+use std::hint::black_box;
+use twinpick_perception::classifier::TwoStream;
+use twinpick_perception::classifier::fused::FoldedTwoStream;
+
+const CLASSES: usize = 51;
+
+fn inputs(batch: usize, device: &Device) -> (Tensor<4>, Tensor<4>) {
+    (
+        Tensor::random([batch, 3, 64, 64], Distribution::Normal(0.0, 1.0), device),
+        Tensor::random([batch, 1, 64, 64], Distribution::Normal(0.0, 1.0), device),
+    )
+}
+
+fn inference(c: &mut Criterion) {
+    let device = Device::flex();
+    let model = TwoStream::new(CLASSES, &device).valid();
+    let folded = FoldedTwoStream::fold(&model);
+    for batch in [1, 8] {
+        let (rgb, depth) = inputs(batch, &device);
+        // burn's own layers, then the fused path the classifier takes on flex.
+        c.bench_function(&format!("classifier/infer_b{batch}"), |b| {
+            b.iter(|| {
+                let p =
+                    burn::tensor::activation::softmax(model.forward(rgb.clone(), depth.clone()), 1);
+                black_box(p.into_data())
+            })
+        });
+        c.bench_function(&format!("classifier/infer_fused_b{batch}"), |b| {
+            b.iter(|| {
+                let p = burn::tensor::activation::softmax(
+                    folded.forward(rgb.clone(), depth.clone()),
+                    1,
+                );
+                black_box(p.into_data())
+            })
+        });
+    }
+}
+
+fn training_step(c: &mut Criterion) {
+    let device = Device::flex().autodiff();
+    let mut model = TwoStream::new(CLASSES, &device);
+    let mut optim = SgdConfig::new()
+        .with_momentum(Some(
+            MomentumConfig::new().with_momentum(0.9).with_dampening(0.0),
+        ))
+        .init();
+    let loss_fn = CrossEntropyLossConfig::new().init(&device);
+    let (rgb, depth) = inputs(64, &device);
+    let labels: Vec<i64> = (0..64).map(|i| i % CLASSES as i64).collect();
+    let labels = Tensor::<1, Int>::from_data(TensorData::new(labels, [64]), &device);
+    let mut group = c.benchmark_group("classifier");
+    group.sample_size(10);
+    group.bench_function("sgd_step_b64", |b| {
+        b.iter(|| {
+            let loss = loss_fn.forward(model.forward(rgb.clone(), depth.clone()), labels.clone());
+            let grads = GradientsParams::from_grads(loss.backward(), &model);
+            model = optim.step(0.01, model.clone(), grads);
+            black_box(loss.into_data())
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, inference, training_step);
+criterion_main!(benches);
