@@ -6,7 +6,7 @@ use anyhow::{Context, Result};
 use clap::Args;
 use std::path::{Path, PathBuf};
 use twinpick_perception::classifier::{Classifier, ClassifierConfig};
-use twinpick_perception::dataset::washington::{FrameFiles, load_frame};
+use twinpick_perception::dataset::washington::load_crop_pair;
 
 /// The model the cell uses unless told otherwise.
 pub fn shipped_model() -> PathBuf {
@@ -50,15 +50,7 @@ pub fn run(args: &ClassifyArgs) -> Result<()> {
     let crop = ClassifierConfig::default().crop;
     let mut inputs = Vec::new();
     for path in &args.crops {
-        let files = FrameFiles {
-            class: 0,
-            instance: String::new(),
-            video: 0,
-            frame: 0,
-            crop: path.clone(),
-            depth: depth_beside(path)?,
-        };
-        inputs.push(load_frame(&files, &crop)?.input);
+        inputs.push(load_crop_pair(path, &depth_beside(path)?, &crop)?);
     }
     let predictions = classifier.classify(&inputs)?;
     if args.json {

@@ -9,6 +9,7 @@ use clap::Args;
 use serde::Serialize;
 use std::path::PathBuf;
 use std::time::Instant;
+use twinpick_perception::classifier::device;
 use twinpick_perception::classifier::eval::{Confusion, mean_std, predict};
 use twinpick_perception::classifier::train::{self, RunDir};
 
@@ -32,6 +33,9 @@ pub struct EvalArgs {
     /// Keep every n-th frame (default: the data set's manifest.json, else 5).
     #[arg(long)]
     pub every: Option<usize>,
+    /// Where to train: `cpu`, or `gpu` in a build with the `gpu` feature.
+    #[arg(long, default_value = "cpu")]
+    pub device: String,
     /// Continue trials interrupted earlier from their checkpoints.
     #[arg(long)]
     pub resume: bool,
@@ -96,7 +100,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     let (mut all_rgb, mut all_depth, mut all_fused) =
         (Confusion::new(n), Confusion::new(n), Confusion::new(n));
     let mut scores = Vec::new();
-    let device = burn::tensor::Device::flex();
+    let device = device::by_name(&args.device)?;
     for k in 1..=count {
         let started = Instant::now();
         let (train_idx, test_idx) = split_for(&data, Some(k))?;
@@ -106,15 +110,16 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         );
         let run = RunDir::in_folder(&out.join(format!("trial_{k}")));
         let mut bars = Bars::with_prefix(format!("trial {k}/{count} "));
-        let trained = train::train(
-            &data,
-            &train_idx,
-            &test_idx,
-            &recipe.config,
-            &run,
-            args.resume,
-            &mut bars,
-        )?;
+        let job = train::Job {
+            data: &data,
+            train: &train_idx,
+            test: &test_idx,
+            config: &recipe.config,
+            run: &run,
+            resume: args.resume,
+            device: &device,
+        };
+        let trained = train::train(job, &mut bars)?;
         let p = predict(
             &trained,
             &data,

@@ -9,6 +9,7 @@ use indicatif::ProgressBar;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+use twinpick_perception::classifier::device;
 use twinpick_perception::classifier::store::{self, ModelMeta, Precision};
 use twinpick_perception::classifier::train::{
     self, EpochMetrics, Progress, RunDir, Stage, TrainConfig,
@@ -57,6 +58,9 @@ pub struct TrainArgs {
     /// Store the weights in half precision.
     #[arg(long)]
     pub half: bool,
+    /// Where to train: `cpu` (burn's flex backend), or `gpu` in a build with the `gpu` feature.
+    #[arg(long, default_value = "cpu")]
+    pub device: String,
     /// Continue an interrupted run in --out from its last finished epoch, with its saved recipe.
     #[arg(long)]
     pub resume: bool,
@@ -283,15 +287,17 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         dir: args.out.join("checkpoints"),
         metrics: args.out.join(train::METRICS_FILE),
     };
-    let trained = train::train(
-        &data,
-        &train_idx,
-        &test_idx,
-        &recipe.config,
-        &run,
-        args.resume,
-        &mut Bars::default(),
-    )?;
+    let device = device::by_name(&args.device)?;
+    let job = train::Job {
+        data: &data,
+        train: &train_idx,
+        test: &test_idx,
+        config: &recipe.config,
+        run: &run,
+        resume: args.resume,
+        device: &device,
+    };
+    let trained = train::train(job, &mut Bars::default())?;
     let mut meta = ModelMeta::new(data.classes.clone(), CropConfig::default());
     if args.half {
         meta.precision = Precision::F16;

@@ -141,6 +141,28 @@ fn the_loader_names_what_is_wrong() {
     assert!(err.contains("line 1") && err.contains("trial"), "{err}");
 }
 
+static CPU: std::sync::LazyLock<burn::tensor::Device> =
+    std::sync::LazyLock::new(burn::tensor::Device::flex);
+
+fn job<'a>(
+    data: &'a twinpick_perception::dataset::Dataset,
+    train: &'a [usize],
+    test: &'a [usize],
+    config: &'a TrainConfig,
+    run: &'a RunDir,
+    resume: bool,
+) -> train::Job<'a> {
+    train::Job {
+        data,
+        train,
+        test,
+        config,
+        run,
+        resume,
+        device: &CPU,
+    }
+}
+
 fn quick_config(epochs: usize) -> TrainConfig {
     TrainConfig {
         batch_size: 8,
@@ -166,13 +188,9 @@ fn a_short_run_learns_the_tiny_set_and_its_files_reload_to_the_same_outputs() {
     .expect("loads");
     let (train_idx, test_idx) = data.split(&data.trials[0]);
     let run = RunDir::in_folder(&dir.path().join("run"));
+    let config = quick_config(4);
     let trained = train::train(
-        &data,
-        &train_idx,
-        &test_idx,
-        &quick_config(4),
-        &run,
-        false,
+        job(&data, &train_idx, &test_idx, &config, &run, false),
         &mut Quiet,
     )
     .expect("trains");
@@ -259,10 +277,14 @@ fn an_interrupted_run_resumes_after_its_last_epoch() {
     let all: Vec<usize> = (0..data.samples.len()).collect();
     let run = RunDir::in_folder(&dir.path().join("run"));
     // One epoch per stage, then the same run asked for two: each stage continues at epoch 2.
-    train::train(&data, &all, &[], &quick_config(1), &run, false, &mut Quiet).expect("first");
+    train::train(
+        job(&data, &all, &[], &quick_config(1), &run, false),
+        &mut Quiet,
+    )
+    .expect("first");
     let mut config = quick_config(2);
     config.drop_epoch = 2;
-    train::train(&data, &all, &[], &config, &run, true, &mut Quiet).expect("resumed");
+    train::train(job(&data, &all, &[], &config, &run, true), &mut Quiet).expect("resumed");
     let metrics = std::fs::read_to_string(&run.metrics).expect("csv");
     let keys: Vec<String> = metrics
         .lines()

@@ -719,17 +719,32 @@ impl Context<'_> {
     }
 }
 
-/// Trains all three stages on `train` (sample indices of `data`), reporting `test` accuracy
-/// after each epoch, with checkpoints in `run`. With `resume`, continues from its checkpoint.
-pub fn train(
-    data: &Dataset,
-    train: &[usize],
-    test: &[usize],
-    config: &TrainConfig,
-    run: &RunDir,
-    resume: bool,
-    progress: &mut dyn Progress,
-) -> Result<Trained> {
+/// What to train on, and where.
+#[derive(Debug, Clone, Copy)]
+pub struct Job<'a> {
+    pub data: &'a Dataset,
+    /// Sample indices of `data` to train on, and to report accuracy on after each epoch.
+    pub train: &'a [usize],
+    pub test: &'a [usize],
+    pub config: &'a TrainConfig,
+    pub run: &'a RunDir,
+    /// Continue from the run's checkpoint.
+    pub resume: bool,
+    /// A plain device (no autodiff): flex, or a GPU with the `gpu` feature.
+    pub device: &'a Device,
+}
+
+/// Trains all three stages, with checkpoints in the job's run folder.
+pub fn train(job: Job<'_>, progress: &mut dyn Progress) -> Result<Trained> {
+    let Job {
+        data,
+        train,
+        test,
+        config,
+        run,
+        resume,
+        device,
+    } = job;
     config.validate()?;
     if train.is_empty() {
         return Err(Error::Mismatch {
@@ -738,7 +753,7 @@ pub fn train(
         });
     }
     std::fs::create_dir_all(&run.dir).map_err(|e| Error::io("create run folder", &run.dir, e))?;
-    let device = Device::flex();
+    let device = device.clone();
     device.seed(config.seed);
     let ctx = Context {
         data,

@@ -12,7 +12,7 @@
 //! is not used, since inference crops are boxes too.
 
 use super::{Dataset, Sample};
-use crate::crop::{CropConfig, PixelBox, classifier_input};
+use crate::crop::{ClassifierInput, CropConfig, PixelBox, classifier_input};
 use crate::error::{Error, Location, Result};
 use crate::frame::{DepthImage, RgbImage};
 use crate::io::rgbd::{read_depth_png, read_rgb_png, write_depth_png, write_rgb_png};
@@ -149,13 +149,17 @@ pub fn scan(root: &Path, every: usize) -> Result<(Vec<String>, Vec<FrameFiles>)>
     Ok((classes, frames))
 }
 
-/// Reads one frame's crops and pre-processes them.
-pub fn load_frame(files: &FrameFiles, crop: &CropConfig) -> Result<Sample> {
-    let rgb = read_rgb_png(&files.crop)?;
-    let (w, h, depth) = read_depth_png(&files.depth)?;
+/// Reads a colour crop and its depth crop and pre-processes them as one object's region.
+pub fn load_crop_pair(
+    crop_png: &Path,
+    depth_png: &Path,
+    crop: &CropConfig,
+) -> Result<ClassifierInput> {
+    let rgb = read_rgb_png(crop_png)?;
+    let (w, h, depth) = read_depth_png(depth_png)?;
     if (w, h) != (rgb.width, rgb.height) {
         return Err(Error::format(
-            &files.depth,
+            depth_png,
             Location::File,
             format!(
                 "depth crop is {w}x{h}, its colour crop {}x{}",
@@ -169,11 +173,15 @@ pub fn load_frame(files: &FrameFiles, crop: &CropConfig) -> Result<Sample> {
         width: w,
         height: h,
     };
-    let input = classifier_input(&rgb, &DepthImage::Millimetres(depth), region, crop)?;
+    classifier_input(&rgb, &DepthImage::Millimetres(depth), region, crop)
+}
+
+/// Reads one frame's crops and pre-processes them.
+pub fn load_frame(files: &FrameFiles, crop: &CropConfig) -> Result<Sample> {
     Ok(Sample {
         class: files.class,
         instance: files.instance.clone(),
-        input,
+        input: load_crop_pair(&files.crop, &files.depth, crop)?,
         source: files.crop.clone(),
     })
 }
