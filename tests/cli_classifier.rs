@@ -54,6 +54,37 @@ fn a_synthetic_set_trains_evaluates_and_refuses_a_mismatched_model() {
             .contains("******trial 5******")
     );
 
+    // The shipped model on new frames of the instances it was trained on (its set had seed 1).
+    let crops: Vec<String> = std::fs::read_dir(&data)
+        .expect("data")
+        .flat_map(|family| {
+            std::fs::read_dir(family.expect("entry").path())
+                .into_iter()
+                .flatten()
+        })
+        .flat_map(|instance| {
+            std::fs::read_dir(instance.expect("entry").path())
+                .into_iter()
+                .flatten()
+        })
+        .map(|f| f.expect("entry").path().display().to_string())
+        .filter(|p| p.ends_with("_crop.png"))
+        .collect();
+    let mut args = vec!["classify", "--json"];
+    args.extend(crops.iter().map(String::as_str));
+    let (code, out, err) = twinpick(&args);
+    assert_eq!(code, 0, "{err}");
+    let rows: Vec<serde_json::Value> = serde_json::from_str(&out).expect("json");
+    let right = rows
+        .iter()
+        .filter(|r| {
+            let crop = r["crop"].as_str().unwrap_or_default();
+            crop.contains(&format!("/{}/", r["label"].as_str().unwrap_or("?")))
+        })
+        .count();
+    assert_eq!(rows.len(), 110);
+    assert!(right >= 99, "the shipped model got {right} of 110 right");
+
     let model = dir.path().join("model");
     let model_s = model.to_str().expect("utf-8");
     let (code, out, err) = twinpick(&[

@@ -155,8 +155,10 @@ impl FoldedTwoStream {
         }
     }
 
+    /// The two streams run side by side on rayon's threads.
     pub fn forward(&self, rgb: Tensor<4>, depth: Tensor<4>) -> Tensor<2> {
-        let features = Tensor::cat(vec![self.rgb.forward(rgb), self.depth.forward(depth)], 1);
+        let (r, d) = rayon::join(|| self.rgb.forward(rgb), || self.depth.forward(depth));
+        let features = Tensor::cat(vec![r, d], 1);
         self.fusion.forward(features)
     }
 }

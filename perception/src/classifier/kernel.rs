@@ -145,7 +145,8 @@ fn sample(
 }
 
 /// The fused layer over a batch (`x` is `[batch, in, h, w]`); returns `[batch, out, ho, wo]`.
-/// A single sample splits its matrix product across rayon's threads; a batch splits samples.
+/// A batch splits samples across rayon's threads; a single sample called from outside the
+/// pool splits its matrix product instead (inside the pool, the caller is already parallel).
 pub fn conv_shift_relu(
     x: &[f32],
     batch: usize,
@@ -156,7 +157,11 @@ pub fn conv_shift_relu(
     let (n_in, n_out) = (s.input_len(), s.output_len());
     let mut out = vec![0.0; batch * n_out];
     if batch == 1 {
-        sample(x, weight, shift, s, &mut out, rayon::current_num_threads());
+        let threads = match rayon::current_thread_index() {
+            Some(_) => 1,
+            None => rayon::current_num_threads(),
+        };
+        sample(x, weight, shift, s, &mut out, threads);
     } else {
         out.par_chunks_mut(n_out)
             .zip(x.par_chunks(n_in))
