@@ -3,7 +3,7 @@
 //! other instance and score the colour stream, the depth stream and the fused network on the
 //! held-out instances.
 
-use crate::train::{Bars, every_for, load_data, read_recipe, split_for};
+use crate::train::{Bars, DataArgs, every_for, load_data, read_recipe, split_for};
 use anyhow::{Context, Result};
 use clap::Args;
 use serde::Serialize;
@@ -15,8 +15,8 @@ use twinpick_perception::classifier::train::{self, RunDir};
 
 #[derive(Debug, Args)]
 pub struct EvalArgs {
-    /// Data set folder in the Washington RGB-D layout, with testinstance_ids.txt.
-    pub data: PathBuf,
+    #[command(flatten)]
+    pub source: DataArgs,
     /// Model folder whose train.json gives the training recipe.
     #[arg(long)]
     pub model: PathBuf,
@@ -30,12 +30,6 @@ pub struct EvalArgs {
     /// Overrides the recipe's epochs per stage.
     #[arg(long)]
     pub epochs: Option<usize>,
-    /// Keep every n-th frame (default: the data set's manifest.json, else 5).
-    #[arg(long)]
-    pub every: Option<usize>,
-    /// Where to train: `cpu`, or `gpu` in a build with the `gpu` feature.
-    #[arg(long, default_value = "cpu")]
-    pub device: String,
     /// Continue trials interrupted earlier from their checkpoints.
     #[arg(long)]
     pub resume: bool,
@@ -86,11 +80,12 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     }
     let out = args.out.clone().unwrap_or_else(|| args.model.join("eval"));
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
-    let data = load_data(&args.data, every_for(&args.data, args.every)?)?;
+    let src = &args.source;
+    let data = load_data(&src.data, every_for(&src.data, src.every)?)?;
     anyhow::ensure!(
         !data.trials.is_empty(),
         "{}: no testinstance_ids.txt, so no leave-one-instance-out trials",
-        args.data.display()
+        src.data.display()
     );
     let count = args
         .trials
@@ -100,7 +95,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     let (mut all_rgb, mut all_depth, mut all_fused) =
         (Confusion::new(n), Confusion::new(n), Confusion::new(n));
     let mut scores = Vec::new();
-    let device = device::by_name(&args.device)?;
+    let device = device::by_name(&src.device)?;
     for k in 1..=count {
         let started = Instant::now();
         let (train_idx, test_idx) = split_for(&data, Some(k))?;
@@ -155,7 +150,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     let pick = |f: fn(&TrialScore) -> f64| scores.iter().map(f).collect::<Vec<_>>();
     let recall = |c: &Confusion| (0..n).map(|i| c.recall(i)).collect::<Vec<_>>();
     let report = Report {
-        data: args.data.clone(),
+        data: src.data.clone(),
         classes: data.classes.clone(),
         epochs: recipe.config.epochs,
         rgb: spread(&pick(|s| s.rgb)),

@@ -20,10 +20,24 @@ use twinpick_perception::dataset::washington::{self, LoadConfig};
 
 pub const RECIPE_FILE: &str = "train.json";
 
+/// The data set and the device, as `train` and `eval` both take them.
+#[derive(Debug, Args)]
+pub struct DataArgs {
+    /// Data set folder in the Washington RGB-D layout (`twinpick dataset synth` writes one);
+    /// `eval` needs its testinstance_ids.txt.
+    pub data: PathBuf,
+    /// Keep every n-th frame (default: the data set's manifest.json, else 5 as in the paper).
+    #[arg(long)]
+    pub every: Option<usize>,
+    /// Where to train: `cpu` (burn's flex backend), or `gpu` in a build with the `gpu` feature.
+    #[arg(long, default_value = "cpu")]
+    pub device: String,
+}
+
 #[derive(Debug, Args)]
 pub struct TrainArgs {
-    /// Data set folder in the Washington RGB-D layout (`twinpick dataset synth` writes one).
-    pub data: PathBuf,
+    #[command(flatten)]
+    pub source: DataArgs,
     /// Folder for the model (model.json, model.bpk), train.json, metrics.csv, checkpoints/.
     #[arg(long)]
     pub out: PathBuf,
@@ -48,9 +62,6 @@ pub struct TrainArgs {
     /// Train without random horizontal flips.
     #[arg(long)]
     pub no_flip: bool,
-    /// Keep every n-th frame (default: the data set's manifest.json, else 5 as in the paper).
-    #[arg(long)]
-    pub every: Option<usize>,
     /// Hold out this trial's instances (1-based, from testinstance_ids.txt) and report their
     /// accuracy after each epoch.
     #[arg(long)]
@@ -58,9 +69,6 @@ pub struct TrainArgs {
     /// Store the weights in half precision.
     #[arg(long)]
     pub half: bool,
-    /// Where to train: `cpu` (burn's flex backend), or `gpu` in a build with the `gpu` feature.
-    #[arg(long, default_value = "cpu")]
-    pub device: String,
     /// Continue an interrupted run in --out from its last finished epoch, with its saved recipe.
     #[arg(long)]
     pub resume: bool,
@@ -267,8 +275,8 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     } else {
         let config = config_from(args)?;
         Recipe {
-            data: args.data.clone(),
-            every: every_for(&args.data, args.every)?,
+            data: args.source.data.clone(),
+            every: every_for(&args.source.data, args.source.every)?,
             config,
             test_trial: args.test_trial,
             train_samples: 0,
@@ -277,7 +285,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
             threads: rayon::current_num_threads(),
         }
     };
-    let data = load_data(&args.data, recipe.every)?;
+    let data = load_data(&args.source.data, recipe.every)?;
     let (train_idx, test_idx) = split_for(&data, recipe.test_trial)?;
     recipe.train_samples = train_idx.len();
     recipe.test_samples = test_idx.len();
@@ -287,7 +295,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         dir: args.out.join("checkpoints"),
         metrics: args.out.join(train::METRICS_FILE),
     };
-    let device = device::by_name(&args.device)?;
+    let device = device::by_name(&args.source.device)?;
     let job = train::Job {
         data: &data,
         train: &train_idx,

@@ -163,6 +163,19 @@ fn job<'a>(
     }
 }
 
+/// The tree of `write_tree` with `frames` frames per instance, loaded with every frame kept.
+fn tiny_set(frames: u32) -> (tempfile::TempDir, twinpick_perception::dataset::Dataset) {
+    let dir = tempfile::tempdir().expect("tmp");
+    let data_dir = dir.path().join("data");
+    write_tree(&data_dir, frames);
+    let every = LoadConfig {
+        every: 1,
+        ..LoadConfig::default()
+    };
+    let data = washington::load(&data_dir, &every).expect("loads");
+    (dir, data)
+}
+
 fn quick_config(epochs: usize) -> TrainConfig {
     TrainConfig {
         batch_size: 8,
@@ -175,17 +188,7 @@ fn quick_config(epochs: usize) -> TrainConfig {
 
 #[test]
 fn a_short_run_learns_the_tiny_set_and_its_files_reload_to_the_same_outputs() {
-    let dir = tempfile::tempdir().expect("tmp");
-    let data_dir = dir.path().join("data");
-    write_tree(&data_dir, 10);
-    let data = washington::load(
-        &data_dir,
-        &LoadConfig {
-            every: 1,
-            ..LoadConfig::default()
-        },
-    )
-    .expect("loads");
+    let (dir, data) = tiny_set(10);
     let (train_idx, test_idx) = data.split(&data.trials[0]);
     let run = RunDir::in_folder(&dir.path().join("run"));
     let config = quick_config(4);
@@ -263,17 +266,7 @@ fn a_short_run_learns_the_tiny_set_and_its_files_reload_to_the_same_outputs() {
 
 #[test]
 fn an_interrupted_run_resumes_after_its_last_epoch() {
-    let dir = tempfile::tempdir().expect("tmp");
-    let data_dir = dir.path().join("data");
-    write_tree(&data_dir, 4);
-    let data = washington::load(
-        &data_dir,
-        &LoadConfig {
-            every: 1,
-            ..LoadConfig::default()
-        },
-    )
-    .expect("loads");
+    let (dir, data) = tiny_set(4);
     let all: Vec<usize> = (0..data.samples.len()).collect();
     let run = RunDir::in_folder(&dir.path().join("run"));
     // One epoch per stage, then the same run asked for two: each stage continues at epoch 2.
