@@ -77,7 +77,7 @@ impl Default for SynthConfig {
 
 #[derive(Debug, Args)]
 pub struct SynthArgs {
-    /// Output folder (Washington layout: <family>/<family>_<n>/..._crop.png, manifest.json).
+    /// Output folder (Washington layout: `<family>/<family>_<n>/..._crop.png`, `manifest.json`).
     pub out: PathBuf,
     /// Randomisation settings, TOML (fields of `SynthConfig`; absent fields keep defaults).
     #[arg(long)]
