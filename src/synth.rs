@@ -141,14 +141,21 @@ fn between(rng: &mut SplitMix64, range: [f64; 2]) -> f64 {
     rng.between(range[0], range[1])
 }
 
+/// An instance of the catalog, with its footprint radius for spacing placements.
+#[derive(Debug, Clone)]
+struct Candidate {
+    family: String,
+    instance: String,
+    radius_m: f64,
+}
+
 /// Up to `n` of the instances that still need crops, placed apart at random.
 fn place(
-    catalog: &Catalog,
-    wanted: &[(String, String)],
+    wanted: &[&Candidate],
     n: usize,
     config: &SynthConfig,
     rng: &mut SplitMix64,
-) -> Result<Vec<ObjectPlacement>> {
+) -> Vec<ObjectPlacement> {
     let mut placed: Vec<(ObjectPlacement, f64)> = Vec::new();
     let mut pool = wanted.to_vec();
     for _ in 0..200 {
@@ -156,12 +163,11 @@ fn place(
             break;
         }
         let k = rng.below(pool.len());
-        let (family, instance) = pool[k].clone();
-        let radius = catalog
-            .model(&family, &instance)?
-            .spec
-            .shape
-            .footprint_radius_m();
+        let Candidate {
+            family,
+            instance,
+            radius_m: radius,
+        } = pool[k].clone();
         let xy = [
             between(rng, [config.region_min_m[0], config.region_max_m[0]]),
             between(rng, [config.region_min_m[1], config.region_max_m[1]]),
@@ -184,7 +190,7 @@ fn place(
             ));
         }
     }
-    Ok(placed.into_iter().map(|(p, _)| p).collect())
+    placed.into_iter().map(|(p, _)| p).collect()
 }
 
 fn randomise_camera(scene: &mut Scene, config: &SynthConfig, frame: u64, rng: &mut SplitMix64) {
@@ -275,17 +281,17 @@ pub fn run(args: &SynthArgs) -> Result<()> {
     let config = load_config(args)?;
     let started = Instant::now();
     let catalog = Catalog::load(&Catalog::default_dir())?;
-    let instances: Vec<(String, String)> = catalog
-        .families
-        .iter()
-        .flat_map(|f| {
-            f.spec
-                .instances
-                .iter()
-                .map(move |i| (f.name().to_string(), i.name.clone()))
-        })
-        .collect();
-    for (_, id) in &instances {
+    let mut instances = Vec::new();
+    for f in &catalog.families {
+        for i in &f.spec.instances {
+            instances.push(Candidate {
+                family: f.name().to_string(),
+                instance: i.name.clone(),
+                radius_m: i.shape.footprint_radius_m(),
+            });
+        }
+    }
+    for Candidate { instance: id, .. } in &instances {
         anyhow::ensure!(
             washington::instance_number(id).is_some(),
             "instance `{id}` is not named <family>_<n>, as the data set layout needs"
@@ -294,7 +300,7 @@ pub fn run(args: &SynthArgs) -> Result<()> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
     let mut counts: BTreeMap<String, usize> =
-        instances.iter().map(|(_, i)| (i.clone(), 0)).collect();
+        instances.iter().map(|c| (c.instance.clone(), 0)).collect();
     let target = config.crops_per_instance;
     let bar = progress::bar((instances.len() * target) as u64, "crops");
     let mut rng = SplitMix64::new(config.seed);
@@ -304,10 +310,9 @@ pub fn run(args: &SynthArgs) -> Result<()> {
     let (mut frames, mut skipped) = (0usize, 0usize);
     let frame_limit = 20 * instances.len() * target / config.objects_per_frame + 100;
     loop {
-        let wanted: Vec<(String, String)> = instances
+        let wanted: Vec<&Candidate> = instances
             .iter()
-            .filter(|(_, i)| counts[i] < target)
-            .cloned()
+            .filter(|c| counts[&c.instance] < target)
             .collect();
         if wanted.is_empty() {
             break;
@@ -319,13 +324,7 @@ pub fn run(args: &SynthArgs) -> Result<()> {
         );
         frames += 1;
         let mut scene = Scene {
-            objects: place(
-                &catalog,
-                &wanted,
-                config.objects_per_frame,
-                &config,
-                &mut rng,
-            )?,
+            objects: place(&wanted, config.objects_per_frame, &config, &mut rng),
             ..Scene::default()
         };
         randomise_camera(&mut scene, &config, frames as u64, &mut rng);
@@ -387,8 +386,8 @@ pub fn run(args: &SynthArgs) -> Result<()> {
     std::fs::write(&trials_path, washington::format_trials(&trials))
         .with_context(|| format!("cannot write {}", trials_path.display()))?;
     let mut per_class: BTreeMap<String, usize> = BTreeMap::new();
-    for (family, instance) in &instances {
-        *per_class.entry(family.clone()).or_default() += counts[instance];
+    for c in &instances {
+        *per_class.entry(c.family.clone()).or_default() += counts[&c.instance];
     }
     let manifest = Manifest {
         generator: "twinpick dataset synth",

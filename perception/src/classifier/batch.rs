@@ -114,15 +114,18 @@ pub fn labels(classes: &[usize], device: &Device) -> Tensor<1, Int> {
     Tensor::from_data(TensorData::new(values, [classes.len()]), device)
 }
 
+/// A tensor's values as f32, in row-major order.
+pub fn values<const D: usize>(t: Tensor<D>) -> Vec<f32> {
+    t.into_data()
+        .convert::<f32>()
+        .try_to_vec()
+        .unwrap_or_default()
+}
+
 /// Row-wise values of a `[n, k]` tensor.
 pub fn rows(t: Tensor<2>) -> Vec<Vec<f32>> {
     let [_, k] = t.dims();
-    let values: Vec<f32> = t
-        .into_data()
-        .convert::<f32>()
-        .try_to_vec()
-        .unwrap_or_default();
-    values.chunks(k.max(1)).map(<[f32]>::to_vec).collect()
+    values(t).chunks(k.max(1)).map(<[f32]>::to_vec).collect()
 }
 
 /// Index and value of the largest element (the first of equals).

@@ -28,16 +28,18 @@ pub trait FusedConvBackend: burn::backend::Backend {
     ) -> FloatTensor<Self>;
 }
 
-fn f32_values(t: &FlexTensor) -> Vec<f32> {
+/// `t` as contiguous f32 storage, copied or converted only when it is not so already.
+fn into_f32(t: FlexTensor) -> FlexTensor {
     let t = t.to_contiguous();
-    match t.as_slice::<f32>() {
-        Some(v) => v.to_vec(),
-        None => t
-            .into_data()
-            .convert::<f32>()
-            .try_to_vec::<f32>()
-            .unwrap_or_default(),
+    if t.as_slice::<f32>().is_some() {
+        t
+    } else {
+        FlexTensor::from_data(t.into_data().convert::<f32>())
     }
+}
+
+fn f32_slice(t: &FlexTensor) -> &[f32] {
+    t.as_slice::<f32>().unwrap_or_default()
 }
 
 impl FusedConvBackend for Flex {
@@ -59,17 +61,14 @@ impl FusedConvBackend for Flex {
             kernel,
             pool,
         };
-        let x = x.to_contiguous();
-        let out = match x.as_slice::<f32>() {
-            Some(xs) => conv_shift_relu(xs, batch, &f32_values(&weight), &f32_values(&shift), &s),
-            None => conv_shift_relu(
-                &f32_values(&x),
-                batch,
-                &f32_values(&weight),
-                &f32_values(&shift),
-                &s,
-            ),
-        };
+        let (x, weight, shift) = (into_f32(x), into_f32(weight), into_f32(shift));
+        let out = conv_shift_relu(
+            f32_slice(&x),
+            batch,
+            f32_slice(&weight),
+            f32_slice(&shift),
+            &s,
+        );
         let (oh, ow) = s.output();
         FlexTensor::from_data(TensorData::new(out, [batch, channels_out, oh, ow]))
     }

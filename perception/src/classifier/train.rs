@@ -10,7 +10,7 @@
 //! flips and dropout draw from generators seeded by (seed, stage, epoch), so a resumed run takes
 //! the same batches a run without the interruption would have taken.
 
-use super::batch::{Augment, ColourShift, argmax_rows, labels, stack};
+use super::batch::{Augment, ColourShift, argmax_rows, labels, stack, values};
 use super::model::{Fusion, StreamClassifier, TwoStream};
 use crate::dataset::Dataset;
 use crate::error::{Error, Location, Result};
@@ -397,12 +397,7 @@ fn epoch_plan(
 }
 
 fn scalar(t: Tensor<1>) -> f64 {
-    t.into_data()
-        .convert::<f32>()
-        .try_to_vec::<f32>()
-        .ok()
-        .and_then(|v| v.first().copied())
-        .map_or(f64::NAN, f64::from)
+    values(t).first().copied().map_or(f64::NAN, f64::from)
 }
 
 fn correct(logits: Tensor<2>, truth: &[usize]) -> usize {
@@ -588,12 +583,7 @@ impl Context<'_> {
                 .collect();
             let (rgb, depth) = stack(&inputs, &aug, &self.data.crop, &self.device);
             let f = streams.features(rgb, depth);
-            rows.extend(
-                f.into_data()
-                    .convert::<f32>()
-                    .try_to_vec::<f32>()
-                    .unwrap_or_default(),
-            );
+            rows.extend(values(f));
         }
         let width = rows.len() / idx.len().max(1);
         Tensor::from_data(TensorData::new(rows, [idx.len(), width]), &self.autodiff)

@@ -33,27 +33,4 @@ impl Dataset {
     pub fn split(&self, held_out: &[String]) -> (Vec<usize>, Vec<usize>) {
         (0..self.samples.len()).partition(|&i| !held_out.contains(&self.samples[i].instance))
     }
-
-    /// Instance ids of each class, sorted by their number.
-    pub fn instances(&self) -> Vec<Vec<String>> {
-        let mut out = vec![Vec::new(); self.classes.len()];
-        for s in &self.samples {
-            if !out[s.class].contains(&s.instance) {
-                out[s.class].push(s.instance.clone());
-            }
-        }
-        for list in &mut out {
-            list.sort_by_key(|id| washington::instance_number(id).unwrap_or(u32::MAX));
-        }
-        out
-    }
-
-    /// Samples per class.
-    pub fn class_counts(&self) -> Vec<usize> {
-        let mut counts = vec![0; self.classes.len()];
-        for s in &self.samples {
-            counts[s.class] += 1;
-        }
-        counts
-    }
 }
