@@ -29,7 +29,7 @@ pub trait FusedConvBackend: burn::backend::Backend {
 }
 
 /// `t` as contiguous f32 storage, copied or converted only when it is not so already.
-fn into_f32(t: FlexTensor) -> FlexTensor {
+pub(super) fn into_f32(t: FlexTensor) -> FlexTensor {
     let t = t.to_contiguous();
     if t.as_slice::<f32>().is_some() {
         t
@@ -38,7 +38,7 @@ fn into_f32(t: FlexTensor) -> FlexTensor {
     }
 }
 
-fn f32_slice(t: &FlexTensor) -> &[f32] {
+pub(super) fn f32_slice(t: &FlexTensor) -> &[f32] {
     t.as_slice::<f32>().unwrap_or_default()
 }
 

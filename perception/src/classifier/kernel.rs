@@ -2,49 +2,8 @@
 //! then the folded batch-norm shift, ReLU and (optionally) 2x2 max pooling in a single pass
 //! over the product. Weights are `[out, in * k * k]`, row-major, batch norm already folded in.
 
+use super::matmul::{View, matmul};
 use rayon::prelude::*;
-
-/// `out = a · b` for row-major `a` (`m x k`), `b` (`k x n`) and `out` (`m x n`), on `threads`
-/// threads (1: the calling one).
-#[allow(unsafe_code)]
-pub fn matmul(a: &[f32], b: &[f32], out: &mut [f32], m: usize, k: usize, n: usize, threads: usize) {
-    assert!(
-        a.len() >= m * k && b.len() >= k * n && out.len() >= m * n,
-        "matmul operands hold fewer elements than their shapes"
-    );
-    let parallelism = if threads > 1 {
-        gemm::Parallelism::Rayon(threads)
-    } else {
-        gemm::Parallelism::None
-    };
-    // SAFETY: the assert above guarantees that `a`, `b` and `out` hold at least m*k, k*n and
-    // m*n elements; with column stride 1 and row strides k, n and n, gemm reads and writes only
-    // those elements. `out` is an exclusive borrow, so it aliases neither input. With
-    // `read_dst = false` the destination's prior contents are not read.
-    unsafe {
-        gemm::gemm(
-            m,
-            n,
-            k,
-            out.as_mut_ptr(),
-            1,
-            n as isize,
-            false,
-            a.as_ptr(),
-            1,
-            k as isize,
-            b.as_ptr(),
-            1,
-            n as isize,
-            0.0,
-            1.0,
-            false,
-            false,
-            false,
-            parallelism,
-        );
-    }
-}
 
 /// Shapes of one fused layer.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -75,7 +34,7 @@ impl ConvShape {
 }
 
 /// Unfolds one sample so that each output position is a column of `in * k * k` values.
-fn im2col(x: &[f32], s: &ConvShape, cols: &mut [f32]) {
+pub(super) fn im2col(x: &[f32], s: &ConvShape, cols: &mut [f32]) {
     let (k, h, w) = (s.kernel, s.height, s.width);
     let (ho, wo) = (h + 1 - k, w + 1 - k);
     let plane = ho * wo;
@@ -133,12 +92,10 @@ fn sample(
     im2col(x, s, &mut cols);
     let mut product = vec![0.0; s.channels_out * plane];
     matmul(
-        weight,
-        &cols,
+        View::rows(weight, s.channels_out, k2),
+        View::rows(&cols, k2, plane),
         &mut product,
-        s.channels_out,
-        k2,
-        plane,
+        false,
         threads,
     );
     epilogue(&product, shift, s, out);

@@ -7,10 +7,13 @@ pub mod device;
 pub mod eval;
 pub mod fused;
 pub mod kernel;
+pub mod matmul;
 pub mod model;
 pub mod store;
 pub mod summary;
 pub mod train;
+pub mod train_kernel;
+pub mod train_ops;
 
 pub use classify::{Classifier, ClassifierConfig, Prediction};
 pub use model::TwoStream;

@@ -14,6 +14,8 @@ use burn::nn::{BatchNorm, BatchNormConfig, Dropout, DropoutConfig, Linear, Linea
 use burn::tensor::activation::relu;
 use burn::tensor::{Device, Tensor};
 
+use super::train_ops::{self, conv_valid, norm_relu_pool_train};
+
 /// Side of the square input crop.
 pub const INPUT_SIZE: usize = 64;
 /// Filters of the three convolutions of a stream.
@@ -77,6 +79,51 @@ impl ConvBlock {
         trace(&format!("{name}.relu"), &x.dims(), 0);
         x
     }
+
+    fn trains(&self) -> bool {
+        self.norm.training.is_enabled()
+    }
+
+    /// The training forward through [`train_ops`] (flex with autodiff): the convolution, then
+    /// batch norm with batch statistics, ReLU and optional pooling as one operation. The
+    /// running statistics move as burn's `BatchNorm` moves them.
+    fn forward_train_fused(
+        &self,
+        x: Tensor<4>,
+        pool: bool,
+        dropout: Option<&Dropout>,
+    ) -> Tensor<4> {
+        let z = conv_valid(x, self.conv.weight.val());
+        let norm = &self.norm;
+        let drop_probability = dropout
+            .filter(|d| d.training.is_enabled())
+            .map_or(0.0, |d| d.prob);
+        let (y, stats) = norm_relu_pool_train(
+            z,
+            norm.gamma.val(),
+            norm.beta.val(),
+            norm.epsilon,
+            pool,
+            drop_probability,
+        );
+        let channels = stats.dims()[1];
+        let m = norm.momentum;
+        let blend = |running: Tensor<1>, row: usize| {
+            let batch: Tensor<1> = stats
+                .clone()
+                .slice([row..row + 1, 0..channels])
+                .reshape([channels]);
+            running
+                .mul_scalar(1.0 - m)
+                .add(batch.mul_scalar(m))
+                .detach()
+        };
+        norm.running_mean
+            .update(blend(norm.running_mean.value_sync(), 0));
+        norm.running_var
+            .update(blend(norm.running_var.value_sync(), 1));
+        y
+    }
 }
 
 /// One stream: an image crop (`[batch, channels, 64, 64]`) to 512 features.
@@ -104,8 +151,25 @@ impl Stream {
         }
     }
 
+    /// On flex with autodiff, a stream in training takes [`train_ops`]; elsewhere burn's layers.
     pub fn forward(&self, x: Tensor<4>) -> Tensor<2> {
-        self.forward_traced(x, "", &mut no_trace())
+        let blocks = [&self.block1, &self.block2, &self.block3];
+        if train_ops::supports(&x.device()) && blocks.iter().all(|b| b.trains()) {
+            self.forward_train_fused(x)
+        } else {
+            self.forward_traced(x, "", &mut no_trace())
+        }
+    }
+
+    fn forward_train_fused(&self, x: Tensor<4>) -> Tensor<2> {
+        let x = self.block1.forward_train_fused(x, true, None);
+        let x = self
+            .block2
+            .forward_train_fused(x, true, Some(&self.dropout_pool));
+        let x = self
+            .block3
+            .forward_train_fused(x, false, Some(&self.dropout_conv));
+        relu(self.fc.forward(x.flatten(1, 3)))
     }
 
     /// The forward pass, reporting each layer's output (what `model summary` prints).
@@ -213,7 +277,7 @@ impl TwoStream {
 
     /// Class logits for `rgb` (`[batch, 3, 64, 64]`) and `depth` (`[batch, 1, 64, 64]`).
     pub fn forward(&self, rgb: Tensor<4>, depth: Tensor<4>) -> Tensor<2> {
-        self.forward_traced(rgb, depth, &mut no_trace())
+        self.fusion.forward(self.features(rgb, depth))
     }
 
     pub fn forward_traced(
@@ -228,7 +292,7 @@ impl TwoStream {
 
     /// Both streams' features side by side, `[batch, 1024]`.
     pub fn features(&self, rgb: Tensor<4>, depth: Tensor<4>) -> Tensor<2> {
-        self.features_traced(rgb, depth, &mut no_trace())
+        Tensor::cat(vec![self.rgb.forward(rgb), self.depth.forward(depth)], 1)
     }
 
     fn features_traced(
@@ -242,5 +306,82 @@ impl TwoStream {
         let x = Tensor::cat(vec![r, d], 1);
         trace("concat", &x.dims(), 0);
         x
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use burn::tensor::Distribution;
+
+    fn values<const D: usize>(t: Tensor<D>) -> Vec<f32> {
+        t.into_data().convert::<f32>().try_to_vec().expect("f32")
+    }
+
+    /// Relative L2 error. A near-tie in a pooling window may route one gradient to a different
+    /// pixel in the two paths (their float order differs), so elementwise equality is too strict.
+    fn assert_close(name: &str, a: Vec<f32>, b: Vec<f32>) {
+        assert_eq!(a.len(), b.len(), "{name}: lengths");
+        let norm =
+            |v: &mut dyn Iterator<Item = f32>| v.map(|x| (x as f64).powi(2)).sum::<f64>().sqrt();
+        let diff = norm(&mut a.iter().zip(&b).map(|(x, y)| x - y));
+        let size = norm(&mut b.iter().copied()).max(1e-6);
+        assert!(
+            diff / size <= 1e-2,
+            "{name}: relative error {:.2e}",
+            diff / size
+        );
+    }
+
+    /// The fused training ops give what burn's own layers give: outputs, every gradient and the
+    /// running statistics.
+    #[test]
+    fn fused_training_forward_and_backward_match_burns_layers() {
+        let device = Device::flex().autodiff();
+        // Dropout draws differ between the paths; without it both are deterministic.
+        let without_dropout = |mut s: Stream| {
+            s.dropout_pool = DropoutConfig::new(0.0).init();
+            s.dropout_conv = DropoutConfig::new(0.0).init();
+            s
+        };
+        let stream = without_dropout(Stream::new(3, &device));
+        // Clones share running statistics; a loaded record does not.
+        let reference =
+            without_dropout(Stream::new(3, &device).load_record(stream.clone().into_record()));
+        let x = Tensor::<4>::random([3, 3, 64, 64], Distribution::Normal(0.2, 1.0), &device);
+        let weights = Tensor::<2>::random([3, FEATURES], Distribution::Normal(0.0, 1.0), &device);
+        let run = |s: &Stream, fused: bool| {
+            let x = x.clone().require_grad();
+            let out = if fused {
+                s.forward(x.clone())
+            } else {
+                s.forward_traced(x.clone(), "", &mut no_trace())
+            };
+            let grads = (out.clone() * weights.clone()).sum().backward();
+            let blocks = [&s.block1, &s.block2, &s.block3];
+            let mut all = vec![
+                ("output", values(out)),
+                ("input", values(x.grad(&grads).expect("x"))),
+            ];
+            for b in blocks {
+                let g = |t: Tensor<4>| values(t.grad(&grads).expect("grad"));
+                all.push(("conv weight", g(b.conv.weight.val())));
+                let g1 = |t: Tensor<1>| values(t.grad(&grads).expect("grad"));
+                all.push(("gamma", g1(b.norm.gamma.val())));
+                all.push(("beta", g1(b.norm.beta.val())));
+                all.push(("running mean", values(b.norm.running_mean.value_sync())));
+                all.push(("running var", values(b.norm.running_var.value_sync())));
+            }
+            all.push((
+                "fc weight",
+                values(s.fc.weight.val().grad(&grads).expect("fc")),
+            ));
+            all
+        };
+        let fused = run(&stream, true);
+        let burn = run(&reference, false);
+        for ((name, a), (_, b)) in fused.into_iter().zip(burn) {
+            assert_close(name, a, b);
+        }
     }
 }

@@ -1,0 +1,113 @@
+//! The one matrix product the project's kernels are built on: `gemm`, the crate flex itself
+//! uses, over strided views, so that transposed operands cost nothing.
+
+/// A read-only matrix view: element `(r, c)` is `data[r * row_stride + c * col_stride]`.
+#[derive(Debug, Clone, Copy)]
+pub struct View<'a> {
+    pub data: &'a [f32],
+    pub rows: usize,
+    pub cols: usize,
+    pub row_stride: usize,
+    pub col_stride: usize,
+}
+
+impl<'a> View<'a> {
+    /// A row-major `rows x cols` matrix.
+    pub fn rows(data: &'a [f32], rows: usize, cols: usize) -> Self {
+        View {
+            data,
+            rows,
+            cols,
+            row_stride: cols,
+            col_stride: 1,
+        }
+    }
+
+    /// The transpose, as a view of the same storage.
+    pub fn t(self) -> Self {
+        View {
+            data: self.data,
+            rows: self.cols,
+            cols: self.rows,
+            row_stride: self.col_stride,
+            col_stride: self.row_stride,
+        }
+    }
+
+    /// Whether every element the view can address lies inside `data`.
+    fn in_bounds(&self) -> bool {
+        self.rows == 0
+            || self.cols == 0
+            || (self.rows - 1) * self.row_stride + (self.cols - 1) * self.col_stride
+                < self.data.len()
+    }
+}
+
+/// `out = a · b` (or `out += a · b` with `accumulate`), `out` row-major `a.rows x b.cols`, on
+/// `threads` threads (1: the calling one).
+#[allow(unsafe_code)]
+pub fn matmul(a: View<'_>, b: View<'_>, out: &mut [f32], accumulate: bool, threads: usize) {
+    let (m, k, n) = (a.rows, a.cols, b.cols);
+    assert!(
+        b.rows == k && a.in_bounds() && b.in_bounds() && out.len() >= m * n,
+        "matmul operands do not match their shapes"
+    );
+    let parallelism = if threads > 1 {
+        gemm::Parallelism::Rayon(threads)
+    } else {
+        gemm::Parallelism::None
+    };
+    // SAFETY: the assert guarantees that every element `a` and `b` address lies inside their
+    // slices and that `out` holds the m x n row-major result; gemm touches nothing else. `out`
+    // is an exclusive borrow, so it aliases neither input. Without `accumulate` the
+    // destination's prior contents are not read.
+    unsafe {
+        gemm::gemm(
+            m,
+            n,
+            k,
+            out.as_mut_ptr(),
+            1,
+            n as isize,
+            accumulate,
+            a.data.as_ptr(),
+            a.col_stride as isize,
+            a.row_stride as isize,
+            b.data.as_ptr(),
+            b.col_stride as isize,
+            b.row_stride as isize,
+            1.0,
+            1.0,
+            false,
+            false,
+            false,
+            parallelism,
+        );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn transposed_views_and_accumulation_match_the_definition() {
+        // a is 2x3, b^T is stored as 4x3 (so b is 3x4).
+        let a = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0];
+        let bt: Vec<f32> = (0..12).map(|i| i as f32 - 5.0).collect();
+        let mut out = vec![1.0; 8];
+        matmul(
+            View::rows(&a, 2, 3),
+            View::rows(&bt, 4, 3).t(),
+            &mut out,
+            true,
+            1,
+        );
+        for r in 0..2 {
+            for c in 0..4 {
+                let dot: f32 = (0..3).map(|i| a[r * 3 + i] * bt[c * 3 + i]).sum();
+                assert_eq!(out[r * 4 + c], 1.0 + dot, "({r}, {c})");
+            }
+        }
+    }
+}
