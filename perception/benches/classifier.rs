@@ -1,6 +1,7 @@
 //! The two-stream classifier on the CPU (burn flex): inference at batch 1 and 8 (a frame's
-//! objects), and one SGD step of the whole network at batch 64, as ../shared/bench/bench_cnn.py
-//! times PyTorch and ONNX Runtime. Threads: rayon's pool (`RAYON_NUM_THREADS`).
+//! objects), and one SGD step of the whole network at batch 64 (the training ops, and burn's
+//! own layers), as ../shared/bench/bench_cnn.py times PyTorch and ONNX Runtime. Threads:
+//! rayon's pool (`RAYON_NUM_THREADS`).
 
 use burn::module::Module;
 use burn::nn::loss::CrossEntropyLossConfig;
@@ -61,14 +62,24 @@ fn training_step(c: &mut Criterion) {
     let labels = Tensor::<1, Int>::from_data(TensorData::new(labels, [64]), &device);
     let mut group = c.benchmark_group("classifier");
     group.sample_size(10);
-    group.bench_function("sgd_step_b64", |b| {
-        b.iter(|| {
-            let loss = loss_fn.forward(model.forward(rgb.clone(), depth.clone()), labels.clone());
-            let grads = GradientsParams::from_grads(loss.backward(), &model);
-            model = optim.step(0.01, model.clone(), grads);
-            black_box(loss.into_data())
-        })
-    });
+    // The training ops (what `twinpick train` runs on flex), then burn's own layers
+    // (`forward_traced` takes them on every device).
+    for (name, own_layers) in [("sgd_step_b64", false), ("sgd_step_b64_burn_layers", true)] {
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                let (r, d) = (rgb.clone(), depth.clone());
+                let logits = if own_layers {
+                    model.forward_traced(r, d, &mut |_: &str, _: &[usize], _: usize| {})
+                } else {
+                    model.forward(r, d)
+                };
+                let loss = loss_fn.forward(logits, labels.clone());
+                let grads = GradientsParams::from_grads(loss.backward(), &model);
+                model = optim.step(0.01, model.clone(), grads);
+                black_box(loss.into_data())
+            })
+        });
+    }
     group.finish();
 }
 

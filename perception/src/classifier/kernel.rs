@@ -78,27 +78,42 @@ fn epilogue(product: &[f32], shift: &[f32], s: &ConvShape, out: &mut [f32]) {
     }
 }
 
+/// A sample's im2col columns and matrix product, reused across the samples a thread takes.
+struct Scratch {
+    cols: Vec<f32>,
+    product: Vec<f32>,
+}
+
+impl Scratch {
+    fn new(s: &ConvShape) -> Self {
+        let plane = (s.height + 1 - s.kernel) * (s.width + 1 - s.kernel);
+        Scratch {
+            cols: vec![0.0; s.channels_in * s.kernel * s.kernel * plane],
+            product: vec![0.0; s.channels_out * plane],
+        }
+    }
+}
+
 fn sample(
     x: &[f32],
     weight: &[f32],
     shift: &[f32],
     s: &ConvShape,
     out: &mut [f32],
+    scratch: &mut Scratch,
     threads: usize,
 ) {
     let k2 = s.channels_in * s.kernel * s.kernel;
     let plane = (s.height + 1 - s.kernel) * (s.width + 1 - s.kernel);
-    let mut cols = vec![0.0; k2 * plane];
-    im2col(x, s, &mut cols);
-    let mut product = vec![0.0; s.channels_out * plane];
+    im2col(x, s, &mut scratch.cols);
     matmul(
         View::rows(weight, s.channels_out, k2),
-        View::rows(&cols, k2, plane),
-        &mut product,
+        View::rows(&scratch.cols, k2, plane),
+        &mut scratch.product,
         false,
         threads,
     );
-    epilogue(&product, shift, s, out);
+    epilogue(&scratch.product, shift, s, out);
 }
 
 /// The fused layer over a batch (`x` is `[batch, in, h, w]`); returns `[batch, out, ho, wo]`.
@@ -118,11 +133,14 @@ pub fn conv_shift_relu(
             Some(_) => 1,
             None => rayon::current_num_threads(),
         };
-        sample(x, weight, shift, s, &mut out, threads);
+        sample(x, weight, shift, s, &mut out, &mut Scratch::new(s), threads);
     } else {
         out.par_chunks_mut(n_out)
             .zip(x.par_chunks(n_in))
-            .for_each(|(o, xi)| sample(xi, weight, shift, s, o, 1));
+            .for_each_init(
+                || Scratch::new(s),
+                |scratch, (o, xi)| sample(xi, weight, shift, s, o, scratch, 1),
+            );
     }
     out
 }

@@ -85,8 +85,9 @@ impl ConvBlock {
     }
 
     /// The training forward through [`train_ops`] (flex with autodiff): the convolution, then
-    /// batch norm with batch statistics, ReLU and optional pooling as one operation. The
-    /// running statistics move as burn's `BatchNorm` moves them.
+    /// batch norm with batch statistics, ReLU, optional pooling and the optional `dropout`
+    /// that follows the block, as one operation. The running statistics move as burn's
+    /// `BatchNorm` moves them.
     fn forward_train_fused(
         &self,
         x: Tensor<4>,

@@ -1,8 +1,9 @@
 //! Training-mode operations of a convolution block as a burn backend extension with
 //! hand-written backward passes: the valid convolution, and batch norm with batch statistics
-//! plus ReLU plus optional 2x2 max pooling as one operation. On flex with autodiff the
-//! network's training forward takes these instead of burn's own layers, whose batch norm and
-//! pooling are composed of many small passes over the largest activations.
+//! plus ReLU plus optional 2x2 max pooling plus optional dropout as one operation. On flex
+//! with autodiff the network's training forward takes these instead of burn's own layers,
+//! whose batch norm and pooling are composed of many small passes over the largest
+//! activations.
 
 use super::fused::{f32_slice, into_f32};
 use super::kernel::ConvShape;
@@ -108,25 +109,31 @@ fn norm_flex(
         &s,
     );
     let (h, w) = s.output();
-    let stats: Vec<f32> = forward
-        .stats
+    let NormForward {
+        output,
+        stats,
+        argmax,
+    } = forward;
+    let moments: Vec<f32> = stats
         .iter()
         .map(|st| st.mean)
-        .chain(forward.stats.iter().map(|st| st.variance))
+        .chain(stats.iter().map(|st| st.variance))
         .collect();
-    let output = tensor(forward.output.clone(), vec![s.batch, s.channels, h, w]);
+    let output = tensor(output, vec![s.batch, s.channels, h, w]);
     let state = NormState {
         z,
         gamma,
         beta,
         shape: s,
         dropout,
+        // The backward pass needs the statistics and pooling choices, not the output.
         forward: Arc::new(NormForward {
             output: Vec::new(),
-            ..forward
+            stats,
+            argmax,
         }),
     };
-    (output, tensor(stats, vec![2, s.channels]), state)
+    (output, tensor(moments, vec![2, s.channels]), state)
 }
 
 impl TrainOpsBackend for Flex {
