@@ -1,6 +1,6 @@
 //! The training kernels behind [`super::train_ops`]: a valid convolution and its two
 //! gradients as matrix products over im2col columns, and batch norm with batch statistics,
-//! ReLU and 2x2 max pooling in one pass, with its backward pass. Plain slices in, plain
+//! ReLU, 2x2 max pooling and dropout in one pass, with its backward pass. Plain slices in, plain
 //! vectors out; tensors are `[batch, channels, height, width]`, row-major.
 
 use super::kernel::{ConvShape, im2col};
@@ -51,6 +51,9 @@ pub fn conv_weight_grad(x: &[f32], dz: &[f32], batch: usize, s: &ConvShape) -> V
     let (ho, wo) = output_plane(s);
     let (plane, rows) = (ho * wo, column_rows(s));
     let (n_in, n_out) = (s.channels_in * s.height * s.width, s.channels_out * plane);
+    if batch == 0 {
+        return vec![0.0; s.channels_out * rows];
+    }
     let per_group = batch.div_ceil(sample_groups(batch));
     let partials: Vec<Vec<f32>> = (0..batch.div_ceil(per_group))
         .into_par_iter()
