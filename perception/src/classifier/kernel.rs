@@ -17,10 +17,26 @@ pub struct ConvShape {
 }
 
 impl ConvShape {
+    /// Side lengths of the convolution's map, before any pooling.
+    pub fn convolved(&self) -> (usize, usize) {
+        (self.height + 1 - self.kernel, self.width + 1 - self.kernel)
+    }
+
     /// Side lengths of the output map (after pooling, when pooled).
     pub fn output(&self) -> (usize, usize) {
-        let (h, w) = (self.height + 1 - self.kernel, self.width + 1 - self.kernel);
+        let (h, w) = self.convolved();
         if self.pool { (h / 2, w / 2) } else { (h, w) }
+    }
+
+    /// Pixels of the convolution's map: the im2col matrix's columns.
+    pub fn convolved_plane(&self) -> usize {
+        let (h, w) = self.convolved();
+        h * w
+    }
+
+    /// Rows of the im2col matrix: one per input channel and kernel tap.
+    pub fn column_rows(&self) -> usize {
+        self.channels_in * self.kernel * self.kernel
     }
 
     fn input_len(&self) -> usize {
@@ -36,7 +52,7 @@ impl ConvShape {
 /// Unfolds one sample so that each output position is a column of `in * k * k` values.
 pub(super) fn im2col(x: &[f32], s: &ConvShape, cols: &mut [f32]) {
     let (k, h, w) = (s.kernel, s.height, s.width);
-    let (ho, wo) = (h + 1 - k, w + 1 - k);
+    let (ho, wo) = s.convolved();
     let plane = ho * wo;
     for c in 0..s.channels_in {
         for ky in 0..k {
@@ -53,7 +69,7 @@ pub(super) fn im2col(x: &[f32], s: &ConvShape, cols: &mut [f32]) {
 
 /// Shift, ReLU and pooling of one sample's product (`out x ho*wo`).
 fn epilogue(product: &[f32], shift: &[f32], s: &ConvShape, out: &mut [f32]) {
-    let (ho, wo) = (s.height + 1 - s.kernel, s.width + 1 - s.kernel);
+    let (ho, wo) = s.convolved();
     let (ph, pw) = s.output();
     for (c, &b) in shift.iter().enumerate().take(s.channels_out) {
         let src = &product[c * ho * wo..(c + 1) * ho * wo];
@@ -86,9 +102,9 @@ struct Scratch {
 
 impl Scratch {
     fn new(s: &ConvShape) -> Self {
-        let plane = (s.height + 1 - s.kernel) * (s.width + 1 - s.kernel);
+        let plane = s.convolved_plane();
         Scratch {
-            cols: vec![0.0; s.channels_in * s.kernel * s.kernel * plane],
+            cols: vec![0.0; s.column_rows() * plane],
             product: vec![0.0; s.channels_out * plane],
         }
     }
@@ -103,8 +119,7 @@ fn sample(
     scratch: &mut Scratch,
     threads: usize,
 ) {
-    let k2 = s.channels_in * s.kernel * s.kernel;
-    let plane = (s.height + 1 - s.kernel) * (s.width + 1 - s.kernel);
+    let (k2, plane) = (s.column_rows(), s.convolved_plane());
     im2col(x, s, &mut scratch.cols);
     matmul(
         View::rows(weight, s.channels_out, k2),

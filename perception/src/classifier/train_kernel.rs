@@ -8,19 +8,10 @@ use super::matmul::{View, matmul};
 use crate::rng::SplitMix64;
 use rayon::prelude::*;
 
-fn output_plane(s: &ConvShape) -> (usize, usize) {
-    (s.height + 1 - s.kernel, s.width + 1 - s.kernel)
-}
-
-fn column_rows(s: &ConvShape) -> usize {
-    s.channels_in * s.kernel * s.kernel
-}
-
 /// The convolution without its epilogue: `z[n] = W · im2col(x[n])` (`W` is
 /// `[out, in * k * k]`), one single-threaded product per sample, samples across threads.
 pub fn conv_forward(x: &[f32], batch: usize, weight: &[f32], s: &ConvShape) -> Vec<f32> {
-    let (ho, wo) = output_plane(s);
-    let (plane, rows) = (ho * wo, column_rows(s));
+    let (plane, rows) = (s.convolved_plane(), s.column_rows());
     let n_in = s.channels_in * s.height * s.width;
     let mut z = vec![0.0; batch * s.channels_out * plane];
     z.par_chunks_mut(s.channels_out * plane)
@@ -48,8 +39,7 @@ fn sample_groups(batch: usize) -> usize {
 
 /// `dW = Σ_n dz[n] · im2col(x[n])ᵀ`, each thread summing its own group of samples.
 pub fn conv_weight_grad(x: &[f32], dz: &[f32], batch: usize, s: &ConvShape) -> Vec<f32> {
-    let (ho, wo) = output_plane(s);
-    let (plane, rows) = (ho * wo, column_rows(s));
+    let (plane, rows) = (s.convolved_plane(), s.column_rows());
     let (n_in, n_out) = (s.channels_in * s.height * s.width, s.channels_out * plane);
     if batch == 0 {
         return vec![0.0; s.channels_out * rows];
@@ -85,8 +75,8 @@ pub fn conv_weight_grad(x: &[f32], dz: &[f32], batch: usize, s: &ConvShape) -> V
 /// `dx[n] = col2im(Wᵀ · dz[n])`: each column's gradient is added back onto the input pixels
 /// it was copied from.
 pub fn conv_input_grad(weight: &[f32], dz: &[f32], batch: usize, s: &ConvShape) -> Vec<f32> {
-    let (ho, wo) = output_plane(s);
-    let (plane, rows) = (ho * wo, column_rows(s));
+    let (ho, wo) = s.convolved();
+    let (plane, rows) = (ho * wo, s.column_rows());
     let (k, h, w) = (s.kernel, s.height, s.width);
     let n_out = s.channels_out * plane;
     let mut dx = vec![0.0; batch * s.channels_in * h * w];
@@ -175,6 +165,14 @@ pub struct ChannelStats {
     pub inv_std: f32,
 }
 
+impl ChannelStats {
+    /// Batch norm of this channel as `v * scale + shift`.
+    fn affine(&self, gamma: f32, beta: f32) -> (f32, f32) {
+        let scale = gamma * self.inv_std;
+        (scale, beta - self.mean * scale)
+    }
+}
+
 /// Mean and biased variance of each channel over batch and pixels: per-plane sums in f32
 /// lanes, planes added in f64, the variance from a second pass around the mean.
 pub fn channel_stats(z: &[f32], s: &MapShape, epsilon: f64) -> Vec<ChannelStats> {
@@ -248,11 +246,7 @@ pub fn norm_relu_pool(
     let w = s.width;
     let mut output = vec![0.0; s.batch * s.channels * out_plane];
     let mut argmax = vec![0u8; if s.pool { output.len() } else { 0 }];
-    let affine = |c: usize| {
-        let st = stats[c];
-        let scale = gamma[c] * st.inv_std;
-        (scale, beta[c] - st.mean * scale)
-    };
+    let affine = |c: usize| stats[c].affine(gamma[c], beta[c]);
     let finish = |i: usize, dst: &mut [f32]| {
         if let Some(d) = dropout {
             d.apply(i, dst);
@@ -340,10 +334,7 @@ pub fn norm_relu_pool_backward(
             if let Some(d) = dropout {
                 d.apply(i, &mut g);
             }
-            let (scale, shift) = (
-                gamma[c] * stats[c].inv_std,
-                beta[c] - stats[c].mean * gamma[c] * stats[c].inv_std,
-            );
+            let (scale, shift) = stats[c].affine(gamma[c], beta[c]);
             let active = |v: f32| v * scale + shift > 0.0;
             if s.pool {
                 let arg = &forward.argmax[i * out_plane..][..out_plane];

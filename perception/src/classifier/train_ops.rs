@@ -78,7 +78,7 @@ fn map_shape(z: &[usize], pool: bool) -> MapShape {
 fn conv_flex(x: &FlexTensor, weight: &FlexTensor) -> FlexTensor {
     let (xd, wd) = (dims(x), dims(weight));
     let s = conv_shape(&xd, &wd);
-    let (ho, wo) = (s.height + 1 - s.kernel, s.width + 1 - s.kernel);
+    let (ho, wo) = s.convolved();
     let (x, weight) = (f32s(x), f32s(weight));
     let z = conv_forward(f32_slice(&x), xd[0], f32_slice(&weight), &s);
     tensor(z, vec![xd[0], s.channels_out, ho, wo])
