@@ -5,13 +5,14 @@
 
 use burn::module::Module;
 use burn::nn::loss::CrossEntropyLossConfig;
-use burn::optim::momentum::MomentumConfig;
-use burn::optim::{GradientsParams, SgdConfig};
+
+use burn::optim::{GradientsParams, ModuleOptimizer};
 use burn::tensor::{Device, Distribution, Int, Tensor, TensorData};
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use twinpick_perception::classifier::TwoStream;
 use twinpick_perception::classifier::fused::FoldedTwoStream;
+use twinpick_perception::classifier::sgd::{Momentum, Sgd};
 
 const CLASSES: usize = 51;
 
@@ -51,11 +52,13 @@ fn inference(c: &mut Criterion) {
 fn training_step(c: &mut Criterion) {
     let device = Device::flex().autodiff();
     let mut model = TwoStream::new(CLASSES, &device);
-    let mut optim = SgdConfig::new()
-        .with_momentum(Some(
-            MomentumConfig::new().with_momentum(0.9).with_dampening(0.0),
-        ))
-        .init();
+    let mut optim = ModuleOptimizer::from(Sgd {
+        momentum: Some(Momentum {
+            momentum: 0.9,
+            dampening: 0.0,
+        }),
+        weight_decay: 0.0,
+    });
     let loss_fn = CrossEntropyLossConfig::new().init(&device);
     let (rgb, depth) = inputs(64, &device);
     let labels: Vec<i64> = (0..64).map(|i| i % CLASSES as i64).collect();

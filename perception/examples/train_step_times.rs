@@ -4,19 +4,24 @@
 //! `RAYON_NUM_THREADS`.
 
 use burn::nn::loss::CrossEntropyLossConfig;
-use burn::optim::momentum::MomentumConfig;
-use burn::optim::{GradientsParams, SgdConfig};
+
+use burn::optim::{GradientsParams, ModuleOptimizer};
 use burn::tensor::{Device, Distribution, Int, Tensor, TensorData};
 use std::time::Instant;
 use twinpick_perception::classifier::TwoStream;
+use twinpick_perception::classifier::sgd::{Momentum, Sgd};
 
 fn main() {
     let d = Device::flex().autodiff();
     let b = 64;
     let mut model = TwoStream::new(51, &d);
-    let mut optim = SgdConfig::new()
-        .with_momentum(Some(MomentumConfig::new().with_dampening(0.0)))
-        .init();
+    let mut optim = ModuleOptimizer::from(Sgd {
+        momentum: Some(Momentum {
+            momentum: 0.9,
+            dampening: 0.0,
+        }),
+        weight_decay: 0.0,
+    });
     let rgb = Tensor::<4>::random([b, 3, 64, 64], Distribution::Normal(0.0, 1.0), &d);
     let depth = Tensor::<4>::random([b, 1, 64, 64], Distribution::Normal(0.0, 1.0), &d);
     let labels: Vec<i64> = (0..64).map(|i| i % 51).collect();

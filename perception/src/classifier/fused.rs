@@ -1,30 +1,39 @@
 //! Inference with batch norm folded into the convolutions, each convolution, its shift, ReLU
 //! and pooling running as one backend operation (a burn backend extension implemented for
-//! flex by [`super::kernel`]). The folded network is built from a trained [`TwoStream`] and
-//! computes what its inference forward computes; training keeps burn's own layers.
+//! flex by [`super::kernel`]), and each stream's FC with its ReLU as another. Maps between the
+//! operations are channels-last, so the weights are laid out for it once, when folding: the
+//! convolutions' as `[(ky, kx, in), out]` and the FC's rows in the order `(y, x, channel)` that
+//! flattening a channels-last map gives. The folded network is built from a trained
+//! [`TwoStream`] and computes what its inference forward computes.
 
-use super::kernel::{ConvShape, conv_shift_relu};
-use super::model::{ConvBlock, Fusion, Stream, TwoStream};
+use super::kernel::{ConvShape, conv_shift_relu, dense_relu};
+use super::model::{ConvBlock, FILTERS, Fusion, Stream, TwoStream, final_map_side};
 use burn::backend::TensorMetadata;
 use burn::backend::flex::{Flex, FlexTensor};
 use burn::backend::tensor::FloatTensor;
 use burn::backend::{Dispatch, backend_extension};
 use burn::module::Module;
 use burn::nn::Linear;
-use burn::tensor::activation::relu;
 use burn::tensor::{Device, Tensor, TensorData};
 
 #[backend_extension(Flex)]
 pub trait FusedConvBackend: burn::backend::Backend {
-    /// Valid `kernel x kernel` convolution of `x` (`[n, in, h, w]`) by `weight`
-    /// (`[out, in * kernel * kernel]`), plus `shift` per output channel, ReLU, and with `pool`
-    /// 2x2 max pooling.
+    /// Valid `kernel x kernel` convolution of the channels-last `x` (`[n, h, w, in]`) by
+    /// `weight` (`[kernel * kernel * in, out]`), plus `shift` per output channel, ReLU, and with
+    /// `pool` 2x2 max pooling; channels-last out.
     fn conv_shift_relu(
         x: FloatTensor<Self>,
         weight: FloatTensor<Self>,
         shift: FloatTensor<Self>,
         kernel: usize,
         pool: bool,
+    ) -> FloatTensor<Self>;
+
+    /// `relu(x · weight + bias)` for `x` `[n, in]` and `weight` `[in, out]`.
+    fn dense_relu(
+        x: FloatTensor<Self>,
+        weight: FloatTensor<Self>,
+        bias: FloatTensor<Self>,
     ) -> FloatTensor<Self>;
 }
 
@@ -51,8 +60,8 @@ impl FusedConvBackend for Flex {
         pool: bool,
     ) -> FlexTensor {
         let dims: Vec<usize> = x.shape().iter().copied().collect();
-        let [batch, channels_in, height, width] = [dims[0], dims[1], dims[2], dims[3]];
-        let channels_out = weight.shape()[0];
+        let [batch, height, width, channels_in] = [dims[0], dims[1], dims[2], dims[3]];
+        let channels_out = weight.shape()[1];
         let s = ConvShape {
             channels_in,
             channels_out,
@@ -70,12 +79,26 @@ impl FusedConvBackend for Flex {
             &s,
         );
         let (oh, ow) = s.output();
-        FlexTensor::from_data(TensorData::new(out, [batch, channels_out, oh, ow]))
+        FlexTensor::from_data(TensorData::new(out, [batch, oh, ow, channels_out]))
+    }
+
+    fn dense_relu(x: FlexTensor, weight: FlexTensor, bias: FlexTensor) -> FlexTensor {
+        let batch = x.shape()[0];
+        let (x, weight, bias) = (into_f32(x), into_f32(weight), into_f32(bias));
+        let bias = f32_slice(&bias);
+        let out = dense_relu(f32_slice(&x), batch, f32_slice(&weight), bias);
+        FlexTensor::from_data(TensorData::new(out, [batch, bias.len()]))
     }
 }
 
+/// `t` materialised in its logical order, so that the kernels read it without a copy.
+fn contiguous<const D: usize>(t: Tensor<D>) -> Tensor<D> {
+    let device = t.device();
+    Tensor::from_data(t.into_data(), &device)
+}
+
 /// A convolution block with its batch norm folded in: `w' = w * g / sqrt(v + e)` per output
-/// channel and `shift = b - m * g / sqrt(v + e)`.
+/// channel and `shift = b - m * g / sqrt(v + e)`; `w'` as `[(ky, kx, in), out]`.
 #[derive(Debug, Clone)]
 pub struct FoldedConv {
     weight: Tensor<2>,
@@ -91,10 +114,12 @@ impl FoldedConv {
         let n = &block.norm;
         let scale = n.gamma.val() / (n.running_var.value() + n.epsilon).sqrt();
         let shift = n.beta.val() - n.running_mean.value() * scale.clone();
-        let weight = (w * scale.reshape([out, 1, 1, 1])).reshape([out, input * k * k]);
+        let weight = (w * scale.reshape([out, 1, 1, 1]))
+            .permute([2, 3, 1, 0])
+            .reshape([k * k * input, out]);
         FoldedConv {
-            weight,
-            shift,
+            weight: contiguous(weight),
+            shift: contiguous(shift),
             kernel: k,
             pool,
         }
@@ -111,28 +136,69 @@ impl FoldedConv {
     }
 }
 
+/// A stream's FC layer, its weight rows reordered for a flattened channels-last map.
+#[derive(Debug, Clone)]
+pub struct FoldedDense {
+    weight: Tensor<2>,
+    bias: Tensor<1>,
+}
+
+impl FoldedDense {
+    /// `map` is the `[channels, height, width]` of the map the FC reads.
+    fn fold(fc: &Linear, map: [usize; 3]) -> Self {
+        let [channels, height, width] = map;
+        let weight = fc.weight.val();
+        let [inputs, outputs] = weight.dims();
+        let bias = match &fc.bias {
+            Some(b) => b.val(),
+            None => Tensor::zeros([outputs], &weight.device()),
+        };
+        let weight = weight
+            .reshape([channels, height, width, outputs])
+            .permute([1, 2, 0, 3])
+            .reshape([inputs, outputs]);
+        FoldedDense {
+            weight: contiguous(weight),
+            bias: contiguous(bias),
+        }
+    }
+
+    fn forward(&self, x: Tensor<2>) -> Tensor<2> {
+        Tensor::from_dispatch(<Dispatch as FusedConvBackend>::dense_relu(
+            x.into_dispatch(),
+            self.weight.clone().into_dispatch(),
+            self.bias.clone().into_dispatch(),
+        ))
+    }
+}
+
 #[derive(Debug, Clone)]
 pub struct FoldedStream {
     convs: [FoldedConv; 3],
-    fc: Linear,
+    fc: FoldedDense,
 }
 
 impl FoldedStream {
     pub fn fold(stream: &Stream) -> Self {
+        let side = final_map_side();
         FoldedStream {
             convs: [
                 FoldedConv::fold(&stream.block1, true),
                 FoldedConv::fold(&stream.block2, true),
                 FoldedConv::fold(&stream.block3, false),
             ],
-            fc: stream.fc.clone(),
+            fc: FoldedDense::fold(&stream.fc, [FILTERS[2], side, side]),
         }
     }
 
     /// Dropout is the identity at inference, so the stream is its three fused layers and FC.
+    /// `x` is `[n, channels, h, w]`, as the streams take it.
     pub fn forward(&self, x: Tensor<4>) -> Tensor<2> {
-        let x = self.convs.iter().fold(x, |x, c| c.forward(x));
-        relu(self.fc.forward(x.flatten(1, 3)))
+        let x = self
+            .convs
+            .iter()
+            .fold(x.permute([0, 2, 3, 1]), |x, c| c.forward(x));
+        self.fc.forward(x.flatten(1, 3))
     }
 }
 

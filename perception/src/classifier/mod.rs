@@ -9,9 +9,11 @@ pub mod fused;
 pub mod kernel;
 pub mod matmul;
 pub mod model;
+pub mod sgd;
 pub mod store;
 pub mod summary;
 pub mod train;
+pub mod train_conv;
 pub mod train_kernel;
 pub mod train_ops;
 

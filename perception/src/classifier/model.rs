@@ -162,15 +162,19 @@ impl Stream {
         }
     }
 
+    /// Between the blocks the maps are channels-last, as the operations pass them on; the
+    /// last one goes back to channel-major before flattening, the order the FC's weights use.
     fn forward_train_fused(&self, x: Tensor<4>) -> Tensor<2> {
-        let x = self.block1.forward_train_fused(x, true, None);
+        let x = self
+            .block1
+            .forward_train_fused(x.permute([0, 2, 3, 1]), true, None);
         let x = self
             .block2
             .forward_train_fused(x, true, Some(&self.dropout_pool));
         let x = self
             .block3
             .forward_train_fused(x, false, Some(&self.dropout_conv));
-        relu(self.fc.forward(x.flatten(1, 3)))
+        relu(self.fc.forward(x.permute([0, 3, 1, 2]).flatten(1, 3)))
     }
 
     /// The forward pass, reporting each layer's output (what `model summary` prints).

@@ -12,14 +12,13 @@
 
 use super::batch::{Augment, ColourShift, argmax_rows, labels, stack, values};
 use super::model::{Fusion, StreamClassifier, TwoStream};
+use super::sgd::{Momentum, Sgd};
 use crate::dataset::Dataset;
 use crate::error::{Error, Location, Result};
 use crate::rng::SplitMix64;
 use burn::module::Module;
 use burn::nn::loss::CrossEntropyLossConfig;
-use burn::optim::decay::WeightDecayConfig;
-use burn::optim::momentum::MomentumConfig;
-use burn::optim::{GradientsParams, ModuleOptimizer, SgdConfig};
+use burn::optim::{GradientsParams, ModuleOptimizer};
 use burn::tensor::{Device, Int, Tensor, TensorData};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -161,15 +160,13 @@ impl TrainConfig {
     }
 
     fn optimizer(&self) -> ModuleOptimizer {
-        let momentum = MomentumConfig::new()
-            .with_momentum(self.momentum)
-            .with_dampening(self.dampening);
-        let decay =
-            (self.weight_decay > 0.0).then(|| WeightDecayConfig::new(self.weight_decay as f32));
-        SgdConfig::new()
-            .with_momentum((self.momentum > 0.0).then_some(momentum))
-            .with_weight_decay(decay)
-            .init()
+        ModuleOptimizer::from(Sgd {
+            momentum: (self.momentum > 0.0).then_some(Momentum {
+                momentum: self.momentum,
+                dampening: self.dampening,
+            }),
+            weight_decay: self.weight_decay,
+        })
     }
 }
 

@@ -1,114 +1,11 @@
-//! The training kernels behind [`super::train_ops`]: a valid convolution and its two
-//! gradients as matrix products over im2col columns, and batch norm with batch statistics,
-//! ReLU, 2x2 max pooling and dropout in one pass, with its backward pass. Plain slices in, plain
-//! vectors out; tensors are `[batch, channels, height, width]`, row-major.
+//! The training kernel behind [`super::train_ops`]'s batch norm: batch statistics, ReLU, 2x2
+//! max pooling and dropout in one pass, with its backward pass. Plain slices in, plain vectors
+//! out. The input map is channel-major, `[batch, channels, height, width]`, as the convolution
+//! leaves it; the output (and its gradient) is channels-last, `[batch, height, width,
+//! channels]`, as the next convolution reads it.
 
-use super::kernel::{ConvShape, im2col};
-use super::matmul::{View, matmul};
 use crate::rng::SplitMix64;
 use rayon::prelude::*;
-
-/// The convolution without its epilogue: `z[n] = W · im2col(x[n])` (`W` is
-/// `[out, in * k * k]`), one single-threaded product per sample, samples across threads.
-pub fn conv_forward(x: &[f32], batch: usize, weight: &[f32], s: &ConvShape) -> Vec<f32> {
-    let (plane, rows) = (s.convolved_plane(), s.column_rows());
-    let n_in = s.channels_in * s.height * s.width;
-    let mut z = vec![0.0; batch * s.channels_out * plane];
-    z.par_chunks_mut(s.channels_out * plane)
-        .zip(x.par_chunks(n_in))
-        .for_each_init(
-            || vec![0.0; rows * plane],
-            |cols, (zn, xn)| {
-                im2col(xn, s, cols);
-                matmul(
-                    View::rows(weight, s.channels_out, rows),
-                    View::rows(cols, rows, plane),
-                    zn,
-                    false,
-                    1,
-                );
-            },
-        );
-    z
-}
-
-/// How many contiguous groups of samples a batch splits into, one per thread.
-fn sample_groups(batch: usize) -> usize {
-    rayon::current_num_threads().clamp(1, batch.max(1))
-}
-
-/// `dW = Σ_n dz[n] · im2col(x[n])ᵀ`, each thread summing its own group of samples.
-pub fn conv_weight_grad(x: &[f32], dz: &[f32], batch: usize, s: &ConvShape) -> Vec<f32> {
-    let (plane, rows) = (s.convolved_plane(), s.column_rows());
-    let (n_in, n_out) = (s.channels_in * s.height * s.width, s.channels_out * plane);
-    if batch == 0 {
-        return vec![0.0; s.channels_out * rows];
-    }
-    let per_group = batch.div_ceil(sample_groups(batch));
-    let partials: Vec<Vec<f32>> = (0..batch.div_ceil(per_group))
-        .into_par_iter()
-        .map(|g| {
-            let mut dw = vec![0.0; s.channels_out * rows];
-            let mut cols = vec![0.0; rows * plane];
-            for n in g * per_group..((g + 1) * per_group).min(batch) {
-                im2col(&x[n * n_in..(n + 1) * n_in], s, &mut cols);
-                matmul(
-                    View::rows(&dz[n * n_out..(n + 1) * n_out], s.channels_out, plane),
-                    View::rows(&cols, rows, plane).t(),
-                    &mut dw,
-                    n > g * per_group,
-                    1,
-                );
-            }
-            dw
-        })
-        .collect();
-    let mut total = vec![0.0; s.channels_out * rows];
-    for part in partials {
-        for (t, p) in total.iter_mut().zip(part) {
-            *t += p;
-        }
-    }
-    total
-}
-
-/// `dx[n] = col2im(Wᵀ · dz[n])`: each column's gradient is added back onto the input pixels
-/// it was copied from.
-pub fn conv_input_grad(weight: &[f32], dz: &[f32], batch: usize, s: &ConvShape) -> Vec<f32> {
-    let (ho, wo) = s.convolved();
-    let (plane, rows) = (ho * wo, s.column_rows());
-    let (k, h, w) = (s.kernel, s.height, s.width);
-    let n_out = s.channels_out * plane;
-    let mut dx = vec![0.0; batch * s.channels_in * h * w];
-    dx.par_chunks_mut(s.channels_in * h * w)
-        .zip(dz.par_chunks(n_out))
-        .for_each_init(
-            || vec![0.0; rows * plane],
-            |dcols, (dxn, dzn)| {
-                matmul(
-                    View::rows(weight, s.channels_out, rows).t(),
-                    View::rows(dzn, s.channels_out, plane),
-                    dcols,
-                    false,
-                    1,
-                );
-                for c in 0..s.channels_in {
-                    for ky in 0..k {
-                        for kx in 0..k {
-                            let row = &dcols[((c * k + ky) * k + kx) * plane..][..plane];
-                            for oy in 0..ho {
-                                let dst = &mut dxn[c * h * w + (oy + ky) * w + kx..][..wo];
-                                for (d, g) in dst.iter_mut().zip(&row[oy * wo..(oy + 1) * wo]) {
-                                    *d += g;
-                                }
-                            }
-                        }
-                    }
-                }
-            },
-        );
-    dx
-}
 
 /// Shape of a map going through batch norm, ReLU and optional 2x2 pooling.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -243,52 +140,59 @@ pub fn norm_relu_pool(
     let stats = channel_stats(z, s, epsilon);
     let (plane, out_plane) = (s.plane(), s.output_plane());
     let (ph, pw) = s.output();
-    let w = s.width;
-    let mut output = vec![0.0; s.batch * s.channels * out_plane];
+    let (w, channels) = (s.width, s.channels);
+    let mut output = vec![0.0; s.batch * channels * out_plane];
+    // Pooling choices stay channel-major: only the backward pass reads them, plane by plane.
     let mut argmax = vec![0u8; if s.pool { output.len() } else { 0 }];
-    let affine = |c: usize| stats[c].affine(gamma[c], beta[c]);
-    let finish = |i: usize, dst: &mut [f32]| {
-        if let Some(d) = dropout {
-            d.apply(i, dst);
-        }
+    let per_sample = (channels * out_plane).max(1);
+    let mut sample_args: Vec<&mut [u8]> = if s.pool {
+        argmax.chunks_mut(per_sample).collect()
+    } else {
+        (0..s.batch).map(|_| &mut [][..]).collect()
     };
-    if s.pool {
-        output
-            .par_chunks_mut(out_plane)
-            .zip(argmax.par_chunks_mut(out_plane))
-            .enumerate()
-            .for_each(|(i, (dst, arg))| {
-                let (scale, shift) = affine(i % s.channels);
-                let src = &z[i * plane..][..plane];
-                for py in 0..ph {
-                    for px in 0..pw {
-                        let at = 2 * py * w + 2 * px;
-                        let window = [src[at], src[at + 1], src[at + w], src[at + w + 1]];
-                        let (mut best, mut best_at) = (window[0] * scale + shift, 0u8);
-                        for (j, &v) in window.iter().enumerate().skip(1) {
-                            let a = v * scale + shift;
-                            if a > best {
-                                (best, best_at) = (a, j as u8);
+    // A thread takes whole samples, so that no two write the same cache lines.
+    output
+        .par_chunks_mut(per_sample)
+        .zip(sample_args.par_iter_mut())
+        .enumerate()
+        .for_each_init(
+            || vec![0.0f32; out_plane],
+            |values, (n, (dst, arg))| {
+                for c in 0..channels {
+                    let i = n * channels + c;
+                    let (scale, shift) = stats[c].affine(gamma[c], beta[c]);
+                    let src = &z[i * plane..][..plane];
+                    if s.pool {
+                        let arg = &mut arg[c * out_plane..][..out_plane];
+                        for py in 0..ph {
+                            for px in 0..pw {
+                                let at = 2 * py * w + 2 * px;
+                                let window = [src[at], src[at + 1], src[at + w], src[at + w + 1]];
+                                let (mut best, mut best_at) = (window[0] * scale + shift, 0u8);
+                                for (j, &v) in window.iter().enumerate().skip(1) {
+                                    let a = v * scale + shift;
+                                    if a > best {
+                                        (best, best_at) = (a, j as u8);
+                                    }
+                                }
+                                values[py * pw + px] = best.max(0.0);
+                                arg[py * pw + px] = best_at;
                             }
                         }
-                        dst[py * pw + px] = best.max(0.0);
-                        arg[py * pw + px] = best_at;
+                    } else {
+                        for (d, &v) in values.iter_mut().zip(src) {
+                            *d = (v * scale + shift).max(0.0);
+                        }
+                    }
+                    if let Some(d) = dropout {
+                        d.apply(i, values);
+                    }
+                    for (p, &v) in values.iter().enumerate() {
+                        dst[p * channels + c] = v;
                     }
                 }
-                finish(i, dst);
-            });
-    } else {
-        output
-            .par_chunks_mut(plane)
-            .enumerate()
-            .for_each(|(i, dst)| {
-                let (scale, shift) = affine(i % s.channels);
-                for (d, &v) in dst.iter_mut().zip(&z[i * plane..][..plane]) {
-                    *d = (v * scale + shift).max(0.0);
-                }
-                finish(i, dst);
-            });
-    }
+            },
+        );
     NormForward {
         output,
         stats,
@@ -330,7 +234,9 @@ pub fn norm_relu_pool_backward(
         .for_each(|(i, (dst, sums))| {
             let c = i % s.channels;
             let src = &z[i * plane..][..plane];
-            let mut g = grad_output[i * out_plane..][..out_plane].to_vec();
+            let n = i / s.channels;
+            let sample = &grad_output[n * s.channels * out_plane..][..s.channels * out_plane];
+            let mut g: Vec<f32> = sample.iter().skip(c).step_by(s.channels).copied().collect();
             if let Some(d) = dropout {
                 d.apply(i, &mut g);
             }

@@ -7,9 +7,9 @@
 
 use super::fused::{f32_slice, into_f32};
 use super::kernel::ConvShape;
+use super::train_conv::{conv_forward, conv_input_grad, conv_weight_grad};
 use super::train_kernel::{
-    Dropout, MapShape, NormForward, conv_forward, conv_input_grad, conv_weight_grad,
-    norm_relu_pool, norm_relu_pool_backward,
+    Dropout, MapShape, NormForward, norm_relu_pool, norm_relu_pool_backward,
 };
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
 use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
@@ -23,13 +23,14 @@ use std::sync::Arc;
 
 #[backend_extension(Flex, Autodiff)]
 pub trait TrainOpsBackend: burn::backend::Backend {
-    /// Valid, stride-1 convolution without bias of `x` (`[n, in, h, w]`) by `weight`
-    /// (`[out, in, k, k]`).
+    /// Valid, stride-1 convolution without bias of the channels-last `x` (`[n, h, w, in]`) by
+    /// `weight` (`[out, in, k, k]`); channel-major out (`[n, out, h', w']`).
     fn conv_valid(x: FloatTensor<Self>, weight: FloatTensor<Self>) -> FloatTensor<Self>;
 
-    /// Batch norm of `z` with the batch's statistics, ReLU, with `pool` 2x2 max pooling, and
-    /// with `keep < 1` inverted dropout (mask drawn from `seed`). Returns the output and the
-    /// statistics (`[2, channels]`: mean, biased variance), which carry no gradient.
+    /// Batch norm of the channel-major `z` (`[n, c, h, w]`) with the batch's statistics, ReLU,
+    /// with `pool` 2x2 max pooling, and with `keep < 1` inverted dropout (mask drawn from
+    /// `seed`). Returns the channels-last output (`[n, h', w', c]`) and the statistics
+    /// (`[2, channels]`: mean, biased variance), which carry no gradient.
     fn norm_relu_pool(
         z: FloatTensor<Self>,
         gamma: FloatTensor<Self>,
@@ -54,12 +55,13 @@ fn tensor(values: Vec<f32>, shape: Vec<usize>) -> FlexTensor {
     FlexTensor::from_data(TensorData::new(values, shape))
 }
 
+/// The shape of a convolution of the channels-last `x`.
 fn conv_shape(x: &[usize], weight: &[usize]) -> ConvShape {
     ConvShape {
-        channels_in: x[1],
+        channels_in: x[3],
         channels_out: weight[0],
-        height: x[2],
-        width: x[3],
+        height: x[1],
+        width: x[2],
         kernel: weight[2],
         pool: false,
     }
@@ -119,7 +121,7 @@ fn norm_flex(
         .map(|st| st.mean)
         .chain(stats.iter().map(|st| st.variance))
         .collect();
-    let output = tensor(output, vec![s.batch, s.channels, h, w]);
+    let output = tensor(output, vec![s.batch, h, w, s.channels]);
     let state = NormState {
         z,
         gamma,

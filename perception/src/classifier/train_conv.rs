@@ -1,0 +1,361 @@
+//! The training convolution behind [`super::train_ops`]: a valid convolution and its two
+//! gradients as matrix products over im2col patches. Its input (and input gradient) is
+//! channels-last, `[batch, height, width, in]`, so that a patch is `k` contiguous copies; its
+//! output (and output gradient) is channel-major, `[batch, out, height, width]`, as the batch
+//! norm after it reads it. The weight is `[out, (in, ky, kx)]` as burn holds it; inside, its
+//! taps go `(ky, kx, in)` to match the patches. Each sample's patches are made a tile of rows
+//! at a time, so that they stay in L2 while `gemm` reads them.
+
+use super::kernel::{ConvShape, patches};
+use super::matmul::{View, matmul};
+use rayon::prelude::*;
+
+/// `[rows, cols]` row-major into `[cols, rows]`, through 8x8 tiles held in registers.
+fn transpose(src: &[f32], rows: usize, cols: usize, dst: &mut [f32]) {
+    transpose_into(src, rows, cols, dst, rows);
+}
+
+/// [`transpose`] into a destination whose rows are `stride` apart.
+fn transpose_into(src: &[f32], rows: usize, cols: usize, dst: &mut [f32], stride: usize) {
+    const B: usize = 8;
+    let (whole_rows, whole_cols) = (rows / B * B, cols / B * B);
+    for r0 in (0..whole_rows).step_by(B) {
+        for c0 in (0..whole_cols).step_by(B) {
+            let mut tile = [[0.0f32; B]; B];
+            for (i, t) in tile.iter_mut().enumerate() {
+                t.copy_from_slice(&src[(r0 + i) * cols + c0..][..B]);
+            }
+            for j in 0..B {
+                let d = &mut dst[(c0 + j) * stride + r0..][..B];
+                for (i, v) in d.iter_mut().enumerate() {
+                    *v = tile[i][j];
+                }
+            }
+        }
+        for r in r0..r0 + B {
+            for c in whole_cols..cols {
+                dst[c * stride + r] = src[r * cols + c];
+            }
+        }
+    }
+    for r in whole_rows..rows {
+        for c in 0..cols {
+            dst[c * stride + r] = src[r * cols + c];
+        }
+    }
+}
+
+/// The weight `[out, (in, ky, kx)]` as `[out, (ky, kx, in)]`.
+fn taps_last(weight: &[f32], s: &ConvShape) -> Vec<f32> {
+    let (taps, c_in) = (s.kernel * s.kernel, s.channels_in);
+    let mut out = vec![0.0; weight.len()];
+    for (src, dst) in weight
+        .chunks_exact(s.column_rows())
+        .zip(out.chunks_exact_mut(s.column_rows()))
+    {
+        transpose(src, c_in, taps, dst);
+    }
+    out
+}
+
+/// The inverse of [`taps_last`].
+fn taps_first(weight: &[f32], s: &ConvShape) -> Vec<f32> {
+    let (taps, c_in) = (s.kernel * s.kernel, s.channels_in);
+    let mut out = vec![0.0; weight.len()];
+    for (src, dst) in weight
+        .chunks_exact(s.column_rows())
+        .zip(out.chunks_exact_mut(s.column_rows()))
+    {
+        transpose(src, taps, c_in, dst);
+    }
+    out
+}
+
+/// One tile's patches and product, reused across the tiles and samples a thread takes.
+struct Scratch {
+    patches: Vec<f32>,
+    product: Vec<f32>,
+}
+
+impl Scratch {
+    fn new(s: &ConvShape) -> Self {
+        let (_, wo) = s.convolved();
+        let tile = s.tile_rows() * wo;
+        Scratch {
+            patches: vec![0.0; tile * s.column_rows()],
+            product: vec![0.0; tile * s.channels_out],
+        }
+    }
+
+    /// The patches of `tile`'s pixels in the channels-last sample `x`.
+    fn unfold(&mut self, x: &[f32], s: &ConvShape, tile: Tile) {
+        patches(x, s, tile.first_row, tile.rows, &mut self.patches);
+    }
+}
+
+/// A band of convolved rows whose patches fit in L2 beside the weights; `gemm` then streams
+/// them from there instead of from memory.
+#[derive(Debug, Clone, Copy)]
+struct Tile {
+    first_row: usize,
+    rows: usize,
+    /// First pixel and pixel count in the convolved plane.
+    first: usize,
+    pixels: usize,
+}
+
+fn tiles(s: &ConvShape) -> impl Iterator<Item = Tile> {
+    let (ho, wo) = s.convolved();
+    let step = s.tile_rows();
+    (0..ho).step_by(step).map(move |first_row| {
+        let rows = step.min(ho - first_row);
+        Tile {
+            first_row,
+            rows,
+            first: first_row * wo,
+            pixels: rows * wo,
+        }
+    })
+}
+
+fn input_len(s: &ConvShape) -> usize {
+    s.channels_in * s.height * s.width
+}
+
+/// `dz`'s columns for `tile`: the `[out, pixels]` block of one sample's `[out, plane]` map.
+fn columns<'a>(dz: &'a [f32], s: &ConvShape, tile: Tile) -> View<'a> {
+    View {
+        data: &dz[tile.first..],
+        rows: s.channels_out,
+        cols: tile.pixels,
+        row_stride: s.convolved_plane(),
+        col_stride: 1,
+    }
+}
+
+/// The convolution without its epilogue: `z[n] = W · im2col(x[n])`, single-threaded products
+/// per tile, samples across threads.
+pub fn conv_forward(x: &[f32], batch: usize, weight: &[f32], s: &ConvShape) -> Vec<f32> {
+    let (plane, k2, c_out) = (s.convolved_plane(), s.column_rows(), s.channels_out);
+    // `[(ky, kx, in), out]`: in this layout gemm reads the weight as it is instead of packing
+    // it again for every tile.
+    let mut weight_kc = vec![0.0; weight.len()];
+    transpose(&taps_last(weight, s), c_out, k2, &mut weight_kc);
+    let mut z = vec![0.0; batch * c_out * plane];
+    z.par_chunks_mut(c_out * plane)
+        .zip(x.par_chunks(input_len(s)))
+        .for_each_init(
+            || Scratch::new(s),
+            |scratch, (zn, xn)| {
+                for tile in tiles(s) {
+                    scratch.unfold(xn, s, tile);
+                    matmul(
+                        View::rows(&scratch.patches, tile.pixels, k2),
+                        View::rows(&weight_kc, k2, c_out),
+                        &mut scratch.product,
+                        false,
+                        1,
+                    );
+                    transpose_into(
+                        &scratch.product,
+                        tile.pixels,
+                        c_out,
+                        &mut zn[tile.first..],
+                        plane,
+                    );
+                }
+            },
+        );
+    z
+}
+
+/// How many contiguous groups of samples a batch splits into, one per thread.
+fn sample_groups(batch: usize) -> usize {
+    rayon::current_num_threads().clamp(1, batch.max(1))
+}
+
+/// `dW = Σ_n dz[n] · im2col(x[n])ᵀ`, each thread summing its own group of samples.
+pub fn conv_weight_grad(x: &[f32], dz: &[f32], batch: usize, s: &ConvShape) -> Vec<f32> {
+    let (k2, c_out) = (s.column_rows(), s.channels_out);
+    let n_out = c_out * s.convolved_plane();
+    if batch == 0 {
+        return vec![0.0; c_out * k2];
+    }
+    let per_group = batch.div_ceil(sample_groups(batch));
+    let partials: Vec<Vec<f32>> = (0..batch.div_ceil(per_group))
+        .into_par_iter()
+        .map(|g| {
+            let mut dw = vec![0.0; c_out * k2];
+            let mut scratch = Scratch::new(s);
+            let mut accumulate = false;
+            for n in g * per_group..((g + 1) * per_group).min(batch) {
+                let xn = &x[n * input_len(s)..(n + 1) * input_len(s)];
+                let dzn = &dz[n * n_out..(n + 1) * n_out];
+                for tile in tiles(s) {
+                    scratch.unfold(xn, s, tile);
+                    matmul(
+                        columns(dzn, s, tile),
+                        View::rows(&scratch.patches, tile.pixels, k2),
+                        &mut dw,
+                        accumulate,
+                        1,
+                    );
+                    accumulate = true;
+                }
+            }
+            dw
+        })
+        .collect();
+    let mut total = vec![0.0; c_out * k2];
+    for part in partials {
+        for (t, p) in total.iter_mut().zip(part) {
+            *t += p;
+        }
+    }
+    taps_first(&total, s)
+}
+
+/// `dx[n] = col2im(Wᵀ · dz[n])`, channels-last: each patch's gradient is added back onto the
+/// input pixels it was copied from.
+pub fn conv_input_grad(weight: &[f32], dz: &[f32], batch: usize, s: &ConvShape) -> Vec<f32> {
+    let (_, wo) = s.convolved();
+    let (k2, c_out) = (s.column_rows(), s.channels_out);
+    let (k, c_in, w) = (s.kernel, s.channels_in, s.width);
+    let weight = taps_last(weight, s);
+    let mut dx = vec![0.0; batch * input_len(s)];
+    dx.par_chunks_mut(input_len(s))
+        .zip(dz.par_chunks(c_out * s.convolved_plane()))
+        .for_each_init(
+            || Scratch::new(s),
+            |scratch, (dxn, dzn)| {
+                let run = k * c_in;
+                for tile in tiles(s) {
+                    matmul(
+                        columns(dzn, s, tile).t(),
+                        View::rows(&weight, c_out, k2),
+                        &mut scratch.patches,
+                        false,
+                        1,
+                    );
+                    let mut grads = scratch.patches.chunks_exact(run);
+                    for oy in tile.first_row..tile.first_row + tile.rows {
+                        for ox in 0..wo {
+                            for ky in 0..k {
+                                let start = ((oy + ky) * w + ox) * c_in;
+                                if let Some(g) = grads.next() {
+                                    let dst = &mut dxn[start..start + run];
+                                    for (d, v) in dst.iter_mut().zip(g) {
+                                        *d += v;
+                                    }
+                                }
+                            }
+                        }
+                    }
+                }
+            },
+        );
+    dx
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `z[n, o, y, x] = Σ w[o, c, ky, kx] · x[n, c, y + ky, x + kx]`, term by term.
+    fn direct(x: &[f32], w: &[f32], batch: usize, s: &ConvShape) -> Vec<f32> {
+        let (k, h, wd) = (s.kernel, s.height, s.width);
+        let (ho, wo) = s.convolved();
+        let mut z = vec![0.0; batch * s.channels_out * ho * wo];
+        for n in 0..batch {
+            for o in 0..s.channels_out {
+                for y in 0..ho {
+                    for xx in 0..wo {
+                        let mut acc = 0.0;
+                        for c in 0..s.channels_in {
+                            for ky in 0..k {
+                                for kx in 0..k {
+                                    acc += w[(o * s.channels_in + c) * k * k + ky * k + kx]
+                                        * x[((n * s.channels_in + c) * h + y + ky) * wd + xx + kx];
+                                }
+                            }
+                        }
+                        z[((n * s.channels_out + o) * ho + y) * wo + xx] = acc;
+                    }
+                }
+            }
+        }
+        z
+    }
+
+    /// `[batch, c, h, w]` as `[batch, h, w, c]`.
+    fn channels_last(x: &[f32], batch: usize, s: &ConvShape) -> Vec<f32> {
+        let plane = s.height * s.width;
+        let mut out = vec![0.0; x.len()];
+        for n in 0..batch {
+            let at = n * input_len(s);
+            transpose(
+                &x[at..at + input_len(s)],
+                s.channels_in,
+                plane,
+                &mut out[at..],
+            );
+        }
+        out
+    }
+
+    fn dot(a: &[f32], b: &[f32]) -> f64 {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| f64::from(*x) * f64::from(*y))
+            .sum()
+    }
+
+    /// The forward against the definition; both gradients through the adjoint identities
+    /// `<dz, conv(x, V)> = <dW, V>` and `<dz, conv(U, W)> = <dx, U>`, which hold exactly for a
+    /// map linear in each argument, in random directions `U` and `V` (a wrong entry anywhere
+    /// breaks them). The second shape's patches span several tiles.
+    #[test]
+    fn forward_matches_the_definition_and_gradients_are_its_adjoints() {
+        let mut rng = crate::rng::SplitMix64::new(4);
+        let mut random =
+            |n: usize| -> Vec<f32> { (0..n).map(|_| rng.between(-1.0, 1.0) as f32).collect() };
+        for (channels_in, channels_out, height, width, kernel) in
+            [(3, 5, 9, 8, 3), (16, 2, 40, 38, 5)]
+        {
+            let s = ConvShape {
+                channels_in,
+                channels_out,
+                height,
+                width,
+                kernel,
+                pool: false,
+            };
+            let batch = 3;
+            let x = random(batch * input_len(&s));
+            let w = random(s.channels_out * s.column_rows());
+            let dz = random(batch * s.channels_out * s.convolved_plane());
+            let x_last = channels_last(&x, batch, &s);
+            let z = conv_forward(&x_last, batch, &w, &s);
+            for (a, b) in z.iter().zip(direct(&x, &w, batch, &s)) {
+                assert!((a - b).abs() < 1e-3, "{a} vs {b}");
+            }
+            let dw = conv_weight_grad(&x_last, &dz, batch, &s);
+            let dx = conv_input_grad(&w, &dz, batch, &s);
+            for _ in 0..3 {
+                let v = random(w.len());
+                let expected = dot(&dz, &direct(&x, &v, batch, &s));
+                assert!(
+                    (dot(&dw, &v) - expected).abs() < 1e-3 * expected.abs().max(1.0),
+                    "dW"
+                );
+                let u = random(x.len());
+                let expected = dot(&dz, &direct(&u, &w, batch, &s));
+                let u_last = channels_last(&u, batch, &s);
+                assert!(
+                    (dot(&dx, &u_last) - expected).abs() < 1e-3 * expected.abs().max(1.0),
+                    "dx"
+                );
+            }
+        }
+    }
+}
