@@ -59,6 +59,7 @@ enum DatasetCommand {
 
 fn main() {
     let cli = Cli::parse();
+    twinpick_perception::classifier::memory::reuse_freed_buffers();
     let result = match cli.command {
         Command::Perceive(args) => perceive::run(&args),
         Command::Calibrate(args) => calibrate::run(&args),

@@ -5,13 +5,13 @@
 
 use burn::module::Module;
 use burn::nn::loss::CrossEntropyLossConfig;
-
 use burn::optim::{GradientsParams, ModuleOptimizer};
 use burn::tensor::{Device, Distribution, Int, Tensor, TensorData};
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use twinpick_perception::classifier::TwoStream;
 use twinpick_perception::classifier::fused::FoldedTwoStream;
+use twinpick_perception::classifier::memory;
 use twinpick_perception::classifier::sgd::{Momentum, Sgd};
 
 const CLASSES: usize = 51;
@@ -24,6 +24,7 @@ fn inputs(batch: usize, device: &Device) -> (Tensor<4>, Tensor<4>) {
 }
 
 fn inference(c: &mut Criterion) {
+    memory::reuse_freed_buffers();
     let device = Device::flex();
     let model = TwoStream::new(CLASSES, &device).valid();
     let folded = FoldedTwoStream::fold(&model);
@@ -50,8 +51,11 @@ fn inference(c: &mut Criterion) {
 }
 
 fn training_step(c: &mut Criterion) {
+    memory::reuse_freed_buffers();
     let device = Device::flex().autodiff();
-    let mut model = TwoStream::new(CLASSES, &device);
+    // Held in an Option so that each step moves the model into the optimizer, as training
+    // does: a clone would share the parameters' storage and make the update copy it first.
+    let mut model = Some(TwoStream::new(CLASSES, &device));
     let mut optim = ModuleOptimizer::from(Sgd {
         momentum: Some(Momentum {
             momentum: 0.9,
@@ -71,14 +75,17 @@ fn training_step(c: &mut Criterion) {
         group.bench_function(name, |b| {
             b.iter(|| {
                 let (r, d) = (rgb.clone(), depth.clone());
+                let Some(current) = model.take() else {
+                    unreachable!("every step puts the model back")
+                };
                 let logits = if own_layers {
-                    model.forward_traced(r, d, &mut |_: &str, _: &[usize], _: usize| {})
+                    current.forward_traced(r, d, &mut |_: &str, _: &[usize], _: usize| {})
                 } else {
-                    model.forward(r, d)
+                    current.forward(r, d)
                 };
                 let loss = loss_fn.forward(logits, labels.clone());
-                let grads = GradientsParams::from_grads(loss.backward(), &model);
-                model = optim.step(0.01, model.clone(), grads);
+                let grads = GradientsParams::from_grads(loss.backward(), &current);
+                model = Some(optim.step(0.01, current, grads));
                 black_box(loss.into_data())
             })
         });

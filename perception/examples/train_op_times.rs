@@ -30,6 +30,7 @@ fn values(n: usize) -> Vec<f32> {
 }
 
 fn main() {
+    twinpick_perception::classifier::memory::reuse_freed_buffers();
     let batch = 64;
     let layers = [
         ("rgb conv1", 3, 32, 64, true, None),

@@ -4,7 +4,6 @@
 //! `RAYON_NUM_THREADS`.
 
 use burn::nn::loss::CrossEntropyLossConfig;
-
 use burn::optim::{GradientsParams, ModuleOptimizer};
 use burn::tensor::{Device, Distribution, Int, Tensor, TensorData};
 use std::time::Instant;
@@ -12,6 +11,7 @@ use twinpick_perception::classifier::TwoStream;
 use twinpick_perception::classifier::sgd::{Momentum, Sgd};
 
 fn main() {
+    twinpick_perception::classifier::memory::reuse_freed_buffers();
     let d = Device::flex().autodiff();
     let b = 64;
     let mut model = TwoStream::new(51, &d);
@@ -36,7 +36,7 @@ fn main() {
         let grads = loss.backward();
         let t2 = Instant::now();
         let grads = GradientsParams::from_grads(grads, &model);
-        model = optim.step(0.01, model.clone(), grads);
+        model = optim.step(0.01, model, grads);
         let _ = model.rgb.fc.weight.val().slice([0..1, 0..1]).into_data();
         let t3 = Instant::now();
         if it > 0 {

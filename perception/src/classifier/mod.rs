@@ -8,6 +8,7 @@ pub mod eval;
 pub mod fused;
 pub mod kernel;
 pub mod matmul;
+pub mod memory;
 pub mod model;
 pub mod sgd;
 pub mod store;
