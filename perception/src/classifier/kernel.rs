@@ -224,29 +224,43 @@ pub fn dense_relu(x: &[f32], batch: usize, weight: &[f32], bias: &[f32]) -> Vec<
     out
 }
 
+/// The convolution by its definition, term by term, for the kernels' tests: one channel-major
+/// sample `x` (`[in, h, w]`) by `w` (`[out, (in, ky, kx)]`), channel-major out.
+#[cfg(test)]
+pub(super) fn direct_convolution(x: &[f32], w: &[f32], s: &ConvShape) -> Vec<f32> {
+    let (k, h, wd) = (s.kernel, s.height, s.width);
+    let (ho, wo) = s.convolved();
+    let mut conv = vec![0.0f32; s.channels_out * ho * wo];
+    for o in 0..s.channels_out {
+        for y in 0..ho {
+            for xx in 0..wo {
+                let mut acc = 0.0;
+                for c in 0..s.channels_in {
+                    for ky in 0..k {
+                        for kx in 0..k {
+                            acc += w[o * s.channels_in * k * k + (c * k + ky) * k + kx]
+                                * x[c * h * wd + (y + ky) * wd + xx + kx];
+                        }
+                    }
+                }
+                conv[(o * ho + y) * wo + xx] = acc;
+            }
+        }
+    }
+    conv
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    /// The direct definition, for comparison.
+    /// The definition of the fused layer: convolution, shift, ReLU, pooling.
     fn reference(x: &[f32], w: &[f32], shift: &[f32], s: &ConvShape) -> Vec<f32> {
-        let (k, h, wd) = (s.kernel, s.height, s.width);
-        let (ho, wo) = (h + 1 - k, wd + 1 - k);
-        let mut conv = vec![0.0f32; s.channels_out * ho * wo];
-        for o in 0..s.channels_out {
-            for y in 0..ho {
-                for xx in 0..wo {
-                    let mut acc = 0.0;
-                    for c in 0..s.channels_in {
-                        for ky in 0..k {
-                            for kx in 0..k {
-                                acc += w[o * s.channels_in * k * k + (c * k + ky) * k + kx]
-                                    * x[c * h * wd + (y + ky) * wd + xx + kx];
-                            }
-                        }
-                    }
-                    conv[(o * ho + y) * wo + xx] = (acc + shift[o]).max(0.0);
-                }
+        let (ho, wo) = s.convolved();
+        let mut conv = direct_convolution(x, w, s);
+        for (o, plane) in conv.chunks_exact_mut(ho * wo).enumerate() {
+            for v in plane {
+                *v = (*v + shift[o]).max(0.0);
             }
         }
         if !s.pool {

@@ -47,26 +47,22 @@ fn transpose_into(src: &[f32], rows: usize, cols: usize, dst: &mut [f32], stride
 
 /// The weight `[out, (in, ky, kx)]` as `[out, (ky, kx, in)]`.
 fn taps_last(weight: &[f32], s: &ConvShape) -> Vec<f32> {
-    let (taps, c_in) = (s.kernel * s.kernel, s.channels_in);
-    let mut out = vec![0.0; weight.len()];
-    for (src, dst) in weight
-        .chunks_exact(s.column_rows())
-        .zip(out.chunks_exact_mut(s.column_rows()))
-    {
-        transpose(src, c_in, taps, dst);
-    }
-    out
+    regroup_taps(weight, s, (s.channels_in, s.kernel * s.kernel))
 }
 
 /// The inverse of [`taps_last`].
 fn taps_first(weight: &[f32], s: &ConvShape) -> Vec<f32> {
-    let (taps, c_in) = (s.kernel * s.kernel, s.channels_in);
+    regroup_taps(weight, s, (s.kernel * s.kernel, s.channels_in))
+}
+
+/// Each output's `[a, b]` block of weights as `[b, a]`.
+fn regroup_taps(weight: &[f32], s: &ConvShape, (a, b): (usize, usize)) -> Vec<f32> {
     let mut out = vec![0.0; weight.len()];
     for (src, dst) in weight
         .chunks_exact(s.column_rows())
         .zip(out.chunks_exact_mut(s.column_rows()))
     {
-        transpose(src, taps, c_in, dst);
+        transpose(src, a, b, dst);
     }
     out
 }
@@ -259,32 +255,14 @@ pub fn conv_input_grad(weight: &[f32], dz: &[f32], batch: usize, s: &ConvShape) 
 
 #[cfg(test)]
 mod tests {
+    use super::super::kernel::direct_convolution;
     use super::*;
 
-    /// `z[n, o, y, x] = Σ w[o, c, ky, kx] · x[n, c, y + ky, x + kx]`, term by term.
+    /// The definition, sample by sample (`[batch, c, h, w]` in and out).
     fn direct(x: &[f32], w: &[f32], batch: usize, s: &ConvShape) -> Vec<f32> {
-        let (k, h, wd) = (s.kernel, s.height, s.width);
-        let (ho, wo) = s.convolved();
-        let mut z = vec![0.0; batch * s.channels_out * ho * wo];
-        for n in 0..batch {
-            for o in 0..s.channels_out {
-                for y in 0..ho {
-                    for xx in 0..wo {
-                        let mut acc = 0.0;
-                        for c in 0..s.channels_in {
-                            for ky in 0..k {
-                                for kx in 0..k {
-                                    acc += w[(o * s.channels_in + c) * k * k + ky * k + kx]
-                                        * x[((n * s.channels_in + c) * h + y + ky) * wd + xx + kx];
-                                }
-                            }
-                        }
-                        z[((n * s.channels_out + o) * ho + y) * wo + xx] = acc;
-                    }
-                }
-            }
-        }
-        z
+        (0..batch)
+            .flat_map(|n| direct_convolution(&x[n * input_len(s)..(n + 1) * input_len(s)], w, s))
+            .collect()
     }
 
     /// `[batch, c, h, w]` as `[batch, h, w, c]`.
