@@ -1,8 +1,9 @@
 //! The allocator policy the classifier's kernels want. Every operation returns fresh buffers
-//! (a training step allocates and frees some 1.5 GB, single maps up to 30 MB), and glibc
-//! gives buffers above its threshold back to the kernel on free and maps new zero pages for
-//! the next one: the page faults cost about 7 % of a training step here. Raising the
-//! threshold to its maximum and no longer trimming the heap lets freed buffers be reused.
+//! (the largest, the first layer's map at batch 64, is 30 MB), and glibc gives buffers above
+//! its threshold back to the kernel on free and maps new zero pages for the next one: the page
+//! faults cost about 7 % of a training step here (`perf record` on the `train_step_times`
+//! example). Raising the threshold to its maximum and no longer trimming the heap lets freed
+//! buffers be reused.
 
 /// Keeps freed buffers of up to 32 MB in the process for reuse (glibc on Linux; elsewhere
 /// nothing changes). Process-wide: the binary calls it once at start, as do the benches and
