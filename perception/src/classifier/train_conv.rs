@@ -1,10 +1,9 @@
 //! The training convolution behind [`super::train_ops`]: a valid convolution and its two
-//! gradients as matrix products over im2col patches. Its input (and input gradient) is
-//! channels-last, `[batch, height, width, in]`, so that a patch is `k` contiguous copies; its
-//! output (and output gradient) is channel-major, `[batch, out, height, width]`, as the batch
-//! norm after it reads it. The weight is `[out, (in, ky, kx)]` as burn holds it; inside, its
-//! taps go `(ky, kx, in)` to match the patches. Each sample's patches are made a tile of rows
-//! at a time, so that they stay in L2 while `gemm` reads them.
+//! gradients as matrix products over im2col patches. Maps are channels-last,
+//! `[batch, height, width, channels]`, in and out: a patch is then `k` contiguous copies, and a
+//! tile's product is its rows of the output as they are. The weight is `[out, (in, ky, kx)]` as
+//! burn holds it; inside, its taps go `(ky, kx, in)` to match the patches. Each sample's
+//! patches are made a tile of rows at a time, so that they stay in L2 while `gemm` reads them.
 
 use super::kernel::{ConvShape, patches};
 use super::matmul::{View, matmul};
@@ -12,11 +11,7 @@ use rayon::prelude::*;
 
 /// `[rows, cols]` row-major into `[cols, rows]`, through 8x8 tiles held in registers.
 fn transpose(src: &[f32], rows: usize, cols: usize, dst: &mut [f32]) {
-    transpose_into(src, rows, cols, dst, rows);
-}
-
-/// [`transpose`] into a destination whose rows are `stride` apart.
-fn transpose_into(src: &[f32], rows: usize, cols: usize, dst: &mut [f32], stride: usize) {
+    let stride = rows;
     const B: usize = 8;
     let (whole_rows, whole_cols) = (rows / B * B, cols / B * B);
     for r0 in (0..whole_rows).step_by(B) {
@@ -67,19 +62,16 @@ fn regroup_taps(weight: &[f32], s: &ConvShape, (a, b): (usize, usize)) -> Vec<f3
     out
 }
 
-/// One tile's patches and product, reused across the tiles and samples a thread takes.
+/// One tile's patches, reused across the tiles and samples a thread takes.
 struct Scratch {
     patches: Vec<f32>,
-    product: Vec<f32>,
 }
 
 impl Scratch {
     fn new(s: &ConvShape) -> Self {
         let (_, wo) = s.convolved();
-        let tile = s.tile_rows() * wo;
         Scratch {
-            patches: vec![0.0; tile * s.column_rows()],
-            product: vec![0.0; tile * s.channels_out],
+            patches: vec![0.0; s.tile_rows() * wo * s.column_rows()],
         }
     }
 
@@ -118,19 +110,19 @@ fn input_len(s: &ConvShape) -> usize {
     s.channels_in * s.height * s.width
 }
 
-/// `dz`'s columns for `tile`: the `[out, pixels]` block of one sample's `[out, plane]` map.
-fn columns<'a>(dz: &'a [f32], s: &ConvShape, tile: Tile) -> View<'a> {
-    View {
-        data: &dz[tile.first..],
-        rows: s.channels_out,
-        cols: tile.pixels,
-        row_stride: s.convolved_plane(),
-        col_stride: 1,
-    }
+/// The output gradient's rows for `tile`: the `[pixels, out]` block of one sample's
+/// `[plane, out]` map.
+fn tile_gradient<'a>(dz: &'a [f32], s: &ConvShape, tile: Tile) -> View<'a> {
+    let c_out = s.channels_out;
+    View::rows(
+        &dz[tile.first * c_out..(tile.first + tile.pixels) * c_out],
+        tile.pixels,
+        c_out,
+    )
 }
 
 /// The convolution without its epilogue: `z[n] = W · im2col(x[n])`, single-threaded products
-/// per tile, samples across threads.
+/// per tile, each straight into its rows of the output, samples across threads.
 pub fn conv_forward(x: &[f32], batch: usize, weight: &[f32], s: &ConvShape) -> Vec<f32> {
     let (plane, k2, c_out) = (s.convolved_plane(), s.column_rows(), s.channels_out);
     // `[(ky, kx, in), out]`: in this layout gemm reads the weight as it is instead of packing
@@ -148,16 +140,9 @@ pub fn conv_forward(x: &[f32], batch: usize, weight: &[f32], s: &ConvShape) -> V
                     matmul(
                         View::rows(&scratch.patches, tile.pixels, k2),
                         View::rows(&weight_kc, k2, c_out),
-                        &mut scratch.product,
+                        &mut zn[tile.first * c_out..(tile.first + tile.pixels) * c_out],
                         false,
                         1,
-                    );
-                    transpose_into(
-                        &scratch.product,
-                        tile.pixels,
-                        c_out,
-                        &mut zn[tile.first..],
-                        plane,
                     );
                 }
             },
@@ -190,7 +175,7 @@ pub fn conv_weight_grad(x: &[f32], dz: &[f32], batch: usize, s: &ConvShape) -> V
                 for tile in tiles(s) {
                     scratch.unfold(xn, s, tile);
                     matmul(
-                        columns(dzn, s, tile),
+                        tile_gradient(dzn, s, tile).t(),
                         View::rows(&scratch.patches, tile.pixels, k2),
                         &mut dw,
                         accumulate,
@@ -227,7 +212,7 @@ pub fn conv_input_grad(weight: &[f32], dz: &[f32], batch: usize, s: &ConvShape) 
                 let run = k * c_in;
                 for tile in tiles(s) {
                     matmul(
-                        columns(dzn, s, tile).t(),
+                        tile_gradient(dzn, s, tile),
                         View::rows(&weight, c_out, k2),
                         &mut scratch.patches,
                         false,
@@ -258,27 +243,26 @@ mod tests {
     use super::super::kernel::direct_convolution;
     use super::*;
 
-    /// The definition, sample by sample (`[batch, c, h, w]` in and out).
-    fn direct(x: &[f32], w: &[f32], batch: usize, s: &ConvShape) -> Vec<f32> {
-        (0..batch)
-            .flat_map(|n| direct_convolution(&x[n * input_len(s)..(n + 1) * input_len(s)], w, s))
-            .collect()
-    }
-
-    /// `[batch, c, h, w]` as `[batch, h, w, c]`.
-    fn channels_last(x: &[f32], batch: usize, s: &ConvShape) -> Vec<f32> {
-        let plane = s.height * s.width;
+    /// `[batch, channels, plane]` as `[batch, plane, channels]`.
+    fn channels_last(x: &[f32], batch: usize, channels: usize) -> Vec<f32> {
+        let per_sample = x.len() / batch;
         let mut out = vec![0.0; x.len()];
-        for n in 0..batch {
-            let at = n * input_len(s);
-            transpose(
-                &x[at..at + input_len(s)],
-                s.channels_in,
-                plane,
-                &mut out[at..],
-            );
+        for (src, dst) in x
+            .chunks_exact(per_sample)
+            .zip(out.chunks_exact_mut(per_sample))
+        {
+            transpose(src, channels, per_sample / channels, dst);
         }
         out
+    }
+
+    /// The definition, sample by sample, from a channel-major `x`; channels-last out, as the
+    /// kernels write it.
+    fn direct(x: &[f32], w: &[f32], batch: usize, s: &ConvShape) -> Vec<f32> {
+        let z: Vec<f32> = (0..batch)
+            .flat_map(|n| direct_convolution(&x[n * input_len(s)..(n + 1) * input_len(s)], w, s))
+            .collect();
+        channels_last(&z, batch, s.channels_out)
     }
 
     fn dot(a: &[f32], b: &[f32]) -> f64 {
@@ -312,7 +296,7 @@ mod tests {
             let x = random(batch * input_len(&s));
             let w = random(s.channels_out * s.column_rows());
             let dz = random(batch * s.channels_out * s.convolved_plane());
-            let x_last = channels_last(&x, batch, &s);
+            let x_last = channels_last(&x, batch, channels_in);
             let z = conv_forward(&x_last, batch, &w, &s);
             for (a, b) in z.iter().zip(direct(&x, &w, batch, &s)) {
                 assert!((a - b).abs() < 1e-3, "{a} vs {b}");
@@ -328,7 +312,7 @@ mod tests {
                 );
                 let u = random(x.len());
                 let expected = dot(&dz, &direct(&u, &w, batch, &s));
-                let u_last = channels_last(&u, batch, &s);
+                let u_last = channels_last(&u, batch, channels_in);
                 assert!(
                     (dot(&dx, &u_last) - expected).abs() < 1e-3 * expected.abs().max(1.0),
                     "dx"

@@ -1,8 +1,8 @@
 //! The training kernel behind [`super::train_ops`]'s batch norm: batch statistics, ReLU, 2x2
 //! max pooling and dropout in one pass, with its backward pass. Plain slices in, plain vectors
-//! out. The input map is channel-major, `[batch, channels, height, width]`, as the convolution
-//! leaves it; the output (and its gradient) is channels-last, `[batch, height, width,
-//! channels]`, as the next convolution reads it.
+//! out. Maps are channels-last, `[batch, height, width, channels]`, in and out, as the
+//! convolutions around it write and read them: a pixel's channels are contiguous, so the
+//! per-channel loops run across them.
 
 use crate::rng::SplitMix64;
 use rayon::prelude::*;
@@ -18,8 +18,9 @@ pub struct MapShape {
 }
 
 impl MapShape {
-    fn plane(&self) -> usize {
-        self.height * self.width
+    /// Values of one sample's input map.
+    fn sample_len(&self) -> usize {
+        self.height * self.width * self.channels
     }
 
     /// Side lengths of the output map; pooling drops an odd last row or column.
@@ -31,26 +32,11 @@ impl MapShape {
         }
     }
 
-    fn output_plane(&self) -> usize {
+    /// Values of one sample's output map.
+    fn output_len(&self) -> usize {
         let (h, w) = self.output();
-        h * w
+        h * w * self.channels
     }
-}
-
-/// Sum in 16 independent lanes: a sequential float sum is one long dependency chain that
-/// neither vectorises nor pipelines.
-fn lane_sum(values: &[f32], mut f: impl FnMut(usize, f32) -> f32) -> f32 {
-    let mut lanes = [0.0f32; 16];
-    let chunks = values.chunks_exact(16);
-    let tail = chunks.remainder();
-    for (c, chunk) in chunks.enumerate() {
-        for (l, (&v, acc)) in chunk.iter().zip(&mut lanes).enumerate() {
-            *acc += f(c * 16 + l, v);
-        }
-    }
-    let start = values.len() - tail.len();
-    let rest: f32 = tail.iter().enumerate().map(|(i, &v)| f(start + i, v)).sum();
-    lanes.iter().sum::<f32>() + rest
 }
 
 /// Batch statistics of one channel and what normalising with them takes.
@@ -70,21 +56,53 @@ impl ChannelStats {
     }
 }
 
-/// Mean and biased variance of each channel over batch and pixels: per-plane sums in f32
-/// lanes, planes added in f64, the variance from a second pass around the mean.
+/// Per-channel sums of `f(channel, value)` over a sample's map: each image row is summed in
+/// f32 across the channels (one vector lane per channel), rows are added in f64.
+fn channel_sums(sample: &[f32], s: &MapShape, f: impl Fn(usize, f32) -> f32) -> Vec<f64> {
+    let c = s.channels;
+    let mut total = vec![0.0f64; c];
+    let mut row_sum = vec![0.0f32; c];
+    for row in sample.chunks_exact(s.width * c) {
+        row_sum.fill(0.0);
+        for pixel in row.chunks_exact(c) {
+            for (ch, (acc, &v)) in row_sum.iter_mut().zip(pixel).enumerate() {
+                *acc += f(ch, v);
+            }
+        }
+        for (t, &r) in total.iter_mut().zip(&row_sum) {
+            *t += r as f64;
+        }
+    }
+    total
+}
+
+/// Adds per-sample sums channel by channel.
+fn add_sums(mut a: Vec<f64>, b: Vec<f64>) -> Vec<f64> {
+    for (x, y) in a.iter_mut().zip(b) {
+        *x += y;
+    }
+    a
+}
+
+/// Mean and biased variance of each channel over batch and pixels, the variance from a
+/// second pass around the mean.
 pub fn channel_stats(z: &[f32], s: &MapShape, epsilon: f64) -> Vec<ChannelStats> {
-    let plane = s.plane();
-    let count = (s.batch * plane) as f64;
-    (0..s.channels)
-        .into_par_iter()
-        .map(|c| {
-            let planes = || (0..s.batch).map(|n| &z[(n * s.channels + c) * plane..][..plane]);
-            let mean = planes().map(|p| lane_sum(p, |_, v| v) as f64).sum::<f64>() / count;
-            let m = mean as f32;
-            let variance = planes()
-                .map(|p| lane_sum(p, |_, v| (v - m) * (v - m)) as f64)
-                .sum::<f64>()
-                / count;
+    let count = (s.batch * s.height * s.width) as f64;
+    let per_sample = s.sample_len().max(1);
+    let zeros = || vec![0.0f64; s.channels];
+    let sums = z
+        .par_chunks(per_sample)
+        .map(|sample| channel_sums(sample, s, |_, v| v))
+        .reduce(zeros, add_sums);
+    let mean: Vec<f32> = sums.iter().map(|&t| (t / count) as f32).collect();
+    let squares = z
+        .par_chunks(per_sample)
+        .map(|sample| channel_sums(sample, s, |c, v| (v - mean[c]) * (v - mean[c])))
+        .reduce(zeros, add_sums);
+    mean.iter()
+        .zip(squares)
+        .map(|(&m, q)| {
+            let variance = q / count;
             ChannelStats {
                 mean: m,
                 variance: variance as f32,
@@ -104,7 +122,7 @@ pub struct Dropout {
 }
 
 impl Dropout {
-    /// Multiplies plane `index` of the output (or of its gradient) by the mask's factors.
+    /// Multiplies sample `index`'s output (or its gradient) by the mask's factors.
     fn apply(&self, index: usize, values: &mut [f32]) {
         let threshold = (self.keep * 4_294_967_296.0) as u64;
         let scale = (1.0 / self.keep) as f32;
@@ -124,8 +142,18 @@ impl Dropout {
 pub struct NormForward {
     pub output: Vec<f32>,
     pub stats: Vec<ChannelStats>,
-    /// With pooling, which of its 2x2 window each output came from (row-major, 0..4).
+    /// With pooling, which of its 2x2 window (row-major, 0..4) each output came from, laid out
+    /// as the output.
     pub argmax: Vec<u8>,
+}
+
+/// The scale and shift of every channel.
+fn affines(stats: &[ChannelStats], gamma: &[f32], beta: &[f32]) -> (Vec<f32>, Vec<f32>) {
+    stats
+        .iter()
+        .zip(gamma.iter().zip(beta))
+        .map(|(st, (&g, &b))| st.affine(g, b))
+        .unzip()
 }
 
 /// `y = dropout(pool(relu(gamma * (z - mean) * inv_std + beta)))` with the batch's statistics.
@@ -138,61 +166,57 @@ pub fn norm_relu_pool(
     s: &MapShape,
 ) -> NormForward {
     let stats = channel_stats(z, s, epsilon);
-    let (plane, out_plane) = (s.plane(), s.output_plane());
+    let (scale, shift) = affines(&stats, gamma, beta);
+    let (c, w) = (s.channels, s.width);
     let (ph, pw) = s.output();
-    let (w, channels) = (s.width, s.channels);
-    let mut output = vec![0.0; s.batch * channels * out_plane];
-    // Pooling choices stay channel-major: only the backward pass reads them, plane by plane.
+    let (n_in, n_out) = (s.sample_len().max(1), s.output_len().max(1));
+    let mut output = vec![0.0; s.batch * s.output_len()];
     let mut argmax = vec![0u8; if s.pool { output.len() } else { 0 }];
-    let per_sample = (channels * out_plane).max(1);
     let mut sample_args: Vec<&mut [u8]> = if s.pool {
-        argmax.chunks_mut(per_sample).collect()
+        argmax.chunks_mut(n_out).collect()
     } else {
         (0..s.batch).map(|_| &mut [][..]).collect()
     };
-    // A thread takes whole samples, so that no two write the same cache lines.
     output
-        .par_chunks_mut(per_sample)
+        .par_chunks_mut(n_out)
         .zip(sample_args.par_iter_mut())
+        .zip(z.par_chunks(n_in))
         .enumerate()
-        .for_each_init(
-            || vec![0.0f32; out_plane],
-            |values, (n, (dst, arg))| {
-                for c in 0..channels {
-                    let i = n * channels + c;
-                    let (scale, shift) = stats[c].affine(gamma[c], beta[c]);
-                    let src = &z[i * plane..][..plane];
-                    if s.pool {
-                        let arg = &mut arg[c * out_plane..][..out_plane];
-                        for py in 0..ph {
-                            for px in 0..pw {
-                                let at = 2 * py * w + 2 * px;
-                                let window = [src[at], src[at + 1], src[at + w], src[at + w + 1]];
-                                let (mut best, mut best_at) = (window[0] * scale + shift, 0u8);
-                                for (j, &v) in window.iter().enumerate().skip(1) {
-                                    let a = v * scale + shift;
-                                    if a > best {
-                                        (best, best_at) = (a, j as u8);
-                                    }
+        .for_each(|(n, ((out, arg), src))| {
+            if s.pool {
+                for py in 0..ph {
+                    for px in 0..pw {
+                        let pixel = |dy: usize, dx: usize| {
+                            let at = ((2 * py + dy) * w + 2 * px + dx) * c;
+                            &src[at..at + c]
+                        };
+                        let window = [pixel(0, 0), pixel(0, 1), pixel(1, 0), pixel(1, 1)];
+                        let o = (py * pw + px) * c;
+                        let (dst, dst_arg) = (&mut out[o..o + c], &mut arg[o..o + c]);
+                        for ch in 0..c {
+                            let a = |j: usize| window[j][ch] * scale[ch] + shift[ch];
+                            let (mut best, mut best_at) = (a(0), 0u8);
+                            for j in 1..4 {
+                                if a(j) > best {
+                                    (best, best_at) = (a(j), j as u8);
                                 }
-                                values[py * pw + px] = best.max(0.0);
-                                arg[py * pw + px] = best_at;
                             }
+                            dst[ch] = best.max(0.0);
+                            dst_arg[ch] = best_at;
                         }
-                    } else {
-                        for (d, &v) in values.iter_mut().zip(src) {
-                            *d = (v * scale + shift).max(0.0);
-                        }
-                    }
-                    if let Some(d) = dropout {
-                        d.apply(i, values);
-                    }
-                    for (p, &v) in values.iter().enumerate() {
-                        dst[p * channels + c] = v;
                     }
                 }
-            },
-        );
+            } else {
+                for (dst, pixel) in out.chunks_exact_mut(c).zip(src.chunks_exact(c)) {
+                    for (ch, (d, &v)) in dst.iter_mut().zip(pixel).enumerate() {
+                        *d = (v * scale[ch] + shift[ch]).max(0.0);
+                    }
+                }
+            }
+            if let Some(d) = dropout {
+                d.apply(n, out);
+            }
+        });
     NormForward {
         output,
         stats,
@@ -221,74 +245,93 @@ pub fn norm_relu_pool_backward(
     grad_output: &[f32],
     s: &MapShape,
 ) -> NormGrads {
-    let (plane, out_plane) = (s.plane(), s.output_plane());
-    let (ph, pw) = s.output();
-    let w = s.width;
     let stats = &forward.stats;
-    // dy: the gradient at the normalised, pre-ReLU map; with it each plane's Σ dy and Σ dy z.
+    let (scale, shift) = affines(stats, gamma, beta);
+    let (c, w) = (s.channels, s.width);
+    let (ph, pw) = s.output();
+    let (n_in, n_out) = (s.sample_len().max(1), s.output_len().max(1));
+    // dy: the gradient at the normalised, pre-ReLU map, with each sample's Σ dy and Σ dy z per
+    // channel, read off the routed outputs alone (f32 over an output row, f64 across rows).
     let mut dy = vec![0.0f32; z.len()];
-    let mut plane_sums = vec![(0.0f32, 0.0f32); s.batch * s.channels];
-    dy.par_chunks_mut(plane)
-        .zip(plane_sums.par_iter_mut())
+    let per_sample: Vec<(Vec<f64>, Vec<f64>)> = dy
+        .par_chunks_mut(n_in)
+        .zip(z.par_chunks(n_in))
         .enumerate()
-        .for_each(|(i, (dst, sums))| {
-            let c = i % s.channels;
-            let src = &z[i * plane..][..plane];
-            let n = i / s.channels;
-            let sample = &grad_output[n * s.channels * out_plane..][..s.channels * out_plane];
-            let mut g: Vec<f32> = sample.iter().skip(c).step_by(s.channels).copied().collect();
+        .map(|(n, (dst, src))| {
+            let mut g = grad_output[n * n_out..][..n_out].to_vec();
             if let Some(d) = dropout {
-                d.apply(i, &mut g);
+                d.apply(n, &mut g);
             }
-            let (scale, shift) = stats[c].affine(gamma[c], beta[c]);
-            let active = |v: f32| v * scale + shift > 0.0;
-            if s.pool {
-                let arg = &forward.argmax[i * out_plane..][..out_plane];
-                for py in 0..ph {
-                    for px in 0..pw {
-                        let j = arg[py * pw + px] as usize;
-                        let at = (2 * py + j / 2) * w + 2 * px + j % 2;
-                        if active(src[at]) {
-                            dst[at] = g[py * pw + px];
+            let (mut sum, mut sum_z) = (vec![0.0f64; c], vec![0.0f64; c]);
+            let (mut row_sum, mut row_sum_z) = (vec![0.0f32; c], vec![0.0f32; c]);
+            for py in 0..ph {
+                row_sum.fill(0.0);
+                row_sum_z.fill(0.0);
+                for px in 0..pw {
+                    let o = (py * pw + px) * c;
+                    for ch in 0..c {
+                        let at = if s.pool {
+                            let j = forward.argmax[n * n_out + o + ch] as usize;
+                            ((2 * py + j / 2) * w + 2 * px + j % 2) * c + ch
+                        } else {
+                            o + ch
+                        };
+                        let v = src[at];
+                        if v * scale[ch] + shift[ch] > 0.0 {
+                            let gv = g[o + ch];
+                            dst[at] = gv;
+                            row_sum[ch] += gv;
+                            row_sum_z[ch] += gv * v;
                         }
                     }
                 }
-            } else {
-                for ((d, &v), &gv) in dst.iter_mut().zip(src).zip(&g) {
-                    if active(v) {
-                        *d = gv;
-                    }
+                for ch in 0..c {
+                    sum[ch] += row_sum[ch] as f64;
+                    sum_z[ch] += row_sum_z[ch] as f64;
                 }
             }
-            *sums = (lane_sum(dst, |_, g| g), lane_sum(dst, |k, g| g * src[k]));
-        });
-    // Σ dy x̂ = inv_std * (Σ dy z - mean * Σ dy).
-    let sums: Vec<(f64, f64)> = (0..s.channels)
-        .map(|c| {
-            let (sum, sum_z) = (0..s.batch)
-                .map(|n| plane_sums[n * s.channels + c])
-                .fold((0.0f64, 0.0f64), |(a, b), (x, y)| {
-                    (a + x as f64, b + y as f64)
-                });
-            let st = stats[c];
-            (sum, st.inv_std as f64 * (sum_z - st.mean as f64 * sum))
+            (sum, sum_z)
         })
         .collect();
-    let count = (s.batch * plane) as f32;
+    // Σ dy x̂ = inv_std * (Σ dy z - mean * Σ dy).
+    let (sum, sum_z) = per_sample
+        .into_iter()
+        .fold((vec![0.0; c], vec![0.0; c]), |(a, b), (x, y)| {
+            (add_sums(a, x), add_sums(b, y))
+        });
+    let sum_x: Vec<f64> = (0..c)
+        .map(|ch| stats[ch].inv_std as f64 * (sum_z[ch] - stats[ch].mean as f64 * sum[ch]))
+        .collect();
+    // dz = k (dy - mean_dy - (z - mean) inv_std mean_dy_x), as dy * alpha + z * beta + offset
+    // with one coefficient array each, so that the pass over the map vectorises.
+    let count = (s.batch * s.height * s.width) as f64;
+    let (mut alpha, mut beta_z, mut offset) = (vec![0.0f32; c], vec![0.0f32; c], vec![0.0f32; c]);
+    for ch in 0..c {
+        let st = stats[ch];
+        let (mean_dy, mean_dy_x) = ((sum[ch] / count) as f32, (sum_x[ch] / count) as f32);
+        let k = gamma[ch] * st.inv_std;
+        alpha[ch] = k;
+        beta_z[ch] = -k * st.inv_std * mean_dy_x;
+        offset[ch] = k * (st.mean * st.inv_std * mean_dy_x - mean_dy);
+    }
     let mut dz = dy;
-    dz.par_chunks_mut(plane).enumerate().for_each(|(i, dst)| {
-        let c = i % s.channels;
-        let st = stats[c];
-        let (mean_dy, mean_dy_x) = (sums[c].0 as f32 / count, sums[c].1 as f32 / count);
-        let k = gamma[c] * st.inv_std;
-        for (d, &v) in dst.iter_mut().zip(&z[i * plane..][..plane]) {
-            *d = k * (*d - mean_dy - (v - st.mean) * st.inv_std * mean_dy_x);
-        }
-    });
+    dz.par_chunks_mut(n_in)
+        .zip(z.par_chunks(n_in))
+        .for_each(|(dst, src)| {
+            for (d_pixel, z_pixel) in dst.chunks_exact_mut(c).zip(src.chunks_exact(c)) {
+                for ((d, &v), ((&a, &b), &o)) in d_pixel
+                    .iter_mut()
+                    .zip(z_pixel)
+                    .zip(alpha.iter().zip(&beta_z).zip(&offset))
+                {
+                    *d = *d * a + v * b + o;
+                }
+            }
+        });
     NormGrads {
         z: dz,
-        gamma: sums.iter().map(|s| s.1 as f32).collect(),
-        beta: sums.iter().map(|s| s.0 as f32).collect(),
+        gamma: sum_x.iter().map(|&v| v as f32).collect(),
+        beta: sum.iter().map(|&v| v as f32).collect(),
     }
 }
 
@@ -309,10 +352,10 @@ mod tests {
         assert!(a.iter().all(|&v| v == 0.0 || (v - 1.0 / 0.6).abs() < 1e-6));
         let mut again = vec![1.0f32; 50_000];
         d.apply(3, &mut again);
-        assert_eq!(a, again, "same seed and plane, same mask");
+        assert_eq!(a, again, "same seed and sample, same mask");
         let mut other = vec![1.0f32; 50_000];
         d.apply(4, &mut other);
-        assert_ne!(a, other, "another plane, another mask");
+        assert_ne!(a, other, "another sample, another mask");
     }
 
     /// The backward pass against central differences of `Σ r·y`, with pooling and dropout.

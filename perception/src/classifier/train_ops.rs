@@ -24,10 +24,10 @@ use std::sync::Arc;
 #[backend_extension(Flex, Autodiff)]
 pub trait TrainOpsBackend: burn::backend::Backend {
     /// Valid, stride-1 convolution without bias of the channels-last `x` (`[n, h, w, in]`) by
-    /// `weight` (`[out, in, k, k]`); channel-major out (`[n, out, h', w']`).
+    /// `weight` (`[out, in, k, k]`); channels-last out (`[n, h', w', out]`).
     fn conv_valid(x: FloatTensor<Self>, weight: FloatTensor<Self>) -> FloatTensor<Self>;
 
-    /// Batch norm of the channel-major `z` (`[n, c, h, w]`) with the batch's statistics, ReLU,
+    /// Batch norm of the channels-last `z` (`[n, h, w, c]`) with the batch's statistics, ReLU,
     /// with `pool` 2x2 max pooling, and with `keep < 1` inverted dropout (mask drawn from
     /// `seed`). Returns the channels-last output (`[n, h', w', c]`) and the statistics
     /// (`[2, channels]`: mean, biased variance), which carry no gradient.
@@ -67,12 +67,13 @@ fn conv_shape(x: &[usize], weight: &[usize]) -> ConvShape {
     }
 }
 
+/// The shape of the channels-last map `z`.
 fn map_shape(z: &[usize], pool: bool) -> MapShape {
     MapShape {
         batch: z[0],
-        channels: z[1],
-        height: z[2],
-        width: z[3],
+        channels: z[3],
+        height: z[1],
+        width: z[2],
         pool,
     }
 }
@@ -83,7 +84,7 @@ fn conv_flex(x: &FlexTensor, weight: &FlexTensor) -> FlexTensor {
     let (ho, wo) = s.convolved();
     let (x, weight) = (f32s(x), f32s(weight));
     let z = conv_forward(f32_slice(&x), xd[0], f32_slice(&weight), &s);
-    tensor(z, vec![xd[0], s.channels_out, ho, wo])
+    tensor(z, vec![xd[0], ho, wo, s.channels_out])
 }
 
 fn dropout(keep: f64, seed: u64) -> Option<Dropout> {
@@ -216,7 +217,7 @@ impl Backward<Flex, 3> for NormBackward {
             &s,
         );
         if let Some(node) = node_z {
-            let shape = vec![s.batch, s.channels, s.height, s.width];
+            let shape = vec![s.batch, s.height, s.width, s.channels];
             grads.register::<Flex>(node.id, tensor(g.z, shape));
         }
         if let Some(node) = node_gamma {
