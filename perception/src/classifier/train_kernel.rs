@@ -89,16 +89,18 @@ fn add_sums(mut a: Vec<f64>, b: Vec<f64>) -> Vec<f64> {
 pub fn channel_stats(z: &[f32], s: &MapShape, epsilon: f64) -> Vec<ChannelStats> {
     let count = (s.batch * s.height * s.width) as f64;
     let per_sample = s.sample_len().max(1);
-    let zeros = || vec![0.0f64; s.channels];
-    let sums = z
-        .par_chunks(per_sample)
-        .map(|sample| channel_sums(sample, s, |_, v| v))
-        .reduce(zeros, add_sums);
+    // Per-sample sums are added in sample order, so that the statistics (and training) do not
+    // depend on how the threads split the batch.
+    let total = |f: &(dyn Fn(usize, f32) -> f32 + Sync)| {
+        let per: Vec<Vec<f64>> = z
+            .par_chunks(per_sample)
+            .map(|sample| channel_sums(sample, s, f))
+            .collect();
+        per.into_iter().fold(vec![0.0f64; s.channels], add_sums)
+    };
+    let sums = total(&|_, v| v);
     let mean: Vec<f32> = sums.iter().map(|&t| (t / count) as f32).collect();
-    let squares = z
-        .par_chunks(per_sample)
-        .map(|sample| channel_sums(sample, s, |c, v| (v - mean[c]) * (v - mean[c])))
-        .reduce(zeros, add_sums);
+    let squares = total(&|c, v| (v - mean[c]) * (v - mean[c]));
     mean.iter()
         .zip(squares)
         .map(|(&m, q)| {
