@@ -84,23 +84,29 @@ fn add_sums(mut a: Vec<f64>, b: Vec<f64>) -> Vec<f64> {
     a
 }
 
+/// [`channel_sums`] of every sample, added in sample order, so that the statistics (and
+/// training) do not depend on how the threads split the batch.
+fn ordered_sums(
+    z: &[f32],
+    s: &MapShape,
+    per_sample: usize,
+    f: impl Fn(usize, f32) -> f32 + Sync,
+) -> Vec<f64> {
+    let per: Vec<Vec<f64>> = z
+        .par_chunks(per_sample)
+        .map(|sample| channel_sums(sample, s, &f))
+        .collect();
+    per.into_iter().fold(vec![0.0f64; s.channels], add_sums)
+}
+
 /// Mean and biased variance of each channel over batch and pixels, the variance from a
 /// second pass around the mean.
 pub fn channel_stats(z: &[f32], s: &MapShape, epsilon: f64) -> Vec<ChannelStats> {
     let count = (s.batch * s.height * s.width) as f64;
     let per_sample = s.sample_len().max(1);
-    // Per-sample sums are added in sample order, so that the statistics (and training) do not
-    // depend on how the threads split the batch.
-    let total = |f: &(dyn Fn(usize, f32) -> f32 + Sync)| {
-        let per: Vec<Vec<f64>> = z
-            .par_chunks(per_sample)
-            .map(|sample| channel_sums(sample, s, f))
-            .collect();
-        per.into_iter().fold(vec![0.0f64; s.channels], add_sums)
-    };
-    let sums = total(&|_, v| v);
+    let sums = ordered_sums(z, s, per_sample, |_, v| v);
     let mean: Vec<f32> = sums.iter().map(|&t| (t / count) as f32).collect();
-    let squares = total(&|c, v| (v - mean[c]) * (v - mean[c]));
+    let squares = ordered_sums(z, s, per_sample, |c, v| (v - mean[c]) * (v - mean[c]));
     mean.iter()
         .zip(squares)
         .map(|(&m, q)| {
