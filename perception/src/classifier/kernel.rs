@@ -43,7 +43,8 @@ impl ConvShape {
         self.channels_in * self.kernel * self.kernel
     }
 
-    fn input_len(&self) -> usize {
+    /// Values of one sample's input map.
+    pub(super) fn input_len(&self) -> usize {
         self.channels_in * self.height * self.width
     }
 

@@ -11,7 +11,6 @@ use rayon::prelude::*;
 
 /// `[rows, cols]` row-major into `[cols, rows]`, through 8x8 tiles held in registers.
 fn transpose(src: &[f32], rows: usize, cols: usize, dst: &mut [f32]) {
-    let stride = rows;
     const B: usize = 8;
     let (whole_rows, whole_cols) = (rows / B * B, cols / B * B);
     for r0 in (0..whole_rows).step_by(B) {
@@ -21,7 +20,7 @@ fn transpose(src: &[f32], rows: usize, cols: usize, dst: &mut [f32]) {
                 t.copy_from_slice(&src[(r0 + i) * cols + c0..][..B]);
             }
             for j in 0..B {
-                let d = &mut dst[(c0 + j) * stride + r0..][..B];
+                let d = &mut dst[(c0 + j) * rows + r0..][..B];
                 for (i, v) in d.iter_mut().enumerate() {
                     *v = tile[i][j];
                 }
@@ -29,13 +28,13 @@ fn transpose(src: &[f32], rows: usize, cols: usize, dst: &mut [f32]) {
         }
         for r in r0..r0 + B {
             for c in whole_cols..cols {
-                dst[c * stride + r] = src[r * cols + c];
+                dst[c * rows + r] = src[r * cols + c];
             }
         }
     }
     for r in whole_rows..rows {
         for c in 0..cols {
-            dst[c * stride + r] = src[r * cols + c];
+            dst[c * rows + r] = src[r * cols + c];
         }
     }
 }
@@ -106,10 +105,6 @@ fn tiles(s: &ConvShape) -> impl Iterator<Item = Tile> {
     })
 }
 
-fn input_len(s: &ConvShape) -> usize {
-    s.channels_in * s.height * s.width
-}
-
 /// The output gradient's rows for `tile`: the `[pixels, out]` block of one sample's
 /// `[plane, out]` map.
 fn tile_gradient<'a>(dz: &'a [f32], s: &ConvShape, tile: Tile) -> View<'a> {
@@ -131,7 +126,7 @@ pub fn conv_forward(x: &[f32], batch: usize, weight: &[f32], s: &ConvShape) -> V
     transpose(&taps_last(weight, s), c_out, k2, &mut weight_kc);
     let mut z = vec![0.0; batch * c_out * plane];
     z.par_chunks_mut(c_out * plane)
-        .zip(x.par_chunks(input_len(s)))
+        .zip(x.par_chunks(s.input_len()))
         .for_each_init(
             || Scratch::new(s),
             |scratch, (zn, xn)| {
@@ -170,7 +165,7 @@ pub fn conv_weight_grad(x: &[f32], dz: &[f32], batch: usize, s: &ConvShape) -> V
             let mut scratch = Scratch::new(s);
             let mut accumulate = false;
             for n in g * per_group..((g + 1) * per_group).min(batch) {
-                let xn = &x[n * input_len(s)..(n + 1) * input_len(s)];
+                let xn = &x[n * s.input_len()..(n + 1) * s.input_len()];
                 let dzn = &dz[n * n_out..(n + 1) * n_out];
                 for tile in tiles(s) {
                     scratch.unfold(xn, s, tile);
@@ -203,8 +198,8 @@ pub fn conv_input_grad(weight: &[f32], dz: &[f32], batch: usize, s: &ConvShape) 
     let (k2, c_out) = (s.column_rows(), s.channels_out);
     let (k, c_in, w) = (s.kernel, s.channels_in, s.width);
     let weight = taps_last(weight, s);
-    let mut dx = vec![0.0; batch * input_len(s)];
-    dx.par_chunks_mut(input_len(s))
+    let mut dx = vec![0.0; batch * s.input_len()];
+    dx.par_chunks_mut(s.input_len())
         .zip(dz.par_chunks(c_out * s.convolved_plane()))
         .for_each_init(
             || Scratch::new(s),
@@ -260,7 +255,7 @@ mod tests {
     /// kernels write it.
     fn direct(x: &[f32], w: &[f32], batch: usize, s: &ConvShape) -> Vec<f32> {
         let z: Vec<f32> = (0..batch)
-            .flat_map(|n| direct_convolution(&x[n * input_len(s)..(n + 1) * input_len(s)], w, s))
+            .flat_map(|n| direct_convolution(&x[n * s.input_len()..(n + 1) * s.input_len()], w, s))
             .collect();
         channels_last(&z, batch, s.channels_out)
     }
@@ -293,7 +288,7 @@ mod tests {
                 pool: false,
             };
             let batch = 3;
-            let x = random(batch * input_len(&s));
+            let x = random(batch * s.input_len());
             let w = random(s.channels_out * s.column_rows());
             let dz = random(batch * s.channels_out * s.convolved_plane());
             let x_last = channels_last(&x, batch, channels_in);
