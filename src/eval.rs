@@ -21,7 +21,7 @@ pub struct EvalArgs {
     #[arg(long)]
     pub model: PathBuf,
     /// Output folder (default: MODEL/eval): eval.json, confusion_*.csv, confusion_fused.png,
-    /// recall.csv, and each trial's checkpoints and metrics.
+    /// recall.csv, and each trial's checkpoints, metrics and confusion matrices.
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// How many trials, from the first (default: all the file lists).
@@ -125,6 +125,11 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         let c_rgb = Confusion::from_predictions(n, &p.truth, &p.rgb);
         let c_depth = Confusion::from_predictions(n, &p.truth, &p.depth);
         let c_fused = Confusion::from_predictions(n, &p.truth, &p.fused);
+        for (name, c) in [("rgb", &c_rgb), ("depth", &c_depth), ("fused", &c_fused)] {
+            let path = run.dir.join(format!("confusion_{name}.csv"));
+            std::fs::write(&path, c.to_csv(&data.classes))
+                .with_context(|| format!("cannot write {}", path.display()))?;
+        }
         let score = TrialScore {
             trial: k,
             held_out: data.trials[k - 1].clone(),

@@ -296,3 +296,85 @@ fn a_cans_top_lands_where_the_intrinsics_put_it_and_its_depth_lies_on_it() {
     // The mesh's 32-gon lies up to 0.5 % inside the circle; depth comes in whole millimetres.
     assert!(worst < 0.003, "a point {worst:.4} m off the surface");
 }
+
+/// Colours of an object's pixels in a straight-down view of it alone on the belt.
+fn object_colours(family: &str, instance: &str) -> Vec<[u8; 3]> {
+    let shared = share(world(&scene(
+        1.2,
+        ALL_OFF,
+        &object(family, instance, [0.7, 0.0], 0.0),
+    )));
+    shared.lock().expect("world").run_for(0.3);
+    let mut camera = XtionSim::new(shared).expect("camera");
+    let (frame, ids) = camera.capture_with_ids().expect("frame");
+    let rgb = frame.rgb.expect("the Xtion gives colour");
+    ids.iter()
+        .zip(&rgb.pixels)
+        .filter(|(id, _)| **id == ID_FIRST_OBJECT)
+        .map(|(_, &c)| c)
+        .collect()
+}
+
+#[test]
+fn family_traits_show_from_above() {
+    // food_can_3 has a green label and a grey ridged end: seen from above, the end is most of
+    // what shows, grey (not the label's green) in two shades (the rings).
+    let can = object_colours("food_can", "food_can_3");
+    assert!(can.len() > 500, "the can is in view");
+    let grey = |c: &[u8; 3]| {
+        let (lo, hi) = (c.iter().min().unwrap(), c.iter().max().unwrap());
+        hi - lo < 20 && *hi > 40
+    };
+    let on_end: Vec<u8> = can.iter().filter(|c| grey(c)).map(|c| c[1]).collect();
+    assert!(
+        on_end.len() * 10 > can.len() * 7,
+        "{} of {} pixels grey",
+        on_end.len(),
+        can.len()
+    );
+    let mean = on_end.iter().map(|&g| f64::from(g)).sum::<f64>() / on_end.len() as f64;
+    let darker = on_end
+        .iter()
+        .filter(|&&g| f64::from(g) < 0.9 * mean)
+        .count();
+    let lighter = on_end
+        .iter()
+        .filter(|&&g| f64::from(g) > 1.05 * mean)
+        .count();
+    assert!(
+        darker * 10 > on_end.len() && lighter * 10 > on_end.len(),
+        "rings: {darker} darker, {lighter} lighter of {}",
+        on_end.len()
+    );
+
+    // ball_2 is white with red seams.
+    let ball = object_colours("ball", "ball_2");
+    assert!(ball.len() > 500, "the ball is in view");
+    let red = ball
+        .iter()
+        .filter(|c| u16::from(c[0]) > 2 * u16::from(c[1]) + 20)
+        .count();
+    assert!(
+        red * 20 > ball.len() && red * 3 < ball.len(),
+        "{red} of {} pixels on the seams",
+        ball.len()
+    );
+
+    // apple_2 is green with pale speckle; its stem is brown, the only red-over-green there.
+    let apple = object_colours("apple", "apple_2");
+    assert!(apple.len() > 500, "the apple is in view");
+    let stem = apple
+        .iter()
+        .filter(|c| u16::from(c[0]) * 10 > u16::from(c[1]) * 12)
+        .count();
+    assert!((3..60).contains(&stem), "{stem} stem pixels");
+
+    // water_bottle_4 is white with blue stripes; standing, its red cap shows over the neck.
+    let bottle = object_colours("water_bottle", "water_bottle_4");
+    assert!(bottle.len() > 500, "the bottle is in view");
+    let cap = bottle
+        .iter()
+        .filter(|c| u16::from(c[0]) > 2 * u16::from(c[1]) + 20)
+        .count();
+    assert!((40..600).contains(&cap), "{cap} cap pixels");
+}

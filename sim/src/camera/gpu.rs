@@ -32,12 +32,50 @@ pub struct Item {
     pub world_from_model: [[f32; 4]; 4],
     pub colour: [f32; 3],
     pub accent: [f32; 3],
-    /// 0 plain, 1 band, 2 stripes, 3 checker, 4 speckle.
+    /// 0 plain, 1 band, 2 stripes, 3 checker, 4 speckle, 5 seams.
     pub pattern: u32,
     pub pattern_scale_m: f32,
+    /// Height of the shape's centre over its footprint: where a band sits and seams cross.
     pub band_centre_m: f32,
+    /// Specular strength in [0, 1].
+    pub gloss: f32,
+    /// How the flat ends look: 0 like the body, 1 a drink can's, 2 a food can's.
+    pub lid: u32,
+    pub lid_colour: [f32; 3],
+    /// Radius of the lidded ends, metres.
+    pub lid_radius_m: f32,
+    pub stem_colour: [f32; 3],
+    /// Radius of a stem at the top of the vertical axis; 0: none.
+    pub stem_radius_m: f32,
+    pub cap_colour: [f32; 3],
+    /// Height over the footprint where a bottle's cap begins; 0: no cap.
+    pub cap_from_m: f32,
     /// Written to the id image (0: background).
     pub id: u32,
+}
+
+impl Item {
+    /// One colour all over: no pattern, highlight, lid, stem or cap.
+    pub fn plain(mesh: usize, world_from_model: [[f32; 4]; 4], colour: [f32; 3], id: u32) -> Item {
+        Item {
+            mesh,
+            world_from_model,
+            colour,
+            accent: colour,
+            pattern: 0,
+            pattern_scale_m: 1.0,
+            band_centre_m: 0.0,
+            gloss: 0.0,
+            lid: 0,
+            lid_colour: [0.0; 3],
+            lid_radius_m: 0.0,
+            stem_colour: [0.0; 3],
+            stem_radius_m: 0.0,
+            cap_colour: [0.0; 3],
+            cap_from_m: 0.0,
+            id,
+        }
+    }
 }
 
 /// What one frame gives back, row-major, `width * height` each.
@@ -125,8 +163,8 @@ const PRIMITIVE: wgpu::PrimitiveState = wgpu::PrimitiveState {
     polygon_mode: wgpu::PolygonMode::Fill,
     conservative: false,
 };
-/// Size of one item in the storage buffer: a 4x4 matrix and three vec4.
-const ITEM_BYTES: usize = 16 * 4 + 3 * 16;
+/// Size of one item in the storage buffer: a 4x4 matrix and six vec4.
+const ITEM_BYTES: usize = 16 * 4 + 6 * 16;
 const CAMERA_BYTES: usize = 16 * 4 + 4 * 16;
 
 fn bytes_of_f32(values: &[f32]) -> Vec<u8> {
@@ -413,15 +451,21 @@ impl Renderer {
         for item in &drawn {
             data.extend(item.world_from_model.iter().flatten());
             data.extend(item.colour);
-            data.push(1.0);
+            data.push(item.gloss);
             data.extend(item.accent);
             data.push(item.pattern as f32);
             data.extend([
                 item.pattern_scale_m,
                 item.band_centre_m,
                 item.id as f32,
-                0.0,
+                item.lid_radius_m,
             ]);
+            data.extend(item.lid_colour);
+            data.push(item.lid as f32);
+            data.extend(item.stem_colour);
+            data.push(item.stem_radius_m);
+            data.extend(item.cap_colour);
+            data.push(item.cap_from_m);
         }
         if !data.is_empty() {
             self.queue

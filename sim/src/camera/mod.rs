@@ -8,7 +8,7 @@ pub mod obj;
 
 use crate::backend::{SharedWorld, lock};
 use crate::fixtures::{Role, cell_boxes};
-use crate::objects::{Mesh, Pattern, mesh as shapes};
+use crate::objects::{InstanceSpec, LidKind, Mesh, Pattern, Shape, mesh as shapes};
 use crate::robot_model::VisualShape;
 use crate::world::World;
 use gpu::{Frame, Item, Renderer, View};
@@ -112,7 +112,20 @@ fn pattern_code(p: Pattern) -> u32 {
         Pattern::Stripes => 2,
         Pattern::Checker => 3,
         Pattern::Speckle => 4,
+        Pattern::Seams => 5,
     }
+}
+
+/// What the renderer needs of a cylinder's lid: its kind code, colour and radius.
+fn lid_look(spec: &InstanceSpec) -> (u32, [f32; 3], f32) {
+    let (Some(lid), Shape::Cylinder { radius_m, .. }) = (&spec.appearance.lid, &spec.shape) else {
+        return (0, [0.0; 3], 0.0);
+    };
+    let kind = match lid.kind {
+        LidKind::PullTab => 1,
+        LidKind::Ridged => 2,
+    };
+    (kind, lid.colour.map(|c| c as f32), *radius_m as f32)
 }
 
 /// A drawable part of the robot: which body carries it, where, and its mesh.
@@ -160,16 +173,7 @@ fn fixture_item(centre: Vector3<f64>, yaw: f64, size: [f64; 3], colour: [f32; 3]
     )
     .to_homogeneous()
         * Matrix4::new_nonuniform_scaling(&Vector3::from(size));
-    Item {
-        mesh: 0,
-        world_from_model: columns(&m),
-        colour,
-        accent: colour,
-        pattern: 0,
-        pattern_scale_m: 1.0,
-        band_centre_m: 0.0,
-        id: ID_CELL,
-    }
+    Item::plain(0, columns(&m), colour, ID_CELL)
 }
 
 impl XtionSim {
@@ -260,16 +264,12 @@ impl XtionSim {
             let pose = w
                 .rig()
                 .link_pose(w.bodies(), part.body, &part.body_from_part);
-            items.push(Item {
-                mesh: part.mesh,
-                world_from_model: columns(&pose.to_homogeneous()),
-                colour: part.colour,
-                accent: part.colour,
-                pattern: 0,
-                pattern_scale_m: 1.0,
-                band_centre_m: 0.0,
-                id: ID_ROBOT,
-            });
+            items.push(Item::plain(
+                part.mesh,
+                columns(&pose.to_homogeneous()),
+                part.colour,
+                ID_ROBOT,
+            ));
         }
         for id in 0..w.object_count() {
             let (Some(model), Some(pose)) = (w.object_model(id), w.object_pose(id)) else {
@@ -282,6 +282,7 @@ impl XtionSim {
                 continue;
             };
             let look = &model.spec.appearance;
+            let (lid, lid_colour, lid_radius_m) = lid_look(&model.spec);
             items.push(Item {
                 mesh,
                 world_from_model: columns(&pose.to_homogeneous()),
@@ -290,6 +291,23 @@ impl XtionSim {
                 pattern: pattern_code(look.pattern),
                 pattern_scale_m: look.pattern_scale_m as f32,
                 band_centre_m: (model.spec.shape.height_m() / 2.0) as f32,
+                gloss: look.gloss as f32,
+                lid,
+                lid_colour,
+                lid_radius_m,
+                stem_colour: look
+                    .stem
+                    .as_ref()
+                    .map_or([0.0; 3], |s| s.colour.map(|c| c as f32)),
+                stem_radius_m: look.stem.as_ref().map_or(0.0, |s| s.radius_m as f32),
+                cap_colour: look
+                    .cap
+                    .as_ref()
+                    .map_or([0.0; 3], |c| c.colour.map(|v| v as f32)),
+                cap_from_m: look
+                    .cap
+                    .as_ref()
+                    .map_or(0.0, |c| (model.spec.shape.height_m() - c.height_m) as f32),
                 id: ID_FIRST_OBJECT + id as u32,
             });
         }

@@ -59,9 +59,61 @@ pub struct Appearance {
     pub accent: [f64; 3],
     #[serde(default)]
     pub pattern: Pattern,
-    /// Size of one pattern element (stripe width, checker square, band height), metres.
+    /// Size of one pattern element (stripe width, checker square, band height, seam width),
+    /// metres.
     #[serde(default = "default_pattern_scale")]
     pub pattern_scale_m: f64,
+    /// Strength of the specular highlight in [0, 1]: 0 for matte skins and card, about 0.5
+    /// for metal, glazed ceramic and rubber.
+    #[serde(default)]
+    pub gloss: f64,
+    /// A cylinder's flat ends, when they are a can's metal ends and not the body's colour.
+    #[serde(default)]
+    pub lid: Option<Lid>,
+    /// A fruit's stem in its cavity at the top of the vertical axis.
+    #[serde(default)]
+    pub stem: Option<Stem>,
+    /// A bottle's screw cap: the top of its neck in a colour of its own.
+    #[serde(default)]
+    pub cap: Option<Cap>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Cap {
+    /// Linear RGB in [0, 1].
+    pub colour: [f64; 3],
+    /// Measured down from the bottle's top; at most its neck's height.
+    pub height_m: f64,
+}
+
+/// A stem seen from above: a disc of its own colour, in a cavity whose shadow darkens the skin
+/// out to three times the stem's radius.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Stem {
+    /// Linear RGB in [0, 1].
+    pub colour: [f64; 3],
+    pub radius_m: f64,
+}
+
+/// A can's metal ends.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Lid {
+    /// Linear RGB in [0, 1].
+    pub colour: [f64; 3],
+    pub kind: LidKind,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LidKind {
+    /// A drink can's: on top the necked rim, a recessed panel, the tab and its opening; the
+    /// base domed.
+    PullTab,
+    /// A food can's: concentric stiffening rings out to a rolled rim, both ends alike.
+    Ridged,
 }
 
 fn default_pattern_scale() -> f64 {
@@ -80,6 +132,9 @@ pub enum Pattern {
     Checker,
     /// Accent dots scattered over the surface (fruit skin).
     Speckle,
+    /// Accent lines along three perpendicular great circles through the shape's centre
+    /// (a ball's panel seams), `pattern_scale_m` wide.
+    Seams,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -171,7 +226,7 @@ fn unit_interval(path: &Path, field: &str, values: &[f64]) -> Result<()> {
         Some(v) => Err(Error::format(
             path,
             field,
-            format!("expected colour components in [0, 1], got {v}"),
+            format!("expected values in [0, 1], got {v}"),
         )),
     }
 }
@@ -244,6 +299,52 @@ fn validate(path: &Path, spec: &FamilySpec) -> Result<()> {
             &at("appearance.pattern_scale_m"),
             instance.appearance.pattern_scale_m,
         )?;
+        unit_interval(path, &at("appearance.gloss"), &[instance.appearance.gloss])?;
+        if let Some(lid) = &instance.appearance.lid {
+            unit_interval(path, &at("appearance.lid.colour"), &lid.colour)?;
+            if !matches!(instance.shape, Shape::Cylinder { .. }) {
+                return Err(Error::format(
+                    path,
+                    at("appearance.lid"),
+                    "expected a lid only on a cylinder (a can's end)",
+                ));
+            }
+        }
+        if let Some(stem) = &instance.appearance.stem {
+            unit_interval(path, &at("appearance.stem.colour"), &stem.colour)?;
+            positive(path, &at("appearance.stem.radius_m"), stem.radius_m)?;
+            if !matches!(
+                instance.shape,
+                Shape::Sphere { .. } | Shape::Ellipsoid { .. }
+            ) {
+                return Err(Error::format(
+                    path,
+                    at("appearance.stem"),
+                    "expected a stem only on a sphere or an ellipsoid (a fruit)",
+                ));
+            }
+        }
+        if let Some(cap) = &instance.appearance.cap {
+            unit_interval(path, &at("appearance.cap.colour"), &cap.colour)?;
+            positive(path, &at("appearance.cap.height_m"), cap.height_m)?;
+            let Shape::Bottle { neck_height_m, .. } = instance.shape else {
+                return Err(Error::format(
+                    path,
+                    at("appearance.cap"),
+                    "expected a cap only on a bottle",
+                ));
+            };
+            if cap.height_m > neck_height_m {
+                return Err(Error::format(
+                    path,
+                    at("appearance.cap.height_m"),
+                    format!(
+                        "expected at most the neck's height ({neck_height_m}), got {}",
+                        cap.height_m
+                    ),
+                ));
+            }
+        }
         validate_shape(path, &at("shape"), &instance.shape)?;
     }
     Ok(())

@@ -4,7 +4,9 @@ pub mod collider;
 pub mod family;
 pub mod mesh;
 
-pub use family::{Appearance, Family, FamilySpec, InstanceSpec, Pattern, Shape};
+pub use family::{
+    Appearance, Cap, Family, FamilySpec, InstanceSpec, Lid, LidKind, Pattern, Shape, Stem,
+};
 pub use mesh::{Mesh, shape_mesh};
 
 use crate::error::{Error, Result};
