@@ -315,6 +315,10 @@ fn object_colours(family: &str, instance: &str) -> Vec<[u8; 3]> {
         .collect()
 }
 
+fn reddish(c: &[u8; 3]) -> bool {
+    u16::from(c[0]) > 2 * u16::from(c[1]) + 20
+}
+
 #[test]
 fn family_traits_show_from_above() {
     // food_can_3 has a green label and a grey ridged end: seen from above, the end is most of
@@ -350,13 +354,10 @@ fn family_traits_show_from_above() {
     // ball_2 is white with red seams.
     let ball = object_colours("ball", "ball_2");
     assert!(ball.len() > 500, "the ball is in view");
-    let red = ball
-        .iter()
-        .filter(|c| u16::from(c[0]) > 2 * u16::from(c[1]) + 20)
-        .count();
+    let seams = ball.iter().filter(|c| reddish(c)).count();
     assert!(
-        red * 20 > ball.len() && red * 3 < ball.len(),
-        "{red} of {} pixels on the seams",
+        seams * 20 > ball.len() && seams * 3 < ball.len(),
+        "{seams} of {} pixels on the seams",
         ball.len()
     );
 
@@ -372,9 +373,6 @@ fn family_traits_show_from_above() {
     // water_bottle_4 is white with blue stripes; standing, its red cap shows over the neck.
     let bottle = object_colours("water_bottle", "water_bottle_4");
     assert!(bottle.len() > 500, "the bottle is in view");
-    let cap = bottle
-        .iter()
-        .filter(|c| u16::from(c[0]) > 2 * u16::from(c[1]) + 20)
-        .count();
+    let cap = bottle.iter().filter(|c| reddish(c)).count();
     assert!((40..600).contains(&cap), "{cap} cap pixels");
 }

@@ -231,6 +231,15 @@ fn unit_interval(path: &Path, field: &str, values: &[f64]) -> Result<()> {
     }
 }
 
+/// A look that only some shapes have (a lid, a stem) refused on the others.
+fn only_on(path: &Path, field: String, allowed: bool, expected: &str) -> Result<()> {
+    if allowed {
+        Ok(())
+    } else {
+        Err(Error::format(path, field, expected))
+    }
+}
+
 fn validate(path: &Path, spec: &FamilySpec) -> Result<()> {
     if spec.family.is_empty() {
         return Err(Error::format(path, "family", "expected a category name"));
@@ -302,27 +311,25 @@ fn validate(path: &Path, spec: &FamilySpec) -> Result<()> {
         unit_interval(path, &at("appearance.gloss"), &[instance.appearance.gloss])?;
         if let Some(lid) = &instance.appearance.lid {
             unit_interval(path, &at("appearance.lid.colour"), &lid.colour)?;
-            if !matches!(instance.shape, Shape::Cylinder { .. }) {
-                return Err(Error::format(
-                    path,
-                    at("appearance.lid"),
-                    "expected a lid only on a cylinder (a can's end)",
-                ));
-            }
+            only_on(
+                path,
+                at("appearance.lid"),
+                matches!(instance.shape, Shape::Cylinder { .. }),
+                "expected a lid only on a cylinder (a can's end)",
+            )?;
         }
         if let Some(stem) = &instance.appearance.stem {
             unit_interval(path, &at("appearance.stem.colour"), &stem.colour)?;
             positive(path, &at("appearance.stem.radius_m"), stem.radius_m)?;
-            if !matches!(
-                instance.shape,
-                Shape::Sphere { .. } | Shape::Ellipsoid { .. }
-            ) {
-                return Err(Error::format(
-                    path,
-                    at("appearance.stem"),
-                    "expected a stem only on a sphere or an ellipsoid (a fruit)",
-                ));
-            }
+            only_on(
+                path,
+                at("appearance.stem"),
+                matches!(
+                    instance.shape,
+                    Shape::Sphere { .. } | Shape::Ellipsoid { .. }
+                ),
+                "expected a stem only on a sphere or an ellipsoid (a fruit)",
+            )?;
         }
         if let Some(cap) = &instance.appearance.cap {
             unit_interval(path, &at("appearance.cap.colour"), &cap.colour)?;
