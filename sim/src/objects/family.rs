@@ -78,6 +78,7 @@ pub struct Appearance {
     pub cap: Option<Cap>,
 }
 
+/// A bottle's screw cap.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Cap {
