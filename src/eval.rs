@@ -96,6 +96,10 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         (Confusion::new(n), Confusion::new(n), Confusion::new(n));
     let mut scores = Vec::new();
     let device = device::by_name(&src.device)?;
+    let write = |name: &str, text: String| -> Result<()> {
+        let path = out.join(name);
+        std::fs::write(&path, text).with_context(|| format!("cannot write {}", path.display()))
+    };
     for k in 1..=count {
         let started = Instant::now();
         let (train_idx, test_idx) = split_for(&data, Some(k))?;
@@ -126,9 +130,10 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         let c_depth = Confusion::from_predictions(n, &p.truth, &p.depth);
         let c_fused = Confusion::from_predictions(n, &p.truth, &p.fused);
         for (name, c) in [("rgb", &c_rgb), ("depth", &c_depth), ("fused", &c_fused)] {
-            let path = run.dir.join(format!("confusion_{name}.csv"));
-            std::fs::write(&path, c.to_csv(&data.classes))
-                .with_context(|| format!("cannot write {}", path.display()))?;
+            write(
+                &format!("trial_{k}/confusion_{name}.csv"),
+                c.to_csv(&data.classes),
+            )?;
         }
         let score = TrialScore {
             trial: k,
@@ -165,10 +170,6 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         recall_depth: recall(&all_depth),
         recall_fused: recall(&all_fused),
         trials: scores,
-    };
-    let write = |name: &str, text: String| -> Result<()> {
-        let path = out.join(name);
-        std::fs::write(&path, text).with_context(|| format!("cannot write {}", path.display()))
     };
     write("eval.json", serde_json::to_string_pretty(&report)?)?;
     write("confusion_rgb.csv", all_rgb.to_csv(&data.classes))?;

@@ -116,16 +116,38 @@ fn pattern_code(p: Pattern) -> u32 {
     }
 }
 
-/// What the renderer needs of a cylinder's lid: its kind code, colour and radius.
-fn lid_look(spec: &InstanceSpec) -> (u32, [f32; 3], f32) {
-    let (Some(lid), Shape::Cylinder { radius_m, .. }) = (&spec.appearance.lid, &spec.shape) else {
-        return (0, [0.0; 3], 0.0);
+fn rgb(c: [f64; 3]) -> [f32; 3] {
+    c.map(|v| v as f32)
+}
+
+/// How an object instance is drawn: its colours and pattern, and the traits its shape allows.
+fn object_item(mesh: usize, world_from_model: [[f32; 4]; 4], spec: &InstanceSpec, id: u32) -> Item {
+    let look = &spec.appearance;
+    let mut item = Item {
+        accent: rgb(look.accent),
+        pattern: pattern_code(look.pattern),
+        pattern_scale_m: look.pattern_scale_m as f32,
+        band_centre_m: (spec.shape.height_m() / 2.0) as f32,
+        gloss: look.gloss as f32,
+        ..Item::plain(mesh, world_from_model, rgb(look.colour), id)
     };
-    let kind = match lid.kind {
-        LidKind::PullTab => 1,
-        LidKind::Ridged => 2,
-    };
-    (kind, lid.colour.map(|c| c as f32), *radius_m as f32)
+    if let (Some(lid), Shape::Cylinder { radius_m, .. }) = (&look.lid, &spec.shape) {
+        item.lid = match lid.kind {
+            LidKind::PullTab => 1,
+            LidKind::Ridged => 2,
+        };
+        item.lid_colour = rgb(lid.colour);
+        item.lid_radius_m = *radius_m as f32;
+    }
+    if let Some(stem) = &look.stem {
+        item.stem_colour = rgb(stem.colour);
+        item.stem_radius_m = stem.radius_m as f32;
+    }
+    if let Some(cap) = &look.cap {
+        item.cap_colour = rgb(cap.colour);
+        item.cap_from_m = (spec.shape.height_m() - cap.height_m) as f32;
+    }
+    item
 }
 
 /// A drawable part of the robot: which body carries it, where, and its mesh.
@@ -281,35 +303,12 @@ impl XtionSim {
             else {
                 continue;
             };
-            let look = &model.spec.appearance;
-            let (lid, lid_colour, lid_radius_m) = lid_look(&model.spec);
-            items.push(Item {
+            items.push(object_item(
                 mesh,
-                world_from_model: columns(&pose.to_homogeneous()),
-                colour: look.colour.map(|c| c as f32),
-                accent: look.accent.map(|c| c as f32),
-                pattern: pattern_code(look.pattern),
-                pattern_scale_m: look.pattern_scale_m as f32,
-                band_centre_m: (model.spec.shape.height_m() / 2.0) as f32,
-                gloss: look.gloss as f32,
-                lid,
-                lid_colour,
-                lid_radius_m,
-                stem_colour: look
-                    .stem
-                    .as_ref()
-                    .map_or([0.0; 3], |s| s.colour.map(|c| c as f32)),
-                stem_radius_m: look.stem.as_ref().map_or(0.0, |s| s.radius_m as f32),
-                cap_colour: look
-                    .cap
-                    .as_ref()
-                    .map_or([0.0; 3], |c| c.colour.map(|v| v as f32)),
-                cap_from_m: look
-                    .cap
-                    .as_ref()
-                    .map_or(0.0, |c| (model.spec.shape.height_m() - c.height_m) as f32),
-                id: ID_FIRST_OBJECT + id as u32,
-            });
+                columns(&pose.to_homogeneous()),
+                &model.spec,
+                ID_FIRST_OBJECT + id as u32,
+            ));
         }
         items.extend_from_slice(&self.fixtures);
         items

@@ -121,15 +121,16 @@ fn pattern_mix(it: Item, uv: vec2<f32>, local: vec3<f32>) -> f32 {
 fn lid_colour(it: Item, xy: vec2<f32>, top: bool) -> vec3<f32> {
     let q = xy / max(it.params.w, 1e-4);
     let r = length(q);
+    let drink_can = u32(it.lid.w + 0.5) == 1u;
     var shade = 1.0;
-    if u32(it.lid.w + 0.5) == 1u && !top {
+    if drink_can && !top {
         // A drink can's domed base: the standing ring around it.
         if r > 0.85 {
             shade = 1.1;
         } else {
             shade = select(0.85, 0.6, abs(r - 0.62) < 0.05);
         }
-    } else if u32(it.lid.w + 0.5) == 1u {
+    } else if drink_can {
         // The neck slopes in to the chime; inside it the recessed panel, the tab over the
         // rivet and the score line around the opening.
         if r > 0.8 {
