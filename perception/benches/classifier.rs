@@ -1,7 +1,8 @@
 //! The two-stream classifier on the CPU (burn flex): inference at batch 1 and 8 (a frame's
 //! objects), and one SGD step of the whole network at batch 64 (the training ops, and burn's
 //! own layers), as ../shared/bench/bench_cnn.py times PyTorch and ONNX Runtime. Threads:
-//! rayon's pool (`RAYON_NUM_THREADS`).
+//! rayon's pool (`RAYON_NUM_THREADS`). The fused path uses the CPU's matrix tiles where it has
+//! them; `TWINPICK_AMX=0` times it on the vector units alone.
 
 use burn::module::Module;
 use burn::nn::loss::CrossEntropyLossConfig;
@@ -13,6 +14,7 @@ use twinpick_perception::classifier::TwoStream;
 use twinpick_perception::classifier::fused::FoldedTwoStream;
 use twinpick_perception::classifier::memory;
 use twinpick_perception::classifier::sgd::{Momentum, Sgd};
+use twinpick_perception::classifier::store::rounded_to_f16;
 
 const CLASSES: usize = 51;
 
@@ -28,6 +30,9 @@ fn inference(c: &mut Criterion) {
     let device = Device::flex();
     let model = TwoStream::new(CLASSES, &device).valid();
     let folded = FoldedTwoStream::fold(&model);
+    // The weights as a half-precision model file holds them (the shipped model is one): the
+    // FCs then read f16.
+    let folded_f16 = FoldedTwoStream::fold(&rounded_to_f16(model.clone()));
     for batch in [1, 8] {
         let (rgb, depth) = inputs(batch, &device);
         // burn's own layers, then the fused path the classifier takes on flex.
@@ -42,6 +47,15 @@ fn inference(c: &mut Criterion) {
             b.iter(|| {
                 let p = burn::tensor::activation::softmax(
                     folded.forward(rgb.clone(), depth.clone()),
+                    1,
+                );
+                black_box(p.into_data())
+            })
+        });
+        c.bench_function(&format!("classifier/infer_fused_f16_b{batch}"), |b| {
+            b.iter(|| {
+                let p = burn::tensor::activation::softmax(
+                    folded_f16.forward(rgb.clone(), depth.clone()),
                     1,
                 );
                 black_box(p.into_data())

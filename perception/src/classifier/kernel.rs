@@ -48,7 +48,7 @@ impl ConvShape {
         self.channels_in * self.height * self.width
     }
 
-    fn output_len(&self) -> usize {
+    pub(super) fn output_len(&self) -> usize {
         let (h, w) = self.output();
         self.channels_out * h * w
     }
@@ -59,7 +59,7 @@ const TILE_BYTES: usize = 384 * 1024;
 
 impl ConvShape {
     /// Convolved rows that reach the output: pooling drops an odd last row.
-    fn used_rows(&self) -> usize {
+    pub(super) fn used_rows(&self) -> usize {
         let (ho, _) = self.convolved();
         if self.pool { ho / 2 * 2 } else { ho }
     }
@@ -122,12 +122,23 @@ fn patches_of<const RUN: usize>(
     }
 }
 
-/// Shift, ReLU and pooling of a tile's product (`rows * wo` pixels x `out` channels).
-fn epilogue(product: &[f32], shift: &[f32], s: &ConvShape, rows: usize, out: &mut [f32]) {
+/// Shift, ReLU and pooling of a tile's product: `rows` convolved rows of `wo` pixels, row `r`
+/// starting at pixel `r * pitch` of the product, each pixel `out` channels.
+pub(super) fn epilogue(
+    product: &[f32],
+    pitch: usize,
+    shift: &[f32],
+    s: &ConvShape,
+    rows: usize,
+    out: &mut [f32],
+) {
     let co = s.channels_out;
     let (_, wo) = s.convolved();
     if !s.pool {
-        for (o, p) in out.chunks_exact_mut(co).zip(product.chunks_exact(co)) {
+        let pixels = out.chunks_exact_mut(co);
+        let sources = (0..rows).flat_map(|r| (0..wo).map(move |x| r * pitch + x));
+        for (o, p) in pixels.zip(sources) {
+            let p = &product[p * co..(p + 1) * co];
             for ((d, &v), &b) in o.iter_mut().zip(p).zip(shift) {
                 *d = (v + b).max(0.0);
             }
@@ -138,7 +149,7 @@ fn epilogue(product: &[f32], shift: &[f32], s: &ConvShape, rows: usize, out: &mu
     for py in 0..rows / 2 {
         for px in 0..pw {
             let at = |dy: usize, dx: usize| {
-                let pixel = (2 * py + dy) * wo + 2 * px + dx;
+                let pixel = (2 * py + dy) * pitch + 2 * px + dx;
                 &product[pixel * co..(pixel + 1) * co]
             };
             let (p00, p01, p10, p11) = (at(0, 0), at(0, 1), at(1, 0), at(1, 1));
@@ -178,7 +189,7 @@ fn tile(x: &[f32], weight: &[f32], shift: &[f32], s: &ConvShape, first: usize, o
             false,
             1,
         );
-        epilogue(&product[..pixels * s.channels_out], shift, s, rows, out);
+        epilogue(&product[..pixels * s.channels_out], wo, shift, s, rows, out);
     });
 }
 

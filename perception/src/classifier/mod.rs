@@ -1,8 +1,10 @@
 //! The two-stream RGB-D classifier (spec section 4) on burn: the network, its summary, the
 //! model files, inference, stage-wise training and leave-one-instance-out evaluation.
 
+pub mod amx;
 pub mod batch;
 pub mod classify;
+pub mod dense;
 pub mod device;
 pub mod eval;
 pub mod fused;

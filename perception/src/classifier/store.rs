@@ -59,6 +59,14 @@ fn record_error(path: &Path, e: impl std::fmt::Display) -> Error {
     Error::format(path, Location::File, e.to_string())
 }
 
+/// `model` with every weight rounded to f16 and widened back: what a half-precision model file
+/// loads as.
+pub fn rounded_to_f16(model: TwoStream) -> TwoStream {
+    model
+        .map(&mut CastTo(DType::F16))
+        .map(&mut CastTo(DType::F32))
+}
+
 /// Writes `model` and `meta` into `dir` (created if needed).
 pub fn save(model: &TwoStream, meta: &ModelMeta, dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io("create model folder", dir, e))?;
