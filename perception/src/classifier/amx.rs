@@ -111,38 +111,43 @@ fn split(v: f32) -> (u16, u16) {
 pub fn pack_weights(weight: &[f32], kernel: usize, channels_in: usize, out: usize) -> Vec<bf16> {
     let k_tiles = k_tiles(kernel, channels_in);
     let mut packed = vec![bf16::ZERO; out / TILE_ROWS * k_tiles * WEIGHT_TILE];
-    for (t, tile) in packed.chunks_exact_mut(WEIGHT_TILE).enumerate() {
-        let (column_group, k_tile) = (t / k_tiles, t % k_tiles);
-        for (i, value) in tile.iter_mut().enumerate() {
-            let (pair, column, half) = (i / TILE_K, i % TILE_K / 2, i % 2);
-            let k = k_tile * TILE_K + 2 * pair + half;
-            // Value `k` of the reduced dimension: pixel `k / (3 in)` of the window (ky, kx),
-            // then part and channel.
-            let (tap, within) = (k / (channels_in * SPLIT), k % (channels_in * SPLIT));
-            let (part, channel) = (within / channels_in, within % channels_in);
-            let row = tap * channels_in + channel;
-            let (hi, lo) = split(weight[row * out + column_group * TILE_ROWS + column]);
-            *value = bf16::from_bits(if part == 2 { lo } else { hi });
+    for (row, weights) in weight.chunks_exact(out).enumerate() {
+        let (tap, channel) = (row / channels_in, row % channels_in);
+        for (o, &w) in weights.iter().enumerate() {
+            let (hi, lo) = split(w);
+            // Value k of the reduced dimension: the tap's pixel, then part, then channel.
+            for (part, bits) in [hi, hi, lo].into_iter().enumerate() {
+                let k = (tap * SPLIT + part) * channels_in + channel;
+                let tile = o / TILE_ROWS * k_tiles + k / TILE_K;
+                let at = (tile * TILE_ROWS + k % TILE_K / 2) * TILE_K + o % TILE_ROWS * 2 + k % 2;
+                packed[at] = bf16::from_bits(bits);
+            }
         }
     }
     packed
 }
 
-/// One sample's map (`channels` per pixel) split, each pixel as its channels' `hi`, `lo`, `hi`
-/// ([`split_pixel`]), starting on a cache line and followed by [`PAD_PIXELS`] zero pixels: tile
-/// rows (64 bytes, with a pixel's values a multiple of 64 bytes apart in the classifier's
-/// layers) then never straddle two lines. Returns the buffer and where the map starts in it.
-fn split_map(x: &[f32], channels: usize) -> (Vec<u16>, usize) {
+/// One sample's map (`channels` per pixel, `width` pixels a row) split, each pixel as its
+/// channels' `hi`, `lo`, `hi` ([`split_pixel`]), inside `border` zero pixels on every side,
+/// starting on a cache line and followed by [`PAD_PIXELS`] zero pixels: tile rows (64 bytes,
+/// with a pixel's values a multiple of 64 bytes apart in the classifier's layers) then never
+/// straddle two lines. Returns the buffer and where the map starts in it.
+fn split_map(x: &[f32], channels: usize, width: usize, border: usize) -> (Vec<u16>, usize) {
     let values = channels * SPLIT;
-    let size = (x.len() / channels.max(1) + PAD_PIXELS) * values;
+    let row_len = (channels * width).max(1);
+    let padded_width = width + 2 * border;
+    let padded_pixels = (x.len() / row_len + 2 * border) * padded_width;
+    let size = (padded_pixels + PAD_PIXELS) * values;
     let mut buffer: Vec<u16> = Vec::with_capacity(size + LINE);
     let start = buffer.as_ptr().align_offset(LINE * 2).min(LINE);
     buffer.resize(start + size, 0);
-    for (pixel, d) in x
-        .chunks_exact(channels)
-        .zip(buffer[start..].chunks_exact_mut(values))
-    {
-        split_pixel(pixel, d);
+    let map = &mut buffer[start..];
+    for (y, row) in x.chunks_exact(row_len).enumerate() {
+        let first = ((y + border) * padded_width + border) * values;
+        let dst = &mut map[first..first + width * values];
+        for (pixel, d) in row.chunks_exact(channels).zip(dst.chunks_exact_mut(values)) {
+            split_pixel(pixel, d);
+        }
     }
     (buffer, start)
 }
@@ -277,12 +282,21 @@ thread_local! {
     static PRODUCT: RefCell<Vec<f32>> = const { RefCell::new(Vec::new()) };
 }
 
+/// What a layer does with its convolution.
+#[derive(Debug, Clone, Copy)]
+enum Finish<'a> {
+    /// Adds the shift, applies ReLU and (when the shape says so) pools: inference.
+    ShiftRelu(&'a [f32]),
+    /// Keeps it as it is: training, whose batch norm follows.
+    Raw,
+}
+
 /// One work item: convolved rows from `first` of one split sample, into `out`.
 #[allow(unsafe_code)]
 fn item(
     split: &[u16],
     tiles: &[bf16],
-    shift: &[f32],
+    finish: Finish,
     s: &ConvShape,
     first: usize,
     out: &mut [f32],
@@ -303,7 +317,10 @@ fn item(
             && fits(s.kernel, s.channels_in, co)
             && read_end <= split.len()
             && tiles.len() == co / TILE_ROWS * k_tiles * WEIGHT_TILE
-            && shift.len() == co,
+            && match finish {
+                Finish::ShiftRelu(shift) => shift.len() == co,
+                Finish::Raw => !s.pool,
+            },
         "tile convolution operands do not match their shapes"
     );
     let shape = BlockShape {
@@ -334,7 +351,15 @@ fn item(
                 unsafe { block(a, b, c, &shape) };
             }
         }
-        epilogue(product, s.width, shift, s, rows, out);
+        match finish {
+            Finish::ShiftRelu(shift) => epilogue(product, s.width, shift, s, rows, out),
+            Finish::Raw => {
+                let pixels = (0..rows).flat_map(|r| (0..wo).map(move |x| r * s.width + x));
+                for (o, p) in out.chunks_exact_mut(co).zip(pixels) {
+                    o.copy_from_slice(&product[p * co..(p + 1) * co]);
+                }
+            }
+        }
     });
 }
 
@@ -347,9 +372,60 @@ pub fn conv_shift_relu(
     shift: &[f32],
     s: &ConvShape,
 ) -> Vec<f32> {
+    convolve(x, batch, tiles, Finish::ShiftRelu(shift), s, 0)
+}
+
+/// The convolution alone, for training: `[batch, ho, wo, out]` from `[batch, h, w, in]`.
+pub fn conv(x: &[f32], batch: usize, tiles: &[bf16], s: &ConvShape) -> Vec<f32> {
+    convolve(x, batch, tiles, Finish::Raw, s, 0)
+}
+
+/// The shape whose convolution gives the input gradient of `s`'s: the output gradient with a
+/// border of `kernel - 1` zeros, convolved by the kernel turned half a circle with inputs and
+/// outputs swapped.
+pub fn input_grad_shape(s: &ConvShape) -> ConvShape {
+    let (ho, wo) = s.convolved();
+    let border = 2 * (s.kernel - 1);
+    ConvShape {
+        channels_in: s.channels_out,
+        channels_out: s.channels_in,
+        height: ho + border,
+        width: wo + border,
+        kernel: s.kernel,
+        pool: false,
+    }
+}
+
+/// The input gradient of a convolution of shape `s`, `[batch, h, w, in]`, from the output
+/// gradient `dz` (`[batch, ho, wo, out]`) and the turned kernel's tiles (packed for
+/// [`input_grad_shape`]).
+pub fn input_grad(dz: &[f32], batch: usize, tiles: &[bf16], s: &ConvShape) -> Vec<f32> {
+    convolve(
+        dz,
+        batch,
+        tiles,
+        Finish::Raw,
+        &input_grad_shape(s),
+        s.kernel - 1,
+    )
+}
+
+/// `x` is `[batch, h - 2 border, w - 2 border, in]` for the layer shape `s`: the split maps
+/// get the border.
+fn convolve(
+    x: &[f32],
+    batch: usize,
+    tiles: &[bf16],
+    finish: Finish,
+    s: &ConvShape,
+    border: usize,
+) -> Vec<f32> {
+    let inner_width = s.width - 2 * border;
+    let inner_len = (s.height - 2 * border) * inner_width * s.channels_in;
     let split: Vec<(Vec<u16>, usize)> = x
-        .par_chunks(s.input_len().max(1))
-        .map(|xi| split_map(xi, s.channels_in))
+        .par_chunks(inner_len.max(1))
+        .take(batch)
+        .map(|xi| split_map(xi, s.channels_in, inner_width, border))
         .collect();
     let n_out = s.output_len();
     let mut out = vec![0.0; batch * n_out];
@@ -360,7 +436,7 @@ pub fn conv_shift_relu(
             let xs = &buffer[*start..];
             o.par_chunks_mut(item_output_len(s).max(1))
                 .enumerate()
-                .for_each(|(t, ot)| item(xs, tiles, shift, s, t * rows, ot));
+                .for_each(|(t, ot)| item(xs, tiles, finish, s, t * rows, ot));
         });
     out
 }
@@ -372,7 +448,7 @@ mod tests {
 
     #[test]
     fn the_split_keeps_about_sixteen_bits() {
-        for v in [1.0f32, -3.14159, 1e-3, 12345.678, 0.1] {
+        for v in [1.0f32, -2.71, 1e-3, 12345.678, 0.1] {
             let (hi, lo) = split(v);
             let back = bf16::from_bits(hi).to_f32() + bf16::from_bits(lo).to_f32();
             assert!(
