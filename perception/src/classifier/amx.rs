@@ -127,27 +127,21 @@ pub fn pack_weights(weight: &[f32], kernel: usize, channels_in: usize, out: usiz
     packed
 }
 
-/// One sample's map (`channels` per pixel, `width` pixels a row) split, each pixel as its
-/// channels' `hi`, `lo`, `hi` ([`split_pixel`]), inside `border` zero pixels on every side,
-/// starting on a cache line and followed by [`PAD_PIXELS`] zero pixels: tile rows (64 bytes,
-/// with a pixel's values a multiple of 64 bytes apart in the classifier's layers) then never
-/// straddle two lines. Returns the buffer and where the map starts in it.
-fn split_map(x: &[f32], channels: usize, width: usize, border: usize) -> (Vec<u16>, usize) {
+/// One sample's map (`channels` per pixel) split, each pixel as its channels' `hi`, `lo`, `hi`
+/// ([`split_pixel`]), starting on a cache line and followed by [`PAD_PIXELS`] zero pixels: tile
+/// rows (64 bytes, with a pixel's values a multiple of 64 bytes apart in the classifier's
+/// layers) then never straddle two lines. Returns the buffer and where the map starts in it.
+fn split_map(x: &[f32], channels: usize) -> (Vec<u16>, usize) {
     let values = channels * SPLIT;
-    let row_len = (channels * width).max(1);
-    let padded_width = width + 2 * border;
-    let padded_pixels = (x.len() / row_len + 2 * border) * padded_width;
-    let size = (padded_pixels + PAD_PIXELS) * values;
+    let size = (x.len() / channels.max(1) + PAD_PIXELS) * values;
     let mut buffer: Vec<u16> = Vec::with_capacity(size + LINE);
     let start = buffer.as_ptr().align_offset(LINE * 2).min(LINE);
     buffer.resize(start + size, 0);
-    let map = &mut buffer[start..];
-    for (y, row) in x.chunks_exact(row_len).enumerate() {
-        let first = ((y + border) * padded_width + border) * values;
-        let dst = &mut map[first..first + width * values];
-        for (pixel, d) in row.chunks_exact(channels).zip(dst.chunks_exact_mut(values)) {
-            split_pixel(pixel, d);
-        }
+    for (pixel, d) in x
+        .chunks_exact(channels)
+        .zip(buffer[start..].chunks_exact_mut(values))
+    {
+        split_pixel(pixel, d);
     }
     (buffer, start)
 }
@@ -282,21 +276,12 @@ thread_local! {
     static PRODUCT: RefCell<Vec<f32>> = const { RefCell::new(Vec::new()) };
 }
 
-/// What a layer does with its convolution.
-#[derive(Debug, Clone, Copy)]
-enum Finish<'a> {
-    /// Adds the shift, applies ReLU and (when the shape says so) pools: inference.
-    ShiftRelu(&'a [f32]),
-    /// Keeps it as it is: training, whose batch norm follows.
-    Raw,
-}
-
 /// One work item: convolved rows from `first` of one split sample, into `out`.
 #[allow(unsafe_code)]
 fn item(
     split: &[u16],
     tiles: &[bf16],
-    finish: Finish,
+    shift: &[f32],
     s: &ConvShape,
     first: usize,
     out: &mut [f32],
@@ -317,10 +302,7 @@ fn item(
             && fits(s.kernel, s.channels_in, co)
             && read_end <= split.len()
             && tiles.len() == co / TILE_ROWS * k_tiles * WEIGHT_TILE
-            && match finish {
-                Finish::ShiftRelu(shift) => shift.len() == co,
-                Finish::Raw => !s.pool,
-            },
+            && shift.len() == co,
         "tile convolution operands do not match their shapes"
     );
     let shape = BlockShape {
@@ -351,15 +333,7 @@ fn item(
                 unsafe { block(a, b, c, &shape) };
             }
         }
-        match finish {
-            Finish::ShiftRelu(shift) => epilogue(product, s.width, shift, s, rows, out),
-            Finish::Raw => {
-                let pixels = (0..rows).flat_map(|r| (0..wo).map(move |x| r * s.width + x));
-                for (o, p) in out.chunks_exact_mut(co).zip(pixels) {
-                    o.copy_from_slice(&product[p * co..(p + 1) * co]);
-                }
-            }
-        }
+        epilogue(product, s.width, shift, s, rows, out);
     });
 }
 
@@ -372,60 +346,9 @@ pub fn conv_shift_relu(
     shift: &[f32],
     s: &ConvShape,
 ) -> Vec<f32> {
-    convolve(x, batch, tiles, Finish::ShiftRelu(shift), s, 0)
-}
-
-/// The convolution alone, for training: `[batch, ho, wo, out]` from `[batch, h, w, in]`.
-pub fn conv(x: &[f32], batch: usize, tiles: &[bf16], s: &ConvShape) -> Vec<f32> {
-    convolve(x, batch, tiles, Finish::Raw, s, 0)
-}
-
-/// The shape whose convolution gives the input gradient of `s`'s: the output gradient with a
-/// border of `kernel - 1` zeros, convolved by the kernel turned half a circle with inputs and
-/// outputs swapped.
-pub fn input_grad_shape(s: &ConvShape) -> ConvShape {
-    let (ho, wo) = s.convolved();
-    let border = 2 * (s.kernel - 1);
-    ConvShape {
-        channels_in: s.channels_out,
-        channels_out: s.channels_in,
-        height: ho + border,
-        width: wo + border,
-        kernel: s.kernel,
-        pool: false,
-    }
-}
-
-/// The input gradient of a convolution of shape `s`, `[batch, h, w, in]`, from the output
-/// gradient `dz` (`[batch, ho, wo, out]`) and the turned kernel's tiles (packed for
-/// [`input_grad_shape`]).
-pub fn input_grad(dz: &[f32], batch: usize, tiles: &[bf16], s: &ConvShape) -> Vec<f32> {
-    convolve(
-        dz,
-        batch,
-        tiles,
-        Finish::Raw,
-        &input_grad_shape(s),
-        s.kernel - 1,
-    )
-}
-
-/// `x` is `[batch, h - 2 border, w - 2 border, in]` for the layer shape `s`: the split maps
-/// get the border.
-fn convolve(
-    x: &[f32],
-    batch: usize,
-    tiles: &[bf16],
-    finish: Finish,
-    s: &ConvShape,
-    border: usize,
-) -> Vec<f32> {
-    let inner_width = s.width - 2 * border;
-    let inner_len = (s.height - 2 * border) * inner_width * s.channels_in;
     let split: Vec<(Vec<u16>, usize)> = x
-        .par_chunks(inner_len.max(1))
-        .take(batch)
-        .map(|xi| split_map(xi, s.channels_in, inner_width, border))
+        .par_chunks(s.input_len().max(1))
+        .map(|xi| split_map(xi, s.channels_in))
         .collect();
     let n_out = s.output_len();
     let mut out = vec![0.0; batch * n_out];
@@ -436,7 +359,7 @@ fn convolve(
             let xs = &buffer[*start..];
             o.par_chunks_mut(item_output_len(s).max(1))
                 .enumerate()
-                .for_each(|(t, ot)| item(xs, tiles, finish, s, t * rows, ot));
+                .for_each(|(t, ot)| item(xs, tiles, shift, s, t * rows, ot));
         });
     out
 }

@@ -5,7 +5,6 @@
 //! burn holds it; inside, its taps go `(ky, kx, in)` to match the patches. Each sample's
 //! patches are made a tile of rows at a time, so that they stay in L2 while `gemm` reads them.
 
-use super::amx;
 use super::kernel::{ConvShape, patches};
 use super::matmul::{View, matmul};
 use rayon::prelude::*;
@@ -125,10 +124,6 @@ pub fn conv_forward(x: &[f32], batch: usize, weight: &[f32], s: &ConvShape) -> V
     // it again for every tile.
     let mut weight_kc = vec![0.0; weight.len()];
     transpose(&taps_last(weight, s), c_out, k2, &mut weight_kc);
-    if on_tiles(s) {
-        let tiles = amx::pack_weights(&weight_kc, s.kernel, s.channels_in, c_out);
-        return amx::conv(x, batch, &tiles, s);
-    }
     let mut z = vec![0.0; batch * c_out * plane];
     z.par_chunks_mut(c_out * plane)
         .zip(x.par_chunks(s.input_len()))
@@ -196,45 +191,9 @@ pub fn conv_weight_grad(x: &[f32], dz: &[f32], batch: usize, s: &ConvShape) -> V
     taps_first(&total, s)
 }
 
-/// Whether a convolution and its input gradient run on the matrix tiles ([`amx`]): where the
-/// CPU has them and both shapes suit them.
-fn on_tiles(s: &ConvShape) -> bool {
-    amx::available()
-        && amx::fits(s.kernel, s.channels_in, s.channels_out)
-        && amx::fits(s.kernel, s.channels_out, s.channels_in)
-}
-
-/// The weight `[out, (in, ky, kx)]` turned half a circle with inputs and outputs swapped, as
-/// `[(ky, kx, out), in]`: the kernel whose convolution of the bordered output gradient is the
-/// input gradient.
-fn turned(weight: &[f32], s: &ConvShape) -> Vec<f32> {
-    let (k, c_in, c_out) = (s.kernel, s.channels_in, s.channels_out);
-    let mut out = vec![0.0; weight.len()];
-    for (o, per_output) in weight.chunks_exact(c_in * k * k).enumerate() {
-        for (c, taps) in per_output.chunks_exact(k * k).enumerate() {
-            for (t, &w) in taps.iter().enumerate() {
-                let (ky, kx) = (k - 1 - t / k, k - 1 - t % k);
-                out[((ky * k + kx) * c_out + o) * c_in + c] = w;
-            }
-        }
-    }
-    out
-}
-
 /// `dx[n] = col2im(Wᵀ · dz[n])`, channels-last: each patch's gradient is added back onto the
-/// input pixels it was copied from. On the tiles: the bordered `dz` convolved by the turned
-/// kernel.
+/// input pixels it was copied from.
 pub fn conv_input_grad(weight: &[f32], dz: &[f32], batch: usize, s: &ConvShape) -> Vec<f32> {
-    if on_tiles(s) {
-        let back = amx::input_grad_shape(s);
-        let tiles = amx::pack_weights(
-            &turned(weight, s),
-            s.kernel,
-            back.channels_in,
-            back.channels_out,
-        );
-        return amx::input_grad(dz, batch, &tiles, s);
-    }
     let (_, wo) = s.convolved();
     let (k2, c_out) = (s.column_rows(), s.channels_out);
     let (k, c_in, w) = (s.kernel, s.channels_in, s.width);
@@ -311,15 +270,14 @@ mod tests {
     /// The forward against the definition; both gradients through the adjoint identities
     /// `<dz, conv(x, V)> = <dW, V>` and `<dz, conv(U, W)> = <dx, U>`, which hold exactly for a
     /// map linear in each argument, in random directions `U` and `V` (a wrong entry anywhere
-    /// breaks them). The second shape's patches span several tiles; the third runs on the
-    /// matrix tiles where the CPU has them.
+    /// breaks them). The second shape's patches span several tiles.
     #[test]
     fn forward_matches_the_definition_and_gradients_are_its_adjoints() {
         let mut rng = crate::rng::SplitMix64::new(4);
         let mut random =
             |n: usize| -> Vec<f32> { (0..n).map(|_| rng.between(-1.0, 1.0) as f32).collect() };
         for (channels_in, channels_out, height, width, kernel) in
-            [(3, 5, 9, 8, 3), (16, 2, 40, 38, 5), (32, 64, 14, 13, 5)]
+            [(3, 5, 9, 8, 3), (16, 2, 40, 38, 5)]
         {
             let s = ConvShape {
                 channels_in,
