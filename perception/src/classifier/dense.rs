@@ -2,7 +2,7 @@
 //! stream through its 10,368 x 512 weights, so its time is what it reads. The weights are laid
 //! out once, when folding, as one contiguous stream per 32 outputs (`[outputs / 32][inputs]
 //! [32]`), blocks spread over the threads, each read front to back once per eight rows of the
-//! batch, whose sums stay in sixteen vector registers.
+//! batch, whose sums stay in sixteen vector registers, asking for its weights 8 KiB ahead.
 //!
 //! When every weight is an f16 value already (a model stored in half precision, as the shipped
 //! one is), the weights stay in f16: the same products and f32 sums as from f32, from half the
@@ -13,6 +13,10 @@ use rayon::prelude::*;
 
 /// Outputs per block: two 16-lane vectors.
 const BLOCK: usize = 32;
+/// How far ahead of its reads a block's loop asks for weights. With the hardware's prefetching
+/// alone, the two streams' FCs read at about half the speed they reach on weights already in
+/// cache; 8 KiB ahead they came near it (`--example layer_times`: 2.6 -> 1.8 ms at batch 1).
+const PREFETCH_BYTES: usize = 8 * 1024;
 /// Batch rows one pass over a block serves.
 const ROWS: usize = 8;
 
@@ -179,6 +183,14 @@ unsafe fn sums_avx512<const R: usize, W: Weight>(
     for i in 0..inputs {
         // SAFETY: input `i`'s 32 weights lie inside `w` (its length is asserted by the caller).
         let [w0, w1] = unsafe { W::load(w.as_ptr().add(i * BLOCK)) };
+        let ahead = w
+            .as_ptr()
+            .cast::<i8>()
+            .wrapping_add((i * BLOCK) * std::mem::size_of::<W>() + PREFETCH_BYTES);
+        for line in (0..BLOCK * std::mem::size_of::<W>()).step_by(64) {
+            // A prefetch faults on no address, so one past the end is harmless.
+            _mm_prefetch::<_MM_HINT_T0>(ahead.wrapping_add(line));
+        }
         for (r, a) in acc.iter_mut().enumerate() {
             let xb = _mm512_set1_ps(x[r * inputs + i]);
             a[0] = _mm512_fmadd_ps(xb, w0, a[0]);

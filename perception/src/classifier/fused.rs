@@ -269,17 +269,20 @@ impl FoldedDense {
         let [channels, height, width] = map;
         let weight = fc.weight.val();
         let [inputs, outputs] = weight.dims();
-        let device = weight.device();
-        let bias = match &fc.bias {
-            Some(b) => b.val(),
-            None => Tensor::zeros([outputs], &device),
-        };
+        let bias = bias_of(fc);
         let weight = contiguous(
             weight
                 .reshape([channels, height, width, outputs])
                 .permute([1, 2, 0, 3])
                 .reshape([inputs, outputs]),
         );
+        Self::from_rows(weight, bias)
+    }
+
+    /// A layer `relu(x · weight + bias)`, `weight` `[in, out]`.
+    fn from_rows(weight: Tensor<2>, bias: Tensor<1>) -> Self {
+        let [_, outputs] = weight.dims();
+        let device = weight.device();
         let weight = if dense::fits(outputs) {
             let values: Vec<f32> = weight
                 .into_data()
@@ -328,6 +331,45 @@ impl FoldedDense {
     }
 }
 
+/// A linear layer's bias, zeros when it has none.
+fn bias_of(fc: &Linear) -> Tensor<1> {
+    match &fc.bias {
+        Some(b) => b.val(),
+        None => {
+            let weight = fc.weight.val();
+            Tensor::zeros([weight.dims()[1]], &weight.device())
+        }
+    }
+}
+
+/// The fusion layers for inference: the first FC with the batch norm folded into it
+/// (`w' = w * g / sqrt(v + e)` per output, `b' = (b - m) * g / sqrt(v + e) + beta`) and its
+/// ReLU as one [`FoldedDense`]; dropout is the identity; then the classes' FC.
+#[derive(Debug, Clone)]
+pub struct FoldedFusion {
+    hidden: FoldedDense,
+    classes: Linear,
+}
+
+impl FoldedFusion {
+    fn fold(fusion: &Fusion) -> Self {
+        let n = &fusion.norm;
+        let scale = n.gamma.val() / (n.running_var.value() + n.epsilon).sqrt();
+        let weight = fusion.fc1.weight.val();
+        let [_, outputs] = weight.dims();
+        let bias = (bias_of(&fusion.fc1) - n.running_mean.value()) * scale.clone() + n.beta.val();
+        let weight = weight * scale.reshape([1, outputs]);
+        FoldedFusion {
+            hidden: FoldedDense::from_rows(contiguous(weight), contiguous(bias)),
+            classes: fusion.fc2.clone(),
+        }
+    }
+
+    fn forward(&self, features: Tensor<2>) -> Tensor<2> {
+        self.classes.forward(self.hidden.forward(features))
+    }
+}
+
 #[derive(Debug, Clone)]
 pub struct FoldedStream {
     convs: [FoldedConv; 3],
@@ -363,7 +405,7 @@ impl FoldedStream {
 pub struct FoldedTwoStream {
     rgb: FoldedStream,
     depth: FoldedStream,
-    fusion: Fusion,
+    fusion: FoldedFusion,
 }
 
 impl FoldedTwoStream {
@@ -377,7 +419,7 @@ impl FoldedTwoStream {
         FoldedTwoStream {
             rgb: FoldedStream::fold(&model.rgb, units),
             depth: FoldedStream::fold(&model.depth, units),
-            fusion: model.fusion,
+            fusion: FoldedFusion::fold(&model.fusion),
         }
     }
 
