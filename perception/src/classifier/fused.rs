@@ -1,10 +1,12 @@
 //! Inference with batch norm folded into the convolutions, each convolution, its shift, ReLU
 //! and pooling running as one backend operation (a burn backend extension implemented for
-//! flex by [`super::kernel`]), and each stream's FC with its ReLU as another. Maps between the
-//! operations are channels-last, so the weights are laid out for it once, when folding: the
-//! convolutions' as `[(ky, kx, in), out]` and the FC's rows in the order `(y, x, channel)` that
-//! flattening a channels-last map gives. The folded network is built from a trained
-//! [`TwoStream`] and computes what its inference forward computes.
+//! flex by [`super::kernel`], or by [`super::amx`] on the CPU's matrix tiles), and each FC with
+//! its ReLU as another ([`super::dense`] where the CPU has AVX-512; the fusion's batch norm is
+//! folded into its first FC). Maps between the operations are channels-last, so the weights
+//! are laid out for it once, when folding: the convolutions' as `[(ky, kx, in), out]` (or in
+//! the tiles' layout) and the stream FCs' rows in the order `(y, x, channel)` that flattening a
+//! channels-last map gives. The folded network is built from a trained [`TwoStream`] and
+//! computes what its inference forward computes.
 
 use super::amx;
 use super::dense;
