@@ -15,7 +15,7 @@ use rayon::prelude::*;
 const BLOCK: usize = 32;
 /// How far ahead of its reads a block's loop asks for weights. With the hardware's prefetching
 /// alone, the two streams' FCs read at about half the speed they reach on weights already in
-/// cache; 8 KiB ahead they came near it (`--example layer_times`: 2.6 -> 1.8 ms at batch 1).
+/// cache; 8 KiB ahead they came near it.
 const PREFETCH_BYTES: usize = 8 * 1024;
 /// Batch rows one pass over a block serves.
 const ROWS: usize = 8;
