@@ -203,6 +203,9 @@ pub fn conv_shift_relu(
     shift: &[f32],
     s: &ConvShape,
 ) -> Vec<f32> {
+    if super::direct::fits(s) {
+        return super::direct::conv_shift_relu(x, batch, weight, shift, s);
+    }
     let (n_in, n_out) = (s.input_len(), s.output_len());
     let mut out = vec![0.0; batch * n_out];
     let rows = s.tile_rows();

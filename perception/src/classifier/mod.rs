@@ -6,6 +6,7 @@ pub mod batch;
 pub mod classify;
 pub mod dense;
 pub mod device;
+pub mod direct;
 pub mod eval;
 pub mod fused;
 pub mod kernel;
