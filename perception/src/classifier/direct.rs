@@ -66,7 +66,7 @@ fn pooled_row_of(
     for b in 0..pairs {
         block::<4>(x, weight, shift, s, py, 2 * b, &mut out[2 * b * CHANNELS..]);
     }
-    if out.len() % (2 * CHANNELS) != 0 {
+    if !out.len().is_multiple_of(2 * CHANNELS) {
         let px = 2 * pairs;
         block::<2>(x, weight, shift, s, py, px, &mut out[px * CHANNELS..]);
     }
