@@ -254,21 +254,7 @@ unsafe fn block(a: *const u16, b: *const u16, c: *mut f32, shape: &BlockShape) {
 
 /// Convolved rows per work item: even when pooled, balanced so that items are near equal.
 fn item_rows(s: &ConvShape) -> usize {
-    let used = s.used_rows();
-    let items = (used * s.width).div_ceil(ITEM_PIXELS).max(1);
-    let step = if s.pool { 2 } else { 1 };
-    used.div_ceil(items).div_ceil(step).max(1) * step
-}
-
-/// Output values one work item writes (the last may write fewer).
-fn item_output_len(s: &ConvShape) -> usize {
-    let (_, wo) = s.convolved();
-    let rows = item_rows(s);
-    if s.pool {
-        rows / 2 * (wo / 2) * s.channels_out
-    } else {
-        rows * wo * s.channels_out
-    }
+    s.rows_per_part((s.used_rows() * s.width).div_ceil(ITEM_PIXELS))
 }
 
 thread_local! {
@@ -357,7 +343,7 @@ pub fn conv_shift_relu(
         .zip(split.par_iter())
         .for_each(|(o, (buffer, start))| {
             let xs = &buffer[*start..];
-            o.par_chunks_mut(item_output_len(s).max(1))
+            o.par_chunks_mut(s.band_output_len(rows).max(1))
                 .enumerate()
                 .for_each(|(t, ot)| item(xs, tiles, shift, s, t * rows, ot));
         });

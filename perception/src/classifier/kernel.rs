@@ -67,17 +67,24 @@ impl ConvShape {
     /// Convolved rows per tile: even when pooled, and balanced so that tiles are near equal.
     pub(super) fn tile_rows(&self) -> usize {
         let (_, wo) = self.convolved();
-        let used = self.used_rows();
         let row_bytes = wo * self.column_rows() * std::mem::size_of::<f32>();
-        let tiles = (used * row_bytes).div_ceil(TILE_BYTES).max(1);
-        let step = if self.pool { 2 } else { 1 };
-        used.div_ceil(tiles).div_ceil(step).max(1) * step
+        self.rows_per_part((self.used_rows() * row_bytes).div_ceil(TILE_BYTES))
     }
 
-    /// Output values one tile writes (the last tile may write fewer).
-    fn tile_output_len(&self) -> usize {
+    /// Convolved rows in each of `parts` near-equal bands of the used rows, even when pooled
+    /// (a band then holds whole pooled rows).
+    pub(super) fn rows_per_part(&self, parts: usize) -> usize {
+        let step = if self.pool { 2 } else { 1 };
+        self.used_rows()
+            .div_ceil(parts.max(1))
+            .div_ceil(step)
+            .max(1)
+            * step
+    }
+
+    /// Output values a band of `rows` convolved rows writes.
+    pub(super) fn band_output_len(&self, rows: usize) -> usize {
         let (_, wo) = self.convolved();
-        let rows = self.tile_rows();
         if self.pool {
             rows / 2 * (wo / 2) * self.channels_out
         } else {
@@ -212,7 +219,7 @@ pub fn conv_shift_relu(
     out.par_chunks_mut(n_out.max(1))
         .zip(x.par_chunks(n_in.max(1)))
         .for_each(|(o, xi)| {
-            o.par_chunks_mut(s.tile_output_len().max(1))
+            o.par_chunks_mut(s.band_output_len(rows).max(1))
                 .enumerate()
                 .for_each(|(t, ot)| tile(xi, weight, shift, s, t * rows, ot));
         });
