@@ -1,7 +1,7 @@
 //! Where the training ops' time goes, layer by layer, at batch 64: the convolution's forward
 //! pass and its two gradients, and batch norm + ReLU + pooling + dropout forward and backward
 //! (best of five each). The first layer of each stream, then the second and third layers of
-//! one stream (the step runs them twice). `cargo run --release -p twinpick-perception
+//! one stream, then its FC 10,368 -> 512 with ReLU (the step runs these twice). `cargo run --release -p twinpick-perception
 //! --example train_op_times`; threads: `RAYON_NUM_THREADS`.
 
 use std::time::Instant;
@@ -9,8 +9,9 @@ use twinpick_perception::classifier::kernel::ConvShape;
 use twinpick_perception::classifier::train_conv::{
     conv_forward, conv_input_grad, conv_weight_grad,
 };
+use twinpick_perception::classifier::train_dense::{DenseShape, linear_relu, linear_relu_backward};
 use twinpick_perception::classifier::train_kernel::{
-    Dropout, MapShape, norm_relu_pool, norm_relu_pool_backward,
+    Dropout, MapShape, channel_stats, norm_relu_pool_backward, norm_relu_pool_with,
 };
 
 fn best_ms<T>(mut f: impl FnMut() -> T) -> f64 {
@@ -69,8 +70,11 @@ fn main() {
         let gamma = vec![1.0; channels_out];
         let beta = vec![0.0; channels_out];
         let dropout = || keep.map(|keep| Dropout { keep, seed: 3 });
-        let norm = best_ms(|| norm_relu_pool(&dz, &gamma, &beta, 1e-5, dropout(), &map));
-        let kept = norm_relu_pool(&dz, &gamma, &beta, 1e-5, dropout(), &map);
+        // The convolution hands batch norm its statistics.
+        let stats = channel_stats(&dz, &map, 1e-5);
+        let norm =
+            best_ms(|| norm_relu_pool_with(&dz, stats.clone(), &gamma, &beta, dropout(), &map));
+        let kept = norm_relu_pool_with(&dz, stats.clone(), &gamma, &beta, dropout(), &map);
         let grad_output = values(kept.output.len());
         let norm_back = best_ms(|| {
             norm_relu_pool_backward(&dz, &gamma, &beta, dropout(), &kept, &grad_output, &map)
@@ -80,4 +84,23 @@ fn main() {
              norm {norm:5.1} | norm backward {norm_back:5.1} ms"
         );
     }
+    let s = DenseShape {
+        batch,
+        inputs: 10_368,
+        outputs: 512,
+    };
+    let x = values(batch * s.inputs);
+    let w: Vec<f32> = values(s.inputs * s.outputs)
+        .iter()
+        .map(|v| v * 0.01)
+        .collect();
+    let b = values(s.outputs);
+    let forward = best_ms(|| linear_relu(&x, &w, &b, &s));
+    let y = linear_relu(&x, &w, &b, &s);
+    let grad_output = values(y.len());
+    let backward = best_ms(|| linear_relu_backward(&x, &w, &y, &grad_output, &s, true));
+    println!(
+        "{:<12} forward {forward:6.1} | backward {backward:6.1} ms",
+        "fc"
+    );
 }

@@ -1,6 +1,8 @@
 //! The one matrix product the project's kernels are built on: `gemm`, the crate flex itself
 //! uses, over strided views, so that transposed operands cost nothing.
 
+use std::mem::MaybeUninit;
+
 /// A read-only matrix view: element `(r, c)` is `data[r * row_stride + c * col_stride]`.
 #[derive(Debug, Clone, Copy)]
 pub struct View<'a> {
@@ -43,6 +45,14 @@ impl<'a> View<'a> {
     }
 }
 
+fn parallelism(threads: usize) -> gemm::Parallelism {
+    if threads > 1 {
+        gemm::Parallelism::Rayon(threads)
+    } else {
+        gemm::Parallelism::None
+    }
+}
+
 /// `out = a · b` (or `out += a · b` with `accumulate`), `out` row-major `a.rows x b.cols`, on
 /// `threads` threads (1: the calling one).
 #[allow(unsafe_code)]
@@ -52,11 +62,6 @@ pub fn matmul(a: View<'_>, b: View<'_>, out: &mut [f32], accumulate: bool, threa
         b.rows == k && a.in_bounds() && b.in_bounds() && out.len() >= m * n,
         "matmul operands do not match their shapes"
     );
-    let parallelism = if threads > 1 {
-        gemm::Parallelism::Rayon(threads)
-    } else {
-        gemm::Parallelism::None
-    };
     // SAFETY: the assert guarantees that every element `a` and `b` address lies inside their
     // slices and that `out` holds the m x n row-major result; gemm touches nothing else. `out`
     // is an exclusive borrow, so it aliases neither input. Without `accumulate` the
@@ -81,8 +86,55 @@ pub fn matmul(a: View<'_>, b: View<'_>, out: &mut [f32], accumulate: bool, threa
             false,
             false,
             false,
-            parallelism,
+            parallelism(threads),
         );
+    }
+}
+
+/// `a · b` into `out`'s first `a.rows x b.cols` values, row-major, on `threads` threads,
+/// without reading `out` first; returns them written.
+#[allow(unsafe_code)]
+pub fn matmul_into<'o>(
+    a: View<'_>,
+    b: View<'_>,
+    out: &'o mut [MaybeUninit<f32>],
+    threads: usize,
+) -> &'o mut [f32] {
+    let (m, k, n) = (a.rows, a.cols, b.cols);
+    assert!(
+        b.rows == k && a.in_bounds() && b.in_bounds() && out.len() >= m * n,
+        "matmul operands do not match their shapes"
+    );
+    let out = &mut out[..m * n];
+    if k == 0 {
+        // An empty sum; gemm may leave the destination alone then.
+        return super::memory::filled(out, 0.0);
+    }
+    // SAFETY: as in `matmul`; gemm does not read a destination it is told not to read, and with
+    // k > 0 it writes every one of its m x n values, so all of `out` is written on return.
+    unsafe {
+        gemm::gemm(
+            m,
+            n,
+            k,
+            out.as_mut_ptr().cast::<f32>(),
+            1,
+            n as isize,
+            false,
+            a.data.as_ptr(),
+            a.col_stride as isize,
+            a.row_stride as isize,
+            b.data.as_ptr(),
+            b.col_stride as isize,
+            b.row_stride as isize,
+            1.0,
+            1.0,
+            false,
+            false,
+            false,
+            parallelism(threads),
+        );
+        out.assume_init_mut()
     }
 }
 
@@ -108,6 +160,16 @@ mod tests {
                 let dot: f32 = (0..3).map(|i| a[r * 3 + i] * bt[c * 3 + i]).sum();
                 assert_eq!(out[r * 4 + c], 1.0 + dot, "({r}, {c})");
             }
+        }
+        let mut fresh = vec![MaybeUninit::new(f32::NAN); 9];
+        let written = matmul_into(
+            View::rows(&a, 2, 3),
+            View::rows(&bt, 4, 3).t(),
+            &mut fresh,
+            1,
+        );
+        for (w, o) in written.iter().zip(&out) {
+            assert_eq!(*w + 1.0, *o);
         }
     }
 }

@@ -13,11 +13,13 @@ pub mod kernel;
 pub mod matmul;
 pub mod memory;
 pub mod model;
+pub mod moments;
 pub mod sgd;
 pub mod store;
 pub mod summary;
 pub mod train;
 pub mod train_conv;
+pub mod train_dense;
 pub mod train_kernel;
 pub mod train_ops;
 

@@ -14,7 +14,7 @@ use burn::nn::{BatchNorm, BatchNormConfig, Dropout, DropoutConfig, Linear, Linea
 use burn::tensor::activation::relu;
 use burn::tensor::{Device, Tensor};
 
-use super::train_ops::{self, conv_valid, norm_relu_pool_train};
+use super::train_ops::{self, conv_valid, linear_relu_train, norm_relu_pool_train};
 
 /// Side of the square input crop.
 pub const INPUT_SIZE: usize = 64;
@@ -94,13 +94,14 @@ impl ConvBlock {
         pool: bool,
         dropout: Option<&Dropout>,
     ) -> Tensor<4> {
-        let z = conv_valid(x, self.conv.weight.val());
+        let (z, stats) = conv_valid(x, self.conv.weight.val());
         let norm = &self.norm;
         let drop_probability = dropout
             .filter(|d| d.training.is_enabled())
             .map_or(0.0, |d| d.prob);
-        let (y, stats) = norm_relu_pool_train(
+        let y = norm_relu_pool_train(
             z,
+            stats.clone(),
             norm.gamma.val(),
             norm.beta.val(),
             norm.epsilon,
@@ -174,7 +175,11 @@ impl Stream {
         let x = self
             .block3
             .forward_train_fused(x, false, Some(&self.dropout_conv));
-        relu(self.fc.forward(x.permute([0, 3, 1, 2]).flatten(1, 3)))
+        let x = x.permute([0, 3, 1, 2]).flatten(1, 3);
+        match &self.fc.bias {
+            Some(bias) => linear_relu_train(x, self.fc.weight.val(), bias.val()),
+            None => relu(self.fc.forward(x)),
+        }
     }
 
     /// The forward pass, reporting each layer's output (what `model summary` prints).

@@ -6,8 +6,11 @@
 //! patches are made a tile of rows at a time, so that they stay in L2 while `gemm` reads them.
 
 use super::kernel::{ConvShape, patches};
-use super::matmul::{View, matmul};
+use super::matmul::{View, matmul, matmul_into};
+use super::memory::{filled, par_written};
+use super::moments::Moments;
 use rayon::prelude::*;
+use std::cell::RefCell;
 
 /// `[rows, cols]` row-major into `[cols, rows]`, through 8x8 tiles held in registers.
 fn transpose(src: &[f32], rows: usize, cols: usize, dst: &mut [f32]) {
@@ -61,23 +64,28 @@ fn regroup_taps(weight: &[f32], s: &ConvShape, (a, b): (usize, usize)) -> Vec<f3
     out
 }
 
-/// One tile's patches, reused across the tiles and samples a thread takes.
-struct Scratch {
-    patches: Vec<f32>,
+thread_local! {
+    /// A thread's patch buffer, kept between calls so that a tile neither allocates nor faults
+    /// in fresh pages.
+    static PATCHES: RefCell<Vec<f32>> = const { RefCell::new(Vec::new()) };
 }
 
-impl Scratch {
-    fn new(s: &ConvShape) -> Self {
-        let (_, wo) = s.convolved();
-        Scratch {
-            patches: vec![0.0; s.tile_rows() * wo * s.column_rows()],
+/// Runs `f` with this thread's buffer for one tile's patches (or the gradients of a tile's
+/// patches) of shape `s`.
+fn with_patches<R>(s: &ConvShape, f: impl FnOnce(&mut [f32]) -> R) -> R {
+    let (_, wo) = s.convolved();
+    let len = s.tile_rows() * wo * s.column_rows();
+    PATCHES.with_borrow_mut(|patches| {
+        if patches.len() < len {
+            patches.resize(len, 0.0);
         }
-    }
+        f(&mut patches[..len])
+    })
+}
 
-    /// The patches of `tile`'s pixels in the channels-last sample `x`.
-    fn unfold(&mut self, x: &[f32], s: &ConvShape, tile: Tile) {
-        patches(x, s, tile.first_row, tile.rows, &mut self.patches);
-    }
+/// The patches of `tile`'s pixels in the channels-last sample `x`.
+fn unfold(x: &[f32], s: &ConvShape, tile: Tile, patches_out: &mut [f32]) {
+    patches(x, s, tile.first_row, tile.rows, patches_out);
 }
 
 /// A band of convolved rows whose patches fit in L2 beside the weights; `gemm` then streams
@@ -117,32 +125,39 @@ fn tile_gradient<'a>(dz: &'a [f32], s: &ConvShape, tile: Tile) -> View<'a> {
 }
 
 /// The convolution without its epilogue: `z[n] = W · im2col(x[n])`, single-threaded products
-/// per tile, each straight into its rows of the output, samples across threads.
-pub fn conv_forward(x: &[f32], batch: usize, weight: &[f32], s: &ConvShape) -> Vec<f32> {
+/// per tile, each straight into its rows of the output, samples across threads. Also returns
+/// the output's per-channel moments over the batch, read off each tile while it is in cache
+/// and merged in sample order (so they do not depend on how the threads split the batch).
+pub fn conv_forward(x: &[f32], batch: usize, weight: &[f32], s: &ConvShape) -> (Vec<f32>, Moments) {
     let (plane, k2, c_out) = (s.convolved_plane(), s.column_rows(), s.channels_out);
     // `[(ky, kx, in), out]`: in this layout gemm reads the weight as it is instead of packing
     // it again for every tile.
     let mut weight_kc = vec![0.0; weight.len()];
     transpose(&taps_last(weight, s), c_out, k2, &mut weight_kc);
-    let mut z = vec![0.0; batch * c_out * plane];
-    z.par_chunks_mut(c_out * plane)
-        .zip(x.par_chunks(s.input_len()))
-        .for_each_init(
-            || Scratch::new(s),
-            |scratch, (zn, xn)| {
-                for tile in tiles(s) {
-                    scratch.unfold(xn, s, tile);
-                    matmul(
-                        View::rows(&scratch.patches, tile.pixels, k2),
+    let (z, per_sample) = par_written(batch * c_out * plane, c_out * plane, |n, mut sink| {
+        let xn = &x[n * s.input_len()..][..s.input_len()];
+        let mut moments = Moments::empty(c_out);
+        with_patches(s, |patches| {
+            for tile in tiles(s) {
+                unfold(xn, s, tile, patches);
+                let rows = sink.write_with(tile.pixels * c_out, |out| {
+                    matmul_into(
+                        View::rows(patches, tile.pixels, k2),
                         View::rows(&weight_kc, k2, c_out),
-                        &mut zn[tile.first * c_out..(tile.first + tile.pixels) * c_out],
-                        false,
+                        out,
                         1,
-                    );
-                }
-            },
-        );
-    z
+                    )
+                });
+                moments.merge(&Moments::of_pixels(rows, c_out));
+            }
+        });
+        (sink.finish(), moments)
+    });
+    let total = per_sample.iter().fold(Moments::empty(c_out), |mut all, m| {
+        all.merge(m);
+        all
+    });
+    (z, total)
 }
 
 /// How many contiguous groups of samples a batch splits into, one per thread.
@@ -162,23 +177,24 @@ pub fn conv_weight_grad(x: &[f32], dz: &[f32], batch: usize, s: &ConvShape) -> V
         .into_par_iter()
         .map(|g| {
             let mut dw = vec![0.0; c_out * k2];
-            let mut scratch = Scratch::new(s);
             let mut accumulate = false;
-            for n in g * per_group..((g + 1) * per_group).min(batch) {
-                let xn = &x[n * s.input_len()..(n + 1) * s.input_len()];
-                let dzn = &dz[n * n_out..(n + 1) * n_out];
-                for tile in tiles(s) {
-                    scratch.unfold(xn, s, tile);
-                    matmul(
-                        tile_gradient(dzn, s, tile).t(),
-                        View::rows(&scratch.patches, tile.pixels, k2),
-                        &mut dw,
-                        accumulate,
-                        1,
-                    );
-                    accumulate = true;
+            with_patches(s, |patches| {
+                for n in g * per_group..((g + 1) * per_group).min(batch) {
+                    let xn = &x[n * s.input_len()..(n + 1) * s.input_len()];
+                    let dzn = &dz[n * n_out..(n + 1) * n_out];
+                    for tile in tiles(s) {
+                        unfold(xn, s, tile, patches);
+                        matmul(
+                            tile_gradient(dzn, s, tile).t(),
+                            View::rows(patches, tile.pixels, k2),
+                            &mut dw,
+                            accumulate,
+                            1,
+                        );
+                        accumulate = true;
+                    }
                 }
-            }
+            });
             dw
         })
         .collect();
@@ -198,38 +214,39 @@ pub fn conv_input_grad(weight: &[f32], dz: &[f32], batch: usize, s: &ConvShape) 
     let (k2, c_out) = (s.column_rows(), s.channels_out);
     let (k, c_in, w) = (s.kernel, s.channels_in, s.width);
     let weight = taps_last(weight, s);
-    let mut dx = vec![0.0; batch * s.input_len()];
-    dx.par_chunks_mut(s.input_len())
-        .zip(dz.par_chunks(c_out * s.convolved_plane()))
-        .for_each_init(
-            || Scratch::new(s),
-            |scratch, (dxn, dzn)| {
-                let run = k * c_in;
-                for tile in tiles(s) {
-                    matmul(
-                        tile_gradient(dzn, s, tile),
-                        View::rows(&weight, c_out, k2),
-                        &mut scratch.patches,
-                        false,
-                        1,
-                    );
-                    let mut grads = scratch.patches.chunks_exact(run);
-                    for oy in tile.first_row..tile.first_row + tile.rows {
-                        for ox in 0..wo {
-                            for ky in 0..k {
-                                let start = ((oy + ky) * w + ox) * c_in;
-                                if let Some(g) = grads.next() {
-                                    let dst = &mut dxn[start..start + run];
-                                    for (d, v) in dst.iter_mut().zip(g) {
-                                        *d += v;
-                                    }
+    let n_out = c_out * s.convolved_plane();
+    let (dx, _) = par_written(batch * s.input_len(), s.input_len(), |n, mut sink| {
+        let dzn = &dz[n * n_out..][..n_out];
+        let len = sink.remaining();
+        let dxn = sink.write_with(len, |part| filled(part, 0.0));
+        let run = k * c_in;
+        with_patches(s, |grads_buffer| {
+            for tile in tiles(s) {
+                matmul(
+                    tile_gradient(dzn, s, tile),
+                    View::rows(&weight, c_out, k2),
+                    grads_buffer,
+                    false,
+                    1,
+                );
+                let mut grads = grads_buffer.chunks_exact(run);
+                for oy in tile.first_row..tile.first_row + tile.rows {
+                    for ox in 0..wo {
+                        for ky in 0..k {
+                            let start = ((oy + ky) * w + ox) * c_in;
+                            if let Some(g) = grads.next() {
+                                let dst = &mut dxn[start..start + run];
+                                for (d, v) in dst.iter_mut().zip(g) {
+                                    *d += v;
                                 }
                             }
                         }
                     }
                 }
-            },
-        );
+            }
+        });
+        (sink.finish(), ())
+    });
     dx
 }
 
@@ -292,9 +309,30 @@ mod tests {
             let w = random(s.channels_out * s.column_rows());
             let dz = random(batch * s.channels_out * s.convolved_plane());
             let x_last = channels_last(&x, batch, channels_in);
-            let z = conv_forward(&x_last, batch, &w, &s);
-            for (a, b) in z.iter().zip(direct(&x, &w, batch, &s)) {
+            let (z, moments) = conv_forward(&x_last, batch, &w, &s);
+            let expected = direct(&x, &w, batch, &s);
+            for (a, b) in z.iter().zip(&expected) {
                 assert!((a - b).abs() < 1e-3, "{a} vs {b}");
+            }
+            let pixels = (batch * s.convolved_plane()) as f64;
+            for c in 0..channels_out {
+                let of_c = || {
+                    expected
+                        .iter()
+                        .skip(c)
+                        .step_by(channels_out)
+                        .map(|&v| f64::from(v))
+                };
+                let mean = of_c().sum::<f64>() / pixels;
+                let variance = of_c().map(|v| (v - mean).powi(2)).sum::<f64>() / pixels;
+                assert!(
+                    (moments.mean()[c] - mean).abs() < 1e-4,
+                    "mean of channel {c}"
+                );
+                assert!(
+                    (moments.variance()[c] - variance).abs() < 1e-4 * variance.max(1.0),
+                    "variance of channel {c}"
+                );
             }
             let dw = conv_weight_grad(&x_last, &dz, batch, &s);
             let dx = conv_input_grad(&w, &dz, batch, &s);

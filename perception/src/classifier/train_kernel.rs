@@ -4,6 +4,7 @@
 //! convolutions around it write and read them: a pixel's channels are contiguous, so the
 //! per-channel loops run across them.
 
+use super::memory::par_written;
 use crate::rng::SplitMix64;
 use rayon::prelude::*;
 
@@ -151,8 +152,11 @@ pub struct NormForward {
     pub output: Vec<f32>,
     pub stats: Vec<ChannelStats>,
     /// With pooling, which of its 2x2 window (row-major, 0..4) each output came from, laid out
-    /// as the output.
-    pub argmax: Vec<u8>,
+    /// as the output, one vector per sample.
+    pub argmax: Vec<Vec<u8>>,
+    /// With pooling, the pre-norm value each output came from, laid out likewise: the
+    /// backward pass reads these instead of gathering them from the whole map.
+    pub chosen: Vec<Vec<f32>>,
 }
 
 /// The scale and shift of every channel.
@@ -164,7 +168,20 @@ fn affines(stats: &[ChannelStats], gamma: &[f32], beta: &[f32]) -> (Vec<f32>, Ve
         .unzip()
 }
 
-/// `y = dropout(pool(relu(gamma * (z - mean) * inv_std + beta)))` with the batch's statistics.
+/// The statistics batch norm divides by, from the batch's mean and biased variance.
+pub fn stats_of(mean: &[f32], variance: &[f32], epsilon: f64) -> Vec<ChannelStats> {
+    mean.iter()
+        .zip(variance)
+        .map(|(&m, &v)| ChannelStats {
+            mean: m,
+            variance: v,
+            inv_std: (1.0 / (f64::from(v) + epsilon).sqrt()) as f32,
+        })
+        .collect()
+}
+
+/// `y = dropout(pool(relu(gamma * (z - mean) * inv_std + beta)))` with the batch's statistics,
+/// computed here.
 pub fn norm_relu_pool(
     z: &[f32],
     gamma: &[f32],
@@ -173,62 +190,81 @@ pub fn norm_relu_pool(
     dropout: Option<Dropout>,
     s: &MapShape,
 ) -> NormForward {
-    let stats = channel_stats(z, s, epsilon);
+    norm_relu_pool_with(z, channel_stats(z, s, epsilon), gamma, beta, dropout, s)
+}
+
+/// [`norm_relu_pool`] with the batch's statistics given (the convolution gathers them as it
+/// writes `z`), so that this is one pass over the map.
+pub fn norm_relu_pool_with(
+    z: &[f32],
+    stats: Vec<ChannelStats>,
+    gamma: &[f32],
+    beta: &[f32],
+    dropout: Option<Dropout>,
+    s: &MapShape,
+) -> NormForward {
     let (scale, shift) = affines(&stats, gamma, beta);
     let (c, w) = (s.channels, s.width);
     let (ph, pw) = s.output();
     let (n_in, n_out) = (s.sample_len().max(1), s.output_len().max(1));
-    let mut output = vec![0.0; s.batch * s.output_len()];
-    let mut argmax = vec![0u8; if s.pool { output.len() } else { 0 }];
-    let mut sample_args: Vec<&mut [u8]> = if s.pool {
-        argmax.chunks_mut(n_out).collect()
-    } else {
-        (0..s.batch).map(|_| &mut [][..]).collect()
-    };
-    output
-        .par_chunks_mut(n_out)
-        .zip(sample_args.par_iter_mut())
-        .zip(z.par_chunks(n_in))
-        .enumerate()
-        .for_each(|(n, ((out, arg), src))| {
-            if s.pool {
-                for py in 0..ph {
-                    for px in 0..pw {
-                        let pixel = |dy: usize, dx: usize| {
-                            let at = ((2 * py + dy) * w + 2 * px + dx) * c;
-                            &src[at..at + c]
-                        };
-                        let window = [pixel(0, 0), pixel(0, 1), pixel(1, 0), pixel(1, 1)];
-                        let o = (py * pw + px) * c;
-                        let (dst, dst_arg) = (&mut out[o..o + c], &mut arg[o..o + c]);
-                        for ch in 0..c {
-                            let a = |j: usize| window[j][ch] * scale[ch] + shift[ch];
-                            let (mut best, mut best_at) = (a(0), 0u8);
-                            for j in 1..4 {
-                                if a(j) > best {
-                                    (best, best_at) = (a(j), j as u8);
-                                }
+    let (output, choices) = par_written(s.batch * s.output_len(), n_out, |n, mut sink| {
+        let src = &z[n * n_in..][..n_in];
+        let mut arg = vec![0u8; if s.pool { n_out } else { 0 }];
+        let mut chosen = vec![0.0f32; if s.pool { n_out } else { 0 }];
+        if s.pool {
+            let mut row = vec![0.0f32; pw * c];
+            for py in 0..ph {
+                for px in 0..pw {
+                    let pixel = |dy: usize, dx: usize| {
+                        let at = ((2 * py + dy) * w + 2 * px + dx) * c;
+                        &src[at..at + c]
+                    };
+                    let (p0, p1, p2, p3) = (pixel(0, 0), pixel(0, 1), pixel(1, 0), pixel(1, 1));
+                    let o = (py * pw + px) * c;
+                    let (dst, dst_arg) = (&mut row[px * c..][..c], &mut arg[o..o + c]);
+                    let dst_chosen = &mut chosen[o..o + c];
+                    let (scale, shift) = (&scale[..c], &shift[..c]);
+                    // Every slice is `c` long, so the loop runs without bounds checks and
+                    // vectorises; ties go to the earliest pixel of the window.
+                    for ch in 0..c {
+                        let (sc, sh) = (scale[ch], shift[ch]);
+                        let (mut best, mut at, mut from) = (p0[ch] * sc + sh, 0u8, p0[ch]);
+                        for (j, v) in [(1u8, p1[ch]), (2, p2[ch]), (3, p3[ch])] {
+                            let a = v * sc + sh;
+                            if a > best {
+                                (best, at, from) = (a, j, v);
                             }
-                            dst[ch] = best.max(0.0);
-                            dst_arg[ch] = best_at;
                         }
+                        dst[ch] = best.max(0.0);
+                        dst_arg[ch] = at;
+                        dst_chosen[ch] = from;
                     }
                 }
-            } else {
-                for (dst, pixel) in out.chunks_exact_mut(c).zip(src.chunks_exact(c)) {
+                sink.extend(&row);
+            }
+        } else {
+            let mut row = vec![0.0f32; w * c];
+            for src_row in src.chunks_exact(w * c) {
+                for (dst, pixel) in row.chunks_exact_mut(c).zip(src_row.chunks_exact(c)) {
                     for (ch, (d, &v)) in dst.iter_mut().zip(pixel).enumerate() {
                         *d = (v * scale[ch] + shift[ch]).max(0.0);
                     }
                 }
+                sink.extend(&row);
             }
-            if let Some(d) = dropout {
-                d.apply(n, out);
-            }
-        });
+        }
+        let out = sink.finish();
+        if let Some(d) = dropout {
+            d.apply(n, out);
+        }
+        (out, (arg, chosen))
+    });
+    let (argmax, chosen) = choices.into_iter().unzip();
     NormForward {
         output,
         stats,
         argmax,
+        chosen,
     }
 }
 
@@ -243,6 +279,8 @@ pub struct NormGrads {
 /// The backward pass: undo the dropout mask, route each output's gradient to the pixel
 /// pooling chose where ReLU let it through, then through batch norm with its batch statistics:
 /// `dz = gamma * inv_std / M * (M * dy - Σ dy - x̂ Σ dy x̂)`, `dgamma = Σ dy x̂`, `dbeta = Σ dy`.
+/// Two passes: the first routes the output gradient (a map a quarter of `z`'s size when
+/// pooled) and sums it; the second writes every `dz` from it, without a full-size `dy`.
 #[allow(clippy::too_many_arguments)]
 pub fn norm_relu_pool_backward(
     z: &[f32],
@@ -258,49 +296,49 @@ pub fn norm_relu_pool_backward(
     let (c, w) = (s.channels, s.width);
     let (ph, pw) = s.output();
     let (n_in, n_out) = (s.sample_len().max(1), s.output_len().max(1));
-    // dy: the gradient at the normalised, pre-ReLU map, with each sample's Σ dy and Σ dy z per
-    // channel, read off the routed outputs alone (f32 over an output row, f64 across rows).
-    let mut dy = vec![0.0f32; z.len()];
-    let per_sample: Vec<(Vec<f64>, Vec<f64>)> = dy
-        .par_chunks_mut(n_in)
-        .zip(z.par_chunks(n_in))
-        .enumerate()
-        .map(|(n, (dst, src))| {
-            let mut g = grad_output[n * n_out..][..n_out].to_vec();
-            if let Some(d) = dropout {
-                d.apply(n, &mut g);
-            }
-            let (mut sum, mut sum_z) = (vec![0.0f64; c], vec![0.0f64; c]);
-            let (mut row_sum, mut row_sum_z) = (vec![0.0f32; c], vec![0.0f32; c]);
-            for py in 0..ph {
-                row_sum.fill(0.0);
-                row_sum_z.fill(0.0);
-                for px in 0..pw {
-                    let o = (py * pw + px) * c;
-                    for ch in 0..c {
-                        let at = if s.pool {
-                            let j = forward.argmax[n * n_out + o + ch] as usize;
-                            ((2 * py + j / 2) * w + 2 * px + j % 2) * c + ch
-                        } else {
-                            o + ch
-                        };
-                        let v = src[at];
-                        if v * scale[ch] + shift[ch] > 0.0 {
-                            let gv = g[o + ch];
-                            dst[at] = gv;
-                            row_sum[ch] += gv;
-                            row_sum_z[ch] += gv * v;
-                        }
-                    }
-                }
-                for ch in 0..c {
-                    sum[ch] += row_sum[ch] as f64;
-                    sum_z[ch] += row_sum_z[ch] as f64;
+    // The output gradient where it reaches the pre-ReLU map (zero where dropout or ReLU
+    // stopped it), laid out as the output, with each sample's Σ dy and Σ dy z per channel (f32
+    // over an output row, f64 across rows).
+    let (routed, per_sample) = par_written(s.batch * s.output_len(), n_out, |n, mut sink| {
+        let len = sink.remaining();
+        sink.extend(&grad_output[n * n_out..][..len]);
+        let dst = sink.finish();
+        if let Some(d) = dropout {
+            d.apply(n, dst);
+        }
+        // The pre-norm value each output came from: with pooling the forward kept them, laid
+        // out as the output; without, they are `z` itself.
+        let chosen = if s.pool {
+            forward.chosen.get(n).map_or(&[][..], Vec::as_slice)
+        } else {
+            &z[n * n_in..][..n_in]
+        };
+        let (mut sum, mut sum_z) = (vec![0.0f64; c], vec![0.0f64; c]);
+        let (mut row_sum, mut row_sum_z) = (vec![0.0f32; c], vec![0.0f32; c]);
+        let row = (pw * c).max(1);
+        for (row_g, row_v) in dst.chunks_mut(row).zip(chosen.chunks(row)) {
+            row_sum.fill(0.0);
+            row_sum_z.fill(0.0);
+            for (g_pixel, v_pixel) in row_g.chunks_exact_mut(c).zip(row_v.chunks_exact(c)) {
+                for (((g, &v), (&sc, &sh)), (rs, rz)) in g_pixel
+                    .iter_mut()
+                    .zip(v_pixel)
+                    .zip(scale.iter().zip(&shift))
+                    .zip(row_sum.iter_mut().zip(row_sum_z.iter_mut()))
+                {
+                    let through = if v * sc + sh > 0.0 { *g } else { 0.0 };
+                    *g = through;
+                    *rs += through;
+                    *rz += through * v;
                 }
             }
-            (sum, sum_z)
-        })
-        .collect();
+            for ch in 0..c {
+                sum[ch] += row_sum[ch] as f64;
+                sum_z[ch] += row_sum_z[ch] as f64;
+            }
+        }
+        (dst, (sum, sum_z))
+    });
     // Σ dy x̂ = inv_std * (Σ dy z - mean * Σ dy).
     let (sum, sum_z) = per_sample
         .into_iter()
@@ -322,24 +360,78 @@ pub fn norm_relu_pool_backward(
         beta_z[ch] = -k * st.inv_std * mean_dy_x;
         offset[ch] = k * (st.mean * st.inv_std * mean_dy_x - mean_dy);
     }
-    let mut dz = dy;
-    dz.par_chunks_mut(n_in)
-        .zip(z.par_chunks(n_in))
-        .for_each(|(dst, src)| {
-            for (d_pixel, z_pixel) in dst.chunks_exact_mut(c).zip(src.chunks_exact(c)) {
-                for ((d, &v), ((&a, &b), &o)) in d_pixel
-                    .iter_mut()
-                    .zip(z_pixel)
-                    .zip(alpha.iter().zip(&beta_z).zip(&offset))
-                {
-                    *d = *d * a + v * b + o;
+    let coefficients = Coefficients {
+        alpha: &alpha,
+        beta_z: &beta_z,
+        offset: &offset,
+    };
+    let (dz, _) = par_written(z.len(), n_in, |n, mut sink| {
+        let src = &z[n * n_in..][..sink.remaining()];
+        let g = &routed[(n * n_out).min(routed.len())..];
+        let mut row = vec![0.0f32; w * c];
+        // The gradient at each pixel of a window's row: the routed one where pooling chose
+        // it, none elsewhere.
+        let mut dy = vec![0.0f32; w * c];
+        for (y, z_row) in src.chunks_exact(w * c).enumerate() {
+            if !s.pool {
+                coefficients.apply(&mut row, z_row, &g[y * w * c..][..w * c]);
+            } else if y < 2 * ph {
+                let o = (y / 2) * pw * c;
+                let (args, g) = (&forward.argmax[n][o..][..pw * c], &g[o..][..pw * c]);
+                let row_bit = (y % 2) as u8 * 2;
+                for (px, (args, g)) in args.chunks_exact(c).zip(g.chunks_exact(c)).enumerate() {
+                    for col in 0..2 {
+                        let j = row_bit + col as u8;
+                        let d = &mut dy[(2 * px + col) * c..][..c];
+                        for ((d, &a), &g) in d.iter_mut().zip(args).zip(g) {
+                            *d = if a == j { g } else { 0.0 };
+                        }
+                    }
                 }
+                // A column pooling dropped gets no gradient from the output.
+                dy[2 * pw * c..].fill(0.0);
+                coefficients.apply(&mut row, z_row, &dy);
+            } else {
+                dy.fill(0.0);
+                coefficients.apply(&mut row, z_row, &dy);
             }
-        });
+            sink.extend(&row);
+        }
+        (sink.finish(), ())
+    });
     NormGrads {
         z: dz,
         gamma: sum_x.iter().map(|&v| v as f32).collect(),
         beta: sum.iter().map(|&v| v as f32).collect(),
+    }
+}
+
+/// `dz = dy * alpha + z * beta_z + offset` per channel.
+struct Coefficients<'a> {
+    alpha: &'a [f32],
+    beta_z: &'a [f32],
+    offset: &'a [f32],
+}
+
+impl Coefficients<'_> {
+    /// One map row: `z_row` and `dy` (its gradient) in, `dz` out, pixel by pixel.
+    fn apply(&self, dz: &mut [f32], z_row: &[f32], dy: &[f32]) {
+        let c = self.alpha.len();
+        for ((d, z), g) in dz
+            .chunks_exact_mut(c)
+            .zip(z_row.chunks_exact(c))
+            .zip(dy.chunks_exact(c))
+        {
+            for ((((d, &v), &g), &a), (&b, &o)) in d
+                .iter_mut()
+                .zip(z)
+                .zip(g)
+                .zip(self.alpha)
+                .zip(self.beta_z.iter().zip(self.offset))
+            {
+                *d = g * a + v * b + o;
+            }
+        }
     }
 }
 
