@@ -15,6 +15,8 @@
 //! last `kernel - 1` columns of each row wrap into the next row: they are computed and dropped.
 
 use super::kernel::{ConvShape, epilogue};
+use super::memory::{Sink, par_written};
+use super::moments::Moments;
 use burn::tensor::bf16;
 use rayon::prelude::*;
 use std::cell::RefCell;
@@ -262,16 +264,17 @@ thread_local! {
     static PRODUCT: RefCell<Vec<f32>> = const { RefCell::new(Vec::new()) };
 }
 
-/// One work item: convolved rows from `first` of one split sample, into `out`.
+/// One work item: the products of convolved rows from `first` of one split sample, handed to
+/// `finish` with the item's row count. The product holds a pixel for every column of the
+/// input map (the ones past the convolved width are not outputs).
 #[allow(unsafe_code)]
-fn item(
+fn item<R>(
     split: &[u16],
     tiles: &[bf16],
-    shift: &[f32],
     s: &ConvShape,
     first: usize,
-    out: &mut [f32],
-) {
+    finish: impl FnOnce(&[f32], usize) -> R,
+) -> R {
     let (_, wo) = s.convolved();
     let rows = item_rows(s).min(s.used_rows() - first);
     let pixel_values = s.channels_in * SPLIT;
@@ -287,8 +290,7 @@ fn item(
         available()
             && fits(s.kernel, s.channels_in, co)
             && read_end <= split.len()
-            && tiles.len() == co / TILE_ROWS * k_tiles * WEIGHT_TILE
-            && shift.len() == co,
+            && tiles.len() == co / TILE_ROWS * k_tiles * WEIGHT_TILE,
         "tile convolution operands do not match their shapes"
     );
     let shape = BlockShape {
@@ -319,8 +321,8 @@ fn item(
                 unsafe { block(a, b, c, &shape) };
             }
         }
-        epilogue(product, s.width, shift, s, rows, out);
-    });
+        finish(product, rows)
+    })
 }
 
 /// The fused layer on the tiles over a channels-last batch (`x` is `[batch, h, w, in]`) with
@@ -332,6 +334,7 @@ pub fn conv_shift_relu(
     shift: &[f32],
     s: &ConvShape,
 ) -> Vec<f32> {
+    assert_eq!(shift.len(), s.channels_out, "one shift per output channel");
     let split: Vec<(Vec<u16>, usize)> = x
         .par_chunks(s.input_len().max(1))
         .map(|xi| split_map(xi, s.channels_in))
@@ -345,9 +348,47 @@ pub fn conv_shift_relu(
             let xs = &buffer[*start..];
             o.par_chunks_mut(s.band_output_len(rows).max(1))
                 .enumerate()
-                .for_each(|(t, ot)| item(xs, tiles, shift, s, t * rows, ot));
+                .for_each(|(t, ot)| {
+                    item(xs, tiles, s, t * rows, |product, rows| {
+                        epilogue(product, s.width, shift, s, rows, ot)
+                    })
+                });
         });
     out
+}
+
+/// The convolution alone, for training (`s` unpooled): `[batch, ho, wo, out]` from the
+/// channels-last `[batch, h, w, in]`, with the output's per-channel moments, as
+/// [`super::train_conv::conv_forward`] gives them. Samples go across threads, each one's items
+/// in order.
+pub fn conv(x: &[f32], batch: usize, tiles: &[bf16], s: &ConvShape) -> (Vec<f32>, Moments) {
+    assert!(!s.pool, "the training convolution is not pooled");
+    let (co, (_, wo)) = (s.channels_out, s.convolved());
+    let n_out = s.output_len();
+    let rows = item_rows(s);
+    let (z, per_sample) = par_written(batch * n_out, n_out, |n, mut sink| {
+        let (buffer, start) = split_map(&x[n * s.input_len()..][..s.input_len()], s.channels_in);
+        let xs = &buffer[start..];
+        let mut moments = Moments::empty(co);
+        for first in (0..s.used_rows()).step_by(rows) {
+            item(xs, tiles, s, first, |product, rows| {
+                let out = sink.write_with(s.band_output_len(rows), |part| {
+                    let mut rows_out = Sink::new(part);
+                    for r in 0..rows {
+                        rows_out.extend(&product[r * s.width * co..][..wo * co]);
+                    }
+                    rows_out.finish()
+                });
+                moments.merge(&Moments::of_pixels(out, co));
+            });
+        }
+        (sink.finish(), moments)
+    });
+    let total = per_sample.iter().fold(Moments::empty(co), |mut all, m| {
+        all.merge(m);
+        all
+    });
+    (z, total)
 }
 
 #[cfg(test)]

@@ -321,6 +321,7 @@ impl TwoStream {
 
 #[cfg(test)]
 mod tests {
+    use super::super::train_conv;
     use super::*;
     use burn::tensor::Distribution;
 
@@ -328,23 +329,28 @@ mod tests {
         t.into_data().convert::<f32>().try_to_vec().expect("f32")
     }
 
-    /// Relative L2 error. A near-tie in a pooling window may route one gradient to a different
-    /// pixel in the two paths (their float order differs), so elementwise equality is too strict.
-    fn assert_close(name: &str, a: Vec<f32>, b: Vec<f32>) {
+    /// Relative L2 error within `tolerance`. A near-tie in a pooling window may route one
+    /// gradient to a different pixel in the two paths (their float order differs), so
+    /// elementwise equality is too strict.
+    fn assert_close(name: &str, a: Vec<f32>, b: Vec<f32>, tolerance: f64) {
         assert_eq!(a.len(), b.len(), "{name}: lengths");
         let norm =
             |v: &mut dyn Iterator<Item = f32>| v.map(|x| (x as f64).powi(2)).sum::<f64>().sqrt();
         let diff = norm(&mut a.iter().zip(&b).map(|(x, y)| x - y));
         let size = norm(&mut b.iter().copied()).max(1e-6);
         assert!(
-            diff / size <= 1e-2,
+            diff / size <= tolerance,
             "{name}: relative error {:.2e}",
             diff / size
         );
     }
 
     /// The fused training ops give what burn's own layers give: outputs, every gradient and the
-    /// running statistics.
+    /// running statistics, to 1e-2 on the vector units. With the forward convolutions on the
+    /// matrix tiles (where the CPU has them) the gradients use the same f32 kernels, but the
+    /// tiles' rounding tips some of pooling's near-ties and so routes a few gradients elsewhere
+    /// (1e-2 and more at this batch of 3); there the forward's own results are held to 1e-3:
+    /// the output, the running statistics and the FC's weight gradient.
     #[test]
     fn fused_training_forward_and_backward_match_burns_layers() {
         let device = Device::flex().autodiff();
@@ -356,8 +362,9 @@ mod tests {
         };
         let stream = without_dropout(Stream::new(3, &device));
         // Clones share running statistics; a loaded record does not.
-        let reference =
-            without_dropout(Stream::new(3, &device).load_record(stream.clone().into_record()));
+        let copy =
+            || without_dropout(Stream::new(3, &device).load_record(stream.clone().into_record()));
+        let (reference, on_tiles) = (copy(), copy());
         let x = Tensor::<4>::random([3, 3, 64, 64], Distribution::Normal(0.2, 1.0), &device);
         let weights = Tensor::<2>::random([3, FEATURES], Distribution::Normal(0.0, 1.0), &device);
         let run = |s: &Stream, fused: bool| {
@@ -388,10 +395,15 @@ mod tests {
             ));
             all
         };
-        let fused = run(&stream, true);
         let burn = run(&reference, false);
-        for ((name, a), (_, b)) in fused.into_iter().zip(burn) {
-            assert_close(name, a, b);
+        let fused = train_conv::on_vector_units(|| run(&stream, true));
+        for ((name, a), (_, b)) in fused.into_iter().zip(burn.clone()) {
+            assert_close(name, a, b, 1e-2);
+        }
+        for ((name, a), (_, b)) in run(&on_tiles, true).into_iter().zip(burn) {
+            if ["output", "running mean", "running var", "fc weight"].contains(&name) {
+                assert_close(&format!("{name} (tiles)"), a, b, 1e-3);
+            }
         }
     }
 }

@@ -5,12 +5,13 @@
 //! burn holds it; inside, its taps go `(ky, kx, in)` to match the patches. Each sample's
 //! patches are made a tile of rows at a time, so that they stay in L2 while `gemm` reads them.
 
+use super::amx;
 use super::kernel::{ConvShape, patches};
 use super::matmul::{View, matmul, matmul_into};
 use super::memory::{filled, par_written};
 use super::moments::Moments;
 use rayon::prelude::*;
-use std::cell::RefCell;
+use std::cell::{Cell, RefCell};
 
 /// `[rows, cols]` row-major into `[cols, rows]`, through 8x8 tiles held in registers.
 fn transpose(src: &[f32], rows: usize, cols: usize, dst: &mut [f32]) {
@@ -134,6 +135,10 @@ pub fn conv_forward(x: &[f32], batch: usize, weight: &[f32], s: &ConvShape) -> (
     // it again for every tile.
     let mut weight_kc = vec![0.0; weight.len()];
     transpose(&taps_last(weight, s), c_out, k2, &mut weight_kc);
+    if on_tiles(s) {
+        let tiles = amx::pack_weights(&weight_kc, s.kernel, s.channels_in, c_out);
+        return amx::conv(x, batch, &tiles, s);
+    }
     let (z, per_sample) = par_written(batch * c_out * plane, c_out * plane, |n, mut sink| {
         let xn = &x[n * s.input_len()..][..s.input_len()];
         let mut moments = Moments::empty(c_out);
@@ -158,6 +163,30 @@ pub fn conv_forward(x: &[f32], batch: usize, weight: &[f32], s: &ConvShape) -> (
         all
     });
     (z, total)
+}
+
+/// Whether the forward convolution runs on the matrix tiles ([`amx`]): where the CPU has them,
+/// the shape suits them and `TWINPICK_AMX` does not turn them off. Their split-bf16 products
+/// are within about 2^-16 of f32; the gradients stay in f32.
+fn on_tiles(s: &ConvShape) -> bool {
+    !s.pool
+        && !VECTOR_UNITS_ONLY.get()
+        && amx::available()
+        && amx::fits(s.kernel, s.channels_in, s.channels_out)
+}
+
+thread_local! {
+    static VECTOR_UNITS_ONLY: Cell<bool> = const { Cell::new(false) };
+}
+
+/// Runs `f` with the training convolutions it calls on this thread kept off the tiles. Their
+/// rounding is enough to tip near-ties in max pooling, which route whole gradients elsewhere:
+/// comparisons with f32 references need the vector units.
+pub fn on_vector_units<R>(f: impl FnOnce() -> R) -> R {
+    let before = VECTOR_UNITS_ONLY.replace(true);
+    let result = f();
+    VECTOR_UNITS_ONLY.set(before);
+    result
 }
 
 /// How many contiguous groups of samples a batch splits into, one per thread.
@@ -287,15 +316,20 @@ mod tests {
     /// The forward against the definition; both gradients through the adjoint identities
     /// `<dz, conv(x, V)> = <dW, V>` and `<dz, conv(U, W)> = <dx, U>`, which hold exactly for a
     /// map linear in each argument, in random directions `U` and `V` (a wrong entry anywhere
-    /// breaks them). The second shape's patches span several tiles.
+    /// breaks them). The second shape's patches span several tiles; the third's forward runs
+    /// on the matrix tiles where the CPU has them.
     #[test]
     fn forward_matches_the_definition_and_gradients_are_its_adjoints() {
         let mut rng = crate::rng::SplitMix64::new(4);
         let mut random =
             |n: usize| -> Vec<f32> { (0..n).map(|_| rng.between(-1.0, 1.0) as f32).collect() };
-        for (channels_in, channels_out, height, width, kernel) in
-            [(3, 5, 9, 8, 3), (16, 2, 40, 38, 5)]
-        {
+        for (channels_in, channels_out, height, width, kernel) in [
+            (3, 5, 9, 8, 3),
+            (16, 2, 40, 38, 5),
+            (32, 64, 14, 13, 5),
+            (3, 32, 12, 11, 5),
+            (1, 32, 13, 10, 5),
+        ] {
             let s = ConvShape {
                 channels_in,
                 channels_out,
