@@ -3,8 +3,7 @@
 //! burn's `Linear` holds it. At batch 64 a product with `W` has only 64 rows, and `gemm`
 //! shares no work between threads along its 10,368-long sum; the forward pass therefore cuts
 //! that sum into a fixed number of parts, one product each, added in order (so that the result
-//! does not depend on the thread count). burn's own layer took 27 ms per stream for the forward
-//! and backward passes here; `--example train_op_times` prints this one's.
+//! does not depend on the thread count). `--example train_op_times` prints its times.
 
 use super::matmul::{View, matmul, matmul_into};
 use super::memory::par_written;

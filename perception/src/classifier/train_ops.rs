@@ -1,10 +1,9 @@
 //! Training-mode operations of a stream as a burn backend extension with hand-written
 //! backward passes: the valid convolution; batch norm with batch statistics plus ReLU plus
 //! optional 2x2 max pooling plus optional dropout as one operation; the fully connected layer
-//! with its ReLU. On flex
-//! with autodiff the network's training forward takes these instead of burn's own layers,
-//! whose batch norm and pooling are composed of many small passes over the largest
-//! activations.
+//! with its ReLU. On flex with autodiff the network's training forward takes these instead of
+//! burn's own layers, whose batch norm and pooling are composed of many small passes over the
+//! largest activations.
 
 use super::fused::{f32_slice, into_f32};
 use super::kernel::ConvShape;
