@@ -384,11 +384,7 @@ pub fn conv(x: &[f32], batch: usize, tiles: &[bf16], s: &ConvShape) -> (Vec<f32>
         }
         (sink.finish(), moments)
     });
-    let total = per_sample.iter().fold(Moments::empty(co), |mut all, m| {
-        all.merge(m);
-        all
-    });
-    (z, total)
+    (z, Moments::merged(co, &per_sample))
 }
 
 #[cfg(test)]

@@ -57,21 +57,58 @@ fn parallelism(threads: usize) -> gemm::Parallelism {
 /// `threads` threads (1: the calling one).
 #[allow(unsafe_code)]
 pub fn matmul(a: View<'_>, b: View<'_>, out: &mut [f32], accumulate: bool, threads: usize) {
-    let (m, k, n) = (a.rows, a.cols, b.cols);
+    check(a, b, out.len());
+    // SAFETY: `check` passed, and `out` is an exclusive borrow of at least m x n values.
+    unsafe { product(a, b, out.as_mut_ptr(), accumulate, threads) }
+}
+
+/// `a · b` into `out`'s first `a.rows x b.cols` values, row-major, on `threads` threads,
+/// without reading `out` first; returns them written.
+#[allow(unsafe_code)]
+pub fn matmul_into<'o>(
+    a: View<'_>,
+    b: View<'_>,
+    out: &'o mut [MaybeUninit<f32>],
+    threads: usize,
+) -> &'o mut [f32] {
+    check(a, b, out.len());
+    let out = &mut out[..a.rows * b.cols];
+    if a.cols == 0 {
+        // An empty sum; gemm may leave the destination alone then.
+        return super::memory::filled(out, 0.0);
+    }
+    // SAFETY: `check` passed, and `out` is an exclusive borrow of exactly m x n values, which
+    // gemm, told not to read them, writes every one of when the sum is not empty.
+    unsafe {
+        product(a, b, out.as_mut_ptr().cast::<f32>(), false, threads);
+        out.assume_init_mut()
+    }
+}
+
+/// Panics unless `a · b` is defined, both views lie inside their slices and the product fits
+/// in `out_len` values.
+fn check(a: View<'_>, b: View<'_>, out_len: usize) {
     assert!(
-        b.rows == k && a.in_bounds() && b.in_bounds() && out.len() >= m * n,
+        b.rows == a.cols && a.in_bounds() && b.in_bounds() && out_len >= a.rows * b.cols,
         "matmul operands do not match their shapes"
     );
-    // SAFETY: the assert guarantees that every element `a` and `b` address lies inside their
-    // slices and that `out` holds the m x n row-major result; gemm touches nothing else. `out`
-    // is an exclusive borrow, so it aliases neither input. Without `accumulate` the
-    // destination's prior contents are not read.
+}
+
+/// # Safety
+/// [`check`] must have passed for `a`, `b` and the destination, and `out` must point to
+/// `a.rows x b.cols` values, row-major, that nothing else reads or writes meanwhile (and that
+/// are initialised, with `accumulate`). gemm touches nothing else, and without `accumulate`
+/// does not read the destination.
+#[allow(unsafe_code)]
+unsafe fn product(a: View<'_>, b: View<'_>, out: *mut f32, accumulate: bool, threads: usize) {
+    let (m, k, n) = (a.rows, a.cols, b.cols);
+    // SAFETY: the caller's guarantees, as above.
     unsafe {
         gemm::gemm(
             m,
             n,
             k,
-            out.as_mut_ptr(),
+            out,
             1,
             n as isize,
             accumulate,
@@ -88,53 +125,6 @@ pub fn matmul(a: View<'_>, b: View<'_>, out: &mut [f32], accumulate: bool, threa
             false,
             parallelism(threads),
         );
-    }
-}
-
-/// `a · b` into `out`'s first `a.rows x b.cols` values, row-major, on `threads` threads,
-/// without reading `out` first; returns them written.
-#[allow(unsafe_code)]
-pub fn matmul_into<'o>(
-    a: View<'_>,
-    b: View<'_>,
-    out: &'o mut [MaybeUninit<f32>],
-    threads: usize,
-) -> &'o mut [f32] {
-    let (m, k, n) = (a.rows, a.cols, b.cols);
-    assert!(
-        b.rows == k && a.in_bounds() && b.in_bounds() && out.len() >= m * n,
-        "matmul operands do not match their shapes"
-    );
-    let out = &mut out[..m * n];
-    if k == 0 {
-        // An empty sum; gemm may leave the destination alone then.
-        return super::memory::filled(out, 0.0);
-    }
-    // SAFETY: as in `matmul`; gemm does not read a destination it is told not to read, and with
-    // k > 0 it writes every one of its m x n values, so all of `out` is written on return.
-    unsafe {
-        gemm::gemm(
-            m,
-            n,
-            k,
-            out.as_mut_ptr().cast::<f32>(),
-            1,
-            n as isize,
-            false,
-            a.data.as_ptr(),
-            a.col_stride as isize,
-            a.row_stride as isize,
-            b.data.as_ptr(),
-            b.col_stride as isize,
-            b.row_stride as isize,
-            1.0,
-            1.0,
-            false,
-            false,
-            false,
-            parallelism(threads),
-        );
-        out.assume_init_mut()
     }
 }
 

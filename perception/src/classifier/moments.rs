@@ -75,6 +75,16 @@ impl Moments {
         self.count = total;
     }
 
+    /// The moments of every part's values together, merged in the parts' order.
+    pub fn merged<'a>(channels: usize, parts: impl IntoIterator<Item = &'a Moments>) -> Self {
+        parts
+            .into_iter()
+            .fold(Moments::empty(channels), |mut all, part| {
+                all.merge(part);
+                all
+            })
+    }
+
     pub fn count(&self) -> f64 {
         self.count
     }

@@ -158,11 +158,7 @@ pub fn conv_forward(x: &[f32], batch: usize, weight: &[f32], s: &ConvShape) -> (
         });
         (sink.finish(), moments)
     });
-    let total = per_sample.iter().fold(Moments::empty(c_out), |mut all, m| {
-        all.merge(m);
-        all
-    });
-    (z, total)
+    (z, Moments::merged(c_out, &per_sample))
 }
 
 /// Whether the forward convolution runs on the matrix tiles ([`amx`]): where the CPU has them,
