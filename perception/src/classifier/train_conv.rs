@@ -4,6 +4,7 @@
 //! tile's product is its rows of the output as they are. The weight is `[out, (in, ky, kx)]` as
 //! burn holds it; inside, its taps go `(ky, kx, in)` to match the patches. Each sample's
 //! patches are made a tile of rows at a time, so that they stay in L2 while `gemm` reads them.
+//! Where the CPU has AMX, the forward pass of the layers that suit the tiles runs there.
 
 use super::amx;
 use super::kernel::{ConvShape, patches};

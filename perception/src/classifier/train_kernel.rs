@@ -1,6 +1,6 @@
-//! The training kernel behind [`super::train_ops`]'s batch norm: batch statistics, ReLU, 2x2
-//! max pooling and dropout in one pass, with its backward pass. Plain slices in, plain vectors
-//! out. Maps are channels-last, `[batch, height, width, channels]`, in and out, as the
+//! The training kernel behind [`super::train_ops`]'s batch norm: normalisation with the
+//! batch's statistics (which the convolution hands over), ReLU, 2x2 max pooling and dropout in
+//! one pass, with its backward pass in two. Plain slices in, plain vectors out. Maps are channels-last, `[batch, height, width, channels]`, in and out, as the
 //! convolutions around it write and read them: a pixel's channels are contiguous, so the
 //! per-channel loops run across them.
 
