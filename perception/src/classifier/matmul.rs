@@ -1,6 +1,7 @@
 //! The one matrix product the project's kernels are built on: `gemm`, the crate flex itself
 //! uses, over strided views, so that transposed operands cost nothing.
 
+use super::memory::par_written;
 use std::mem::MaybeUninit;
 
 /// A read-only matrix view: element `(r, c)` is `data[r * row_stride + c * col_stride]`.
@@ -83,6 +84,16 @@ pub fn matmul_into<'o>(
         product(a, b, out.as_mut_ptr().cast::<f32>(), false, threads);
         out.assume_init_mut()
     }
+}
+
+/// `a · b` as a new row-major vector, on `threads` threads, written without being zeroed first.
+pub fn matmul_new(a: View<'_>, b: View<'_>, threads: usize) -> Vec<f32> {
+    let len = a.rows * b.cols;
+    let (values, _) = par_written(len, len, |_, mut sink| {
+        sink.write_with(len, |out| matmul_into(a, b, out, threads));
+        (sink.finish(), ())
+    });
+    values
 }
 
 /// Panics unless `a · b` is defined, both views lie inside their slices and the product fits

@@ -5,8 +5,7 @@
 //! that sum into a fixed number of parts, one product each, added in order (so that the result
 //! does not depend on the thread count). `--example train_op_times` prints its times.
 
-use super::matmul::{View, matmul, matmul_into};
-use super::memory::par_written;
+use super::matmul::{View, matmul_new};
 use rayon::prelude::*;
 
 /// Parts the forward pass's sum over inputs is cut into.
@@ -32,24 +31,17 @@ pub fn linear_relu(x: &[f32], weight: &[f32], bias: &[f32], s: &DenseShape) -> V
         .into_par_iter()
         .map(|p| {
             let (first, count) = (p * per_part, per_part.min(inputs - p * per_part));
-            let (part, _) = par_written(batch * outputs, batch * outputs, |_, mut sink| {
-                sink.write_with(batch * outputs, |out| {
-                    matmul_into(
-                        View {
-                            data: &x[first.min(x.len())..],
-                            rows: batch,
-                            cols: count,
-                            row_stride: inputs,
-                            col_stride: 1,
-                        },
-                        View::rows(&weight[first * outputs..], count, outputs),
-                        out,
-                        1,
-                    )
-                });
-                (sink.finish(), ())
-            });
-            part
+            matmul_new(
+                View {
+                    data: &x[first.min(x.len())..],
+                    rows: batch,
+                    cols: count,
+                    row_stride: inputs,
+                    col_stride: 1,
+                },
+                View::rows(&weight[first * outputs..], count, outputs),
+                1,
+            )
         })
         .collect();
     let mut y: Vec<f32> = bias.iter().copied().cycle().take(batch * outputs).collect();
@@ -101,23 +93,9 @@ pub fn linear_relu_backward(
         }
     }
     let g_view = View::rows(&g, batch, outputs);
-    let (weight_grad, _) = par_written(inputs * outputs, inputs * outputs, |_, mut sink| {
-        sink.write_with(inputs * outputs, |out| {
-            matmul_into(View::rows(x, batch, inputs).t(), g_view, out, threads)
-        });
-        (sink.finish(), ())
-    });
-    let x_grad = input_grad.then(|| {
-        let mut dx = vec![0.0; batch * inputs];
-        matmul(
-            g_view,
-            View::rows(weight, inputs, outputs).t(),
-            &mut dx,
-            false,
-            threads,
-        );
-        dx
-    });
+    let weight_grad = matmul_new(View::rows(x, batch, inputs).t(), g_view, threads);
+    let x_grad =
+        input_grad.then(|| matmul_new(g_view, View::rows(weight, inputs, outputs).t(), threads));
     LinearGrads {
         x: x_grad,
         weight: weight_grad,

@@ -5,6 +5,7 @@
 //! per-channel loops run across them.
 
 use super::memory::par_written;
+use super::moments::Moments;
 use crate::rng::SplitMix64;
 use rayon::prelude::*;
 
@@ -57,26 +58,6 @@ impl ChannelStats {
     }
 }
 
-/// Per-channel sums of `f(channel, value)` over a sample's map: each image row is summed in
-/// f32 across the channels (one vector lane per channel), rows are added in f64.
-fn channel_sums(sample: &[f32], s: &MapShape, f: impl Fn(usize, f32) -> f32) -> Vec<f64> {
-    let c = s.channels;
-    let mut total = vec![0.0f64; c];
-    let mut row_sum = vec![0.0f32; c];
-    for row in sample.chunks_exact(s.width * c) {
-        row_sum.fill(0.0);
-        for pixel in row.chunks_exact(c) {
-            for (ch, (acc, &v)) in row_sum.iter_mut().zip(pixel).enumerate() {
-                *acc += f(ch, v);
-            }
-        }
-        for (t, &r) in total.iter_mut().zip(&row_sum) {
-            *t += r as f64;
-        }
-    }
-    total
-}
-
 /// Adds per-sample sums channel by channel.
 fn add_sums(mut a: Vec<f64>, b: Vec<f64>) -> Vec<f64> {
     for (x, y) in a.iter_mut().zip(b) {
@@ -85,40 +66,17 @@ fn add_sums(mut a: Vec<f64>, b: Vec<f64>) -> Vec<f64> {
     a
 }
 
-/// [`channel_sums`] of every sample, added in sample order, so that the statistics (and
-/// training) do not depend on how the threads split the batch.
-fn ordered_sums(
-    z: &[f32],
-    s: &MapShape,
-    per_sample: usize,
-    f: impl Fn(usize, f32) -> f32 + Sync,
-) -> Vec<f64> {
-    let per: Vec<Vec<f64>> = z
-        .par_chunks(per_sample)
-        .map(|sample| channel_sums(sample, s, &f))
-        .collect();
-    per.into_iter().fold(vec![0.0f64; s.channels], add_sums)
-}
-
-/// Mean and biased variance of each channel over batch and pixels, the variance from a
-/// second pass around the mean.
+/// Mean and biased variance of each channel over batch and pixels, as the convolution gathers
+/// them ([`Moments`]), sample by sample and merged in sample order.
 pub fn channel_stats(z: &[f32], s: &MapShape, epsilon: f64) -> Vec<ChannelStats> {
-    let count = (s.batch * s.height * s.width) as f64;
-    let per_sample = s.sample_len().max(1);
-    let sums = ordered_sums(z, s, per_sample, |_, v| v);
-    let mean: Vec<f32> = sums.iter().map(|&t| (t / count) as f32).collect();
-    let squares = ordered_sums(z, s, per_sample, |c, v| (v - mean[c]) * (v - mean[c]));
-    mean.iter()
-        .zip(squares)
-        .map(|(&m, q)| {
-            let variance = q / count;
-            ChannelStats {
-                mean: m,
-                variance: variance as f32,
-                inv_std: (1.0 / (variance + epsilon).sqrt()) as f32,
-            }
-        })
-        .collect()
+    let per_sample: Vec<Moments> = z
+        .par_chunks(s.sample_len().max(1))
+        .map(|sample| Moments::of_pixels(sample, s.channels))
+        .collect();
+    let moments = Moments::merged(s.channels, &per_sample);
+    let mean: Vec<f32> = moments.mean().iter().map(|&m| m as f32).collect();
+    let variance: Vec<f32> = moments.variance().iter().map(|&v| v as f32).collect();
+    stats_of(&mean, &variance, epsilon)
 }
 
 /// Inverted dropout after the activation: each output survives with probability `keep` and is
