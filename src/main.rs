@@ -1,17 +1,12 @@
-//! `twinpick`: the cell's command line.
+//! `twinpick`: the cell's command line. Each command's arguments and its call into the
+//! libraries are in `commands/`.
 
-mod calibrate;
-mod classify;
-mod eval;
-mod model;
-mod perceive;
-mod progress;
-mod render;
-mod sim;
-mod synth;
-mod train;
+#![forbid(unsafe_code)]
+
+mod commands;
 
 use clap::{Parser, Subcommand};
+use commands::*;
 
 #[derive(Debug, Parser)]
 #[command(
@@ -38,7 +33,7 @@ enum Command {
     Render(render::RenderArgs),
     /// Data sets for the classifier.
     #[command(subcommand)]
-    Dataset(DatasetCommand),
+    Dataset(dataset::DatasetCommand),
     /// Classify colour + depth crop pairs with the shipped model (or --model).
     Classify(classify::ClassifyArgs),
     /// The classifier network.
@@ -51,21 +46,17 @@ enum Command {
     Eval(eval::EvalArgs),
 }
 
-#[derive(Debug, Subcommand)]
-enum DatasetCommand {
-    /// Render a training set in the twin, cropped by the perception pipeline.
-    Synth(synth::SynthArgs),
-}
-
 fn main() {
     let cli = Cli::parse();
-    twinpick_perception::classifier::memory::reuse_freed_buffers();
+    // Every operation of the classifier's kernels returns fresh buffers; the process keeps
+    // freed ones for reuse (see twinpick_kernels::reuse_freed_buffers).
+    twinpick_kernels::reuse_freed_buffers();
     let result = match cli.command {
         Command::Perceive(args) => perceive::run(&args),
         Command::Calibrate(args) => calibrate::run(&args),
         Command::Sim(args) => sim::run(&args),
         Command::Render(args) => render::run(&args),
-        Command::Dataset(DatasetCommand::Synth(args)) => synth::run(&args),
+        Command::Dataset(command) => dataset::run(&command),
         Command::Classify(args) => classify::run(&args),
         Command::Model(command) => model::run(&command),
         Command::Train(args) => train::run(&args),

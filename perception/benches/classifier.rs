@@ -12,7 +12,6 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use twinpick_perception::classifier::TwoStream;
 use twinpick_perception::classifier::fused::FoldedTwoStream;
-use twinpick_perception::classifier::memory;
 use twinpick_perception::classifier::sgd::{Momentum, Sgd};
 use twinpick_perception::classifier::store::rounded_to_f16;
 
@@ -26,7 +25,7 @@ fn inputs(batch: usize, device: &Device) -> (Tensor<4>, Tensor<4>) {
 }
 
 fn inference(c: &mut Criterion) {
-    memory::reuse_freed_buffers();
+    twinpick_kernels::reuse_freed_buffers();
     let device = Device::flex();
     let model = TwoStream::new(CLASSES, &device).valid();
     let folded = FoldedTwoStream::fold(&model);
@@ -65,7 +64,7 @@ fn inference(c: &mut Criterion) {
 }
 
 fn training_step(c: &mut Criterion) {
-    memory::reuse_freed_buffers();
+    twinpick_kernels::reuse_freed_buffers();
     let device = Device::flex().autodiff();
     // Held in an Option so that each step moves the model into the optimizer, as training
     // does: a clone would share the parameters' storage and make the update copy it first.

@@ -6,9 +6,9 @@
 //! `RAYON_NUM_THREADS`.
 
 use std::time::Instant;
-use twinpick_perception::classifier::kernel::{ConvShape, conv_shift_relu, dense_relu};
+use twinpick_kernels::conv::{ConvShape, conv_shift_relu, dense_relu};
+use twinpick_kernels::{amx, dense};
 use twinpick_perception::classifier::model::{FEATURES, FLATTENED};
-use twinpick_perception::classifier::{amx, dense};
 
 fn best_ms(mut f: impl FnMut()) -> f64 {
     for _ in 0..10 {
@@ -30,7 +30,7 @@ fn values(n: usize, seed: u32) -> Vec<f32> {
 }
 
 fn main() {
-    twinpick_perception::classifier::memory::reuse_freed_buffers();
+    twinpick_kernels::reuse_freed_buffers();
     let batch: usize = std::env::args()
         .nth(1)
         .and_then(|a| a.parse().ok())

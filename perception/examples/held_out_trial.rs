@@ -60,7 +60,7 @@ fn depth_from_farthest(data: &mut Dataset, crop: &CropConfig, span_m: f32) -> Re
 }
 
 fn main() -> Result<(), String> {
-    twinpick_perception::classifier::memory::reuse_freed_buffers();
+    twinpick_kernels::reuse_freed_buffers();
     let args: Vec<String> = std::env::args().skip(1).collect();
     let [data, recipe, trial, out, rest @ ..] = args.as_slice() else {
         return Err("usage: DATA RECIPE.toml TRIAL OUT_DIR [--depth-from-farthest SPAN_M]".into());

@@ -9,7 +9,7 @@ use twinpick_perception::classifier::TwoStream;
 use twinpick_perception::classifier::fused::FoldedTwoStream;
 
 fn main() {
-    twinpick_perception::classifier::memory::reuse_freed_buffers();
+    twinpick_kernels::reuse_freed_buffers();
     let batch: usize = std::env::args()
         .nth(1)
         .and_then(|a| a.parse().ok())

@@ -5,12 +5,10 @@
 //! --example train_op_times`; threads: `RAYON_NUM_THREADS`.
 
 use std::time::Instant;
-use twinpick_perception::classifier::kernel::ConvShape;
-use twinpick_perception::classifier::train_conv::{
-    conv_forward, conv_input_grad, conv_weight_grad,
-};
-use twinpick_perception::classifier::train_dense::{DenseShape, linear_relu, linear_relu_backward};
-use twinpick_perception::classifier::train_kernel::{
+use twinpick_kernels::conv::ConvShape;
+use twinpick_kernels::train_conv::{conv_forward, conv_input_grad, conv_weight_grad};
+use twinpick_kernels::train_dense::{DenseShape, linear_relu, linear_relu_backward};
+use twinpick_kernels::train_norm::{
     Dropout, MapShape, channel_stats, norm_relu_pool_backward, norm_relu_pool_with,
 };
 
@@ -31,7 +29,7 @@ fn values(n: usize) -> Vec<f32> {
 }
 
 fn main() {
-    twinpick_perception::classifier::memory::reuse_freed_buffers();
+    twinpick_kernels::reuse_freed_buffers();
     let batch = 64;
     let layers = [
         ("rgb conv1", 3, 32, 64, true, None),

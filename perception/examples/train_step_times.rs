@@ -11,7 +11,7 @@ use twinpick_perception::classifier::TwoStream;
 use twinpick_perception::classifier::sgd::{Momentum, Sgd};
 
 fn main() {
-    twinpick_perception::classifier::memory::reuse_freed_buffers();
+    twinpick_kernels::reuse_freed_buffers();
     let d = Device::flex().autodiff();
     let b = 64;
     let mut model = TwoStream::new(51, &d);

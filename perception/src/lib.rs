@@ -14,6 +14,8 @@
 //! [`io`] reads and writes PCD, PLY and RGB-D PNG pairs; every malformed input is an [`Error`]
 //! naming the file and where it went wrong.
 
+#![forbid(unsafe_code)]
+
 pub mod classifier;
 pub mod cloud;
 mod disjoint;
@@ -23,7 +25,7 @@ pub mod geometry;
 pub mod io;
 pub mod kdtree;
 pub mod ransac;
-pub mod rng;
+pub use twinpick_kernels::rng;
 pub mod roi;
 pub mod voxel;
 

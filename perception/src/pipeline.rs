@@ -33,6 +33,11 @@ pub struct PipelineConfig {
 }
 
 impl PipelineConfig {
+    /// A TOML file of these settings; missing keys keep their defaults.
+    pub fn from_file(path: &std::path::Path) -> Result<Self> {
+        twinpick_files::read_toml(path, "read perception config")
+    }
+
     /// Checks every stage's values and the rules between them (cluster radius above the leaf).
     pub fn validate(&self) -> Result<()> {
         self.back_project.validate()?;

@@ -11,7 +11,7 @@
 //!
 //! Both report the residual at every point and the RMS.
 
-use crate::error::{Error, Result};
+use crate::error::{Error, FormatError, Location, Result};
 use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -104,38 +104,32 @@ impl Calibration {
             rms_m: self.rms_m(),
             residuals_m: self.residuals_m.clone(),
         };
-        let text = toml::to_string(&file).map_err(|e| Error::Format {
-            path: path.to_path_buf(),
-            reason: format!("cannot encode the calibration: {e}"),
+        let text = toml::to_string(&file).map_err(|e| {
+            FormatError::new(
+                path,
+                Location::File,
+                format!("cannot encode the calibration: {e}"),
+            )
         })?;
-        std::fs::write(path, text).map_err(|cause| Error::Io {
-            action: "write calibration",
-            path: path.to_path_buf(),
-            cause,
-        })
+        Ok(twinpick_files::write(path, "write calibration", text)?)
     }
 
     /// Reads a file [`Calibration::save`] wrote; the matrix must be a rigid transform.
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|cause| Error::Io {
-            action: "read calibration",
-            path: path.to_path_buf(),
-            cause,
-        })?;
-        let file: CalibrationFile = toml::from_str(&text).map_err(|e| Error::Format {
-            path: path.to_path_buf(),
-            reason: format!("invalid calibration file: {e}"),
-        })?;
+        let file: CalibrationFile =
+            twinpick_files::read_toml::<_, Error>(path, "read calibration")?;
         let m = file.base_from_camera;
         let r = Matrix3::from_fn(|i, j| m[i][j]);
         let orthonormal =
             (r.transpose() * r - Matrix3::identity()).norm() < 1e-6 && r.determinant() > 0.0;
         let bottom = m[3] == [0.0, 0.0, 0.0, 1.0];
         if !(orthonormal && bottom) {
-            return Err(Error::Format {
-                path: path.to_path_buf(),
-                reason: "`base_from_camera` is not a rigid transform (rotation must be orthonormal with determinant 1, last row 0 0 0 1)".into(),
-            });
+            return Err(FormatError::new(
+                path,
+                Location::field("base_from_camera"),
+                "expected a rigid transform (rotation orthonormal with determinant 1, last row 0 0 0 1)",
+            )
+            .into());
         }
         let rotation = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r));
         Ok(Calibration {
@@ -168,21 +162,22 @@ struct PointsFile {
 }
 
 pub fn read_points(path: &Path) -> Result<Vec<PointPair>> {
-    let text = std::fs::read_to_string(path).map_err(|cause| Error::Io {
-        action: "read calibration points",
-        path: path.to_path_buf(),
-        cause,
-    })?;
-    let file: PointsFile = toml::from_str(&text).map_err(|e| Error::Format {
-        path: path.to_path_buf(),
-        reason: format!("expected [[pair]] tables with `camera = [x, y, z]` and `base = [x, y, z]` in metres: {e}"),
+    let text = twinpick_files::read_text(path, "read calibration points")?;
+    let file: PointsFile = twinpick_files::parse_toml(path, &text).map_err(|e| {
+        FormatError::new(
+            path,
+            e.at,
+            format!("{}; expected [[pair]] tables with `camera = [x, y, z]` and `base = [x, y, z]` in metres", e.reason),
+        )
     })?;
     for (i, p) in file.pair.iter().enumerate() {
         if p.camera.iter().chain(&p.base).any(|v| !v.is_finite()) {
-            return Err(Error::Format {
-                path: path.to_path_buf(),
-                reason: format!("pair {} has a non-finite coordinate", i + 1),
-            });
+            return Err(FormatError::new(
+                path,
+                Location::field(format!("pair[{i}]")),
+                "expected finite coordinates",
+            )
+            .into());
         }
     }
     Ok(file.pair)
@@ -416,7 +411,8 @@ mod tests {
         std::fs::write(&path, scaled).expect("write");
         let err = Calibration::load(&path).unwrap_err().to_string();
         assert!(
-            err.contains("not a rigid transform") && err.ends_with("calibration.toml"),
+            err.starts_with("base_from_camera: expected a rigid transform")
+                && err.ends_with("calibration.toml"),
             "{err}"
         );
     }

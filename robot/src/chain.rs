@@ -5,33 +5,11 @@
 //! tip (the UR description's `base` hangs off `base_link` beside the arm), the path climbs
 //! from the base to the common ancestor through fixed joints, then descends to the tip.
 
-use crate::error::{Error, Result};
-use nalgebra::{DMatrix, DVector, Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
+use crate::description::{Joint, JointKind, RobotDescription};
+use crate::error::{Error, FormatError, Location, Result};
+use nalgebra::{DMatrix, DVector, Isometry3, Translation3, UnitQuaternion};
 use serde::{Deserialize, Serialize};
-use std::collections::HashMap;
 use std::path::Path;
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum JointKind {
-    Revolute,
-    Prismatic,
-    Fixed,
-}
-
-#[derive(Debug, Clone, PartialEq)]
-pub struct ChainJoint {
-    pub name: String,
-    /// The link this joint moves.
-    pub child: String,
-    pub kind: JointKind,
-    /// Child frame in the parent frame at zero joint value.
-    pub origin: Isometry3<f64>,
-    pub axis: Unit<Vector3<f64>>,
-    pub lower: f64,
-    pub upper: f64,
-    pub max_velocity: f64,
-    pub max_effort: f64,
-}
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct SerialChain {
@@ -39,82 +17,60 @@ pub struct SerialChain {
     pub tip: String,
     /// Fixed transform from the base link to the start of `joints` (the climb, if any).
     base_offset: Isometry3<f64>,
-    pub joints: Vec<ChainJoint>,
-}
-
-/// A URDF `<origin>` (xyz, then roll-pitch-yaw about fixed x, y, z) as a pose.
-pub fn urdf_pose(p: &urdf_rs::Pose) -> Isometry3<f64> {
-    let [x, y, z] = *p.xyz;
-    let [r, pi, ya] = *p.rpy;
-    Isometry3::from_parts(
-        Translation3::new(x, y, z),
-        UnitQuaternion::from_euler_angles(r, pi, ya),
-    )
+    /// From the arm's root to the tip, fixed ones included.
+    pub joints: Vec<Joint>,
 }
 
 impl SerialChain {
     pub fn from_urdf_file(path: &Path, base: &str, tip: &str) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|cause| Error::Io {
-            action: "read robot description",
-            path: path.to_path_buf(),
-            cause,
-        })?;
-        let robot = urdf_rs::read_from_string(&text).map_err(|e| Error::Format {
-            path: path.to_path_buf(),
-            reason: format!("invalid URDF: {e}"),
-        })?;
-        Self::from_urdf(&robot, base, tip).map_err(|e| match e {
-            Error::Format { reason, .. } => Error::Format {
-                path: path.to_path_buf(),
-                reason,
-            },
-            other => other,
-        })
+        Self::from_description(&RobotDescription::from_file(path)?, base, tip)
     }
 
-    pub fn from_urdf(robot: &urdf_rs::Robot, base: &str, tip: &str) -> Result<Self> {
-        let bad = |reason: String| Error::Format {
-            path: "<urdf>".into(),
-            reason,
+    pub fn from_description(robot: &RobotDescription, base: &str, tip: &str) -> Result<Self> {
+        let bad = |reason: String| -> Error {
+            FormatError::new(
+                &robot.source,
+                Location::field(format!("chain {base} -> {tip}")),
+                reason,
+            )
+            .into()
         };
-        let by_child: HashMap<&str, &urdf_rs::Joint> = robot
-            .joints
-            .iter()
-            .map(|j| (j.child.link.as_str(), j))
-            .collect();
         for name in [base, tip] {
-            if !robot.links.iter().any(|l| l.name == name) {
+            if robot.link(name).is_none() {
                 return Err(bad(format!("no link named `{name}`")));
             }
         }
-        let ancestors = |from: &str| -> Result<Vec<String>> {
+        // The description has no loops, so these walks end at a root.
+        let ancestors = |from: &str| -> Vec<String> {
             let mut path = vec![from.to_string()];
             let mut at = from;
-            while let Some(j) = by_child.get(at) {
-                at = j.parent.link.as_str();
-                if path.iter().any(|p| p == at) {
-                    return Err(bad(format!("the joints form a loop through `{at}`")));
-                }
+            while let Some(j) = robot.joint_to(at) {
+                at = j.parent.as_str();
                 path.push(at.to_string());
             }
-            Ok(path)
+            path
         };
-        let up = ancestors(base)?;
-        let down = ancestors(tip)?;
+        let up = ancestors(base);
+        let down = ancestors(tip);
         let Some(common) = up.iter().find(|l| down.contains(l)).cloned() else {
             return Err(bad(format!("`{base}` and `{tip}` are not in one tree")));
+        };
+        let joint_to = |link: &str| {
+            robot
+                .joint_to(link)
+                .unwrap_or_else(|| unreachable!("every link below the common ancestor has a joint"))
         };
         // Climb from the base to the common ancestor: only fixed joints can be inverted.
         let mut base_offset = Isometry3::identity();
         for link in up.iter().take_while(|l| **l != common) {
-            let j = by_child[link.as_str()];
-            if j.joint_type != urdf_rs::JointType::Fixed {
+            let j = joint_to(link);
+            if !j.kind.is_fixed() {
                 return Err(bad(format!(
                     "joint `{}` between `{base}` and the arm's root is not fixed; choose a base on the arm's path",
                     j.name
                 )));
             }
-            base_offset *= urdf_pose(&j.origin).inverse();
+            base_offset *= j.origin.inverse();
         }
         // Then descend to the tip, root first.
         let mut joints = Vec::new();
@@ -125,44 +81,14 @@ impl SerialChain {
             .into_iter()
             .rev()
         {
-            let j = by_child[link.as_str()];
-            let kind = match j.joint_type {
-                urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
-                    JointKind::Revolute
-                }
-                urdf_rs::JointType::Prismatic => JointKind::Prismatic,
-                urdf_rs::JointType::Fixed => JointKind::Fixed,
-                ref other => {
-                    return Err(bad(format!(
-                        "joint `{}` is {other:?}: a serial chain takes revolute, continuous, prismatic and fixed joints",
-                        j.name
-                    )));
-                }
-            };
-            let axis = Vector3::from(*j.axis.xyz);
-            let Some(axis) = Unit::try_new(axis, 1e-12) else {
-                return Err(bad(format!("joint `{}` has a zero axis", j.name)));
-            };
-            let continuous = j.joint_type == urdf_rs::JointType::Continuous;
-            joints.push(ChainJoint {
-                name: j.name.clone(),
-                child: j.child.link.clone(),
-                kind,
-                origin: urdf_pose(&j.origin),
-                axis,
-                lower: if continuous {
-                    f64::NEG_INFINITY
-                } else {
-                    j.limit.lower
-                },
-                upper: if continuous {
-                    f64::INFINITY
-                } else {
-                    j.limit.upper
-                },
-                max_velocity: j.limit.velocity,
-                max_effort: j.limit.effort,
-            });
+            let j = joint_to(link);
+            if matches!(j.kind, JointKind::Floating | JointKind::Planar) {
+                return Err(bad(format!(
+                    "joint `{}` is {:?}: a serial chain takes revolute, continuous, prismatic and fixed joints",
+                    j.name, j.kind
+                )));
+            }
+            joints.push(j.clone());
         }
         Ok(SerialChain {
             base: base.to_string(),
@@ -173,8 +99,8 @@ impl SerialChain {
     }
 
     /// The moving joints, in chain order.
-    pub fn movable(&self) -> impl Iterator<Item = &ChainJoint> {
-        self.joints.iter().filter(|j| j.kind != JointKind::Fixed)
+    pub fn movable(&self) -> impl Iterator<Item = &Joint> {
+        self.joints.iter().filter(|j| !j.kind.is_fixed())
     }
 
     pub fn dof(&self) -> usize {
@@ -203,7 +129,7 @@ impl SerialChain {
         for j in &self.joints {
             t *= j.origin;
             match j.kind {
-                JointKind::Revolute => {
+                JointKind::Revolute | JointKind::Continuous => {
                     let v = *values.next().unwrap_or(&0.0);
                     t *= UnitQuaternion::from_axis_angle(&j.axis, v);
                 }
@@ -211,7 +137,7 @@ impl SerialChain {
                     let v = *values.next().unwrap_or(&0.0);
                     t *= Translation3::from(j.axis.into_inner() * v);
                 }
-                JointKind::Fixed => {}
+                JointKind::Fixed | JointKind::Floating | JointKind::Planar => {}
             }
             out.push((j.child.clone(), t));
         }
@@ -242,7 +168,7 @@ impl SerialChain {
             let axis = frame.rotation * j.axis.into_inner();
             let at = frame.translation.vector;
             match j.kind {
-                JointKind::Revolute => {
+                JointKind::Revolute | JointKind::Continuous => {
                     let lin = axis.cross(&(tip - at));
                     for k in 0..3 {
                         jac[(k, col)] = lin[k];
@@ -256,7 +182,7 @@ impl SerialChain {
                     }
                     col += 1;
                 }
-                JointKind::Fixed => {}
+                JointKind::Fixed | JointKind::Floating | JointKind::Planar => {}
             }
         }
         Ok(jac)

@@ -1,19 +1,17 @@
-//! The crate's error type: messages name the file, the field or point, and what was expected.
+//! The crate's error type. A bad file is an [`IoError`] or a [`FormatError`], shared with the
+//! other crates: the place in the file, what was expected, then the path. The rest say why a
+//! pose or a set of points cannot be used.
 
-use std::path::PathBuf;
+pub use twinpick_files::{FormatError, IoError, Location};
 
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum Error {
-    /// The OS error is part of the message, so it is said once however the error is printed.
-    #[error("cannot {action}: {cause}: {path}")]
-    Io {
-        action: &'static str,
-        path: PathBuf,
-        cause: std::io::Error,
-    },
-    #[error("{reason}: {path}")]
-    Format { path: PathBuf, reason: String },
+    #[error(transparent)]
+    Io(#[from] IoError),
+    /// A robot description, calibration or point file that does not say what it must.
+    #[error(transparent)]
+    Format(#[from] FormatError),
     /// A pose no joint solution reaches.
     #[error("unreachable: {0}")]
     Unreachable(String),

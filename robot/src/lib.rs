@@ -2,6 +2,8 @@
 //! - [`calibration`]: the camera-to-base transform from marker positions seen by the camera and
 //!   reported by the robot;
 //! - [`ur`]: the UR10's closed-form kinematics (the controller's DH model);
+//! - [`description`]: a URDF read into checked, typed links and joints, the project's one
+//!   reading of robot descriptions (the twin's multibody is built from it too);
 //! - [`chain`]: any serial chain from a URDF (`assets/ur10/ur10.urdf` for the UR10,
 //!   `assets/gripper/three_finger.urdf` for the gripper): forward kinematics of every link, the
 //!   geometric Jacobian, damped least-squares IK;
@@ -13,10 +15,13 @@
 //! - [`arm`]: the `Arm` and `Gripper` traits the twin and the real cell implement;
 //! - [`mesh`]: the generated visual meshes of the UR10's links.
 
+#![forbid(unsafe_code)]
+
 pub mod arm;
 pub mod calibration;
 pub mod cartesian;
 pub mod chain;
+pub mod description;
 pub mod error;
 pub mod mesh;
 pub mod motion;

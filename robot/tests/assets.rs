@@ -28,18 +28,21 @@ fn committed_meshes_are_the_generators_output() {
 
 #[test]
 fn every_mesh_the_urdf_names_exists() {
-    let urdf = assets().join("ur10/ur10.urdf");
-    let robot = urdf_rs::read_file(&urdf).expect("parses");
-    let mut named = 0;
-    for link in &robot.links {
-        for visual in &link.visual {
-            if let urdf_rs::Geometry::Mesh { filename, .. } = &visual.geometry {
-                assert!(assets().join("ur10").join(filename).exists(), "{filename}");
-                named += 1;
-            }
-        }
+    use twinpick_robot::description::{Geometry, RobotDescription};
+    let robot = RobotDescription::from_file(&assets().join("ur10/ur10.urdf")).expect("reads");
+    let meshes: Vec<_> = robot
+        .links
+        .iter()
+        .flat_map(|link| &link.visuals)
+        .filter_map(|visual| match &visual.geometry {
+            Geometry::Mesh { path, .. } => Some(path),
+            _ => None,
+        })
+        .collect();
+    for path in &meshes {
+        assert!(path.exists(), "{}", path.display());
     }
-    assert_eq!(named, 7, "one mesh per moving link and the base");
+    assert_eq!(meshes.len(), 7, "one mesh per moving link and the base");
 }
 
 #[test]

@@ -2,27 +2,12 @@
 //! until the motion ends, fails or runs out of (simulated) time, as the controller's `movej`,
 //! `movel` and a gripper's close do; the cell cannot tell it from the real robot.
 
-use crate::world::{ArmPath, GripperCommand, World};
+use crate::world::{ArmPath, GripperCommand, SharedWorld, World, lock};
 use nalgebra::Isometry3;
-use std::sync::{Arc, Mutex, MutexGuard};
 use twinpick_robot::cartesian::{LinearMove, plan_linear_move};
 use twinpick_robot::motion::{DynamicLimits, plan_joint_move};
 use twinpick_robot::ur::{JointLimits, UrParameters, forward};
 use twinpick_robot::{Arm, ArmError, Gripper, GripperError, GripperState, MoveSpeed};
-
-/// The world the backends (and later the camera) share.
-pub type SharedWorld = Arc<Mutex<World>>;
-
-pub fn share(world: World) -> SharedWorld {
-    Arc::new(Mutex::new(world))
-}
-
-pub(crate) fn lock(world: &SharedWorld) -> MutexGuard<'_, World> {
-    // A panic elsewhere while stepping leaves the world as it was after its last whole step.
-    world
-        .lock()
-        .unwrap_or_else(|poisoned| poisoned.into_inner())
-}
 
 /// A move has arrived when every joint is this close to its goal and this slow.
 const ARRIVED_RAD: f64 = 1e-3;

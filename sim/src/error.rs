@@ -1,83 +1,58 @@
-//! The crate's error type: a bad scene, object file or robot description names the file, the
-//! field and what was expected.
+//! The crate's error type. A bad scene, object file or mesh is an [`IoError`] or a
+//! [`FormatError`], shared with the other crates: the field or line first, what was expected,
+//! then the path. A robot description's problems come from the robot crate, which reads it.
 
-use std::path::PathBuf;
+pub use twinpick_files::{FormatError, IoError, Location};
 
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum Error {
-    /// The OS error is part of the message, so it is said once however the error is printed.
-    #[error("cannot {action}: {cause}: {path}")]
-    Io {
-        action: &'static str,
-        path: PathBuf,
-        cause: std::io::Error,
-    },
-    /// A file that parsed but says something impossible, or did not parse: `field` is the
-    /// dotted path of the offending value (`object[2].pose.xyz_m`), empty when unknown.
-    #[error("{path}: {field}{sep}{reason}", sep = if field.is_empty() { "" } else { ": " })]
-    Format {
-        path: PathBuf,
-        field: String,
-        reason: String,
-    },
+    #[error(transparent)]
+    Io(#[from] IoError),
+    /// A file that did not parse, or parsed but says something impossible; its location is
+    /// the dotted path of the offending value (`object[2].xy_m`) or a line.
+    #[error(transparent)]
+    Format(#[from] FormatError),
     /// A robot description the twin cannot build (missing link, unsupported joint).
-    #[error("robot description {path}: {reason}")]
-    Robot { path: PathBuf, reason: String },
+    #[error(transparent)]
+    Robot(#[from] twinpick_robot::Error),
     /// A scene that refers to something that does not exist (an unknown family or instance).
     #[error("{0}")]
     Reference(String),
     #[error("physics: {0}")]
     Physics(String),
+    /// Perception on a rendered frame, or a data set file, failed.
+    #[error(transparent)]
+    Perception(#[from] twinpick_perception::Error),
+    /// A training set could not be generated as configured.
+    #[error("data set generation: {0}")]
+    Generation(String),
+    /// The synthetic camera's renderer could not start or read a frame back.
+    #[error(transparent)]
+    Render(#[from] RenderError),
+}
+
+/// What the synthetic camera's renderer can fail at.
+#[derive(Debug, thiserror::Error)]
+pub enum RenderError {
+    #[error(
+        "no GPU adapter ({0}): install a Vulkan driver; without a GPU, Mesa's software driver \
+         (Debian: apt-get install mesa-vulkan-drivers)"
+    )]
+    NoAdapter(String),
+    #[error("GPU device: {0}")]
+    Device(String),
+    #[error("reading the frame back: {0}")]
+    Readback(String),
 }
 
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
-impl Error {
-    pub(crate) fn format(
-        path: impl Into<PathBuf>,
-        field: impl Into<String>,
-        reason: impl Into<String>,
-    ) -> Self {
-        Error::Format {
-            path: path.into(),
-            field: field.into(),
-            reason: reason.into(),
-        }
-    }
-
-    pub(crate) fn io(
-        action: &'static str,
-        path: impl Into<PathBuf>,
-        cause: std::io::Error,
-    ) -> Self {
-        Error::Io {
-            action,
-            path: path.into(),
-            cause,
-        }
-    }
-}
-
-/// Reads a whole text file, naming it on failure.
-pub(crate) fn read_text(path: &std::path::Path, action: &'static str) -> Result<String> {
-    std::fs::read_to_string(path).map_err(|cause| Error::io(action, path, cause))
-}
-
-/// Parses TOML into `T`, turning serde's message into one that names the file and the key.
-pub(crate) fn parse_toml<T: serde::de::DeserializeOwned>(
+/// `path`'s value at `field` is not what it must be.
+pub(crate) fn bad_field(
     path: &std::path::Path,
-    text: &str,
-) -> Result<T> {
-    toml::from_str(text).map_err(|e| {
-        let reason = e.message().to_string();
-        let field = match e.span() {
-            Some(span) => {
-                let line = text[..span.start.min(text.len())].matches('\n').count() + 1;
-                format!("line {line}")
-            }
-            None => String::new(),
-        };
-        Error::format(path, field, reason)
-    })
+    field: impl Into<String>,
+    reason: impl Into<String>,
+) -> Error {
+    FormatError::new(path, Location::Field(field.into()), reason).into()
 }

@@ -8,6 +8,8 @@
 //! - [`camera`]: `XtionSim`, the synthetic Asus Xtion rendered with wgpu, the perception crate's
 //!   `Camera`.
 
+#![forbid(unsafe_code)]
+
 pub mod backend;
 pub mod camera;
 pub mod convert;
@@ -19,12 +21,13 @@ pub mod rig;
 pub mod robot_model;
 pub mod scene;
 pub mod scripted;
+pub mod synth;
 pub mod truth;
 pub mod world;
 
-pub use backend::{SharedWorld, SimArm, SimGripper};
+pub use backend::{SimArm, SimGripper};
 pub use camera::XtionSim;
 pub use error::{Error, Result};
 pub use scene::Scene;
 pub use truth::{EventKind, GroundTruth, ObjectState, WorldEvent};
-pub use world::World;
+pub use world::{SharedWorld, World, share};

@@ -1,7 +1,7 @@
 //! Turns a scene's placements (explicit and random) into the list of objects to spawn, each
 //! with its time, pose and model; random ones drawn from their block's seed.
 
-use crate::error::{Error, Result};
+use crate::error::{Result, bad_field};
 use crate::objects::{Catalog, ObjectModel, Shape};
 use crate::scene::Scene;
 use twinpick_perception::rng::SplitMix64;
@@ -34,9 +34,30 @@ impl Shape {
     }
 }
 
-fn overlaps(a: &Spawn, b: &Spawn, gap: f64) -> bool {
-    let d = (a.xy_m[0] - b.xy_m[0]).hypot(a.xy_m[1] - b.xy_m[1]);
-    d < a.model.spec.shape.footprint_radius_m() + b.model.spec.shape.footprint_radius_m() + gap
+/// A point drawn uniformly in the rectangle from `min` to `max` (x first, then y).
+pub fn uniform_point(rng: &mut SplitMix64, min: [f64; 2], max: [f64; 2]) -> [f64; 2] {
+    [0, 1].map(|k| min[k] + (max[k] - min[k]) * rng.unit())
+}
+
+/// Whether a footprint of `radius_m` at `xy` keeps at least `gap_m` from each of `placed`
+/// (centre, radius).
+pub fn keeps_clear(
+    placed: impl IntoIterator<Item = ([f64; 2], f64)>,
+    xy: [f64; 2],
+    radius_m: f64,
+    gap_m: f64,
+) -> bool {
+    placed
+        .into_iter()
+        .all(|(c, r)| (c[0] - xy[0]).hypot(c[1] - xy[1]) >= r + radius_m + gap_m)
+}
+
+/// The footprints of the spawns appearing at `at_s`.
+fn footprints_at(spawns: &[Spawn], at_s: f64) -> impl Iterator<Item = ([f64; 2], f64)> + '_ {
+    spawns
+        .iter()
+        .filter(move |s| s.at_s == at_s)
+        .map(|s| (s.xy_m, s.model.spec.shape.footprint_radius_m()))
 }
 
 pub fn expand(scene: &Scene, catalog: &Catalog) -> Result<Vec<Spawn>> {
@@ -45,7 +66,7 @@ pub fn expand(scene: &Scene, catalog: &Catalog) -> Result<Vec<Spawn>> {
     for (i, o) in scene.objects.iter().enumerate() {
         let model = catalog
             .model(&o.family, &o.instance)
-            .map_err(|e| Error::format(path, format!("object[{i}]"), e.to_string()))?;
+            .map_err(|e| bad_field(path, format!("object[{i}]"), e.to_string()))?;
         let spawn = Spawn {
             at_s: o.at_s,
             model,
@@ -53,11 +74,17 @@ pub fn expand(scene: &Scene, catalog: &Catalog) -> Result<Vec<Spawn>> {
             yaw_rad: o.yaw_deg.to_radians(),
             drop_m: o.drop_m,
         };
-        if let Some(j) = spawns
-            .iter()
-            .position(|s| s.at_s == spawn.at_s && overlaps(s, &spawn, 0.0))
-        {
-            return Err(Error::format(
+        let radius = spawn.model.spec.shape.footprint_radius_m();
+        if let Some(j) = spawns.iter().position(|s| {
+            s.at_s == spawn.at_s
+                && !keeps_clear(
+                    [(s.xy_m, s.model.spec.shape.footprint_radius_m())],
+                    spawn.xy_m,
+                    radius,
+                    0.0,
+                )
+        }) {
+            return Err(bad_field(
                 path,
                 format!("object[{i}].xy_m"),
                 format!("overlaps object[{j}] appearing at the same time"),
@@ -75,7 +102,7 @@ pub fn expand(scene: &Scene, catalog: &Catalog) -> Result<Vec<Spawn>> {
         for name in &families {
             catalog
                 .family(name)
-                .map_err(|e| Error::format(path, at("families"), e.to_string()))?;
+                .map_err(|e| bad_field(path, at("families"), e.to_string()))?;
         }
         let mut rng = SplitMix64::new(r.seed);
         for k in 0..r.count {
@@ -85,29 +112,19 @@ pub fn expand(scene: &Scene, catalog: &Catalog) -> Result<Vec<Spawn>> {
             let model = catalog.model(family.name(), instance)?;
             let at_s = r.start_s + r.interval_s * k as f64;
             let yaw_rad = std::f64::consts::TAU * rng.unit();
-            let mut placed = None;
-            for _ in 0..1000 {
-                let xy = [
-                    r.region_min_m[0] + (r.region_max_m[0] - r.region_min_m[0]) * rng.unit(),
-                    r.region_min_m[1] + (r.region_max_m[1] - r.region_min_m[1]) * rng.unit(),
-                ];
-                let candidate = Spawn {
-                    at_s,
-                    model: model.clone(),
-                    xy_m: xy,
-                    yaw_rad,
-                    drop_m: 0.002,
-                };
-                if !spawns
-                    .iter()
-                    .any(|s| s.at_s == at_s && overlaps(s, &candidate, r.gap_m))
-                {
-                    placed = Some(candidate);
-                    break;
-                }
-            }
-            let spawn = placed.ok_or_else(|| {
-                Error::format(
+            let radius = model.spec.shape.footprint_radius_m();
+            let spot = (0..1000)
+                .map(|_| uniform_point(&mut rng, r.region_min_m, r.region_max_m))
+                .find(|&xy| keeps_clear(footprints_at(&spawns, at_s), xy, radius, r.gap_m));
+            let spawn = spot.map(|xy_m| Spawn {
+                at_s,
+                model,
+                xy_m,
+                yaw_rad,
+                drop_m: 0.002,
+            });
+            let spawn = spawn.ok_or_else(|| {
+                bad_field(
                     path,
                     at("count"),
                     format!(

@@ -4,12 +4,13 @@
 //! joint servoed to the trajectory's position with its velocity fed forward.
 
 use crate::convert::{iso_from_pose, pose_from_iso, vector, y_to_z};
-use crate::error::{Error, Result};
-use crate::robot_model::{CollisionShape, RobotModel};
+use crate::error::{Result, bad_field};
+use crate::robot_model::RobotModel;
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use rapier3d::math::Pose;
 use rapier3d::prelude::*;
 use std::path::Path;
+use twinpick_robot::description::Geometry;
 
 /// Joint servo gains, N m/rad and N m s/rad, shoulder to wrist: stiff enough that a kilogram
 /// in the gripper moves the TCP by well under a millimetre (a UR's joints hold position to
@@ -91,17 +92,24 @@ const ARM_JOINTS: [&str; 6] = [
     "wrist_3_joint",
 ];
 
-fn shape_of(shape: &CollisionShape) -> (SharedShape, Pose) {
+/// The rapier shape of a collision primitive (the model refuses meshes).
+fn shape_of(shape: &Geometry) -> (SharedShape, Pose) {
     match *shape {
-        CollisionShape::Cylinder { radius, length } => (
+        Geometry::Cylinder {
+            radius_m: radius,
+            length_m: length,
+        } => (
             SharedShape::cylinder(length as f32 / 2.0, radius as f32),
             Pose::from_rotation(y_to_z()),
         ),
-        CollisionShape::Capsule { radius, length } => (
+        Geometry::Capsule {
+            radius_m: radius,
+            length_m: length,
+        } => (
             SharedShape::capsule_z(length as f32 / 2.0, radius as f32),
             Pose::IDENTITY,
         ),
-        CollisionShape::Box { size } => (
+        Geometry::Box { size_m: size } => (
             SharedShape::cuboid(
                 size[0] as f32 / 2.0,
                 size[1] as f32 / 2.0,
@@ -109,7 +117,8 @@ fn shape_of(shape: &CollisionShape) -> (SharedShape, Pose) {
             ),
             Pose::IDENTITY,
         ),
-        CollisionShape::Sphere { radius } => (SharedShape::ball(radius as f32), Pose::IDENTITY),
+        Geometry::Sphere { radius_m } => (SharedShape::ball(radius_m as f32), Pose::IDENTITY),
+        Geometry::Mesh { .. } => unreachable!("the robot model refuses collision meshes"),
     }
 }
 
@@ -144,10 +153,7 @@ impl Rig {
             colliders,
             multibody_joints,
         } = parts;
-        let robot_err = |reason: String| Error::Robot {
-            path: urdf.to_path_buf(),
-            reason,
-        };
+        let robot_err = |reason: String| bad_field(urdf, "robot", reason);
         let (base_body, root_from_base) = model
             .link("base")
             .ok_or_else(|| robot_err("no link named base (the controller's base frame)".into()))?;
@@ -429,7 +435,7 @@ impl Rig {
             .colliders
             .iter()
             .find_map(|(_, shape)| match shape {
-                CollisionShape::Box { size } => Some(size[0] / 2.0),
+                Geometry::Box { size_m } => Some(size_m[0] / 2.0),
                 _ => None,
             })
             .unwrap_or(0.0);

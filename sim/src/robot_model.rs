@@ -3,48 +3,11 @@
 //! two URDF files; the tool's root link is fixed to a link of the arm (`tool0`), as a flange
 //! bolts it on.
 
-use crate::error::{Error, Result};
+use crate::error::{Result, bad_field};
 use nalgebra::{Isometry3, Matrix3, Point3, Unit, Vector3};
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
-use twinpick_robot::chain::urdf_pose;
-
-/// A collision primitive of a link, in its body's frame.
-#[derive(Debug, Clone, PartialEq)]
-pub enum CollisionShape {
-    /// Along the frame's z axis, as URDF has it.
-    Cylinder {
-        radius: f64,
-        length: f64,
-    },
-    Box {
-        size: [f64; 3],
-    },
-    Sphere {
-        radius: f64,
-    },
-    Capsule {
-        radius: f64,
-        length: f64,
-    },
-}
-
-/// What a link looks like, in its body's frame.
-#[derive(Debug, Clone, PartialEq)]
-pub enum VisualShape {
-    /// A mesh file (OBJ), resolved against the URDF's folder.
-    Mesh(PathBuf),
-    Cylinder {
-        radius: f64,
-        length: f64,
-    },
-    Box {
-        size: [f64; 3],
-    },
-    Sphere {
-        radius: f64,
-    },
-}
+use std::path::Path;
+use twinpick_robot::description::{Geometry, JointKind, Link, RobotDescription};
 
 /// Mass, centre of mass and inertia tensor about it, in a body's frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -111,8 +74,9 @@ pub struct BodySpec {
     pub link: String,
     pub joint: Option<BodyJoint>,
     pub inertia: Inertia,
-    pub colliders: Vec<(Isometry3<f64>, CollisionShape)>,
-    pub visuals: Vec<(Isometry3<f64>, VisualShape)>,
+    /// Primitives only: a collision mesh is refused when the model is built.
+    pub colliders: Vec<(Isometry3<f64>, Geometry)>,
+    pub visuals: Vec<(Isometry3<f64>, Geometry)>,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -122,132 +86,32 @@ pub struct RobotModel {
     pub links: HashMap<String, (usize, Isometry3<f64>)>,
 }
 
-struct Source {
-    robot: urdf_rs::Robot,
-    path: PathBuf,
-}
-
-fn read(path: &Path) -> Result<Source> {
-    let robot = urdf_rs::read_file(path).map_err(|e| Error::Robot {
-        path: path.to_path_buf(),
-        reason: e.to_string(),
-    })?;
-    Ok(Source {
-        robot,
-        path: path.to_path_buf(),
-    })
-}
-
 impl RobotModel {
     /// The arm from `arm_urdf`, with `tool_urdf`'s root link fixed to `mount_link` if given.
     pub fn load(arm_urdf: &Path, tool: Option<(&Path, &str)>) -> Result<Self> {
-        let mut sources = vec![read(arm_urdf)?];
-        if let Some((tool_urdf, _)) = tool {
-            sources.push(read(tool_urdf)?);
+        let mut robot = RobotDescription::from_file(arm_urdf)?;
+        if let Some((tool_urdf, mount_link)) = tool {
+            robot = robot.with_tool(RobotDescription::from_file(tool_urdf)?, mount_link)?;
         }
-        // Which file each link and joint came from, for messages.
-        let mut links: HashMap<String, (&urdf_rs::Link, &Path)> = HashMap::new();
-        let mut joints: Vec<(urdf_rs::Joint, &Path)> = Vec::new();
-        for source in &sources {
-            for link in &source.robot.links {
-                if links
-                    .insert(link.name.clone(), (link, &source.path))
-                    .is_some()
-                {
-                    return Err(Error::Robot {
-                        path: source.path.clone(),
-                        reason: format!("link {} is defined twice", link.name),
-                    });
-                }
-            }
-            joints.extend(
-                source
-                    .robot
-                    .joints
-                    .iter()
-                    .map(|j| (j.clone(), source.path.as_path())),
-            );
-        }
-        let roots_of = |source: &Source| -> Vec<String> {
-            source
-                .robot
-                .links
-                .iter()
-                .filter(|l| !source.robot.joints.iter().any(|j| j.child.link == l.name))
-                .map(|l| l.name.clone())
-                .collect()
-        };
-        let arm_roots = roots_of(&sources[0]);
-        let [root] = arm_roots.as_slice() else {
-            return Err(Error::Robot {
-                path: arm_urdf.to_path_buf(),
-                reason: format!("expected one root link, found {arm_roots:?}"),
-            });
-        };
-        if let Some((tool_urdf, mount)) = tool {
-            let tool_roots = roots_of(&sources[1]);
-            let [tool_root] = tool_roots.as_slice() else {
-                return Err(Error::Robot {
-                    path: tool_urdf.to_path_buf(),
-                    reason: format!("expected one root link, found {tool_roots:?}"),
-                });
-            };
-            if !sources[0].robot.links.iter().any(|l| l.name == mount) {
-                return Err(Error::Robot {
-                    path: arm_urdf.to_path_buf(),
-                    reason: format!("no link {mount} to mount the tool on"),
-                });
-            }
-            joints.push((
-                urdf_rs::Joint {
-                    name: format!("{mount}-{tool_root}"),
-                    joint_type: urdf_rs::JointType::Fixed,
-                    origin: urdf_rs::Pose::default(),
-                    parent: urdf_rs::LinkName {
-                        link: mount.to_string(),
-                    },
-                    child: urdf_rs::LinkName {
-                        link: tool_root.clone(),
-                    },
-                    axis: urdf_rs::Axis::default(),
-                    limit: urdf_rs::JointLimit {
-                        lower: 0.0,
-                        upper: 0.0,
-                        effort: 0.0,
-                        velocity: 0.0,
-                        acceleration: f64::INFINITY,
-                        deceleration: f64::INFINITY,
-                        jerk: f64::INFINITY,
-                    },
-                    calibration: None,
-                    dynamics: None,
-                    mimic: None,
-                    safety_controller: None,
-                },
-                tool_urdf,
-            ));
-        }
+        Self::from_description(&robot)
+    }
 
+    /// Bodies from the description's root, depth first in file order, so body indices are
+    /// stable.
+    pub fn from_description(robot: &RobotDescription) -> Result<Self> {
+        let path = robot.source.as_path();
         let mut model = RobotModel {
             bodies: Vec::new(),
             links: HashMap::new(),
         };
-        // Depth-first from the root, in file order, so body indices are stable.
         let mut stack = vec![(
-            root.clone(),
+            robot.root()?.to_string(),
             None::<(usize, Isometry3<f64>)>,
             None::<BodyJoint>,
         )];
         while let Some((link_name, in_body, joint)) = stack.pop() {
-            let Some(&(link, path)) = links.get(&link_name) else {
-                let from = joints
-                    .iter()
-                    .find(|(j, _)| j.child.link == link_name)
-                    .map_or(arm_urdf, |(_, p)| *p);
-                return Err(Error::Robot {
-                    path: from.to_path_buf(),
-                    reason: format!("a joint names link {link_name}, which is not defined"),
-                });
+            let Some(link) = robot.link(&link_name) else {
+                unreachable!("the description defines every link its joints name");
             };
             let (body, body_from_link) = match in_body {
                 Some(at) => at,
@@ -262,72 +126,41 @@ impl RobotModel {
                     (model.bodies.len() - 1, Isometry3::identity())
                 }
             };
-            if model
+            model
                 .links
-                .insert(link_name.clone(), (body, body_from_link))
-                .is_some()
-            {
-                return Err(Error::Robot {
-                    path: path.to_path_buf(),
-                    reason: format!("link {link_name} is reached twice: the joints form a loop"),
-                });
-            }
+                .insert(link_name.clone(), (body, body_from_link));
             add_link(&mut model.bodies[body], link, &body_from_link, path)?;
-            let children: Vec<&(urdf_rs::Joint, &Path)> = joints
-                .iter()
-                .filter(|(j, _)| j.parent.link == link_name)
-                .collect();
-            for (j, jpath) in children.into_iter().rev() {
-                let origin = body_from_link * urdf_pose(&j.origin);
-                match j.joint_type {
-                    urdf_rs::JointType::Fixed => {
-                        stack.push((j.child.link.clone(), Some((body, origin)), None));
+            let children: Vec<_> = robot.joints_from(&link_name).collect();
+            for j in children.into_iter().rev() {
+                let origin = body_from_link * j.origin;
+                match j.kind {
+                    JointKind::Fixed => {
+                        stack.push((j.child.clone(), Some((body, origin)), None));
                     }
-                    urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
-                        let axis = Vector3::from(*j.axis.xyz);
-                        let axis = Unit::try_new(axis, 1e-9).ok_or_else(|| Error::Robot {
-                            path: jpath.to_path_buf(),
-                            reason: format!("joint {}: axis has zero length", j.name),
-                        })?;
-                        let (lower, upper) = if j.joint_type == urdf_rs::JointType::Continuous {
-                            (f64::NEG_INFINITY, f64::INFINITY)
-                        } else {
-                            (j.limit.lower, j.limit.upper)
-                        };
-                        let valid =
-                            lower <= upper && j.limit.effort > 0.0 && j.limit.velocity > 0.0;
-                        if !valid {
-                            return Err(Error::Robot {
-                                path: jpath.to_path_buf(),
-                                reason: format!(
-                                    "joint {}: expected lower <= upper and positive effort and velocity limits",
-                                    j.name
-                                ),
-                            });
-                        }
+                    JointKind::Revolute | JointKind::Continuous => {
                         stack.push((
-                            j.child.link.clone(),
+                            j.child.clone(),
                             None,
                             Some(BodyJoint {
                                 name: j.name.clone(),
                                 parent: body,
                                 parent_from_joint: origin,
-                                axis,
-                                lower,
-                                upper,
-                                max_velocity: j.limit.velocity,
-                                max_effort: j.limit.effort,
+                                axis: j.axis,
+                                lower: j.lower,
+                                upper: j.upper,
+                                max_velocity: j.max_velocity,
+                                max_effort: j.max_effort,
                             }),
                         ));
                     }
-                    ref other => {
-                        return Err(Error::Robot {
-                            path: jpath.to_path_buf(),
-                            reason: format!(
-                                "joint {}: type {other:?} is not supported (revolute, continuous or fixed)",
-                                j.name
+                    other => {
+                        return Err(bad_field(
+                            path,
+                            format!("joint {}", j.name),
+                            format!(
+                                "{other:?} joints are not built (revolute, continuous or fixed)"
                             ),
-                        });
+                        ));
                     }
                 }
             }
@@ -351,75 +184,36 @@ impl RobotModel {
 
 fn add_link(
     body: &mut BodySpec,
-    link: &urdf_rs::Link,
+    link: &Link,
     body_from_link: &Isometry3<f64>,
     path: &Path,
 ) -> Result<()> {
-    let i = &link.inertial;
-    if i.mass.value > 0.0 {
-        let tensor = Matrix3::new(
-            i.inertia.ixx,
-            i.inertia.ixy,
-            i.inertia.ixz,
-            i.inertia.ixy,
-            i.inertia.iyy,
-            i.inertia.iyz,
-            i.inertia.ixz,
-            i.inertia.iyz,
-            i.inertia.izz,
-        );
+    if let Some(i) = &link.inertial {
         let local = Inertia {
-            mass: i.mass.value,
+            mass: i.mass_kg,
             com: Point3::origin(),
-            tensor,
+            tensor: i.inertia,
         }
-        .transformed(&urdf_pose(&i.origin));
+        .transformed(&i.origin);
         body.inertia = body.inertia.combine(local.transformed(body_from_link));
     }
-    for v in &link.visual {
-        let shape = match &v.geometry {
-            urdf_rs::Geometry::Cylinder { radius, length } => VisualShape::Cylinder {
-                radius: *radius,
-                length: *length,
-            },
-            urdf_rs::Geometry::Box { size } => VisualShape::Box { size: **size },
-            urdf_rs::Geometry::Sphere { radius } => VisualShape::Sphere { radius: *radius },
-            urdf_rs::Geometry::Capsule { radius, length } => VisualShape::Cylinder {
-                radius: *radius,
-                length: *length,
-            },
-            urdf_rs::Geometry::Mesh { filename, .. } => {
-                let file = filename.strip_prefix("file://").unwrap_or(filename);
-                VisualShape::Mesh(path.parent().unwrap_or(Path::new(".")).join(file))
-            }
-        };
+    for v in &link.visuals {
         body.visuals
-            .push((body_from_link * urdf_pose(&v.origin), shape));
+            .push((body_from_link * v.origin, v.geometry.clone()));
     }
-    for c in &link.collision {
-        let shape = match &c.geometry {
-            urdf_rs::Geometry::Cylinder { radius, length } => CollisionShape::Cylinder {
-                radius: *radius,
-                length: *length,
-            },
-            urdf_rs::Geometry::Box { size } => CollisionShape::Box { size: **size },
-            urdf_rs::Geometry::Sphere { radius } => CollisionShape::Sphere { radius: *radius },
-            urdf_rs::Geometry::Capsule { radius, length } => CollisionShape::Capsule {
-                radius: *radius,
-                length: *length,
-            },
-            urdf_rs::Geometry::Mesh { filename, .. } => {
-                return Err(Error::Robot {
-                    path: path.to_path_buf(),
-                    reason: format!(
-                        "link {}: collision mesh {filename} is not supported; describe collisions with primitives",
-                        link.name
-                    ),
-                });
-            }
-        };
+    for c in &link.collisions {
+        if let Geometry::Mesh { path: mesh, .. } = &c.geometry {
+            return Err(bad_field(
+                path,
+                format!("link {}", link.name),
+                format!(
+                    "collision mesh {} is not supported; describe collisions with primitives",
+                    mesh.display()
+                ),
+            ));
+        }
         body.colliders
-            .push((body_from_link * urdf_pose(&c.origin), shape));
+            .push((body_from_link * c.origin, c.geometry.clone()));
     }
     Ok(())
 }
@@ -427,6 +221,7 @@ fn add_link(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::path::PathBuf;
 
     fn assets() -> PathBuf {
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets")
@@ -471,7 +266,10 @@ mod tests {
             Some((&assets().join("gripper/three_finger.urdf"), "tool9")),
         )
         .unwrap_err();
-        assert!(err.to_string().contains("no link tool9"), "{err}");
+        assert!(
+            err.to_string().starts_with("link tool9: not defined"),
+            "{err}"
+        );
     }
 
     #[test]

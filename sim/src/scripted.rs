@@ -2,10 +2,10 @@
 //! crate's primitives, through the `Arm` and `Gripper` traits, and scored from ground truth.
 //! This measures the physics (reach, grasp, hold, release), before perception is involved.
 
-use crate::backend::{SharedWorld, lock};
 use crate::objects::Shape;
 use crate::truth::{EventKind, ObjectState};
 use crate::world::World;
+use crate::world::{SharedWorld, lock};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::{FRAC_PI_3, PI, TAU};
@@ -41,6 +41,13 @@ pub struct ScriptedPickConfig {
     pub reach_tolerance_m: f64,
     pub move_timeout_s: f64,
     pub gripper_timeout_s: f64,
+}
+
+impl ScriptedPickConfig {
+    /// A TOML file of these settings; missing keys keep their defaults.
+    pub fn from_file(path: &std::path::Path) -> crate::Result<Self> {
+        twinpick_files::read_toml(path, "read pick config")
+    }
 }
 
 impl Default for ScriptedPickConfig {
@@ -106,6 +113,13 @@ fn wrap(a: f64) -> f64 {
     if w <= -PI { w + TAU } else { w }
 }
 
+/// Where the three fingers close from, as unit directions in the object's frame, for finger 0
+/// at `yaw` from the object's x axis: 120 degrees apart (the tool's flip turns them the other
+/// way round, which gives the same three).
+fn finger_directions(yaw: f64) -> [[f64; 2]; 3] {
+    [0.0, 2.0 * FRAC_PI_3, -2.0 * FRAC_PI_3].map(|k| [(yaw + k).cos(), (yaw + k).sin()])
+}
+
 /// The tool pose for the grasp: TCP at `p`, pointing down, finger 0 at `yaw`.
 fn tool_down(p: Point3<f64>, yaw: f64) -> Isometry3<f64> {
     Isometry3::from_parts(
@@ -150,7 +164,6 @@ fn plan(
         .map_or(0.0, |g| g.tip_rise_m(shape.grasp_half_width_m(depth)));
     // Fingertips stay clear of the surface the object stands on.
     let floor = pose.translation.z + 0.006;
-    let grasp_point = Point3::new(centre.x, centre.y, (top - depth - rise).max(floor));
     let object_x = pose.rotation * Vector3::x();
     let object_yaw = object_x.y.atan2(object_x.x);
     let now = tool_yaw(current_tool);
@@ -164,6 +177,15 @@ fn plan(
                 .unwrap_or(base)
         }
     };
+    let [dx, dy] = shape.section_at(h - depth).map_or([0.0, 0.0], |s| {
+        s.centre_for_fingers(&finger_directions(yaw - object_yaw))
+    });
+    let offset = pose.rotation * Vector3::new(dx, dy, 0.0);
+    let grasp_point = Point3::new(
+        centre.x + offset.x,
+        centre.y + offset.y,
+        (top - depth - rise).max(floor),
+    );
     let grasp = tool_down(grasp_point, yaw);
     let above_point = grasp_point + Vector3::z() * config.approach_height_m;
     let above = tool_down(above_point, yaw);

@@ -9,8 +9,8 @@ use support::world;
 use twinpick_robot::motion::{DynamicLimits, plan_joint_move};
 use twinpick_robot::ur::{JointLimits, UrParameters, forward, inverse_on_branch};
 use twinpick_robot::{Arm, ArmError, MoveSpeed};
-use twinpick_sim::backend::share;
 use twinpick_sim::world::ArmPath;
+use twinpick_sim::world::share;
 use twinpick_sim::{EventKind, SimArm};
 
 fn tcp_of(q: &[f64; 6]) -> Isometry3<f64> {

@@ -8,9 +8,9 @@ use nalgebra::{Point3, Vector3};
 use support::{object, world};
 use twinpick_perception::{DepthImage, Pipeline, PipelineConfig};
 use twinpick_sim::XtionSim;
-use twinpick_sim::backend::share;
 use twinpick_sim::camera::{ID_CELL, ID_FIRST_OBJECT, noise};
 use twinpick_sim::objects::Shape;
+use twinpick_sim::world::share;
 
 /// A camera `height_m` over a wide still belt, looking straight down, with the given noise
 /// switches (TOML lines for `[camera.noise]`).

@@ -4,8 +4,8 @@
 mod support;
 
 use support::{object, world};
-use twinpick_sim::backend::share;
 use twinpick_sim::scripted::{ScriptedPickConfig, pick_all};
+use twinpick_sim::world::share;
 
 fn run() -> (Vec<Vec<u32>>, Vec<u64>, String) {
     let scene = format!(

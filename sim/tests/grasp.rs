@@ -5,9 +5,9 @@
 mod support;
 
 use support::{object, world};
-use twinpick_sim::backend::share;
 use twinpick_sim::objects::Catalog;
 use twinpick_sim::scripted::{ScriptedPickConfig, pick_all};
+use twinpick_sim::world::share;
 use twinpick_sim::{EventKind, ObjectState};
 
 #[test]

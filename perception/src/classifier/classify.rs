@@ -5,8 +5,10 @@ use super::batch::{argmax, rows, stack};
 use super::fused::{self, FoldedTwoStream};
 use super::model::TwoStream;
 use super::store::{self, ModelMeta};
-use crate::crop::{ClassifierInput, CropConfig};
+use crate::crop::{ClassifierInput, CropConfig, PixelBox, classifier_input};
 use crate::error::{Error, Result};
+use crate::frame::RgbdFrame;
+use crate::pipeline::Perception;
 use burn::module::Module;
 use burn::tensor::Device;
 use burn::tensor::activation::softmax;
@@ -135,5 +137,41 @@ impl Classifier {
                 }
             })
             .collect())
+    }
+    /// The class of each detected object with an image region, in the detections' order
+    /// (`None` for objects from a cloud without pixels); one batch for the frame.
+    pub fn classify_objects(
+        &self,
+        frame: &RgbdFrame,
+        perception: &Perception,
+    ) -> Result<Vec<Option<Prediction>>> {
+        let rgb = frame.rgb.as_ref().ok_or_else(|| Error::Mismatch {
+            what: "frame",
+            reason: "the classifier needs its colour image".into(),
+        })?;
+        let mut inputs = Vec::new();
+        let mut owners = Vec::new();
+        for (i, o) in perception.objects.iter().enumerate() {
+            if let Some(r) = &o.image_region {
+                let region = PixelBox {
+                    x: r.x,
+                    y: r.y,
+                    width: r.width,
+                    height: r.height,
+                };
+                inputs.push(classifier_input(
+                    rgb,
+                    &frame.depth,
+                    region,
+                    &self.meta.crop,
+                )?);
+                owners.push(i);
+            }
+        }
+        let mut labels = vec![None; perception.objects.len()];
+        for (i, p) in owners.into_iter().zip(self.classify(&inputs)?) {
+            labels[i] = Some(p);
+        }
+        Ok(labels)
     }
 }

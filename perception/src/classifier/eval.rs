@@ -1,12 +1,17 @@
-//! Scores of a classifier on held-out samples: accuracy, per-class recall, the confusion
-//! matrix (CSV and a heat map), and mean and spread over splits.
+//! The leave-one-instance-out protocol and its scores. For each trial of the data set's
+//! trials file, the model is retrained with a recipe on every other instance and the colour
+//! stream, the depth stream and the fused network are scored on the held-out instances:
+//! accuracy, per-class recall, confusion matrices (CSV and a heat map), and mean and spread over
+//! the trials.
 
 use super::batch::{argmax_rows, stack};
-use super::train::Trained;
+use super::train::{self, Progress, RunDir, TrainConfig, Trained};
 use crate::dataset::Dataset;
-use crate::error::{Error, Result};
+use crate::error::{Error, IoError, Result};
 use burn::tensor::Device;
-use std::path::Path;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
 
 /// Counts of (true class, predicted class).
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -92,7 +97,7 @@ impl Confusion {
             }
         }
         img.save(path)
-            .map_err(|e| Error::io("write heat map", path, std::io::Error::other(e)))
+            .map_err(|e| IoError::new("write heat map", path, std::io::Error::other(e)).into())
     }
 }
 
@@ -142,6 +147,191 @@ pub fn predict(
             .extend(argmax_rows(trained.model.forward(rgb, depth)));
     }
     p
+}
+
+/// One trial's held-out scores.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TrialScore {
+    pub trial: usize,
+    pub held_out: Vec<String>,
+    pub test_samples: usize,
+    pub rgb: f64,
+    pub depth: f64,
+    pub fused: f64,
+    pub seconds: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Spread {
+    pub mean: f64,
+    pub std: f64,
+}
+
+impl Spread {
+    fn of(values: impl IntoIterator<Item = f64>) -> Self {
+        let (mean, std) = mean_std(&values.into_iter().collect::<Vec<_>>());
+        Spread { mean, std }
+    }
+}
+
+/// What a whole evaluation found; `eval.json` is this.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Evaluation {
+    pub data: PathBuf,
+    pub classes: Vec<String>,
+    pub epochs: usize,
+    pub trials: Vec<TrialScore>,
+    pub rgb: Spread,
+    pub depth: Spread,
+    pub fused: Spread,
+    /// Over all trials' held-out samples, per class, in `classes` order.
+    pub recall_rgb: Vec<Option<f64>>,
+    pub recall_depth: Vec<Option<f64>>,
+    pub recall_fused: Vec<Option<f64>>,
+    /// Summed over the trials: colour, depth, fused.
+    #[serde(skip)]
+    pub confusion: [Confusion; 3],
+}
+
+/// Reports a trial starting and ending, beside the training progress of each.
+pub trait EvalProgress: Progress {
+    fn trial_started(&mut self, trial: usize, trials: usize);
+    fn trial_done(&mut self, score: &TrialScore);
+}
+
+/// An evaluation to run: `trials` trials from the first, each trained with `config` from the
+/// checkpoints in `out/trial_k` (resumed from them with `resume`).
+#[derive(Debug)]
+pub struct EvalJob<'a> {
+    pub data: &'a Dataset,
+    /// Where the data came from, for the report.
+    pub data_path: &'a Path,
+    pub config: &'a TrainConfig,
+    pub trials: usize,
+    pub out: &'a Path,
+    pub resume: bool,
+    pub device: &'a Device,
+}
+
+fn write_text(path: &Path, action: &'static str, text: String) -> Result<()> {
+    if let Some(dir) = path.parent() {
+        twinpick_files::create_dir(dir, "create evaluation folder")?;
+    }
+    Ok(twinpick_files::write(path, action, text)?)
+}
+
+/// Leave-one-instance-out over the job's trials. Writes each trial's checkpoints, metrics and
+/// confusion matrices under `out/trial_k/`; the whole report is [`Evaluation::write`]'s.
+pub fn leave_one_instance_out(
+    job: &EvalJob<'_>,
+    progress: &mut dyn EvalProgress,
+) -> Result<Evaluation> {
+    let data = job.data;
+    if data.trials.is_empty() {
+        return Err(Error::Mismatch {
+            what: "data set",
+            reason: format!(
+                "no trials file ({}) in {}, so no leave-one-instance-out trials",
+                crate::dataset::washington::TRIALS_FILE,
+                job.data_path.display()
+            ),
+        });
+    }
+    let count = job.trials.min(data.trials.len());
+    let n = data.classes.len();
+    let mut total = [Confusion::new(n), Confusion::new(n), Confusion::new(n)];
+    let mut scores = Vec::new();
+    for k in 1..=count {
+        progress.trial_started(k, count);
+        let started = Instant::now();
+        let (train_idx, test_idx) = data.split_trial(Some(k))?;
+        if test_idx.is_empty() {
+            return Err(Error::Mismatch {
+                what: "trial",
+                reason: format!("trial {k}: its instances have no crops"),
+            });
+        }
+        let folder = job.out.join(format!("trial_{k}"));
+        let trained = train::train(
+            train::Job {
+                data,
+                train: &train_idx,
+                test: &test_idx,
+                config: job.config,
+                run: &RunDir::in_folder(&folder),
+                resume: job.resume,
+                device: job.device,
+            },
+            progress,
+        )?;
+        let p = predict(&trained, data, &test_idx, job.config.batch_size, job.device);
+        let trial = [&p.rgb, &p.depth, &p.fused]
+            .map(|predicted| Confusion::from_predictions(n, &p.truth, predicted));
+        for (name, c) in ["rgb", "depth", "fused"].iter().zip(&trial) {
+            write_text(
+                &folder.join(format!("confusion_{name}.csv")),
+                "write confusion matrix",
+                c.to_csv(&data.classes),
+            )?;
+        }
+        let score = TrialScore {
+            trial: k,
+            held_out: data.trials[k - 1].clone(),
+            test_samples: test_idx.len(),
+            rgb: trial[0].accuracy(),
+            depth: trial[1].accuracy(),
+            fused: trial[2].accuracy(),
+            seconds: started.elapsed().as_secs_f64(),
+        };
+        progress.trial_done(&score);
+        for (sum, c) in total.iter_mut().zip(&trial) {
+            sum.add(c);
+        }
+        scores.push(score);
+    }
+    let recall = |c: &Confusion| (0..n).map(|i| c.recall(i)).collect::<Vec<_>>();
+    Ok(Evaluation {
+        data: job.data_path.to_path_buf(),
+        classes: data.classes.clone(),
+        epochs: job.config.epochs,
+        rgb: Spread::of(scores.iter().map(|s| s.rgb)),
+        depth: Spread::of(scores.iter().map(|s| s.depth)),
+        fused: Spread::of(scores.iter().map(|s| s.fused)),
+        recall_rgb: recall(&total[0]),
+        recall_depth: recall(&total[1]),
+        recall_fused: recall(&total[2]),
+        trials: scores,
+        confusion: total,
+    })
+}
+
+impl Evaluation {
+    /// `eval.json`, `confusion_{rgb,depth,fused}.csv`, `confusion_fused.png` and `recall.csv`
+    /// in `out`.
+    pub fn write(&self, out: &Path) -> Result<()> {
+        let json = serde_json::to_string_pretty(self)
+            .unwrap_or_else(|e| unreachable!("an evaluation of plain values serialises: {e}"));
+        write_text(&out.join("eval.json"), "write evaluation", json)?;
+        for (name, c) in ["rgb", "depth", "fused"].iter().zip(&self.confusion) {
+            write_text(
+                &out.join(format!("confusion_{name}.csv")),
+                "write confusion matrix",
+                c.to_csv(&self.classes),
+            )?;
+        }
+        self.confusion[2].write_heat_map(&out.join("confusion_fused.png"))?;
+        let cell = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.4}"));
+        let mut recall = String::from("class,rgb,depth,fused\n");
+        for (i, name) in self.classes.iter().enumerate() {
+            recall += &format!(
+                "{name},{},{},{}\n",
+                cell(self.recall_rgb[i]),
+                cell(self.recall_depth[i]),
+                cell(self.recall_fused[i])
+            );
+        }
+        write_text(&out.join("recall.csv"), "write recall table", recall)
+    }
 }
 
 #[cfg(test)]

@@ -1,16 +1,13 @@
 //! Inference with batch norm folded into the convolutions, each convolution, its shift, ReLU
 //! and pooling running as one backend operation (a burn backend extension implemented for
-//! flex by [`super::kernel`], or by [`super::amx`] on the CPU's matrix tiles), and each FC with
-//! its ReLU as another ([`super::dense`] where the CPU has AVX-512; the fusion's batch norm is
+//! flex by [`twinpick_kernels::conv`], or by [`twinpick_kernels::amx`] on the CPU's matrix tiles), and each FC with
+//! its ReLU as another ([`twinpick_kernels::dense`] where the CPU has AVX-512; the fusion's batch norm is
 //! folded into its first FC). Maps between the operations are channels-last, so the weights
 //! are laid out for it once, when folding: the convolutions' as `[(ky, kx, in), out]` (or in
 //! the tiles' layout) and the stream FCs' rows in the order `(y, x, channel)` that flattening a
 //! channels-last map gives. The folded network is built from a trained [`TwoStream`] and
 //! computes what its inference forward computes.
 
-use super::amx;
-use super::dense;
-use super::kernel::{ConvShape, conv_shift_relu, dense_relu};
 use super::model::{ConvBlock, FILTERS, Fusion, Stream, TwoStream, final_map_side};
 use burn::backend::TensorMetadata;
 use burn::backend::flex::{Flex, FlexTensor};
@@ -19,6 +16,9 @@ use burn::backend::{Dispatch, backend_extension};
 use burn::module::Module;
 use burn::nn::Linear;
 use burn::tensor::{DType, Device, Tensor, TensorData, bf16, f16};
+use twinpick_kernels::amx;
+use twinpick_kernels::conv::{ConvShape, conv_shift_relu, dense_relu};
+use twinpick_kernels::dense;
 
 #[backend_extension(Flex)]
 pub trait FusedConvBackend: burn::backend::Backend {

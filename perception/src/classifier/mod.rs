@@ -1,26 +1,16 @@
 //! The two-stream RGB-D classifier (spec section 4) on burn: the network, its summary, the
 //! model files, inference, stage-wise training and leave-one-instance-out evaluation.
 
-pub mod amx;
 pub mod batch;
 pub mod classify;
-pub mod dense;
 pub mod device;
-pub mod direct;
 pub mod eval;
 pub mod fused;
-pub mod kernel;
-pub mod matmul;
-pub mod memory;
 pub mod model;
-pub mod moments;
 pub mod sgd;
 pub mod store;
 pub mod summary;
 pub mod train;
-pub mod train_conv;
-pub mod train_dense;
-pub mod train_kernel;
 pub mod train_ops;
 
 pub use classify::{Classifier, ClassifierConfig, Prediction};

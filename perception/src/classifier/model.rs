@@ -321,9 +321,9 @@ impl TwoStream {
 
 #[cfg(test)]
 mod tests {
-    use super::super::train_conv;
     use super::*;
     use burn::tensor::Distribution;
+    use twinpick_kernels::train_conv;
 
     fn values<const D: usize>(t: Tensor<D>) -> Vec<f32> {
         t.into_data().convert::<f32>().try_to_vec().expect("f32")

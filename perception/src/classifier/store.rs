@@ -1,9 +1,11 @@
 //! A model on disk: a folder with `model.json` (what the network classifies and how its
-//! inputs are made) and `model.bpk` (burn's burnpack weights, f32 or f16).
+//! inputs are made), `model.bpk` (burn's burnpack weights, f32 or f16) and `train.json` (the
+//! recipe it was trained with, which evaluation retrains by).
 
 use super::model::{INPUT_SIZE, TwoStream};
+use super::train::TrainConfig;
 use crate::crop::CropConfig;
-use crate::error::{Error, Location, Result};
+use crate::error::{Error, FormatError, IoError, Location, Result};
 use burn::module::{Module, ModuleMapper, Param};
 use burn::tensor::{DType, Device, Tensor};
 use serde::{Deserialize, Serialize};
@@ -11,6 +13,7 @@ use std::path::{Path, PathBuf};
 
 pub const META_FILE: &str = "model.json";
 pub const WEIGHTS_FILE: &str = "model.bpk";
+pub const RECIPE_FILE: &str = "train.json";
 pub const ARCHITECTURE: &str = "two-stream-rgbd-cnn";
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -46,6 +49,36 @@ impl ModelMeta {
     }
 }
 
+/// What a model folder records of how it was trained: the data, the settings, the split, and
+/// how long it took.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Recipe {
+    pub data: PathBuf,
+    /// Frames of the set that were kept.
+    pub every: usize,
+    pub config: TrainConfig,
+    /// The 1-based trial held out of training, if one was.
+    pub test_trial: Option<usize>,
+    pub train_samples: usize,
+    pub test_samples: usize,
+    /// Wall time of the whole run, once it has finished.
+    pub seconds: Option<f64>,
+    pub threads: usize,
+}
+
+impl Recipe {
+    /// `dir/train.json`.
+    pub fn read(dir: &Path) -> Result<Self> {
+        twinpick_files::read_json(&dir.join(RECIPE_FILE), "read training recipe")
+    }
+
+    pub fn write(&self, dir: &Path) -> Result<()> {
+        let path = dir.join(RECIPE_FILE);
+        let text = serde_json::to_string_pretty(self).map_err(|e| record_error(&path, e))?;
+        Ok(twinpick_files::write(&path, "write training recipe", text)?)
+    }
+}
+
 struct CastTo(DType);
 
 impl ModuleMapper for CastTo {
@@ -56,7 +89,7 @@ impl ModuleMapper for CastTo {
 }
 
 fn record_error(path: &Path, e: impl std::fmt::Display) -> Error {
-    Error::format(path, Location::File, e.to_string())
+    FormatError::new(path, Location::File, e.to_string()).into()
 }
 
 /// `model` with every weight rounded to f16 and widened back: what a half-precision model file
@@ -69,7 +102,7 @@ pub fn rounded_to_f16(model: TwoStream) -> TwoStream {
 
 /// Writes `model` and `meta` into `dir` (created if needed).
 pub fn save(model: &TwoStream, meta: &ModelMeta, dir: &Path) -> Result<()> {
-    std::fs::create_dir_all(dir).map_err(|e| Error::io("create model folder", dir, e))?;
+    std::fs::create_dir_all(dir).map_err(|e| IoError::new("create model folder", dir, e))?;
     let weights = dir.join(WEIGHTS_FILE);
     let stored = match meta.precision {
         Precision::F32 => model.clone(),
@@ -81,19 +114,19 @@ pub fn save(model: &TwoStream, meta: &ModelMeta, dir: &Path) -> Result<()> {
         .map_err(|e| record_error(&weights, e))?;
     let meta_path = dir.join(META_FILE);
     let text = serde_json::to_string_pretty(meta).map_err(|e| record_error(&meta_path, e))?;
-    std::fs::write(&meta_path, text)
-        .map_err(|e| Error::io("write model description", &meta_path, e))
+    Ok(twinpick_files::write(
+        &meta_path,
+        "write model description",
+        text,
+    )?)
 }
 
 /// Reads `dir/model.json`, checking what can be checked without the weights.
 pub fn read_meta(dir: &Path) -> Result<ModelMeta> {
     let path = dir.join(META_FILE);
-    let text = std::fs::read_to_string(&path)
-        .map_err(|e| Error::io("read model description", &path, e))?;
-    let meta: ModelMeta = serde_json::from_str(&text)
-        .map_err(|e| Error::format(&path, Location::Line(e.line()), e.to_string()))?;
-    let bad = |field: &str, reason: String| {
-        Error::format(&path, Location::File, format!("`{field}`: {reason}"))
+    let meta: ModelMeta = twinpick_files::read_json::<_, Error>(&path, "read model description")?;
+    let bad = |field: &str, reason: String| -> Error {
+        FormatError::new(&path, Location::field(field), reason).into()
     };
     if meta.architecture != ARCHITECTURE {
         return Err(bad(
@@ -124,11 +157,12 @@ pub fn load(dir: &Path, device: &Device) -> Result<(TwoStream, ModelMeta)> {
     let meta = read_meta(dir)?;
     let weights: PathBuf = dir.join(WEIGHTS_FILE);
     if !weights.is_file() {
-        return Err(Error::io(
+        return Err(IoError::new(
             "read model weights",
             &weights,
             std::io::Error::from(std::io::ErrorKind::NotFound),
-        ));
+        )
+        .into());
     }
     let record = burn::store::ModuleRecord::load(&weights)
         .map_err(|e| record_error(&weights, e))?

@@ -14,7 +14,7 @@ use super::batch::{Augment, ColourShift, argmax_rows, labels, stack, values};
 use super::model::{Fusion, StreamClassifier, TwoStream};
 use super::sgd::{Momentum, Sgd};
 use crate::dataset::Dataset;
-use crate::error::{Error, Location, Result};
+use crate::error::{Error, FormatError, IoError, Location, Result};
 use crate::rng::SplitMix64;
 use burn::module::Module;
 use burn::nn::loss::CrossEntropyLossConfig;
@@ -97,6 +97,12 @@ impl Default for TrainConfig {
 }
 
 impl TrainConfig {
+    /// A TOML file of these fields; missing ones keep their defaults. Not yet validated, so
+    /// that flags can override it first.
+    pub fn from_file(path: &Path) -> Result<Self> {
+        twinpick_files::read_toml(path, "read training config")
+    }
+
     pub fn validate(&self) -> Result<()> {
         let positive = |field: &str, v: f64| {
             if v.is_finite() && v > 0.0 {
@@ -298,18 +304,14 @@ impl RunDir {
         if !path.is_file() {
             return Ok(None);
         }
-        let text =
-            std::fs::read_to_string(&path).map_err(|e| Error::io("read checkpoint", &path, e))?;
-        serde_json::from_str(&text)
-            .map(Some)
-            .map_err(|e| Error::format(&path, Location::Line(e.line()), e.to_string()))
+        twinpick_files::read_json(&path, "read checkpoint").map(Some)
     }
 
     fn write_checkpoint(&self, c: Checkpoint) -> Result<()> {
         let path = self.dir.join(PROGRESS_FILE);
         let text = serde_json::to_string(&c)
-            .map_err(|e| Error::format(&path, Location::File, e.to_string()))?;
-        std::fs::write(&path, text).map_err(|e| Error::io("write checkpoint", &path, e))
+            .map_err(|e| FormatError::new(&path, Location::File, e.to_string()))?;
+        Ok(twinpick_files::write(&path, "write checkpoint", text)?)
     }
 
     fn append_metrics(&self, m: &EpochMetrics) -> Result<()> {
@@ -320,14 +322,14 @@ impl RunDir {
             .create(true)
             .append(true)
             .open(path)
-            .map_err(|e| Error::io("open metrics", path, e))?;
+            .map_err(|e| IoError::new("open metrics", path, e))?;
         let text = if new {
             format!("{METRICS_HEADER}\n{}\n", m.csv_row())
         } else {
             format!("{}\n", m.csv_row())
         };
         f.write_all(text.as_bytes())
-            .map_err(|e| Error::io("write metrics", path, e))
+            .map_err(|e| IoError::new("write metrics", path, e).into())
     }
 
     /// Drops metric rows past the checkpoint (an epoch that ran but was not saved).
@@ -336,7 +338,7 @@ impl RunDir {
         if !path.is_file() {
             return Ok(());
         }
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io("read metrics", path, e))?;
+        let text = twinpick_files::read_text(path, "read metrics")?;
         let kept: Vec<&str> = text
             .lines()
             .filter(|line| {
@@ -350,8 +352,11 @@ impl RunDir {
                 }
             })
             .collect();
-        std::fs::write(path, kept.join("\n") + "\n")
-            .map_err(|e| Error::io("write metrics", path, e))
+        Ok(twinpick_files::write(
+            path,
+            "write metrics",
+            kept.join("\n") + "\n",
+        )?)
     }
 }
 
@@ -359,12 +364,12 @@ fn save_module<M: Module>(m: &M, path: &Path) -> Result<()> {
     m.clone()
         .into_record()
         .save(path)
-        .map_err(|e| Error::format(path, Location::File, e.to_string()))
+        .map_err(|e| FormatError::new(path, Location::File, e.to_string()).into())
 }
 
 fn load_module<M: Module>(m: M, path: &Path) -> Result<M> {
     m.try_load_file(path)
-        .map_err(|e| Error::format(path, Location::File, e.to_string()))
+        .map_err(|e| FormatError::new(path, Location::File, e.to_string()).into())
 }
 
 /// A shuffled epoch: the order of sample positions and, per position, its augmentation.
@@ -452,7 +457,7 @@ impl Context<'_> {
         let path = self.run.stage_optimizer(stage);
         let optim = optim
             .load(&path)
-            .map_err(|e| Error::format(&path, Location::File, e.to_string()))?;
+            .map_err(|e| FormatError::new(&path, Location::File, e.to_string()))?;
         Ok((module, optim, c.epochs_done + 1))
     }
 
@@ -468,7 +473,7 @@ impl Context<'_> {
         let path = self.run.stage_optimizer(metrics.stage);
         optim
             .save(&path)
-            .map_err(|e| Error::format(&path, Location::File, e.to_string()))?;
+            .map_err(|e| FormatError::new(&path, Location::File, e.to_string()))?;
         self.run.append_metrics(&metrics)?;
         self.run.write_checkpoint(Checkpoint {
             stage: metrics.stage,
@@ -739,7 +744,8 @@ pub fn train(job: Job<'_>, progress: &mut dyn Progress) -> Result<Trained> {
             reason: "no samples to train on".into(),
         });
     }
-    std::fs::create_dir_all(&run.dir).map_err(|e| Error::io("create run folder", &run.dir, e))?;
+    std::fs::create_dir_all(&run.dir)
+        .map_err(|e| IoError::new("create run folder", &run.dir, e))?;
     let device = device.clone();
     device.seed(config.seed);
     let ctx = Context {

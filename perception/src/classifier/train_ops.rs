@@ -6,12 +6,6 @@
 //! largest activations.
 
 use super::fused::{f32_slice, into_f32};
-use super::kernel::ConvShape;
-use super::train_conv::{conv_forward, conv_input_grad, conv_weight_grad};
-use super::train_dense::{DenseShape, linear_relu, linear_relu_backward};
-use super::train_kernel::{
-    Dropout, MapShape, NormForward, norm_relu_pool_backward, norm_relu_pool_with, stats_of,
-};
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
 use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
 use burn::backend::autodiff::grads::Gradients;
@@ -21,6 +15,12 @@ use burn::backend::tensor::FloatTensor;
 use burn::backend::{Autodiff, Dispatch, TensorMetadata, backend_extension};
 use burn::tensor::{Device, Distribution, Tensor, TensorData};
 use std::sync::Arc;
+use twinpick_kernels::conv::ConvShape;
+use twinpick_kernels::train_conv::{conv_forward, conv_input_grad, conv_weight_grad};
+use twinpick_kernels::train_dense::{DenseShape, linear_relu, linear_relu_backward};
+use twinpick_kernels::train_norm::{
+    Dropout, MapShape, NormForward, norm_relu_pool_backward, norm_relu_pool_with, stats_of,
+};
 
 #[backend_extension(Flex, Autodiff)]
 pub trait TrainOpsBackend: burn::backend::Backend {

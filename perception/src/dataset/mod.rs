@@ -1,9 +1,11 @@
 //! Labelled crops for the classifier: the Washington RGB-D Object layout, read and written, and
 //! the leave-one-instance-out splits over it.
 
+pub mod manifest;
 pub mod washington;
 
 use crate::crop::{ClassifierInput, CropConfig};
+use crate::error::{Error, Result};
 use std::path::PathBuf;
 
 /// One crop pair, pre-processed exactly as inference crops are.
@@ -32,5 +34,25 @@ impl Dataset {
     /// Sample indices for training and for testing when `held_out` instances are left out.
     pub fn split(&self, held_out: &[String]) -> (Vec<usize>, Vec<usize>) {
         (0..self.samples.len()).partition(|&i| !held_out.contains(&self.samples[i].instance))
+    }
+
+    /// Training and test indices for the 1-based `trial` of the set's trials file; without a
+    /// trial everything is training.
+    pub fn split_trial(&self, trial: Option<usize>) -> Result<(Vec<usize>, Vec<usize>)> {
+        let Some(k) = trial else {
+            return Ok(((0..self.samples.len()).collect(), Vec::new()));
+        };
+        let held = self
+            .trials
+            .get(k.wrapping_sub(1))
+            .ok_or_else(|| Error::Mismatch {
+                what: "trial",
+                reason: format!(
+                    "trial {k} asked for; the data set's {} lists {}",
+                    washington::TRIALS_FILE,
+                    self.trials.len()
+                ),
+            })?;
+        Ok(self.split(held))
     }
 }

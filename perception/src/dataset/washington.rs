@@ -13,7 +13,7 @@
 
 use super::{Dataset, Sample};
 use crate::crop::{ClassifierInput, CropConfig, PixelBox, classifier_input};
-use crate::error::{Error, Location, Result};
+use crate::error::{Error, FormatError, IoError, Location, Result};
 use crate::frame::{DepthImage, RgbImage};
 use crate::io::rgbd::{read_depth_png, read_rgb_png, write_depth_png, write_rgb_png};
 use rayon::prelude::*;
@@ -38,6 +38,15 @@ impl Default for LoadConfig {
             crop: CropConfig::default(),
         }
     }
+}
+
+/// Frames to keep from the set in `dir`: `asked` when given, else what its manifest says
+/// (a generated set keeps every frame), else the paper's every 5th.
+pub fn every_for(dir: &Path, asked: Option<usize>) -> Result<usize> {
+    if let Some(n) = asked {
+        return Ok(n);
+    }
+    Ok(super::manifest::Manifest::read(dir)?.map_or(LoadConfig::default().every, |m| m.every))
 }
 
 /// A frame's files, found by name.
@@ -66,7 +75,8 @@ fn parse_crop_name(name: &str, instance: &str) -> Option<(u32, u32)> {
 }
 
 fn sorted_dirs(dir: &Path) -> Result<Vec<PathBuf>> {
-    let entries = std::fs::read_dir(dir).map_err(|e| Error::io("list data set folder", dir, e))?;
+    let entries =
+        std::fs::read_dir(dir).map_err(|e| IoError::new("list data set folder", dir, e))?;
     let mut dirs: Vec<PathBuf> = entries
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.is_dir())
@@ -97,15 +107,16 @@ pub fn scan(root: &Path, every: usize) -> Result<(Vec<String>, Vec<FrameFiles>)>
             if instance.rsplit_once('_').map(|(c, _)| c) != Some(category.as_str())
                 || instance_number(&instance).is_none()
             {
-                return Err(Error::format(
+                return Err(FormatError::new(
                     &instance_dir,
                     Location::File,
                     format!("expected an instance folder named {category}_<number>"),
-                ));
+                )
+                .into());
             }
             let mut by_video: BTreeMap<u32, Vec<(u32, PathBuf)>> = BTreeMap::new();
             let entries = std::fs::read_dir(&instance_dir)
-                .map_err(|e| Error::io("list instance folder", &instance_dir, e))?;
+                .map_err(|e| IoError::new("list instance folder", &instance_dir, e))?;
             for path in entries.filter_map(|e| e.ok().map(|e| e.path())) {
                 if let Some((video, frame)) = parse_crop_name(&file_name(&path), &instance) {
                     by_video.entry(video).or_default().push((frame, path));
@@ -117,11 +128,12 @@ pub fn scan(root: &Path, every: usize) -> Result<(Vec<String>, Vec<FrameFiles>)>
                     let depth =
                         instance_dir.join(format!("{instance}_{video}_{frame}_depthcrop.png"));
                     if !depth.is_file() {
-                        return Err(Error::format(
+                        return Err(FormatError::new(
                             &crop,
                             Location::File,
                             format!("colour crop without its depth crop {}", file_name(&depth)),
-                        ));
+                        )
+                        .into());
                     }
                     found = true;
                     frames.push(FrameFiles {
@@ -140,11 +152,12 @@ pub fn scan(root: &Path, every: usize) -> Result<(Vec<String>, Vec<FrameFiles>)>
         }
     }
     if frames.is_empty() {
-        return Err(Error::format(
+        return Err(FormatError::new(
             root,
             Location::File,
             "no <category>/<category>_<n>/*_crop.png found",
-        ));
+        )
+        .into());
     }
     Ok((classes, frames))
 }
@@ -158,14 +171,15 @@ pub fn load_crop_pair(
     let rgb = read_rgb_png(crop_png)?;
     let (w, h, depth) = read_depth_png(depth_png)?;
     if (w, h) != (rgb.width, rgb.height) {
-        return Err(Error::format(
+        return Err(FormatError::new(
             depth_png,
             Location::File,
             format!(
                 "depth crop is {w}x{h}, its colour crop {}x{}",
                 rgb.width, rgb.height
             ),
-        ));
+        )
+        .into());
     }
     let region = PixelBox {
         x: 0,
@@ -202,19 +216,16 @@ pub fn parse_trials(text: &str, path: &Path) -> Result<Vec<Vec<String>>> {
                 trial.push(line.to_string());
             }
         } else {
-            return Err(Error::format(
+            return Err(FormatError::new(
                 path,
                 Location::Line(n + 1),
                 format!("expected a `******trial N******` header before `{line}`"),
-            ));
+            )
+            .into());
         }
     }
     if trials.iter().all(Vec::is_empty) {
-        return Err(Error::format(
-            path,
-            Location::File,
-            "no trial lists an instance",
-        ));
+        return Err(FormatError::new(path, Location::File, "no trial lists an instance").into());
     }
     Ok(trials)
 }
@@ -243,15 +254,16 @@ pub fn load(root: &Path, config: &LoadConfig) -> Result<Dataset> {
     let trials_path = root.join(TRIALS_FILE);
     let trials = if trials_path.is_file() {
         let text = std::fs::read_to_string(&trials_path)
-            .map_err(|e| Error::io("read trials", &trials_path, e))?;
+            .map_err(|e| IoError::new("read trials", &trials_path, e))?;
         let trials = parse_trials(&text, &trials_path)?;
         for id in trials.iter().flatten() {
             if !samples.iter().any(|s| &s.instance == id) {
-                return Err(Error::format(
+                return Err(FormatError::new(
                     &trials_path,
                     Location::File,
                     format!("trial instance {id} has no frames in the data set"),
-                ));
+                )
+                .into());
             }
         }
         trials
@@ -288,7 +300,7 @@ pub fn write_frame(
         .filter(|_| instance_number(instance).is_some())
         .ok_or_else(|| Error::config("instance", format!("`{instance}` is not <category>_<n>")))?;
     let dir = root.join(category).join(instance);
-    std::fs::create_dir_all(&dir).map_err(|e| Error::io("create instance folder", &dir, e))?;
+    std::fs::create_dir_all(&dir).map_err(|e| IoError::new("create instance folder", &dir, e))?;
     let base = format!("{instance}_{video}_{frame}");
     let (w, h) = (images.rgb.width, images.rgb.height);
     let crop = dir.join(format!("{base}_crop.png"));
@@ -311,6 +323,6 @@ pub fn write_frame(
             reason: format!("{} values for a {w}x{h} crop", images.mask.len()),
         })?
         .save(&mask_path)
-        .map_err(|e| Error::io("write mask crop", &mask_path, std::io::Error::other(e)))?;
+        .map_err(|e| IoError::new("write mask crop", &mask_path, std::io::Error::other(e)))?;
     Ok(crop)
 }

@@ -6,7 +6,7 @@ pub mod ply;
 pub mod rgbd;
 
 use crate::cloud::PointCloud;
-use crate::error::{Error, Location, Result};
+use crate::error::{FormatError, Location, Result};
 use std::path::Path;
 
 /// Reads a `.pcd` or `.ply` cloud, chosen by extension.
@@ -19,10 +19,11 @@ pub fn read_cloud(path: &Path) -> Result<PointCloud> {
     {
         Some("pcd") => pcd::read(path),
         Some("ply") => ply::read(path),
-        _ => Err(Error::format(
+        _ => Err(FormatError::new(
             path,
             Location::File,
             "unknown cloud format: expected a .pcd or .ply file",
-        )),
+        )
+        .into()),
     }
 }

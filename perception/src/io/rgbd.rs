@@ -1,19 +1,20 @@
 //! RGB-D pairs as PNG files: 8-bit colour and 16-bit depth in millimetres (0 = no reading),
 //! the layout of the Washington RGB-D data set and most sensor tools; intrinsics as TOML or JSON.
 
-use crate::error::{Error, Location, Result};
+use crate::error::{Error, FormatError, IoError, Location, Result};
 use crate::frame::{CameraIntrinsics, DepthImage, RgbImage, RgbdFrame};
 use image::{DynamicImage, ImageBuffer, Luma, Rgb};
 use std::path::Path;
 
 fn open(path: &Path) -> Result<DynamicImage> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io("read image", path, e))?;
+    let bytes = twinpick_files::read_bytes(path, "read image")?;
     image::load_from_memory_with_format(&bytes, image::ImageFormat::Png).map_err(|e| {
-        Error::format(
+        FormatError::new(
             path,
             Location::File,
             format!("not a readable PNG image ({e})"),
         )
+        .into()
     })
 }
 
@@ -32,30 +33,32 @@ pub fn read_rgb_png(path: &Path) -> Result<RgbImage> {
 pub fn read_depth_png(path: &Path) -> Result<(u32, u32, Vec<u16>)> {
     match open(path)? {
         DynamicImage::ImageLuma16(img) => Ok((img.width(), img.height(), img.into_raw())),
-        other => Err(Error::format(
+        other => Err(FormatError::new(
             path,
             Location::File,
             format!(
                 "depth must be a 16-bit single-channel PNG in millimetres, this one is {:?}",
                 other.color()
             ),
-        )),
+        )
+        .into()),
     }
 }
 
 /// Reads intrinsics from a `.toml` or `.json` file holding fx, fy, cx, cy, width, height.
 pub fn read_intrinsics(path: &Path) -> Result<CameraIntrinsics> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io("read intrinsics", path, e))?;
+    let text =
+        std::fs::read_to_string(path).map_err(|e| IoError::new("read intrinsics", path, e))?;
     let parsed: CameraIntrinsics = if path.extension().is_some_and(|e| e == "json") {
         serde_json::from_str(&text).map_err(|e| {
-            Error::format(path, Location::Line(e.line()), format!("intrinsics: {e}"))
+            FormatError::new(path, Location::Line(e.line()), format!("intrinsics: {e}"))
         })?
     } else {
         toml::from_str(&text).map_err(|e| {
             let line = e.span().map_or(0, |s| {
                 text[..s.start.min(text.len())].matches('\n').count() + 1
             });
-            Error::format(
+            FormatError::new(
                 path,
                 Location::Line(line),
                 format!("intrinsics: {}", e.message()),
@@ -64,7 +67,7 @@ pub fn read_intrinsics(path: &Path) -> Result<CameraIntrinsics> {
     };
     parsed
         .validate()
-        .map_err(|e| Error::format(path, Location::File, e.to_string()))?;
+        .map_err(|e| FormatError::new(path, Location::File, e.to_string()))?;
     Ok(parsed)
 }
 
@@ -76,27 +79,29 @@ pub fn read_rgbd_pair(
 ) -> Result<RgbdFrame> {
     let (w, h, depth) = read_depth_png(depth_path)?;
     if (w, h) != (intrinsics.width, intrinsics.height) {
-        return Err(Error::format(
+        return Err(FormatError::new(
             depth_path,
             Location::File,
             format!(
                 "depth image is {w}x{h}, the intrinsics are for {}x{}",
                 intrinsics.width, intrinsics.height
             ),
-        ));
+        )
+        .into());
     }
     let rgb = match rgb_path {
         Some(p) => {
             let rgb = read_rgb_png(p)?;
             if (rgb.width, rgb.height) != (w, h) {
-                return Err(Error::format(
+                return Err(FormatError::new(
                     p,
                     Location::File,
                     format!(
                         "colour image is {}x{}, the depth image is {w}x{h}",
                         rgb.width, rgb.height
                     ),
-                ));
+                )
+                .into());
             }
             Some(rgb)
         }
@@ -112,7 +117,7 @@ pub fn write_depth_png(path: &Path, width: u32, height: u32, depth_mm: &[u16]) -
             reason: format!("{} values for {width}x{height}", depth_mm.len()),
         })?;
     img.save(path)
-        .map_err(|e| Error::io("write depth image", path, std::io::Error::other(e)))
+        .map_err(|e| IoError::new("write depth image", path, std::io::Error::other(e)).into())
 }
 
 pub fn write_rgb_png(path: &Path, image: &RgbImage) -> Result<()> {
@@ -128,7 +133,7 @@ pub fn write_rgb_png(path: &Path, image: &RgbImage) -> Result<()> {
             ),
         })?;
     img.save(path)
-        .map_err(|e| Error::io("write colour image", path, std::io::Error::other(e)))
+        .map_err(|e| IoError::new("write colour image", path, std::io::Error::other(e)).into())
 }
 
 #[cfg(test)]

@@ -6,94 +6,19 @@ pub mod gpu;
 pub mod noise;
 pub mod obj;
 
-use crate::backend::{SharedWorld, lock};
 use crate::fixtures::{Role, cell_boxes};
 use crate::objects::{InstanceSpec, LidKind, Mesh, Pattern, Shape, mesh as shapes};
-use crate::robot_model::VisualShape;
 use crate::world::World;
+use crate::world::{SharedWorld, lock};
 use gpu::{Frame, Item, Renderer, View};
-use nalgebra::{Isometry3, Matrix3, Matrix4, Rotation3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Matrix4, Translation3, UnitQuaternion, Vector3};
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
-use twinpick_perception::{Camera, CameraError, CameraIntrinsics, DepthImage, RgbImage, RgbdFrame};
+use twinpick_perception::{Camera, CameraError, DepthImage, RgbImage, RgbdFrame};
+use twinpick_robot::description::Geometry;
 
+pub use crate::scene::camera::{CameraConfig, LightConfig, NoiseConfig};
 pub use gpu::RenderError;
-pub use noise::NoiseConfig;
-
-/// The scene's `[camera]` table.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct CameraConfig {
-    /// Optical centre, base frame, metres (default 1.3 m over the belt's middle).
-    pub position_m: [f64; 3],
-    /// A point on the optical axis.
-    pub look_at_m: [f64; 3],
-    /// Which way the image's +u (right) points, roughly; made square to the axis.
-    pub right_m: [f64; 3],
-    pub intrinsics: CameraIntrinsics,
-    /// Nearest and farthest surfaces drawn at all, metres.
-    pub near_m: f64,
-    pub far_m: f64,
-    pub light: LightConfig,
-    pub noise: NoiseConfig,
-}
-
-impl Default for CameraConfig {
-    fn default() -> Self {
-        CameraConfig {
-            position_m: [0.7, 0.0, 1.3],
-            look_at_m: [0.7, 0.0, 0.0],
-            right_m: [0.0, -1.0, 0.0],
-            intrinsics: CameraIntrinsics::XTION,
-            near_m: 0.1,
-            far_m: 10.0,
-            light: LightConfig::default(),
-            noise: NoiseConfig::default(),
-        }
-    }
-}
-
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct LightConfig {
-    /// Towards the light, base frame.
-    pub direction: [f64; 3],
-    pub intensity: f64,
-    pub colour: [f64; 3],
-    pub ambient: f64,
-}
-
-impl Default for LightConfig {
-    fn default() -> Self {
-        LightConfig {
-            direction: [0.3, -0.2, 1.0],
-            intensity: 0.75,
-            colour: [1.0, 1.0, 1.0],
-            ambient: 0.35,
-        }
-    }
-}
-
-impl CameraConfig {
-    /// The camera's pose in the base frame (optical frame: z forward, x right, y down).
-    pub fn base_from_camera(&self) -> Isometry3<f64> {
-        let p = Vector3::from(self.position_m);
-        let z = (Vector3::from(self.look_at_m) - p)
-            .try_normalize(1e-9)
-            .unwrap_or(-Vector3::z());
-        let hint = Vector3::from(self.right_m);
-        let x = (hint - z * hint.dot(&z))
-            .try_normalize(1e-9)
-            .unwrap_or_else(|| z.cross(&Vector3::x()).normalize());
-        let y = z.cross(&x);
-        let r = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z]));
-        Isometry3::from_parts(
-            Translation3::from(p),
-            UnitQuaternion::from_rotation_matrix(&r),
-        )
-    }
-}
 
 fn columns(m: &Matrix4<f64>) -> [[f32; 4]; 4] {
     let mut out = [[0.0; 4]; 4];
@@ -219,18 +144,20 @@ impl XtionSim {
         for (body, spec) in w.rig().model.bodies.iter().enumerate() {
             for (pose, shape) in &spec.visuals {
                 let (mesh, fix) = match shape {
-                    VisualShape::Mesh(path) => (obj::read_obj(path)?, Isometry3::identity()),
-                    VisualShape::Cylinder { radius, length } => (
-                        shapes::cylinder(*radius, *length),
-                        Isometry3::translation(0.0, 0.0, -length / 2.0),
+                    Geometry::Mesh { path, .. } => (obj::read_obj(path)?, Isometry3::identity()),
+                    // A capsule's caps are left out of its picture.
+                    Geometry::Cylinder { radius_m, length_m }
+                    | Geometry::Capsule { radius_m, length_m } => (
+                        shapes::cylinder(*radius_m, *length_m),
+                        Isometry3::translation(0.0, 0.0, -length_m / 2.0),
                     ),
-                    VisualShape::Box { size } => (
-                        shapes::cuboid(*size),
-                        Isometry3::translation(0.0, 0.0, -size[2] / 2.0),
+                    Geometry::Box { size_m } => (
+                        shapes::cuboid(*size_m),
+                        Isometry3::translation(0.0, 0.0, -size_m[2] / 2.0),
                     ),
-                    VisualShape::Sphere { radius } => (
-                        shapes::sphere(*radius),
-                        Isometry3::translation(0.0, 0.0, -radius),
+                    Geometry::Sphere { radius_m } => (
+                        shapes::sphere(*radius_m),
+                        Isometry3::translation(0.0, 0.0, -radius_m),
                     ),
                 };
                 robot.push(RobotPart {
@@ -248,7 +175,7 @@ impl XtionSim {
         }
         let fixtures = Self::fixture_items(&w);
         drop(w);
-        let renderer = Renderer::new(&meshes).map_err(|e| crate::Error::Physics(e.to_string()))?;
+        let renderer = Renderer::new(&meshes)?;
         Ok(XtionSim {
             world,
             config,

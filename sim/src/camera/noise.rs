@@ -5,59 +5,10 @@
 //! makes it reproducible.
 
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
 use std::f64::consts::FRAC_PI_2;
 use twinpick_perception::rng::SplitMix64;
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct NoiseConfig {
-    pub seed: u64,
-    /// Nearest and farthest depth reported, metres (0.8 and 3.5 for the Xtion).
-    pub min_range_m: f64,
-    pub max_range_m: f64,
-    /// Projector to IR camera, camera frame, metres (75 mm along x).
-    pub projector_offset_m: [f64; 3],
-    pub shadows: bool,
-    /// A pixel counts as lit when the projector sees its point within this depth, metres.
-    pub shadow_tolerance_m: f64,
-    pub axial: bool,
-    /// Multiplies the axial standard deviation.
-    pub axial_scale: f64,
-    pub lateral: bool,
-    pub lateral_scale: f64,
-    /// Disparity steps of 1/8 px and output in whole millimetres.
-    pub quantise: bool,
-    /// Disparity step, pixels (the PS1080's is 1/8).
-    pub disparity_step_px: f64,
-    pub grazing_dropout: bool,
-    /// Surfaces seen at more than this angle from face-on lose pixels, more the steeper, all
-    /// of them at `grazing_full_deg`.
-    pub grazing_start_deg: f64,
-    pub grazing_full_deg: f64,
-}
-
-impl Default for NoiseConfig {
-    fn default() -> Self {
-        NoiseConfig {
-            seed: 0,
-            min_range_m: 0.8,
-            max_range_m: 3.5,
-            projector_offset_m: [0.075, 0.0, 0.0],
-            shadows: true,
-            shadow_tolerance_m: 0.01,
-            axial: true,
-            axial_scale: 1.0,
-            lateral: true,
-            lateral_scale: 1.0,
-            quantise: true,
-            disparity_step_px: 0.125,
-            grazing_dropout: true,
-            grazing_start_deg: 75.0,
-            grazing_full_deg: 85.0,
-        }
-    }
-}
+use crate::scene::camera::NoiseConfig;
 
 /// Nguyen et al.'s axial standard deviation, metres, at depth `z` (m) and surface angle
 /// `theta` (rad, 0 face-on).

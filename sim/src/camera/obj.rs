@@ -1,7 +1,12 @@
 //! Wavefront OBJ meshes, as the URDF's visual meshes are written: `v`, optional `vn`, and
 //! polygonal `f` faces (fanned into triangles). Normals missing from the file are made flat.
 
-use crate::error::{Error, Result, read_text};
+use crate::error::{Error, FormatError, Location, Result};
+use twinpick_files::read_text;
+
+fn line_error(path: &Path, at: Location, reason: impl Into<String>) -> Error {
+    FormatError::new(path, at, reason).into()
+}
 use crate::objects::Mesh;
 use std::path::Path;
 
@@ -11,7 +16,7 @@ pub fn read_obj(path: &Path) -> Result<Mesh> {
     let mut normals: Vec<[f32; 3]> = Vec::new();
     let mut mesh = Mesh::default();
     for (n, line) in text.lines().enumerate() {
-        let at = || format!("line {}", n + 1);
+        let at = || Location::Line(n + 1);
         let mut words = line.split_whitespace();
         let numbers = |words: std::str::SplitWhitespace<'_>| -> Result<Vec<f32>> {
             words
@@ -20,7 +25,7 @@ pub fn read_obj(path: &Path) -> Result<Mesh> {
                         .ok()
                         .filter(|v| v.is_finite())
                         .ok_or_else(|| {
-                            Error::format(path, at(), format!("expected a number, got {w:?}"))
+                            line_error(path, at(), format!("expected a number, got {w:?}"))
                         })
                 })
                 .collect()
@@ -29,14 +34,14 @@ pub fn read_obj(path: &Path) -> Result<Mesh> {
             Some("v") => {
                 let v = numbers(words)?;
                 let [x, y, z] = v[..] else {
-                    return Err(Error::format(path, at(), "expected three coordinates"));
+                    return Err(line_error(path, at(), "expected three coordinates"));
                 };
                 positions.push([x, y, z]);
             }
             Some("vn") => {
                 let v = numbers(words)?;
                 let [x, y, z] = v[..] else {
-                    return Err(Error::format(path, at(), "expected three components"));
+                    return Err(line_error(path, at(), "expected three components"));
                 };
                 normals.push([x, y, z]);
             }
@@ -49,11 +54,11 @@ pub fn read_obj(path: &Path) -> Result<Mesh> {
                                 None | Some("") => Ok(None),
                                 Some(s) => {
                                     let i: i64 = s.parse().map_err(|_| {
-                                        Error::format(path, at(), format!("bad index {s:?}"))
+                                        line_error(path, at(), format!("bad index {s:?}"))
                                     })?;
                                     let resolved = if i < 0 { count as i64 + i } else { i - 1 };
                                     if resolved < 0 || resolved as usize >= count {
-                                        return Err(Error::format(
+                                        return Err(line_error(
                                             path,
                                             at(),
                                             format!("index {i} out of range"),
@@ -63,16 +68,15 @@ pub fn read_obj(path: &Path) -> Result<Mesh> {
                                 }
                             }
                         };
-                        let v = index(parts.next(), positions.len())?.ok_or_else(|| {
-                            Error::format(path, at(), "face without a vertex index")
-                        })?;
+                        let v = index(parts.next(), positions.len())?
+                            .ok_or_else(|| line_error(path, at(), "face without a vertex index"))?;
                         let _texture = parts.next();
                         let vn = index(parts.next(), normals.len())?;
                         Ok((v, vn))
                     })
                     .collect::<Result<_>>()?;
                 if corners.len() < 3 {
-                    return Err(Error::format(path, at(), "a face needs three corners"));
+                    return Err(line_error(path, at(), "a face needs three corners"));
                 }
                 let p = |k: usize| positions[corners[k].0];
                 let (a, b, c) = (p(0), p(1), p(2));

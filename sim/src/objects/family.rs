@@ -1,9 +1,10 @@
 //! Object families as their data files describe them (`assets/objects/<family>.toml`): one
 //! file per Washington RGB-D category, each with its instances' shapes, masses and looks.
 
-use crate::error::{Error, Result, parse_toml, read_text};
+use crate::error::{Result, bad_field};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
+use twinpick_files::{parse_toml, read_text};
 
 /// An instance's geometry. Every shape has its origin at the centre of its footprint on the
 /// surface it rests on, z up; elongated shapes lie with their long horizontal side along y.
@@ -213,7 +214,7 @@ fn positive(path: &Path, field: &str, value: f64) -> Result<()> {
     if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
-        Err(Error::format(
+        Err(bad_field(
             path,
             field,
             format!("expected a positive length or mass, got {value}"),
@@ -224,7 +225,7 @@ fn positive(path: &Path, field: &str, value: f64) -> Result<()> {
 fn unit_interval(path: &Path, field: &str, values: &[f64]) -> Result<()> {
     match values.iter().find(|v| !(0.0..=1.0).contains(*v)) {
         None => Ok(()),
-        Some(v) => Err(Error::format(
+        Some(v) => Err(bad_field(
             path,
             field,
             format!("expected values in [0, 1], got {v}"),
@@ -237,47 +238,35 @@ fn only_on(path: &Path, field: String, allowed: bool, expected: &str) -> Result<
     if allowed {
         Ok(())
     } else {
-        Err(Error::format(path, field, expected))
+        Err(bad_field(path, field, expected))
     }
 }
 
 fn validate(path: &Path, spec: &FamilySpec) -> Result<()> {
     if spec.family.is_empty() {
-        return Err(Error::format(path, "family", "expected a category name"));
+        return Err(bad_field(path, "family", "expected a category name"));
     }
     if !(spec.friction.is_finite() && spec.friction >= 0.0) {
-        return Err(Error::format(
-            path,
-            "friction",
-            "expected a coefficient >= 0",
-        ));
+        return Err(bad_field(path, "friction", "expected a coefficient >= 0"));
     }
     if !(0.0..=1.0).contains(&spec.restitution) {
-        return Err(Error::format(
-            path,
-            "restitution",
-            "expected a value in [0, 1]",
-        ));
+        return Err(bad_field(path, "restitution", "expected a value in [0, 1]"));
     }
     if !(spec.rolling_damping.is_finite() && spec.rolling_damping >= 0.0) {
-        return Err(Error::format(
-            path,
-            "rolling_damping",
-            "expected a value >= 0",
-        ));
+        return Err(bad_field(path, "rolling_damping", "expected a value >= 0"));
     }
     if let Some(depth) = spec.grasp_from_top_m {
         positive(path, "grasp_from_top_m", depth)?;
     }
     if !spec.grasp_yaw_rad.is_finite() {
-        return Err(Error::format(
+        return Err(bad_field(
             path,
             "grasp_yaw_rad",
             "expected an angle in radians",
         ));
     }
     if spec.instances.is_empty() {
-        return Err(Error::format(
+        return Err(bad_field(
             path,
             "instance",
             "expected at least one [[instance]]",
@@ -286,17 +275,13 @@ fn validate(path: &Path, spec: &FamilySpec) -> Result<()> {
     for (i, instance) in spec.instances.iter().enumerate() {
         let at = |field: &str| format!("instance[{i}] ({}).{field}", instance.name);
         if spec.instances[..i].iter().any(|o| o.name == instance.name) {
-            return Err(Error::format(
-                path,
-                at("name"),
-                "instance names must be unique",
-            ));
+            return Err(bad_field(path, at("name"), "instance names must be unique"));
         }
         positive(path, &at("mass_kg"), instance.mass_kg)?;
         if let Some(f) = instance.friction
             && !(f.is_finite() && f >= 0.0)
         {
-            return Err(Error::format(
+            return Err(bad_field(
                 path,
                 at("friction"),
                 "expected a coefficient >= 0",
@@ -336,14 +321,14 @@ fn validate(path: &Path, spec: &FamilySpec) -> Result<()> {
             unit_interval(path, &at("appearance.cap.colour"), &cap.colour)?;
             positive(path, &at("appearance.cap.height_m"), cap.height_m)?;
             let Shape::Bottle { neck_height_m, .. } = instance.shape else {
-                return Err(Error::format(
+                return Err(bad_field(
                     path,
                     at("appearance.cap"),
                     "expected a cap only on a bottle",
                 ));
             };
             if cap.height_m > neck_height_m {
-                return Err(Error::format(
+                return Err(bad_field(
                     path,
                     at("appearance.cap.height_m"),
                     format!(
@@ -364,7 +349,7 @@ fn validate_shape(path: &Path, at: &str, shape: &Shape) -> Result<()> {
         if small.1 < big.1 {
             Ok(())
         } else {
-            Err(Error::format(
+            Err(bad_field(
                 path,
                 f(small.0),
                 format!("expected less than {} ({}), got {}", big.0, big.1, small.1),
@@ -452,11 +437,7 @@ fn validate_shape(path: &Path, at: &str, shape: &Shape) -> Result<()> {
             if (0.0..std::f64::consts::PI).contains(&bend_rad) {
                 Ok(())
             } else {
-                Err(Error::format(
-                    path,
-                    f("bend_rad"),
-                    "expected a bend in [0, pi)",
-                ))
+                Err(bad_field(path, f("bend_rad"), "expected a bend in [0, pi)"))
             }
         }
     }

@@ -3,13 +3,15 @@
 pub mod collider;
 pub mod family;
 pub mod mesh;
+pub mod section;
 
 pub use family::{
     Appearance, Cap, Family, FamilySpec, InstanceSpec, Lid, LidKind, Pattern, Shape, Stem,
 };
 pub use mesh::{Mesh, shape_mesh};
+pub use section::Section;
 
-use crate::error::{Error, Result};
+use crate::error::{Error, IoError, Result, bad_field};
 use std::path::{Path, PathBuf};
 
 /// Every family found in a folder of `*.toml` files, in file-name order.
@@ -40,7 +42,7 @@ impl Catalog {
 
     pub fn load(dir: &Path) -> Result<Self> {
         let entries =
-            std::fs::read_dir(dir).map_err(|e| Error::io("list object families", dir, e))?;
+            std::fs::read_dir(dir).map_err(|e| IoError::new("list object families", dir, e))?;
         let mut paths: Vec<PathBuf> = entries
             .filter_map(|e| e.ok().map(|e| e.path()))
             .filter(|p| p.extension().is_some_and(|x| x == "toml"))
@@ -50,7 +52,7 @@ impl Catalog {
         for path in &paths {
             let family = Family::from_file(path)?;
             if let Some(other) = families.iter().find(|f| f.name() == family.name()) {
-                return Err(Error::format(
+                return Err(bad_field(
                     path,
                     "family",
                     format!(
@@ -63,7 +65,7 @@ impl Catalog {
             families.push(family);
         }
         if families.is_empty() {
-            return Err(Error::format(
+            return Err(bad_field(
                 dir,
                 "",
                 "no object family files (*.toml) in this folder",
@@ -96,7 +98,7 @@ impl Catalog {
             ))
         })?;
         let parts = collider::shape_parts(&spec.shape).ok_or_else(|| {
-            Error::format(
+            bad_field(
                 &fam.path,
                 format!("instance {instance}.shape"),
                 "degenerate shape",

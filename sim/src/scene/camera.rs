@@ -1,0 +1,131 @@
+//! The scene's `[camera]` table: the synthetic Xtion's pose, intrinsics, light and sensor
+//! noise. It is part of the scene file, so it lives with the scene; the camera reads it.
+
+use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+use twinpick_perception::CameraIntrinsics;
+
+/// The scene's `[camera]` table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CameraConfig {
+    /// Optical centre, base frame, metres (default 1.3 m over the belt's middle).
+    pub position_m: [f64; 3],
+    /// A point on the optical axis.
+    pub look_at_m: [f64; 3],
+    /// Which way the image's +u (right) points, roughly; made square to the axis.
+    pub right_m: [f64; 3],
+    pub intrinsics: CameraIntrinsics,
+    /// Nearest and farthest surfaces drawn at all, metres.
+    pub near_m: f64,
+    pub far_m: f64,
+    pub light: LightConfig,
+    pub noise: NoiseConfig,
+}
+
+impl Default for CameraConfig {
+    fn default() -> Self {
+        CameraConfig {
+            position_m: [0.7, 0.0, 1.3],
+            look_at_m: [0.7, 0.0, 0.0],
+            right_m: [0.0, -1.0, 0.0],
+            intrinsics: CameraIntrinsics::XTION,
+            near_m: 0.1,
+            far_m: 10.0,
+            light: LightConfig::default(),
+            noise: NoiseConfig::default(),
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LightConfig {
+    /// Towards the light, base frame.
+    pub direction: [f64; 3],
+    pub intensity: f64,
+    pub colour: [f64; 3],
+    pub ambient: f64,
+}
+
+impl Default for LightConfig {
+    fn default() -> Self {
+        LightConfig {
+            direction: [0.3, -0.2, 1.0],
+            intensity: 0.75,
+            colour: [1.0, 1.0, 1.0],
+            ambient: 0.35,
+        }
+    }
+}
+
+impl CameraConfig {
+    /// The camera's pose in the base frame (optical frame: z forward, x right, y down).
+    pub fn base_from_camera(&self) -> Isometry3<f64> {
+        let p = Vector3::from(self.position_m);
+        let z = (Vector3::from(self.look_at_m) - p)
+            .try_normalize(1e-9)
+            .unwrap_or(-Vector3::z());
+        let hint = Vector3::from(self.right_m);
+        let x = (hint - z * hint.dot(&z))
+            .try_normalize(1e-9)
+            .unwrap_or_else(|| z.cross(&Vector3::x()).normalize());
+        let y = z.cross(&x);
+        let r = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z]));
+        Isometry3::from_parts(
+            Translation3::from(p),
+            UnitQuaternion::from_rotation_matrix(&r),
+        )
+    }
+}
+
+/// The sensor model's switches and strengths (the camera's `noise` module applies them).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NoiseConfig {
+    pub seed: u64,
+    /// Nearest and farthest depth reported, metres (0.8 and 3.5 for the Xtion).
+    pub min_range_m: f64,
+    pub max_range_m: f64,
+    /// Projector to IR camera, camera frame, metres (75 mm along x).
+    pub projector_offset_m: [f64; 3],
+    pub shadows: bool,
+    /// A pixel counts as lit when the projector sees its point within this depth, metres.
+    pub shadow_tolerance_m: f64,
+    pub axial: bool,
+    /// Multiplies the axial standard deviation.
+    pub axial_scale: f64,
+    pub lateral: bool,
+    pub lateral_scale: f64,
+    /// Disparity steps of 1/8 px and output in whole millimetres.
+    pub quantise: bool,
+    /// Disparity step, pixels (the PS1080's is 1/8).
+    pub disparity_step_px: f64,
+    pub grazing_dropout: bool,
+    /// Surfaces seen at more than this angle from face-on lose pixels, more the steeper, all
+    /// of them at `grazing_full_deg`.
+    pub grazing_start_deg: f64,
+    pub grazing_full_deg: f64,
+}
+
+impl Default for NoiseConfig {
+    fn default() -> Self {
+        NoiseConfig {
+            seed: 0,
+            min_range_m: 0.8,
+            max_range_m: 3.5,
+            projector_offset_m: [0.075, 0.0, 0.0],
+            shadows: true,
+            shadow_tolerance_m: 0.01,
+            axial: true,
+            axial_scale: 1.0,
+            lateral: true,
+            lateral_scale: 1.0,
+            quantise: true,
+            disparity_step_px: 0.125,
+            grazing_dropout: true,
+            grazing_start_deg: 75.0,
+            grazing_full_deg: 85.0,
+        }
+    }
+}

@@ -1,0 +1,20 @@
+//! The cell library's error type: whatever the crates below report, and a run's own settings
+//! that are out of range.
+
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    #[error(transparent)]
+    Sim(#[from] twinpick_sim::Error),
+    #[error(transparent)]
+    Perception(#[from] twinpick_perception::Error),
+    /// A setting of a run that cannot be used: `what` names it, `expected` says what would do.
+    #[error("{what}: expected {expected}, got {got}")]
+    Setting {
+        what: &'static str,
+        expected: &'static str,
+        got: String,
+    },
+}
+
+pub type Result<T, E = Error> = std::result::Result<T, E>;
