@@ -7,6 +7,6 @@ seeds="${1:-4}"
 cargo build --quiet
 for scene in assets/scenes/picks/*.toml; do
     family="$(basename "$scene" .toml)"
-    ./target/debug/twinpick sim "$scene" --scripted-picks --seeds "$seeds" --seconds 0.5 |
+    cargo run --quiet -- sim "$scene" --scripted-picks --seeds "$seeds" --seconds 0.5 |
         awk -v f="$family" '/^all /{printf "%-14s %4d picks %4d in the bin %7s\n", f, $2, $3, $4}'
 done

@@ -2,8 +2,8 @@
 //! object for people, or one JSON object for programs.
 
 use serde_json::{Value, json};
-use twinpick_perception::Perception;
 use twinpick_perception::classifier::Prediction;
+use twinpick_perception::{Perception, RgbImage};
 
 fn round(v: f64, digits: i32) -> f64 {
     let s = 10f64.powi(digits);
@@ -121,5 +121,79 @@ pub fn to_text(source: &str, result: &Perception, labels: &[Option<Prediction>])
         stages.join("  "),
         result.times.total_ms()
     );
+    out
+}
+
+/// Digits 0-9 as 3x5 pixel glyphs, one row of three bits a line, top first.
+const DIGITS: [[u8; 5]; 10] = [
+    [0b111, 0b101, 0b101, 0b101, 0b111],
+    [0b010, 0b110, 0b010, 0b010, 0b111],
+    [0b111, 0b001, 0b111, 0b100, 0b111],
+    [0b111, 0b001, 0b111, 0b001, 0b111],
+    [0b101, 0b101, 0b111, 0b001, 0b001],
+    [0b111, 0b100, 0b111, 0b001, 0b111],
+    [0b111, 0b100, 0b111, 0b101, 0b111],
+    [0b111, 0b001, 0b010, 0b010, 0b010],
+    [0b111, 0b101, 0b111, 0b101, 0b111],
+    [0b111, 0b101, 0b111, 0b001, 0b111],
+];
+
+/// Outline colours, one per object in turn.
+const PALETTE: [[u8; 3]; 6] = [
+    [255, 64, 64],
+    [64, 220, 64],
+    [64, 128, 255],
+    [255, 200, 0],
+    [255, 64, 255],
+    [0, 230, 230],
+];
+
+/// The colour image with each object's image box outlined and numbered as the text report
+/// numbers it (`#3` is box 3), for looking at what perception found.
+pub fn annotate(rgb: &RgbImage, result: &Perception) -> RgbImage {
+    let mut out = rgb.clone();
+    let (w, h) = (out.width as i64, out.height as i64);
+    let mut put = |x: i64, y: i64, c: [u8; 3]| {
+        if (0..w).contains(&x) && (0..h).contains(&y) {
+            out.pixels[(y * w + x) as usize] = c;
+        }
+    };
+    for (i, object) in result.objects.iter().enumerate() {
+        let Some(r) = &object.image_region else {
+            continue;
+        };
+        let colour = PALETTE[i % PALETTE.len()];
+        let (x0, y0) = (i64::from(r.x) - 1, i64::from(r.y) - 1);
+        let (x1, y1) = (i64::from(r.x + r.width), i64::from(r.y + r.height));
+        for t in 0..2 {
+            for x in x0 - t..=x1 + t {
+                put(x, y0 - t, colour);
+                put(x, y1 + t, colour);
+            }
+            for y in y0 - t..=y1 + t {
+                put(x0 - t, y, colour);
+                put(x1 + t, y, colour);
+            }
+        }
+        // The number above the box's corner, each glyph pixel 2x2.
+        let label: Vec<usize> = i
+            .to_string()
+            .bytes()
+            .map(|b| usize::from(b - b'0'))
+            .collect();
+        let (lx, ly) = (x0, (y0 - 14).max(0));
+        for (k, &d) in label.iter().enumerate() {
+            for (row, bits) in DIGITS[d].iter().enumerate() {
+                for col in 0..3 {
+                    if bits >> (2 - col) & 1 == 1 {
+                        let (px, py) = (lx + k as i64 * 8 + col * 2, ly + row as i64 * 2);
+                        for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                            put(px + dx, py + dy, colour);
+                        }
+                    }
+                }
+            }
+        }
+    }
     out
 }

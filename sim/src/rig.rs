@@ -11,6 +11,7 @@ use rapier3d::math::Pose;
 use rapier3d::prelude::*;
 use std::path::Path;
 use twinpick_robot::description::Geometry;
+use twinpick_robot::description::Joint;
 
 /// Joint servo gains, N m/rad and N m s/rad, shoulder to wrist: stiff enough that a kilogram
 /// in the gripper moves the TCP by well under a millimetre (a UR's joints hold position to
@@ -29,13 +30,11 @@ const FINGER_JOINT_DAMPING: f32 = 2e-3;
 /// One degree of freedom of the multibody.
 #[derive(Debug, Clone)]
 pub struct Dof {
-    pub name: String,
+    /// The body the joint moves.
     pub body: usize,
     pub handle: MultibodyJointHandle,
-    pub lower: f64,
-    pub upper: f64,
-    pub max_velocity: f64,
-    pub max_effort: f64,
+    /// Name and limits, as the description has them.
+    pub joint: Joint,
 }
 
 /// A finger as grasp planning sees it: hinged `hinge_radius_m` from the tool axis, its tip
@@ -201,7 +200,7 @@ impl Rig {
             let is_finger = spec
                 .joint
                 .as_ref()
-                .is_some_and(|j| !ARM_JOINTS.contains(&j.name.as_str()));
+                .is_some_and(|j| !ARM_JOINTS.contains(&j.joint.name.as_str()));
             let mut these = Vec::new();
             for (at, shape) in &spec.colliders {
                 let (shape, fix) = shape_of(shape);
@@ -224,9 +223,13 @@ impl Rig {
 
         let mut dofs = Vec::new();
         for (i, spec) in model.bodies.iter().enumerate() {
-            let Some(j) = &spec.joint else { continue };
+            let Some(body_joint) = &spec.joint else {
+                continue;
+            };
+            let j = &body_joint.joint;
             let turn = x_onto(&j.axis);
-            let frame1 = j.parent_from_joint * Isometry3::from_parts(Default::default(), turn);
+            let frame1 =
+                body_joint.parent_from_joint * Isometry3::from_parts(Default::default(), turn);
             let frame2 = Isometry3::from_parts(Default::default(), turn);
             let mut joint = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
                 .local_frame1(pose_from_iso(&frame1))
@@ -237,16 +240,12 @@ impl Rig {
                 joint.set_limits(JointAxis::AngX, [j.lower as f32, j.upper as f32]);
             }
             let handle = multibody_joints
-                .insert(handles[j.parent], handles[i], joint, true)
+                .insert(handles[body_joint.parent], handles[i], joint, true)
                 .ok_or_else(|| robot_err(format!("joint {} closes a loop", j.name)))?;
             dofs.push(Dof {
-                name: j.name.clone(),
                 body: i,
                 handle,
-                lower: j.lower,
-                upper: j.upper,
-                max_velocity: j.max_velocity,
-                max_effort: j.max_effort,
+                joint: j.clone(),
             });
         }
         // Neighbouring links' collision cylinders overlap at the joints, as the real covers
@@ -259,7 +258,7 @@ impl Rig {
         }
         let find = |name: &str| {
             dofs.iter()
-                .position(|d| d.name == name)
+                .position(|d| d.joint.name == name)
                 .ok_or_else(|| robot_err(format!("no joint {name}")))
         };
         let mut arm = [0; 6];
@@ -282,7 +281,7 @@ impl Rig {
             start[d] = home[k];
         }
         for &f in &rig.fingers {
-            start[f] = 0.0f64.clamp(rig.dofs[f].lower, rig.dofs[f].upper);
+            start[f] = 0.0f64.clamp(rig.dofs[f].joint.lower, rig.dofs[f].joint.upper);
         }
         rig.set_configuration(bodies, multibody_joints, &start);
         // Rapier damps every angular dof by 0.1 N m s/rad for stability: nothing for the arm,
@@ -382,7 +381,7 @@ impl Rig {
                         FINGER_HOLD_STIFFNESS,
                         FINGER_HOLD_DAMPING,
                     );
-                    data.set_motor_max_force(JointAxis::AngX, dof.max_effort as f32);
+                    data.set_motor_max_force(JointAxis::AngX, dof.joint.max_effort as f32);
                 }
                 FingerDrive::Velocity {
                     rad_per_s,
@@ -395,7 +394,7 @@ impl Rig {
                     );
                     data.set_motor_max_force(
                         JointAxis::AngX,
-                        max_torque.min(dof.max_effort) as f32,
+                        max_torque.min(dof.joint.max_effort) as f32,
                     );
                 }
             }

@@ -4,10 +4,10 @@
 //! bolts it on.
 
 use crate::error::{Result, bad_field};
-use nalgebra::{Isometry3, Matrix3, Point3, Unit, Vector3};
+use nalgebra::{Isometry3, Matrix3, Point3};
 use std::collections::HashMap;
 use std::path::Path;
-use twinpick_robot::description::{Geometry, JointKind, Link, RobotDescription};
+use twinpick_robot::description::{Geometry, Joint, JointKind, Link, RobotDescription};
 
 /// Mass, centre of mass and inertia tensor about it, in a body's frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -56,15 +56,11 @@ impl Inertia {
 /// The joint that moves a body relative to its parent.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BodyJoint {
-    pub name: String,
+    /// As the description has it: name, axis in the joint frame, limits.
+    pub joint: Joint,
     pub parent: usize,
     /// The joint frame in the parent body's frame (the URDF origin, through any fixed joints).
     pub parent_from_joint: Isometry3<f64>,
-    pub axis: Unit<Vector3<f64>>,
-    pub lower: f64,
-    pub upper: f64,
-    pub max_velocity: f64,
-    pub max_effort: f64,
 }
 
 /// One rigid body: the links it carries, their collision shapes and their summed inertia.
@@ -142,14 +138,9 @@ impl RobotModel {
                             j.child.clone(),
                             None,
                             Some(BodyJoint {
-                                name: j.name.clone(),
+                                joint: j.clone(),
                                 parent: body,
                                 parent_from_joint: origin,
-                                axis: j.axis,
-                                lower: j.lower,
-                                upper: j.upper,
-                                max_velocity: j.max_velocity,
-                                max_effort: j.max_effort,
                             }),
                         ));
                     }
@@ -234,7 +225,7 @@ mod tests {
             Some((&assets().join("gripper/three_finger.urdf"), "tool0")),
         )
         .expect("loads");
-        let names: Vec<&str> = model.joints().map(|(_, j)| j.name.as_str()).collect();
+        let names: Vec<&str> = model.joints().map(|(_, j)| j.joint.name.as_str()).collect();
         assert_eq!(
             names,
             [

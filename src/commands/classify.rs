@@ -27,7 +27,7 @@ fn depth_beside(crop: &Path) -> Result<PathBuf> {
         .unwrap_or_default();
     let stem = name
         .strip_suffix("_crop.png")
-        .with_context(|| format!("{}: expected a name ending in _crop.png", crop.display()))?;
+        .with_context(|| format!("expected a name ending in _crop.png: {}", crop.display()))?;
     Ok(crop.with_file_name(format!("{stem}_depthcrop.png")))
 }
 

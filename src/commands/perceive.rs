@@ -44,6 +44,9 @@ pub struct PerceiveArgs {
     /// Print one JSON object (objects, stage_ms, total_ms) instead of text.
     #[arg(long)]
     pub json: bool,
+    /// Write the colour image with each object's box outlined and numbered (needs --rgb).
+    #[arg(long, requires = "rgb")]
+    pub annotate: Option<PathBuf>,
     /// Print the configuration that would be used, as TOML, and exit.
     #[arg(long)]
     pub print_config: bool,
@@ -78,6 +81,9 @@ pub fn run(args: &PerceiveArgs) -> Result<()> {
             if args.classify {
                 labels =
                     load_classifier(args.model.as_deref())?.classify_objects(&frame, &result)?;
+            }
+            if let (Some(out), Some(rgb)) = (&args.annotate, &frame.rgb) {
+                rgbd::write_rgb_png(out, &perception_report::annotate(rgb, &result))?;
             }
             (depth.display().to_string(), result)
         }

@@ -1,5 +1,6 @@
 //! File formats: PCD, PLY and RGB-D PNG pairs.
 
+mod lines;
 pub mod lzf;
 pub mod pcd;
 pub mod ply;

@@ -162,11 +162,11 @@ impl World {
                 // At the servo's speed, not by a position step: snapping open flings a light
                 // object instead of letting it drop.
                 GripperCommand::Open => FingerDrive::Velocity {
-                    rad_per_s: -dof.max_velocity.min(1.5),
-                    max_torque: dof.max_effort,
+                    rad_per_s: -dof.joint.max_velocity.min(1.5),
+                    max_torque: dof.joint.max_effort,
                 },
                 GripperCommand::Close { torque_nm } => FingerDrive::Velocity {
-                    rad_per_s: dof.max_velocity.min(1.5),
+                    rad_per_s: dof.joint.max_velocity.min(1.5),
                     max_torque: torque_nm,
                 },
             };
@@ -196,7 +196,7 @@ impl World {
         self.rig
             .fingers
             .iter()
-            .map(|&f| (self.rig.dofs[f].lower, self.rig.dofs[f].upper))
+            .map(|&f| (self.rig.dofs[f].joint.lower, self.rig.dofs[f].joint.upper))
             .collect()
     }
 }

@@ -2,6 +2,7 @@
 //! COUNT per field, x y z present as single floats, WIDTH x HEIGHT = POINTS), into the layout
 //! the body is decoded with.
 
+use super::super::lines::header_lines;
 use crate::cloud::ScalarKind;
 use crate::error::{FormatError, Location, Result};
 use std::path::Path;
@@ -66,16 +67,9 @@ struct Keywords {
 /// Reads the header of the PCD file `bytes`; `path` only names it in errors.
 pub(super) fn parse(bytes: &[u8], path: &Path) -> Result<Header> {
     let mut said = Keywords::default();
-    let mut offset = 0usize;
     let mut line_no = 0usize;
-    while offset < bytes.len() {
-        let end = bytes[offset..]
-            .iter()
-            .position(|&b| b == b'\n')
-            .map_or(bytes.len(), |p| offset + p);
-        line_no += 1;
-        let line_bytes = &bytes[offset..end];
-        offset = (end + 1).min(bytes.len());
+    for (at, line_bytes, offset) in header_lines(bytes) {
+        line_no = at;
         let line = std::str::from_utf8(line_bytes)
             .map_err(|_| error(path, line_no, "header line is not text"))?
             .trim();

@@ -1,6 +1,7 @@
 //! The PLY header: `ply`, the format line, then elements with their properties up to
 //! `end_header`.
 
+use super::super::lines::header_lines;
 use super::PlyEncoding;
 use crate::cloud::ScalarKind;
 use crate::error::{FormatError, Location, Result};
@@ -61,19 +62,13 @@ fn error(path: &Path, line: usize, reason: impl Into<String>) -> crate::Error {
 
 /// Reads the header of the PLY file `bytes`; `path` only names it in errors.
 pub(super) fn parse(bytes: &[u8], path: &Path) -> Result<Header> {
-    let mut offset = 0usize;
     let mut line_no = 0usize;
     let mut encoding = None;
     let mut elements: Vec<Element> = Vec::new();
-    while offset < bytes.len() {
-        let end = bytes[offset..]
-            .iter()
-            .position(|&b| b == b'\n')
-            .map_or(bytes.len(), |p| offset + p);
-        line_no += 1;
-        let line = std::str::from_utf8(&bytes[offset..end])
+    for (at, line_bytes, offset) in header_lines(bytes) {
+        line_no = at;
+        let line = std::str::from_utf8(line_bytes)
             .map_err(|_| error(path, line_no, "header line is not text"))?;
-        offset = (end + 1).min(bytes.len());
         let tokens: Vec<&str> = line.split_whitespace().collect();
         if line_no == 1 {
             if tokens.first() != Some(&"ply") {
