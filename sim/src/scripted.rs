@@ -4,8 +4,7 @@
 
 use crate::objects::Shape;
 use crate::truth::{EventKind, ObjectState};
-use crate::world::World;
-use crate::world::{SharedWorld, lock};
+use crate::world::{SharedWorld, World, lock};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::{FRAC_PI_3, PI, TAU};

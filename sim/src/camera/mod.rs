@@ -8,8 +8,7 @@ pub mod obj;
 
 use crate::fixtures::{Role, cell_boxes};
 use crate::objects::{InstanceSpec, LidKind, Mesh, Pattern, Shape, mesh as shapes};
-use crate::world::World;
-use crate::world::{SharedWorld, lock};
+use crate::world::{SharedWorld, World, lock};
 use gpu::{Frame, Item, Renderer, View};
 use nalgebra::{Isometry3, Matrix4, Translation3, UnitQuaternion, Vector3};
 use rayon::prelude::*;
