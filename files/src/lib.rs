@@ -7,7 +7,7 @@
 //! - [`FormatError`]: a file whose content is not what its format expects, at a [`Location`]
 //!   (`line 12: expected a number: cloud.pcd`, `conveyor.width_m: expected a positive number,
 //!   got -1: cell.toml`);
-//! - [`read_text`], [`read_bytes`], [`write`], [`create_dir`]: the standard library's calls
+//! - [`read_text`], [`read_bytes`], [`write()`], [`create_dir`]: the standard library's calls
 //!   with the error naming the file and what was being done with it;
 //! - [`parse_toml`], [`parse_json`], [`read_toml`], [`read_json`]: typed values out of TOML and
 //!   JSON, with the line of the first problem; the readers fail as the caller's own error type.

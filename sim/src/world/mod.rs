@@ -2,12 +2,12 @@
 //! clock. Stepping is deterministic: the same scene gives bit-identical trajectories.
 //!
 //! This file builds the world and steps it; the rest is split by who uses it:
-//! - [`drive`]: what the backends command (arm paths, the gripper, the belt) and read back as a
+//! - `drive.rs`: what the backends command (arm paths, the gripper, the belt) and read back as a
 //!   controller's encoders would;
-//! - [`observe`]: each step's contacts turned into protective stops, robot contacts and object
+//! - `observe.rs`: each step's contacts turned into protective stops, robot contacts and object
 //!   states, by rules tested on their own;
-//! - [`query`]: ground truth for scoring, which the cell never reads;
-//! - [`shared`]: the handle through which the backends and the camera share one world.
+//! - `query.rs`: ground truth for scoring, which the cell never reads;
+//! - `shared.rs`: the handle through which the backends and the camera share one world.
 
 mod drive;
 mod observe;

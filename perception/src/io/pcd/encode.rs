@@ -5,7 +5,7 @@ use super::PcdEncoding;
 use crate::cloud::{ExtraField, PointCloud, ScalarKind};
 use crate::error::{Error, Result};
 
-/// The PCD bytes [`write()`] would write.
+/// The PCD bytes [`super::write`] would write.
 pub fn encode(cloud: &PointCloud, encoding: PcdEncoding) -> Result<Vec<u8>> {
     let layout = match (&cloud.pixels, cloud.image_size) {
         (Some(pixels), Some(size)) => {

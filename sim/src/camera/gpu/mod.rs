@@ -1,7 +1,7 @@
 //! The offscreen wgpu renderer behind the synthetic Xtion: meshes uploaded once, one draw per
 //! visible item with its pose and look in a storage buffer, four targets read back per frame.
-//! Setting up is split by what is set up: the GPU ([`device`]), the pipelines, described once
-//! ([`pipelines`]), the meshes ([`meshes`]) and the targets of an image size ([`targets`]).
+//! Setting up is split by what is set up: the GPU (`device.rs`), the pipelines, described once
+//! (`pipelines.rs`), the meshes (`meshes.rs`) and the targets of an image size (`targets.rs`).
 
 mod device;
 mod meshes;
