@@ -8,6 +8,16 @@ pub enum Error {
     Sim(#[from] twinpick_sim::Error),
     #[error(transparent)]
     Perception(#[from] twinpick_perception::Error),
+    #[error(transparent)]
+    Robot(#[from] twinpick_robot::Error),
+    #[error(transparent)]
+    Io(#[from] twinpick_files::IoError),
+    #[error(transparent)]
+    Format(#[from] twinpick_files::FormatError),
+    #[error(transparent)]
+    Cell(#[from] crate::cell::CellError),
+    #[error(transparent)]
+    Calibration(#[from] crate::cell::calibrate::CalibrationError),
     /// A setting of a run that cannot be used: `what` names it, `expected` says what would do.
     #[error("{what}: expected {expected}, got {got}")]
     Setting {

@@ -2,19 +2,28 @@
 //! real one), and the runs and reports built on it. The `twinpick` binary's commands are thin
 //! layers over this library and the three crates below it.
 //!
+//! - [`cell`]: the pick cycle over the `Camera`, `Arm` and `Gripper` traits, written once for
+//!   the twin and the real robot, and its marker calibration;
+//! - [`scenario`]: scenario files, parsed strictly and validated;
+//! - [`twin`]: the twin's camera, arm, gripper and clock, the parts a cell runs on in simulation;
+//! - [`run`]: a scenario's trials in the twin, scored against ground truth;
+//! - [`report`]: a run's report as JSON, Markdown and pictures;
 //! - [`scene_run`]: a scene run in the twin for a while, or with every object picked from
 //!   ground truth over several seeds, scored per family;
 //! - [`perception_report`]: what perception found in a frame or cloud, for people and as
 //!   JSON;
 //! - [`assets`]: where the shipped assets are.
-//!
-//! The pick cycle driven by camera frames, scenario files and their scoring come next, here.
 
 #![forbid(unsafe_code)]
 
 pub mod assets;
+pub mod cell;
 pub mod error;
 pub mod perception_report;
+pub mod report;
+pub mod run;
+pub mod scenario;
 pub mod scene_run;
+pub mod twin;
 
 pub use error::{Error, Result};

@@ -21,6 +21,12 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Run a scenario in the twin: the cell picks from camera frames, scored against ground
+    /// truth; writes report.json, report.md and pictures; exits 1 below the thresholds.
+    Run(run::RunArgs),
+    /// Calibrate the camera to the robot in the twin with the marker on the gripper, as the
+    /// real cell does; write the transform and its error against the true pose.
+    CalibrateTwin(calibrate_twin::CalibrateTwinArgs),
     /// Run the perception pipeline on a cloud (.pcd, .ply) or an RGB-D PNG pair.
     Perceive(perceive::PerceiveArgs),
     /// Fit the camera-to-base transform from marker point pairs; print it and its residuals.
@@ -52,6 +58,8 @@ fn main() {
     // freed ones for reuse (see twinpick_kernels::reuse_freed_buffers).
     twinpick_kernels::reuse_freed_buffers();
     let result = match cli.command {
+        Command::Run(args) => run::run(&args),
+        Command::CalibrateTwin(args) => calibrate_twin::run(&args),
         Command::Perceive(args) => perceive::run(&args),
         Command::Calibrate(args) => calibrate::run(&args),
         Command::Sim(args) => sim::run(&args),

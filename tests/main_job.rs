@@ -1,24 +1,72 @@
-//! README's main job: the twin picks the nine mixed objects of `assets/scenes/cell.toml` off
-//! the belt into the bin, every one of them, from ground truth.
+//! README's main job, as a newcomer runs it: `twinpick run scenarios/mixed_static.toml`
+//! passes its thresholds and writes its report, with its pictures, where it says.
 
 use std::path::Path;
-use twinpick::scene_run::{SceneRun, run_scene};
-use twinpick_sim::scripted::ScriptedPickConfig;
+use std::process::Command;
 
 #[test]
-fn the_cell_scene_lands_all_nine_objects_in_the_bin() {
-    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/cell.toml");
-    let run = SceneRun {
-        picks: Some(ScriptedPickConfig::default()),
-        ..SceneRun::default()
-    };
-    let report = run_scene(&scene, &run).unwrap_or_else(|e| panic!("{e}"));
-    let picks = report.picks.as_deref().unwrap_or_default();
-    let missed: Vec<String> = picks
-        .iter()
-        .filter(|p| !p.in_bin)
-        .map(|p| format!("{} ({:?})", p.instance, p.error))
-        .collect();
-    assert_eq!(report.in_bin(), (9, 9), "missed: {missed:?}");
-    assert!(picks.iter().all(|p| p.reached && !p.slipped), "{picks:#?}");
+fn the_main_job_passes_and_writes_its_report() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let out = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let report = out.path().join("report");
+    let run = Command::new(env!("CARGO_BIN_EXE_twinpick"))
+        .current_dir(out.path())
+        .arg("run")
+        .arg(root.join("scenarios/mixed_static.toml"))
+        .arg("--report")
+        .arg(&report)
+        .output()
+        .unwrap_or_else(|e| panic!("{e}"));
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    assert!(
+        run.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(
+        stdout.contains("mixed_static") && stdout.contains("PASSED"),
+        "{stdout}"
+    );
+    let json: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(report.join("report.json")).unwrap_or_default(),
+    )
+    .unwrap_or_default();
+    assert_eq!(json["passed"], true, "{json}");
+    assert_eq!(json["totals"]["wrong_picks"], 0);
+    for file in ["report.md", "first_frame.png", "positioning.png"] {
+        assert!(report.join(file).is_file(), "{file} missing");
+    }
+}
+
+#[test]
+fn the_binary_finds_its_assets_from_anywhere() {
+    // Run from an empty folder, with the assets named by the environment variable.
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let out = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let run = Command::new(env!("CARGO_BIN_EXE_twinpick"))
+        .current_dir(out.path())
+        .env("TWINPICK_ASSETS", root.join("assets"))
+        .arg("run")
+        .arg(root.join("scenarios/empty_belt.toml"))
+        .output()
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    // The report goes under the folder it was run from.
+    assert!(out.path().join("reports/empty_belt/report.json").is_file());
+    let missing = Command::new(env!("CARGO_BIN_EXE_twinpick"))
+        .current_dir(out.path())
+        .env("TWINPICK_ASSETS", out.path().join("nowhere"))
+        .arg("run")
+        .arg(root.join("scenarios/empty_belt.toml"))
+        .output()
+        .unwrap_or_else(|e| panic!("{e}"));
+    let stderr = String::from_utf8_lossy(&missing.stderr);
+    assert!(
+        !missing.status.success() && stderr.contains("nowhere"),
+        "a missing assets folder is named: {stderr}"
+    );
 }

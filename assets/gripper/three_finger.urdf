@@ -13,6 +13,15 @@
     <collision><origin xyz="0 0 0.03" rpy="0 0 0"/><geometry><cylinder radius="0.065" length="0.06"/></geometry></collision>
   </link>
   <link name="gripper_tcp"/>
+  <!-- The calibration marker: a 2 cm sphere on a stalk off the palm's side, between fingers 0
+       and 1, seen by the camera from above; visual only. The cell finds it by its colour
+       (the renderer draws links named marker* magenta) and knows where it sits in the TCP
+       frame from this drawing. -->
+  <link name="marker">
+    <visual><origin xyz="0 0.1 0.02" rpy="0 0 0"/><geometry><sphere radius="0.02"/></geometry></visual>
+    <visual><origin xyz="0 0.0725 0.02" rpy="1.5707963 0 0"/><geometry><cylinder radius="0.005" length="0.035"/></geometry></visual>
+  </link>
+  <joint name="gripper_base-marker" type="fixed"><parent link="gripper_base"/><child link="marker"/><origin xyz="0 0 0" rpy="0 0 0"/></joint>
   <joint name="gripper_base-tcp" type="fixed"><parent link="gripper_base"/><child link="gripper_tcp"/><origin xyz="0 0 0.16" rpy="0 0 0"/></joint>
   <link name="finger_0_link">
     <inertial><origin xyz="0 0 0.05" rpy="0 0 0"/><mass value="0.05"/><inertia ixx="0.00004333" ixy="0" ixz="0" iyy="0.00004260" iyz="0" izz="0.00000260"/></inertial>

@@ -33,6 +33,8 @@ pub enum Location {
     Point(usize),
     /// The dotted path of a value in a structured file (`object[2].xy_m`).
     Field(String),
+    /// A value's dotted path and the line it is written on.
+    FieldAt { line: usize, field: String },
     /// The file as a whole.
     File,
 }
@@ -51,6 +53,7 @@ impl fmt::Display for Location {
             Location::Byte(n) => write!(f, "byte {n}"),
             Location::Point(n) => write!(f, "point {n}"),
             Location::Field(path) => f.write_str(path),
+            Location::FieldAt { line, field } => write!(f, "line {line}: {field}"),
             Location::File => Ok(()),
         }
     }

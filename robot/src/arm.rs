@@ -11,14 +11,17 @@ pub struct MoveSpeed {
     pub scale: f64,
     /// Cap on the tool speed for linear moves, m/s.
     pub max_tool_speed_mps: f64,
+    /// Tool acceleration for linear moves, m/s² (URScript `movel`'s `a`).
+    pub tool_acceleration_mps2: f64,
 }
 
 impl Default for MoveSpeed {
-    /// 30 % of nominal speed, as in the paper's cell; tool at most 0.25 m/s.
+    /// 30 % of nominal speed, as in the paper's cell; tool at most 0.25 m/s, 1 m/s².
     fn default() -> Self {
         MoveSpeed {
             scale: 0.3,
             max_tool_speed_mps: 0.25,
+            tool_acceleration_mps2: 1.0,
         }
     }
 }
@@ -57,6 +60,9 @@ pub trait Arm: Send {
     ) -> Result<(), ArmError>;
     /// Stops as fast as the limits allow.
     fn stop(&mut self) -> Result<(), ArmError>;
+    /// Clears a protective stop, as an operator does from the teach pendant or the dashboard
+    /// server (`unlock protective stop`); a later move may go.
+    fn unlock_protective_stop(&mut self) -> Result<(), ArmError>;
     fn joint_positions(&self) -> Result<[f64; 6], ArmError>;
     fn tcp_pose(&self) -> Result<Isometry3<f64>, ArmError>;
 }

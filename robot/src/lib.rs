@@ -10,6 +10,8 @@
 //! - [`motion`]: synchronised trapezoidal joint moves within velocity and acceleration limits;
 //! - [`cartesian`]: straight-line TCP moves, refused where the IK branch would flip;
 //! - [`pick`]: the top-down pick primitives, planned and checked end to end;
+//! - [`section`]: an object's cross-section at the grasp height, and where the gripper's axis
+//!   goes so that every finger meets it at once;
 //! - [`safety`]: the envelope every plan is checked against (joints, workspace box, floor,
 //!   speeds), refusing with the limit and by how much;
 //! - [`arm`]: the `Arm` and `Gripper` traits the twin and the real cell implement;
@@ -27,6 +29,7 @@ pub mod mesh;
 pub mod motion;
 pub mod pick;
 pub mod safety;
+pub mod section;
 pub mod ur;
 
 pub use arm::{Arm, ArmError, Gripper, GripperError, GripperState, MoveSpeed};

@@ -9,7 +9,7 @@ use nalgebra::{Isometry3, Point3};
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct SafetyEnvelope {
     pub joint_limits: JointLimits,
     /// The TCP stays inside this box of the base frame, metres.

@@ -80,6 +80,12 @@ impl SimArm {
                 speed.scale
             )));
         }
+        if !(speed.tool_acceleration_mps2 > 0.0 && speed.tool_acceleration_mps2.is_finite()) {
+            return Err(ArmError::LimitViolation(format!(
+                "tool acceleration {} m/s²: expected > 0",
+                speed.tool_acceleration_mps2
+            )));
+        }
         Ok(())
     }
 }
@@ -136,6 +142,7 @@ impl Arm for SimArm {
         let goal = base_from_tcp * self.tool0_from_tcp.inverse();
         let motion = LinearMove {
             max_speed_mps: speed.max_tool_speed_mps,
+            max_acceleration_mps2: speed.tool_acceleration_mps2,
             ..LinearMove::default()
         };
         let path = plan_linear_move(
@@ -152,6 +159,11 @@ impl Arm for SimArm {
 
     fn stop(&mut self) -> Result<(), ArmError> {
         lock(&self.world).hold();
+        Ok(())
+    }
+
+    fn unlock_protective_stop(&mut self) -> Result<(), ArmError> {
+        lock(&self.world).unlock_protective_stop();
         Ok(())
     }
 

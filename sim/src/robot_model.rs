@@ -72,7 +72,8 @@ pub struct BodySpec {
     pub inertia: Inertia,
     /// Primitives only: a collision mesh is refused when the model is built.
     pub colliders: Vec<(Isometry3<f64>, Geometry)>,
-    pub visuals: Vec<(Isometry3<f64>, Geometry)>,
+    /// Each with the link it belongs to (a fixed link's visuals join its parent's body).
+    pub visuals: Vec<(Isometry3<f64>, Geometry, String)>,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -189,8 +190,11 @@ fn add_link(
         body.inertia = body.inertia.combine(local.transformed(body_from_link));
     }
     for v in &link.visuals {
-        body.visuals
-            .push((body_from_link * v.origin, v.geometry.clone()));
+        body.visuals.push((
+            body_from_link * v.origin,
+            v.geometry.clone(),
+            link.name.clone(),
+        ));
     }
     for c in &link.collisions {
         if let Geometry::Mesh { path: mesh, .. } = &c.geometry {

@@ -268,6 +268,7 @@ fn speed(config: &ScriptedPickConfig) -> MoveSpeed {
     MoveSpeed {
         scale: config.speed_scale,
         max_tool_speed_mps: config.linear_speed_mps,
+        ..MoveSpeed::default()
     }
 }
 

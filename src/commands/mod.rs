@@ -1,6 +1,7 @@
 //! One file per command: each parses its arguments and calls the libraries.
 
 pub mod calibrate;
+pub mod calibrate_twin;
 pub mod classify;
 pub mod dataset;
 pub mod eval;
@@ -8,6 +9,7 @@ pub mod model;
 pub mod perceive;
 mod progress;
 pub mod render;
+pub mod run;
 pub mod sim;
 pub mod train;
 

@@ -104,6 +104,9 @@ impl std::fmt::Debug for XtionSim {
     }
 }
 
+/// The calibration marker's colour (links named `marker*`): a magenta no object family wears.
+pub const MARKER_COLOUR: [f32; 3] = [0.95, 0.05, 0.9];
+
 pub const ID_CELL: u32 = 1;
 pub const ID_ROBOT: u32 = 2;
 pub const ID_FIRST_OBJECT: u32 = 100;
@@ -141,7 +144,7 @@ impl XtionSim {
         }
         let mut robot = Vec::new();
         for (body, spec) in w.rig().model.bodies.iter().enumerate() {
-            for (pose, shape) in &spec.visuals {
+            for (pose, shape, link) in &spec.visuals {
                 let (mesh, fix) = match shape {
                     Geometry::Mesh { path, .. } => (obj::read_obj(path)?, Isometry3::identity()),
                     // A capsule's caps are left out of its picture.
@@ -163,7 +166,9 @@ impl XtionSim {
                     body,
                     body_from_part: pose * fix,
                     mesh: meshes.len(),
-                    colour: if spec.link.starts_with("finger") || spec.link.starts_with("wrist_3") {
+                    colour: if link.starts_with("marker") {
+                        MARKER_COLOUR
+                    } else if spec.link.starts_with("finger") || spec.link.starts_with("wrist_3") {
                         [0.15, 0.15, 0.17]
                     } else {
                         [0.72, 0.74, 0.78]

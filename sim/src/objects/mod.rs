@@ -37,7 +37,7 @@ pub struct ObjectModel {
 impl Catalog {
     /// The families shipped with twinpick, `assets/objects/`.
     pub fn default_dir() -> PathBuf {
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/objects")
+        crate::scene::assets_dir().join("objects")
     }
 
     pub fn load(dir: &Path) -> Result<Self> {

@@ -204,8 +204,30 @@ pub struct Scene {
     pub source: PathBuf,
 }
 
-/// The shipped assets folder.
+/// The environment variable that names the assets folder, before any other place.
+pub const ASSETS_ENV: &str = "TWINPICK_ASSETS";
+
+/// The shipped assets folder: `$TWINPICK_ASSETS` when set; else `assets/` beside the running
+/// executable or in `../share/twinpick/` from it (an installed binary with its assets); else
+/// the source tree's, where the binary was built.
 pub fn assets_dir() -> PathBuf {
+    if let Some(dir) = std::env::var_os(ASSETS_ENV) {
+        return PathBuf::from(dir);
+    }
+    let looks_like_assets = |dir: &Path| dir.join("ur10/ur10.urdf").is_file();
+    if let Some(exe_dir) = std::env::current_exe()
+        .ok()
+        .and_then(|exe| exe.parent().map(Path::to_path_buf))
+    {
+        for dir in [
+            exe_dir.join("assets"),
+            exe_dir.join("../share/twinpick/assets"),
+        ] {
+            if looks_like_assets(&dir) {
+                return dir;
+            }
+        }
+    }
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets")
 }
 

@@ -1,0 +1,762 @@
+//! The pick cycle, written once for the twin and the real cell: home with the gripper open →
+//! capture → perceive and classify → choose the nearest wanted object → plan its grasp and
+//! the whole pick (checked before anything moves) → pre-grasp → descend → close → lift →
+//! check the grip → bin → release → home. A failed step is reported with its reason, the arm
+//! goes home by a safe path (up first), a protective stop is unlocked, and the cycle goes on.
+
+use super::arm_body::{ArmBody, fixture_shape};
+use super::clock::Clock;
+use super::config::CellConfig;
+use super::events::{CellEvent, Observer, PickStage, SeenObject};
+use super::grasp::{Grasp, plan_grasp_among};
+use super::plan::{PickPlan, Planner, Step, tool_down, tool_yaw};
+use super::sight::{Perceiver, Sight, Sighting};
+use super::track::Tracker;
+use nalgebra::{Isometry3, Point3, Translation3};
+use twinpick_perception::{Camera, CameraError};
+use twinpick_robot::ur::{UrParameters, forward};
+use twinpick_robot::{Arm, ArmError, Gripper, GripperError, GripperState, MoveSpeed};
+
+/// What stops the cell altogether: the camera or perception failing, or the arm unable to get
+/// home.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum CellError {
+    #[error("camera: {0}")]
+    Camera(#[from] CameraError),
+    #[error("perception: {0}")]
+    Perception(#[from] twinpick_perception::Error),
+    #[error("arm: {0}")]
+    Arm(#[from] ArmError),
+    #[error("gripper: {0}")]
+    Gripper(#[from] GripperError),
+    /// The cell's own configuration cannot be used (its arm's description, say).
+    #[error("cell setup: {0}")]
+    Setup(String),
+}
+
+/// How one cycle ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Cycle {
+    /// Nothing wanted in view (or nothing that could be grasped); waited at home.
+    Idle,
+    /// Released over the bin.
+    Picked,
+    Failed {
+        stage: PickStage,
+        reason: String,
+    },
+}
+
+/// A still object within this distance of a failed pick is the same object, metres.
+const FAILED_HERE_M: f64 = 0.03;
+
+/// A failed step: where, why, and whether the arm stopped itself.
+struct StepFailure {
+    stage: PickStage,
+    reason: String,
+    protective_stop: bool,
+}
+
+fn arm_failure(stage: PickStage) -> impl Fn(ArmError) -> StepFailure {
+    move |e| StepFailure {
+        stage,
+        protective_stop: matches!(e, ArmError::ProtectiveStop(_)),
+        reason: e.to_string(),
+    }
+}
+
+fn gripper_failure(stage: PickStage) -> impl Fn(GripperError) -> StepFailure {
+    move |e| StepFailure {
+        stage,
+        protective_stop: false,
+        reason: e.to_string(),
+    }
+}
+
+/// The frame a decision was made on, and what perception found in it.
+type Decided = (twinpick_perception::RgbdFrame, Sight);
+
+/// A target: what the cell goes for, and when it will be at the grasp (a moving object).
+struct Target {
+    sighting: Sighting,
+    grasp: Grasp,
+    plan: PickPlan,
+    intercept_s: Option<f64>,
+    /// A moving object's velocity along the belt.
+    velocity: Option<nalgebra::Vector3<f64>>,
+}
+
+/// The cell over a camera, an arm, a gripper and a clock; it knows no more of them than
+/// their traits.
+pub struct Cell<'p, C, A, G, K> {
+    pub camera: C,
+    pub arm: A,
+    pub gripper: G,
+    pub clock: K,
+    perceiver: &'p Perceiver,
+    config: CellConfig,
+    planner: Planner,
+    tracker: Tracker,
+    /// Where picks failed (support centres, base frame), to stop retrying the same object.
+    failed_at: Vec<Point3<f64>>,
+    /// Where the arm waits between picks: home, or watching a running belt from over it.
+    rest_joints: [f64; 6],
+    /// The latest frame's objects, for reports.
+    pub last_sight: Option<Sight>,
+    /// The first frame the cell decided on, and the grasp it chose there.
+    pub first_decision: Option<(twinpick_perception::RgbdFrame, Sight, Option<Grasp>)>,
+}
+
+impl<C, A, G, K> std::fmt::Debug for Cell<'_, C, A, G, K> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Cell")
+            .field("config", &self.config)
+            .finish_non_exhaustive()
+    }
+}
+
+impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
+    /// A cell over these parts; the TCP's offset from the flange comes from what the arm
+    /// reports.
+    pub fn new(
+        camera: C,
+        arm: A,
+        gripper: G,
+        clock: K,
+        perceiver: &'p Perceiver,
+        config: CellConfig,
+    ) -> Result<Self, CellError> {
+        let q = arm.joint_positions()?;
+        let tcp = arm.tcp_pose()?;
+        let tool0_from_tcp = forward(&UrParameters::UR10, &q).inverse() * tcp;
+        let mut planner = Planner::ur10(tool0_from_tcp);
+        planner.envelope = config.envelope;
+        planner.linear_acceleration_mps2 = config.motion.linear_acceleration_mps2;
+        let urdf = if config.arm_urdf.as_os_str().is_empty() {
+            crate::assets::dir().join("ur10/ur10.urdf")
+        } else {
+            config.arm_urdf.clone()
+        };
+        let body = ArmBody::from_urdf(&urdf).map_err(|e| CellError::Setup(e.to_string()))?;
+        planner.body = Some(std::sync::Arc::new(body));
+        planner.fixtures = config.fixtures.iter().map(fixture_shape).collect();
+        planner.link_clearance_m = config.link_clearance_m;
+        let rest_joints = match (config.tracking.enabled, config.tracking.watch_m) {
+            (true, Some(p)) => {
+                let home = config.home_joints;
+                let yaw = tool_yaw(&planner.tcp_of(&home));
+                match planner.joints_to_tcp(home, &tool_down(Point3::from(p), yaw), 1.0) {
+                    Ok(Step::Joints { goal, .. }) => goal,
+                    Ok(_) => home,
+                    Err(e) => {
+                        return Err(CellError::Arm(ArmError::Unreachable(format!(
+                            "tracking.watch_m {p:?}: {e}"
+                        ))));
+                    }
+                }
+            }
+            _ => config.home_joints,
+        };
+        Ok(Cell {
+            camera,
+            arm,
+            gripper,
+            clock,
+            perceiver,
+            planner,
+            rest_joints,
+            failed_at: Vec::new(),
+            config,
+            tracker: Tracker::default(),
+            last_sight: None,
+            first_decision: None,
+        })
+    }
+
+    pub fn config(&self) -> &CellConfig {
+        &self.config
+    }
+
+    fn speed(&self, linear_mps: f64) -> MoveSpeed {
+        MoveSpeed {
+            scale: self.config.motion.speed_scale,
+            max_tool_speed_mps: linear_mps,
+            tool_acceleration_mps2: self.config.motion.linear_acceleration_mps2,
+        }
+    }
+
+    fn make(&mut self, step: &Step, stage: PickStage) -> Result<(), StepFailure> {
+        let timeout = self.config.motion.move_timeout_s;
+        let result = match *step {
+            Step::Joints { goal, .. } => {
+                let speed = self.speed(self.config.motion.linear_speed_mps);
+                self.arm.move_joints(goal, speed, timeout)
+            }
+            Step::Line { tcp, speed_mps, .. } => {
+                self.arm.move_linear(tcp, self.speed(speed_mps), timeout)
+            }
+        };
+        result.map_err(arm_failure(stage))
+    }
+
+    /// Home with the gripper open, up to the clearance height first when below it.
+    pub fn go_home(&mut self, observer: &mut dyn Observer) -> Result<(), CellError> {
+        let m = self.config.motion;
+        if let Err(e) = self.gripper.open(m.gripper_timeout_s) {
+            observer.event(&CellEvent::Failed {
+                time_s: self.clock.now_s(),
+                stage: PickStage::Release,
+                reason: format!("open on the way home: {e}"),
+            });
+        }
+        // Up first, then home; a protective stop on the way (fingers caught on a rail) is
+        // unlocked and the way tried again, twice, before the cell gives up.
+        let mut last = None;
+        for _ in 0..3 {
+            match self.up_and_rest() {
+                Ok(()) => return Ok(()),
+                Err(e) => {
+                    self.unlock_if_stopped(&e, observer)?;
+                    last = Some(e);
+                }
+            }
+        }
+        Err(CellError::Arm(last.unwrap_or(ArmError::Timeout {
+            timeout_secs: m.move_timeout_s,
+        })))
+    }
+
+    fn up_and_rest(&mut self) -> Result<(), ArmError> {
+        let m = self.config.motion;
+        let speed = self.speed(m.linear_speed_mps);
+        let tcp = self.arm.tcp_pose()?;
+        if tcp.translation.z < m.clearance_z_m - 1e-3 {
+            let up = Isometry3::from_parts(
+                Translation3::new(tcp.translation.x, tcp.translation.y, m.clearance_z_m),
+                tcp.rotation,
+            );
+            self.arm.move_linear(up, speed, m.move_timeout_s)?;
+        }
+        self.arm
+            .move_joints(self.rest_joints, speed, m.move_timeout_s)
+    }
+
+    fn unlock_if_stopped(
+        &mut self,
+        e: &ArmError,
+        observer: &mut dyn Observer,
+    ) -> Result<(), CellError> {
+        if let ArmError::ProtectiveStop(reason) = e {
+            self.arm.unlock_protective_stop()?;
+            observer.event(&CellEvent::Unlocked {
+                time_s: self.clock.now_s(),
+                reason: reason.clone(),
+            });
+        }
+        Ok(())
+    }
+
+    fn capture(
+        &mut self,
+        observer: &mut dyn Observer,
+    ) -> Result<(twinpick_perception::RgbdFrame, Sight), CellError> {
+        let frame = self.camera.capture()?;
+        let sight = self.perceiver.look(&frame)?;
+        observer.event(&CellEvent::Perceived {
+            time_s: sight.time_s,
+            objects: sight
+                .sightings
+                .iter()
+                .map(|s| SeenObject {
+                    class: s.class.clone(),
+                    confidence: s.confidence,
+                    position_m: s.centre_m.coords.into(),
+                    at_image_edge: s.at_image_edge,
+                })
+                .collect(),
+            segmentation_ms: sight.segmentation_ms,
+            classification_ms: sight.classification_ms,
+        });
+        Ok((frame, sight))
+    }
+
+    fn wanted(&self, s: &Sighting) -> bool {
+        let c = &self.config;
+        s.confidence >= c.min_confidence
+            && s.class
+                .as_ref()
+                .is_some_and(|class| c.wanted.is_empty() || c.wanted.contains(class))
+    }
+
+    /// Where the TCP lets go over the bin: the held object's underside just above the rim.
+    fn release_z(&self, grasp: &Grasp, s: &Sighting) -> f64 {
+        let below_tcp = grasp.tcp_m.z - s.centre_m.z;
+        self.config.bin.rim_z_m + self.config.bin.release_above_rim_m + below_tcp.max(0.0)
+    }
+
+    /// The wanted objects of a still frame, nearest the robot first, each with the grasp and
+    /// plan it would get; the first that has both is the target, the rest are reported.
+    fn choose_still(
+        &mut self,
+        sight: &Sight,
+        q: [f64; 6],
+        observer: &mut dyn Observer,
+    ) -> Option<Target> {
+        let yaw_now = tool_yaw(&self.planner.tcp_of(&q));
+        let mut order: Vec<usize> = (0..sight.sightings.len())
+            .filter(|&i| self.wanted(&sight.sightings[i]))
+            .collect();
+        order.sort_by(|&a, &b| {
+            let d = |i: usize| sight.sightings[i].centre_m.coords.xy().norm();
+            d(a).total_cmp(&d(b))
+        });
+        for i in order {
+            let target = &sight.sightings[i];
+            let failures = self
+                .failed_at
+                .iter()
+                .filter(|p| (*p - target.centre_m).xy().norm() < FAILED_HERE_M)
+                .count();
+            if failures >= self.config.max_failures_per_object {
+                observer.event(&CellEvent::Skipped {
+                    time_s: sight.time_s,
+                    class: target.class.clone().unwrap_or_default(),
+                    position_m: target.centre_m.coords.into(),
+                    reason: format!("{failures} picks failed here already"),
+                });
+                continue;
+            }
+            let others: Vec<&Sighting> = sight
+                .sightings
+                .iter()
+                .enumerate()
+                .filter(|&(j, _)| j != i)
+                .map(|(_, s)| s)
+                .collect();
+            let planned =
+                plan_grasp_among(target, &others, &self.config, yaw_now, None).and_then(|grasp| {
+                    let release = self.release_z(&grasp, target);
+                    self.planner
+                        .pick(q, &grasp, release, &self.config)
+                        .map(|plan| (grasp, plan))
+                });
+            match planned {
+                Ok((grasp, plan)) => {
+                    return Some(Target {
+                        sighting: target.clone(),
+                        grasp,
+                        plan,
+                        intercept_s: None,
+                        velocity: None,
+                    });
+                }
+                Err(reason) => observer.event(&CellEvent::Skipped {
+                    time_s: sight.time_s,
+                    class: target.class.clone().unwrap_or_default(),
+                    position_m: target.centre_m.coords.into(),
+                    reason,
+                }),
+            }
+        }
+        None
+    }
+
+    /// On a running belt: frames until the wanted objects have tracks long enough to trust
+    /// their velocity, then the one the arm can meet soonest, planned at the intercept.
+    fn choose_moving(
+        &mut self,
+        q: [f64; 6],
+        observer: &mut dyn Observer,
+    ) -> Result<(Option<Target>, Option<Decided>), CellError> {
+        let t = self.config.tracking;
+        self.tracker.clear();
+        let mut last = None;
+        for k in 0..t.min_frames {
+            if k > 0 {
+                self.clock.wait(t.frame_interval_s);
+            }
+            let (frame, sight) = self.capture(observer)?;
+            // An object entering the view grows as it comes in: its centre would lag.
+            let whole: Vec<Sighting> = sight
+                .sightings
+                .iter()
+                .filter(|s| !s.at_image_edge)
+                .cloned()
+                .collect();
+            self.tracker.update(sight.time_s, &whole, t.gate_m);
+            last = Some((frame, sight));
+        }
+        let now = self.clock.now_s();
+        let along = nalgebra::Vector3::from(self.config.roi.x_axis());
+        let mut candidates: Vec<_> = self
+            .tracker
+            .tracks
+            .iter()
+            .filter(|tr| tr.seen.len() >= t.min_frames && self.wanted(&tr.last))
+            .cloned()
+            .collect();
+        // The one furthest downstream leaves first.
+        candidates.sort_by(|a, b| {
+            let ahead = |tr: &super::track::Track| {
+                let v = tr.velocity_along(&along);
+                if v.norm() < t.still_below_mps {
+                    f64::NEG_INFINITY
+                } else {
+                    tr.predict(now).coords.dot(&v.normalize())
+                }
+            };
+            ahead(b).total_cmp(&ahead(a))
+        });
+        let yaw_now = tool_yaw(&self.planner.tcp_of(&q));
+        for track in candidates {
+            let v = track.velocity_along(&along);
+            let moving = v.norm() >= t.still_below_mps;
+            let downstream = v.y.atan2(v.x);
+            let mut sighting = track.last.clone();
+            let mut intercept = now;
+            let mut result = Err(String::from("not planned"));
+            // Where it will be once the arm is there, refined twice with the plan's own times.
+            for _ in 0..3 {
+                let (t_last, p_last) = track
+                    .seen
+                    .last()
+                    .copied()
+                    .unwrap_or((now, track.last.centre_m));
+                let at = p_last + v * (intercept - t_last);
+                sighting.points_m = track
+                    .last
+                    .points_m
+                    .iter()
+                    .map(|p| p + (at - track.last.centre_m))
+                    .collect();
+                sighting.centre_m = at;
+                if moving && !self.config.roi.contains(at.coords.into()) {
+                    result = Err(format!(
+                        "it leaves the belt's region ({:.2}, {:.2}) before the arm can meet it",
+                        at.x, at.y
+                    ));
+                    break;
+                }
+                // Any finger may be the one downstream: the same placing, another wrist angle.
+                let period = std::f64::consts::TAU / self.config.gripper.fingers.max(1) as f64;
+                let yaws: Vec<Option<f64>> = if moving {
+                    (0..self.config.gripper.fingers)
+                        .map(|k| Some(downstream + period * k as f64))
+                        .collect()
+                } else {
+                    vec![None]
+                };
+                let mut reasons = Vec::new();
+                result = Err(String::new());
+                for fixed in yaws {
+                    let planned = plan_grasp_among(&sighting, &[], &self.config, yaw_now, fixed)
+                        .and_then(|grasp| {
+                            let release = self.release_z(&grasp, &sighting);
+                            self.planner
+                                .pick(q, &grasp, release, &self.config)
+                                .map(|plan| (grasp, plan))
+                        });
+                    match planned {
+                        Ok(ok) => {
+                            result = Ok(ok);
+                            break;
+                        }
+                        Err(e) => reasons.push(e),
+                    }
+                }
+                if result.is_err() {
+                    result = Err(format!(
+                        "at ({:.2}, {:.2}): {}",
+                        at.x,
+                        at.y,
+                        reasons.join("; ")
+                    ));
+                }
+                match &result {
+                    Ok((_, plan)) if moving => {
+                        intercept = now + plan.time_to_grasp_s() + t.intercept_margin_s;
+                    }
+                    _ => break,
+                }
+            }
+            match result {
+                Ok((grasp, plan)) => {
+                    return Ok((
+                        Some(Target {
+                            sighting,
+                            grasp,
+                            plan,
+                            intercept_s: moving.then_some(intercept),
+                            velocity: moving.then_some(v),
+                        }),
+                        last,
+                    ));
+                }
+                Err(reason) => observer.event(&CellEvent::Skipped {
+                    time_s: now,
+                    class: track.last.class.clone().unwrap_or_default(),
+                    position_m: track.last.centre_m.coords.into(),
+                    reason,
+                }),
+            }
+        }
+        Ok((None, last))
+    }
+
+    /// One cycle from home: capture, decide, pick (or wait).
+    pub fn cycle(&mut self, observer: &mut dyn Observer) -> Result<Cycle, CellError> {
+        let started = self.clock.now_s();
+        let q = self.arm.joint_positions()?;
+        let (target, decided_on) = if self.config.tracking.enabled {
+            self.choose_moving(q, observer)?
+        } else {
+            let (frame, sight) = self.capture(observer)?;
+            let target = self.choose_still(&sight, q, observer);
+            (target, Some((frame, sight)))
+        };
+        if let Some((frame, sight)) = decided_on {
+            if self.first_decision.is_none() && !sight.sightings.is_empty() {
+                self.first_decision =
+                    Some((frame, sight.clone(), target.as_ref().map(|t| t.grasp)));
+            }
+            self.last_sight = Some(sight);
+        }
+        let Some(target) = target else {
+            observer.event(&CellEvent::Idle {
+                time_s: self.clock.now_s(),
+            });
+            // Watching a running belt, the next look comes as soon as the next frame.
+            let wait = if self.config.tracking.enabled {
+                self.config.tracking.frame_interval_s
+            } else {
+                self.config.idle_wait_s
+            };
+            self.clock.wait(wait);
+            return Ok(Cycle::Idle);
+        };
+        observer.event(&CellEvent::Chosen {
+            time_s: self.clock.now_s(),
+            class: target.sighting.class.clone().unwrap_or_default(),
+            confidence: target.sighting.confidence,
+            object_m: target.sighting.centre_m.coords.into(),
+            grasp_m: target.grasp.tcp_m.coords.into(),
+            yaw_rad: target.grasp.yaw_rad,
+            intercept_s: target.intercept_s,
+        });
+        let outcome = match self.pick(&target, observer) {
+            Ok(()) => Cycle::Picked,
+            Err(failure) => {
+                if target.intercept_s.is_none() {
+                    self.failed_at.push(target.sighting.centre_m);
+                }
+                observer.event(&CellEvent::Failed {
+                    time_s: self.clock.now_s(),
+                    stage: failure.stage,
+                    reason: failure.reason.clone(),
+                });
+                if failure.protective_stop {
+                    self.arm.unlock_protective_stop()?;
+                    observer.event(&CellEvent::Unlocked {
+                        time_s: self.clock.now_s(),
+                        reason: failure.reason.clone(),
+                    });
+                }
+                Cycle::Failed {
+                    stage: failure.stage,
+                    reason: failure.reason,
+                }
+            }
+        };
+        self.go_home(observer)?;
+        observer.event(&CellEvent::Home {
+            time_s: self.clock.now_s(),
+            cycle_s: self.clock.now_s() - started,
+        });
+        Ok(outcome)
+    }
+
+    fn pick(&mut self, target: &Target, observer: &mut dyn Observer) -> Result<(), StepFailure> {
+        let m = self.config.motion;
+        let plan = &target.plan;
+        self.gripper
+            .open(m.gripper_timeout_s)
+            .map_err(gripper_failure(PickStage::PreGrasp))?;
+        self.make(&plan.to_high, PickStage::PreGrasp)?;
+        self.make(&plan.to_pre_grasp, PickStage::PreGrasp)?;
+        observer.event(&CellEvent::AtPreGrasp {
+            time_s: self.clock.now_s(),
+        });
+        match (target.intercept_s, target.velocity) {
+            (Some(at), Some(v)) => self.descend_to_meet(target, at, v, observer)?,
+            _ => self.make(&plan.descend, PickStage::Descend)?,
+        }
+        if let Some(at) = target.intercept_s {
+            let meet = self.config.gripper.time_to_meet_s(
+                target
+                    .sighting
+                    .half_across_m
+                    .min(target.sighting.half_long_m),
+            );
+            let lead = meet + self.config.tracking.close_lead_s;
+            let wait = at - lead - self.clock.now_s();
+            if wait < -0.5 {
+                return Err(StepFailure {
+                    stage: PickStage::Descend,
+                    reason: format!("arrived {:.2} s after the object passed", -wait),
+                    protective_stop: false,
+                });
+            }
+            self.clock.wait(wait.max(0.0));
+        }
+        observer.event(&CellEvent::AtGrasp {
+            time_s: self.clock.now_s(),
+        });
+        let state = self
+            .gripper
+            .close(self.config.grasp.force_n, m.gripper_timeout_s)
+            .map_err(gripper_failure(PickStage::Close))?;
+        if state != GripperState::Holding {
+            return Err(StepFailure {
+                stage: PickStage::Close,
+                reason: "empty grip: the fingers closed on nothing".into(),
+                protective_stop: false,
+            });
+        }
+        self.make(&plan.lift, PickStage::Lift)?;
+        self.check_grip(PickStage::Lift)?;
+        observer.event(&CellEvent::Lifted {
+            time_s: self.clock.now_s(),
+        });
+        self.make(&plan.clear, PickStage::Transfer)?;
+        self.make(&plan.to_bin, PickStage::Transfer)?;
+        self.make(&plan.lower, PickStage::Transfer)?;
+        self.check_grip(PickStage::Transfer)?;
+        self.gripper
+            .open(m.gripper_timeout_s)
+            .map_err(gripper_failure(PickStage::Release))?;
+        observer.event(&CellEvent::Released {
+            time_s: self.clock.now_s(),
+        });
+        self.clock.wait(self.config.bin.settle_s);
+        self.make(&plan.retreat, PickStage::Release)?;
+        Ok(())
+    }
+
+    /// Over the intercept, a last look: the object, now near the image's middle and still
+    /// upstream of the arm, is located again in a few frames, and the grasp moved by as much as
+    /// its predicted place at the intercept moved; then down.
+    fn descend_to_meet(
+        &mut self,
+        target: &Target,
+        at: f64,
+        v: nalgebra::Vector3<f64>,
+        observer: &mut dyn Observer,
+    ) -> Result<(), StepFailure> {
+        let t = self.config.tracking;
+        let m = self.config.motion;
+        let failed = |reason: String| StepFailure {
+            stage: PickStage::Descend,
+            reason,
+            protective_stop: false,
+        };
+        let planned = target.sighting.centre_m;
+        let mut predictions = Vec::new();
+        for k in 0..t.refine_frames {
+            if k > 0 {
+                self.clock.wait(t.refine_interval_s);
+            }
+            let (_, sight) = self
+                .capture(observer)
+                .map_err(|e| failed(format!("last look: {e}")))?;
+            let expected = planned - v * (at - sight.time_s);
+            let nearest = sight
+                .sightings
+                .iter()
+                .filter(|s| !s.at_image_edge)
+                .map(|s| (s.centre_m, (s.centre_m - expected).xy().norm()))
+                .filter(|(_, d)| *d <= t.gate_m)
+                .min_by(|a, b| a.1.total_cmp(&b.1));
+            if let Some((seen, _)) = nearest {
+                predictions.push(seen + v * (at - sight.time_s));
+            }
+        }
+        let mut grasp = target.grasp;
+        let mut moved = [0.0; 2];
+        if !predictions.is_empty() {
+            let n = predictions.len() as f64;
+            let mean = predictions
+                .iter()
+                .fold(nalgebra::Vector3::zeros(), |a, p| a + p.coords)
+                / n;
+            let mut shift = mean - planned.coords;
+            shift.z = 0.0;
+            grasp.tcp_m += shift;
+            moved = [shift.x, shift.y];
+        }
+        observer.event(&CellEvent::Refined {
+            time_s: self.clock.now_s(),
+            found: predictions.len(),
+            shift_m: moved,
+        });
+        let q = self
+            .arm
+            .joint_positions()
+            .map_err(arm_failure(PickStage::Descend))?;
+        let pre = grasp.tcp_m + nalgebra::Vector3::z() * m.approach_height_m;
+        let (over, q_over) = self
+            .planner
+            .line(q, &tool_down(pre, grasp.yaw_rad), m.fast_linear_speed_mps)
+            .map_err(|e| failed(format!("correction: {e}")))?;
+        let (down, _) = self
+            .planner
+            .line(
+                q_over,
+                &tool_down(grasp.tcp_m, grasp.yaw_rad),
+                m.linear_speed_mps,
+            )
+            .map_err(|e| failed(format!("descend: {e}")))?;
+        self.make(&over, PickStage::Descend)?;
+        self.make(&down, PickStage::Descend)
+    }
+
+    fn check_grip(&mut self, stage: PickStage) -> Result<(), StepFailure> {
+        match self.gripper.state().map_err(gripper_failure(stage))? {
+            GripperState::Holding => Ok(()),
+            other => Err(StepFailure {
+                stage,
+                reason: format!("slip: the gripper reports {other:?} instead of holding"),
+                protective_stop: false,
+            }),
+        }
+    }
+
+    /// Cycles until the clock passes `end_s`, or `max_picks` picks, or `max_idle` idle cycles in
+    /// a row (the belt is empty); returns every cycle's outcome.
+    pub fn run(
+        &mut self,
+        end_s: f64,
+        max_picks: Option<usize>,
+        max_idle: Option<usize>,
+        observer: &mut dyn Observer,
+    ) -> Result<Vec<Cycle>, CellError> {
+        self.go_home(observer)?;
+        let mut cycles = Vec::new();
+        let mut idle_in_a_row = 0;
+        while self.clock.now_s() < end_s {
+            let cycle = self.cycle(observer)?;
+            idle_in_a_row = if cycle == Cycle::Idle {
+                idle_in_a_row + 1
+            } else {
+                0
+            };
+            cycles.push(cycle);
+            let picks = cycles.iter().filter(|c| **c == Cycle::Picked).count();
+            if max_picks.is_some_and(|n| picks >= n) || max_idle.is_some_and(|n| idle_in_a_row >= n)
+            {
+                break;
+            }
+        }
+        Ok(cycles)
+    }
+}

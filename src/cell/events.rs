@@ -1,0 +1,110 @@
+//! What the cell reports as it works: each step of the cycle, with the reason when one fails.
+//! Scoring, logs and recordings listen to these; the cell never learns what they do with them.
+
+use serde::{Deserialize, Serialize};
+
+/// Where a pick stopped, for the log and the score.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PickStage {
+    Plan,
+    PreGrasp,
+    Descend,
+    Close,
+    Lift,
+    Transfer,
+    Release,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "event", rename_all = "snake_case")]
+pub enum CellEvent {
+    /// A frame was captured and perceived.
+    Perceived {
+        time_s: f64,
+        objects: Vec<SeenObject>,
+        /// Segmentation and classification wall time for the frame, milliseconds.
+        segmentation_ms: f64,
+        classification_ms: f64,
+    },
+    /// Nothing wanted in view; the cell waits at home.
+    Idle { time_s: f64 },
+    /// The object the cell goes for, and where it aims the TCP (base frame).
+    Chosen {
+        time_s: f64,
+        class: String,
+        confidence: f32,
+        /// Where the cell places the object (its support centre, base frame).
+        object_m: [f64; 3],
+        grasp_m: [f64; 3],
+        yaw_rad: f64,
+        /// Where the object is expected at the grasp (a moving object: at the intercept).
+        intercept_s: Option<f64>,
+    },
+    /// A wanted object left alone, and why (no yaw clears its neighbours, out of reach).
+    Skipped {
+        time_s: f64,
+        class: String,
+        position_m: [f64; 3],
+        reason: String,
+    },
+    /// The TCP is over the object, ready to descend.
+    AtPreGrasp { time_s: f64 },
+    /// A moving object looked at again from over the intercept: in how many frames it was
+    /// found, and how far the grasp moved for it (base frame x, y).
+    Refined {
+        time_s: f64,
+        found: usize,
+        shift_m: [f64; 2],
+    },
+    /// The TCP is at the grasp pose, fingers about to close.
+    AtGrasp { time_s: f64 },
+    /// The gripper says it holds something after the lift.
+    Lifted { time_s: f64 },
+    /// Released over the bin.
+    Released { time_s: f64 },
+    /// A pick that failed, at which step and why; the arm has gone home.
+    Failed {
+        time_s: f64,
+        stage: PickStage,
+        reason: String,
+    },
+    /// A protective stop the cell unlocked before going on.
+    Unlocked { time_s: f64, reason: String },
+    /// Back home after a pick, with how long it took.
+    Home { time_s: f64, cycle_s: f64 },
+}
+
+/// An object in a frame, as the cell saw it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SeenObject {
+    pub class: Option<String>,
+    pub confidence: f32,
+    /// Its support centre, base frame, metres.
+    pub position_m: [f64; 3],
+    /// Cut by the image's border: the cell does not act on it.
+    pub at_image_edge: bool,
+}
+
+/// Who hears the cell's events.
+pub trait Observer {
+    fn event(&mut self, event: &CellEvent);
+}
+
+/// Hears nothing.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct Silent;
+
+impl Observer for Silent {
+    fn event(&mut self, _: &CellEvent) {}
+}
+
+/// Keeps every event.
+#[derive(Debug, Default, Clone)]
+pub struct EventLog(pub Vec<CellEvent>);
+
+impl Observer for EventLog {
+    fn event(&mut self, event: &CellEvent) {
+        self.0.push(event.clone());
+    }
+}

@@ -1,0 +1,243 @@
+//! A whole pick planned and checked before the arm moves: the tool poses of every step, each
+//! joint move and straight line planned with the robot crate and held to the safety envelope.
+//! The plan's durations are what a moving object's intercept is timed with.
+
+use super::arm_body::ArmBody;
+use super::config::CellConfig;
+use super::grasp::Grasp;
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use std::f64::consts::PI;
+use twinpick_robot::cartesian::{LinearMove, plan_linear_move};
+use twinpick_robot::motion::{DynamicLimits, plan_joint_move};
+use twinpick_robot::safety::SafetyEnvelope;
+use twinpick_robot::ur::{JointLimits, UrParameters, forward, inverse_on_branch};
+
+/// The tool pose with the TCP at `p`, pointing down, finger 0 at `yaw`.
+pub fn tool_down(p: Point3<f64>, yaw: f64) -> Isometry3<f64> {
+    Isometry3::from_parts(
+        Translation3::from(p.coords),
+        UnitQuaternion::from_euler_angles(PI, 0.0, 0.0)
+            * UnitQuaternion::from_euler_angles(0.0, 0.0, -yaw),
+    )
+}
+
+/// Yaw of the tool's finger-0 direction (its x axis) in the base frame.
+pub fn tool_yaw(pose: &Isometry3<f64>) -> f64 {
+    let x = pose.rotation * Vector3::x();
+    x.y.atan2(x.x)
+}
+
+/// One move of a plan.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Step {
+    Joints {
+        goal: [f64; 6],
+        duration_s: f64,
+    },
+    Line {
+        tcp: Isometry3<f64>,
+        speed_mps: f64,
+        duration_s: f64,
+    },
+}
+
+impl Step {
+    pub fn duration_s(&self) -> f64 {
+        match self {
+            Step::Joints { duration_s, .. } | Step::Line { duration_s, .. } => *duration_s,
+        }
+    }
+}
+
+/// The pick's moves, in the order the cycle makes them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PickPlan {
+    /// Over the object at the clearance height.
+    pub to_high: Step,
+    /// Down to the pre-grasp pose, the approach height over the grasp.
+    pub to_pre_grasp: Step,
+    pub descend: Step,
+    pub lift: Step,
+    pub clear: Step,
+    pub to_bin: Step,
+    pub lower: Step,
+    pub retreat: Step,
+    pub home: Step,
+}
+
+impl PickPlan {
+    /// From the start to the grasp pose, seconds.
+    pub fn time_to_grasp_s(&self) -> f64 {
+        self.to_high.duration_s() + self.to_pre_grasp.duration_s() + self.descend.duration_s()
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct Planner {
+    pub params: UrParameters,
+    pub limits: JointLimits,
+    pub dynamics: DynamicLimits,
+    pub envelope: SafetyEnvelope,
+    pub tool0_from_tcp: Isometry3<f64>,
+    /// The straight moves' acceleration, m/s².
+    pub linear_acceleration_mps2: f64,
+    /// The arm's links, kept this far from the fixtures along every move (none: not checked).
+    pub body: Option<std::sync::Arc<ArmBody>>,
+    pub fixtures: Vec<(parry3d::math::Pose, parry3d::shape::Cuboid)>,
+    pub link_clearance_m: f64,
+}
+
+impl Planner {
+    pub fn ur10(tool0_from_tcp: Isometry3<f64>) -> Self {
+        Planner {
+            params: UrParameters::UR10,
+            limits: JointLimits::UR10,
+            dynamics: DynamicLimits::UR10,
+            envelope: SafetyEnvelope::default(),
+            tool0_from_tcp,
+            linear_acceleration_mps2: LinearMove::default().max_acceleration_mps2,
+            body: None,
+            fixtures: Vec::new(),
+            link_clearance_m: 0.01,
+        }
+    }
+
+    pub fn tcp_of(&self, q: &[f64; 6]) -> Isometry3<f64> {
+        forward(&self.params, q) * self.tool0_from_tcp
+    }
+
+    fn check(&self, path: &[(f64, [f64; 6])]) -> Result<(), String> {
+        self.envelope
+            .check(&self.params, &self.tool0_from_tcp, path)
+            .map_err(|e| e.to_string())?;
+        if let Some(body) = &self.body {
+            // Every few centimetres of a move is close enough for links a few centimetres thick.
+            let step = (path.len() / 40).max(1);
+            for (t, q) in path.iter().step_by(step).chain(path.last()) {
+                if let Some(reason) = body.contact(q, &self.fixtures, self.link_clearance_m) {
+                    return Err(format!("at t = {t:.2} s: {reason}"));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    pub fn joints(&self, from: [f64; 6], goal: [f64; 6], scale: f64) -> Result<Step, String> {
+        let traj = plan_joint_move(from, goal, &self.dynamics, scale).map_err(|e| e.to_string())?;
+        self.check(&traj.samples(0.02))?;
+        Ok(Step::Joints {
+            goal,
+            duration_s: traj.duration_secs,
+        })
+    }
+
+    pub fn joints_to_tcp(
+        &self,
+        from: [f64; 6],
+        tcp: &Isometry3<f64>,
+        scale: f64,
+    ) -> Result<Step, String> {
+        let goal = inverse_on_branch(
+            &self.params,
+            &self.limits,
+            &(tcp * self.tool0_from_tcp.inverse()),
+            &from,
+        )
+        .map_err(|e| e.to_string())?;
+        self.joints(from, goal, scale)
+    }
+
+    pub fn line(
+        &self,
+        from: [f64; 6],
+        tcp: &Isometry3<f64>,
+        speed_mps: f64,
+    ) -> Result<(Step, [f64; 6]), String> {
+        let motion = LinearMove {
+            max_speed_mps: speed_mps,
+            max_acceleration_mps2: self.linear_acceleration_mps2,
+            ..LinearMove::default()
+        };
+        let path = plan_linear_move(
+            &self.params,
+            &self.limits,
+            &self.dynamics,
+            from,
+            &(tcp * self.tool0_from_tcp.inverse()),
+            &motion,
+        )
+        .map_err(|e| e.to_string())?;
+        self.check(&path)?;
+        let (duration_s, end) = path.last().copied().unwrap_or((0.0, from));
+        Ok((
+            Step::Line {
+                tcp: *tcp,
+                speed_mps,
+                duration_s,
+            },
+            end,
+        ))
+    }
+
+    /// Every move of a pick of `grasp` from joints `q0`, with `release_z` where the TCP lets go
+    /// over the bin.
+    pub fn pick(
+        &self,
+        q0: [f64; 6],
+        grasp: &Grasp,
+        release_z: f64,
+        config: &CellConfig,
+    ) -> Result<PickPlan, String> {
+        let m = &config.motion;
+        let at = |p: Point3<f64>| tool_down(p, grasp.yaw_rad);
+        let pre = grasp.tcp_m + Vector3::z() * m.approach_height_m;
+        let high = Point3::new(pre.x, pre.y, pre.z.max(m.clearance_z_m));
+        let stage = |what: &str, r: Result<Step, String>| r.map_err(|e| format!("{what}: {e}"));
+        let to_high = stage(
+            "pre-grasp",
+            self.joints_to_tcp(q0, &at(high), m.speed_scale),
+        )?;
+        let Step::Joints { goal: q_high, .. } = to_high else {
+            unreachable!("joints_to_tcp plans a joint move")
+        };
+        let (to_pre_grasp, q_pre) = self
+            .line(q_high, &at(pre), m.fast_linear_speed_mps)
+            .map_err(|e| format!("approach: {e}"))?;
+        let (descend, q_grasp) = self
+            .line(q_pre, &at(grasp.tcp_m), m.linear_speed_mps)
+            .map_err(|e| format!("descend: {e}"))?;
+        let (lift, q_lift) = self
+            .line(q_grasp, &at(pre), m.linear_speed_mps)
+            .map_err(|e| format!("lift: {e}"))?;
+        let (clear, q_clear) = self
+            .line(q_lift, &at(high), m.fast_linear_speed_mps)
+            .map_err(|e| format!("clear: {e}"))?;
+        let over = Point3::from(config.bin.over_m);
+        let to_bin = stage(
+            "transfer",
+            self.joints_to_tcp(q_clear, &at(over), m.speed_scale),
+        )?;
+        let Step::Joints { goal: q_bin, .. } = to_bin else {
+            unreachable!("joints_to_tcp plans a joint move")
+        };
+        let release = Point3::new(over.x, over.y, release_z.min(over.z));
+        let (lower, q_release) = self
+            .line(q_bin, &at(release), m.fast_linear_speed_mps)
+            .map_err(|e| format!("lower into the bin: {e}"))?;
+        let (retreat, q_up) = self
+            .line(q_release, &at(over), m.fast_linear_speed_mps)
+            .map_err(|e| format!("retreat: {e}"))?;
+        let home = stage("home", self.joints(q_up, config.home_joints, m.speed_scale))?;
+        Ok(PickPlan {
+            to_high,
+            to_pre_grasp,
+            descend,
+            lift,
+            clear,
+            to_bin,
+            lower,
+            retreat,
+            home,
+        })
+    }
+}

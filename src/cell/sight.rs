@@ -1,0 +1,374 @@
+//! From a frame to what the cell decides on: segmentation, then the classifier on each
+//! object's crops, then every object carried into the base frame with the calibration the
+//! cell holds, as its grasp-relevant shape: where it stands, how tall it is, which way it is
+//! long, which side it bulges to.
+
+use super::config::{BaseBox, CellConfig};
+use nalgebra::{Isometry3, Point3, Rotation3, UnitQuaternion, Vector3};
+use std::time::Instant;
+use twinpick_perception::classifier::Classifier;
+use twinpick_perception::roi::RoiConfig;
+use twinpick_perception::support::SupportMethod;
+use twinpick_perception::{Perception, Pipeline, RgbdFrame};
+
+/// One object as the cell sees it, base frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sighting {
+    pub class: Option<String>,
+    pub confidence: f32,
+    /// The point of the belt under the object's centre (perception's support centre).
+    pub centre_m: Point3<f64>,
+    /// Height of its top above the belt, metres.
+    pub height_m: f64,
+    /// Direction of its longest horizontal extent, radians about z.
+    pub long_yaw_rad: f64,
+    /// Half of its horizontal extents, along `long_yaw_rad` and across it, metres.
+    pub half_long_m: f64,
+    pub half_across_m: f64,
+    /// Sphere radius, when perception fitted one.
+    pub sphere_radius_m: Option<f64>,
+    /// A flat top (a box's, a can's), from perception's support model.
+    pub flat_top: bool,
+    /// Which way (radians about z) a handle sticks out: the mass off an open rim's centre.
+    pub handle_yaw_rad: Option<f64>,
+    /// Which side (radians about z) a bent object's outer curve faces: a banana's.
+    pub convex_yaw_rad: Option<f64>,
+    /// Its points, base frame, for the clearance checks.
+    pub points_m: Vec<Point3<f64>>,
+    /// Its pixels reach the image's border: part of it may be out of view.
+    pub at_image_edge: bool,
+}
+
+impl Sighting {
+    pub fn top_z_m(&self) -> f64 {
+        self.centre_m.z + self.height_m
+    }
+}
+
+/// One frame's objects and how long perceiving it took.
+#[derive(Debug, Clone)]
+pub struct Sight {
+    pub time_s: f64,
+    pub sightings: Vec<Sighting>,
+    pub segmentation_ms: f64,
+    pub classification_ms: f64,
+    /// Perception's own output, camera frame, for reports and recordings.
+    pub perception: Perception,
+}
+
+/// The belt's box carried into the camera frame: the region of interest perception keeps.
+pub fn roi_in_camera(roi: &BaseBox, base_from_camera: &Isometry3<f64>) -> RoiConfig {
+    let camera_from_base = base_from_camera.inverse();
+    let centre = camera_from_base * Point3::from(roi.centre_m);
+    let rotation = camera_from_base.rotation
+        * UnitQuaternion::from_euler_angles(0.0, 0.0, roi.yaw_deg.to_radians());
+    let (r, p, y) = Rotation3::from(rotation).euler_angles();
+    RoiConfig {
+        center_m: [centre.x, centre.y, centre.z],
+        rpy_deg: [r, p, y].map(f64::to_degrees),
+        size_m: roi.size_m,
+    }
+}
+
+/// Segmentation with the belt's region of interest, the classifier, and the calibration.
+#[derive(Debug)]
+pub struct Perceiver {
+    pipeline: Pipeline,
+    classifier: Classifier,
+    base_from_camera: Isometry3<f64>,
+}
+
+/// A cluster whose pixels come this close to the image's border may be cut off by it.
+const EDGE_PX: u32 = 4;
+/// Mass this far off a rim's centre is a handle, metres.
+const HANDLE_M: f64 = 0.006;
+/// A cluster whose middle stands this far off the line through its ends is bent, metres.
+const BENT_M: f64 = 0.006;
+
+impl Perceiver {
+    pub fn new(
+        config: &CellConfig,
+        classifier: Classifier,
+        base_from_camera: Isometry3<f64>,
+    ) -> twinpick_perception::Result<Self> {
+        let mut pipeline = config.perception;
+        pipeline.roi = Some(roi_in_camera(&config.roi, &base_from_camera));
+        Ok(Perceiver {
+            pipeline: Pipeline::new(pipeline)?,
+            classifier,
+            base_from_camera,
+        })
+    }
+
+    pub fn base_from_camera(&self) -> &Isometry3<f64> {
+        &self.base_from_camera
+    }
+
+    pub fn look(&self, frame: &RgbdFrame) -> twinpick_perception::Result<Sight> {
+        let start = Instant::now();
+        let perception = match self.pipeline.run_frame(frame) {
+            Ok(p) => p,
+            // An empty belt leaves too few points for a plane: nothing in view.
+            Err(twinpick_perception::Error::Stage { .. }) => {
+                return Ok(Sight {
+                    time_s: frame.timestamp_secs,
+                    sightings: Vec::new(),
+                    segmentation_ms: start.elapsed().as_secs_f64() * 1e3,
+                    classification_ms: 0.0,
+                    perception: Perception {
+                        objects: Vec::new(),
+                        plane: twinpick_perception::geometry::Plane {
+                            normal: [0.0, 0.0, -1.0],
+                            offset: 0.0,
+                        },
+                        counts: Default::default(),
+                        times: Default::default(),
+                        object_points: Vec::new(),
+                    },
+                });
+            }
+            Err(e) => return Err(e),
+        };
+        let segmented = Instant::now();
+        let labels = self.classifier.classify_objects(frame, &perception)?;
+        let classified = Instant::now();
+        let sightings = perception
+            .objects
+            .iter()
+            .zip(&perception.object_points)
+            .zip(&labels)
+            .filter_map(|((object, points), label)| {
+                let support = object.support.as_ref()?;
+                let b = &self.base_from_camera;
+                let centre = b * Point3::from(support.center_on_plane_m);
+                let points_m: Vec<Point3<f64>> = points
+                    .iter()
+                    .map(|p| b * Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2])))
+                    .collect();
+                let axes = object.shape.obb.axes.map(|a| b.rotation * Vector3::from(a));
+                let (long_yaw_rad, half_long_m, half_across_m) =
+                    horizontal_extents(&axes, &points_m);
+                let centroid = b * Point3::from(object.shape.centroid_m);
+                let off_rim = (centroid - centre).xy();
+                let handle_yaw_rad = (support.method == SupportMethod::Rim
+                    && off_rim.norm() > HANDLE_M)
+                    .then(|| off_rim.y.atan2(off_rim.x));
+                let bend = convex_side(long_yaw_rad, &points_m);
+                let convex_yaw_rad = bend.map(|(yaw, _)| yaw);
+                // A bent object is gripped at its middle, which lies off its mass centre
+                // towards the outer curve.
+                let centre = match bend {
+                    Some((yaw, offset)) => {
+                        centre + Vector3::new(yaw.cos(), yaw.sin(), 0.0) * offset
+                    }
+                    None => centre,
+                };
+                let size = frame.intrinsics.size();
+                let at_image_edge = object.image_region.as_ref().is_some_and(|r| {
+                    r.x <= EDGE_PX
+                        || r.y <= EDGE_PX
+                        || r.x + r.width + EDGE_PX >= size.width
+                        || r.y + r.height + EDGE_PX >= size.height
+                });
+                Some(Sighting {
+                    at_image_edge,
+                    class: label.as_ref().map(|l| l.label.clone()),
+                    confidence: label.as_ref().map_or(0.0, |l| l.confidence),
+                    centre_m: centre,
+                    height_m: support.height_m,
+                    long_yaw_rad,
+                    half_long_m,
+                    half_across_m,
+                    sphere_radius_m: support.radius_m,
+                    flat_top: support.method == SupportMethod::TopFace,
+                    handle_yaw_rad,
+                    convex_yaw_rad,
+                    points_m,
+                })
+            })
+            .collect();
+        let sightings = merge_stacked(sightings);
+        Ok(Sight {
+            time_s: frame.timestamp_secs,
+            sightings,
+            segmentation_ms: (segmented - start).as_secs_f64() * 1e3,
+            classification_ms: (classified - segmented).as_secs_f64() * 1e3,
+            perception,
+        })
+    }
+}
+
+/// Clusters standing over another's footprint are parts of it the segmentation cut off (a
+/// bottle's cap over its narrow neck): their points join the larger cluster's.
+fn merge_stacked(mut sightings: Vec<Sighting>) -> Vec<Sighting> {
+    sightings.sort_by_key(|s| std::cmp::Reverse(s.points_m.len()));
+    let mut kept: Vec<Sighting> = Vec::new();
+    for s in sightings {
+        let host = kept
+            .iter_mut()
+            .find(|k| (k.centre_m - s.centre_m).xy().norm() < k.half_across_m.min(k.half_long_m));
+        match host {
+            Some(k) => {
+                k.height_m = k.height_m.max(s.height_m);
+                k.points_m.extend(s.points_m);
+            }
+            None => kept.push(s),
+        }
+    }
+    kept
+}
+
+/// The long horizontal direction among the cluster's principal axes (the most vertical one
+/// left out), and the points' half extents along it and across it.
+fn horizontal_extents(axes: &[Vector3<f64>; 3], points: &[Point3<f64>]) -> (f64, f64, f64) {
+    let vertical = (0..3)
+        .max_by(|&a, &b| axes[a].z.abs().total_cmp(&axes[b].z.abs()))
+        .unwrap_or(2);
+    // Principal axes come major first: the first horizontal one is the long one.
+    let long = (0..3)
+        .find(|&k| k != vertical)
+        .map_or(Vector3::x(), |k| axes[k]);
+    let yaw = long.y.atan2(long.x);
+    let (s, c) = yaw.sin_cos();
+    let mut lo = [f64::INFINITY; 2];
+    let mut hi = [f64::NEG_INFINITY; 2];
+    for p in points {
+        let along = c * p.x + s * p.y;
+        let across = -s * p.x + c * p.y;
+        for (k, v) in [along, across].into_iter().enumerate() {
+            lo[k] = lo[k].min(v);
+            hi[k] = hi[k].max(v);
+        }
+    }
+    if points.is_empty() {
+        return (yaw, 0.0, 0.0);
+    }
+    let half = [0.5 * (hi[0] - lo[0]), 0.5 * (hi[1] - lo[1])];
+    if half[1] > half[0] {
+        // The 3D axes of a short object seen from above can put the wider side second.
+        (yaw + std::f64::consts::FRAC_PI_2, half[1], half[0])
+    } else {
+        (yaw, half[0], half[1])
+    }
+}
+
+/// The side a bent cluster's outer curve faces: a parabola across its long axis, whose sagitta
+/// over the cluster's length says how bent it is and which way; and how far the middle of the
+/// curve lies from the points' mean that way.
+fn convex_side(long_yaw: f64, points: &[Point3<f64>]) -> Option<(f64, f64)> {
+    if points.len() < 6 {
+        return None;
+    }
+    let (s, c) = long_yaw.sin_cos();
+    let uv: Vec<(f64, f64)> = points
+        .iter()
+        .map(|p| (c * p.x + s * p.y, -s * p.x + c * p.y))
+        .collect();
+    let n = uv.len() as f64;
+    let mean_u = uv.iter().map(|q| q.0).sum::<f64>() / n;
+    // Least squares v = a + b u + k u² over centred u, by the normal equations.
+    let mut m = nalgebra::Matrix3::<f64>::zeros();
+    let mut r = Vector3::<f64>::zeros();
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for &(u, v) in &uv {
+        let u = u - mean_u;
+        lo = lo.min(u);
+        hi = hi.max(u);
+        let basis = Vector3::new(1.0, u, u * u);
+        m += basis * basis.transpose();
+        r += basis * v;
+    }
+    let coefficients = m.lu().solve(&r)?;
+    let k = coefficients[2];
+    let half = 0.5 * (hi - lo);
+    let sagitta = k * half * half;
+    if sagitta.abs() <= BENT_M {
+        return None;
+    }
+    // The parabola at the middle of the span against the points' mean across.
+    let mid_u = 0.5 * (lo + hi);
+    let mean_v = uv.iter().map(|q| q.1).sum::<f64>() / n;
+    let mid_v = coefficients[0] + coefficients[1] * mid_u + k * mid_u * mid_u;
+    let offset = (mid_v - mean_v).abs();
+    // Tips bending towards -v put the outer curve on +v.
+    let yaw = if sagitta < 0.0 {
+        long_yaw + std::f64::consts::FRAC_PI_2
+    } else {
+        long_yaw - std::f64::consts::FRAC_PI_2
+    };
+    Some((yaw, offset))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_belt_box_lands_where_the_camera_sees_the_belt() {
+        // The camera 1.3 m over the belt's middle looking down: the box 1.16 m ahead of it.
+        let base_from_camera = Isometry3::from_parts(
+            nalgebra::Translation3::new(0.7, 0.0, 1.3),
+            UnitQuaternion::from_euler_angles(
+                std::f64::consts::PI,
+                0.0,
+                -std::f64::consts::FRAC_PI_2,
+            ),
+        );
+        let roi = BaseBox {
+            centre_m: [0.7, 0.0, 0.14],
+            size_m: [0.56, 2.4, 0.32],
+            yaw_deg: 0.0,
+        };
+        let in_camera = roi_in_camera(&roi, &base_from_camera);
+        assert!((in_camera.center_m[2] - 1.16).abs() < 1e-9, "{in_camera:?}");
+        // A point on the belt under the camera is inside; one beyond the rails is not.
+        let inside = |p_base: [f64; 3]| {
+            let p = base_from_camera.inverse() * Point3::from(p_base);
+            let r = twinpick_perception::geometry::rotation_from_rpy_deg(in_camera.rpy_deg);
+            let local = r.inverse() * (p - Point3::from(in_camera.center_m));
+            (0..3).all(|k| local[k].abs() <= in_camera.size_m[k] / 2.0)
+        };
+        assert!(inside([0.7, 0.5, 0.05]));
+        assert!(!inside([1.05, 0.0, 0.05]));
+        assert!(!inside([0.7, 0.0, 0.35]));
+    }
+
+    #[test]
+    fn a_long_cluster_is_long_along_its_axis() {
+        let points: Vec<Point3<f64>> = (0..40)
+            .map(|i| {
+                let t = f64::from(i) / 39.0 - 0.5;
+                Point3::new(0.6 + 0.1 * t, 0.2 + 0.1 * t, 0.02 + 0.01 * (t * 7.0).sin())
+            })
+            .chain([Point3::new(0.6 - 0.01, 0.2 + 0.01, 0.02)])
+            .collect();
+        let d = std::f64::consts::FRAC_1_SQRT_2;
+        let axes = [
+            Vector3::new(d, d, 0.0),
+            Vector3::new(-d, d, 0.0),
+            Vector3::z(),
+        ];
+        let (yaw, long, across) = horizontal_extents(&axes, &points);
+        assert!((yaw - std::f64::consts::FRAC_PI_4).abs() < 1e-9);
+        assert!(long > 0.06 && across < 0.02, "{long} {across}");
+    }
+
+    #[test]
+    fn a_banana_bends_away_from_its_outer_curve() {
+        // An arc along y whose tips curve towards -x: the outer curve faces +x.
+        let points: Vec<Point3<f64>> = (0..30)
+            .map(|i| {
+                let a = (f64::from(i) / 29.0 - 0.5) * 0.9;
+                Point3::new(0.7 + 0.2 * a.cos(), 0.2 * a.sin(), 0.02)
+            })
+            .collect();
+        let (convex, offset) = convex_side(std::f64::consts::FRAC_PI_2, &points).expect("bent");
+        assert!(convex.cos() > 0.99, "{convex}");
+        // The arc's middle is at x = 0.9; the points' mean at 0.7 + 0.2 sin(a)/a on average.
+        let mean_x = points.iter().map(|p| p.x).sum::<f64>() / points.len() as f64;
+        assert!((mean_x + offset - 0.9).abs() < 0.002, "{mean_x} + {offset}");
+        let straight: Vec<Point3<f64>> =
+            points.iter().map(|p| Point3::new(0.9, p.y, p.z)).collect();
+        assert_eq!(convex_side(std::f64::consts::FRAC_PI_2, &straight), None);
+    }
+}

@@ -1,0 +1,180 @@
+//! Objects followed over successive frames on a running belt: each sighting joins the track
+//! whose prediction lies nearest within a gate, or starts a new one; a track's velocity is the
+//! least-squares slope of its positions over time, and its position at any later time is
+//! predicted along it.
+
+use super::sight::Sighting;
+use nalgebra::{Point3, Vector3};
+
+#[derive(Debug, Clone)]
+pub struct Track {
+    pub id: usize,
+    /// When it was seen and where (its support centre), oldest first.
+    pub seen: Vec<(f64, Point3<f64>)>,
+    /// The latest sighting, for its class and shape.
+    pub last: Sighting,
+}
+
+impl Track {
+    /// Velocity along `direction` (the belt's, a unit vector), m/s: the belt moves objects
+    /// only that way, so the noise across it is left out.
+    pub fn velocity_along(&self, direction: &Vector3<f64>) -> Vector3<f64> {
+        direction * self.velocity().dot(direction)
+    }
+
+    /// Velocity in the belt plane, m/s (zero until two sightings).
+    pub fn velocity(&self) -> Vector3<f64> {
+        let n = self.seen.len();
+        if n < 2 {
+            return Vector3::zeros();
+        }
+        let mean_t = self.seen.iter().map(|s| s.0).sum::<f64>() / n as f64;
+        let mean_p = self
+            .seen
+            .iter()
+            .fold(Vector3::zeros(), |acc, s| acc + s.1.coords)
+            / n as f64;
+        let (mut stt, mut stp) = (0.0, Vector3::zeros());
+        for (t, p) in &self.seen {
+            stt += (t - mean_t).powi(2);
+            stp += (t - mean_t) * (p.coords - mean_p);
+        }
+        if stt <= 0.0 {
+            return Vector3::zeros();
+        }
+        let mut v = stp / stt;
+        v.z = 0.0;
+        v
+    }
+
+    /// Where it will be at `time_s`.
+    pub fn predict(&self, time_s: f64) -> Point3<f64> {
+        let (t, p) = self
+            .seen
+            .last()
+            .copied()
+            .unwrap_or((time_s, Point3::origin()));
+        p + self.velocity() * (time_s - t)
+    }
+}
+
+#[derive(Debug, Clone, Default)]
+pub struct Tracker {
+    pub tracks: Vec<Track>,
+    next_id: usize,
+}
+
+impl Tracker {
+    /// Joins one frame's sightings to the tracks (nearest prediction first, within `gate_m`);
+    /// tracks not seen in this frame are dropped, as they left the view or were picked.
+    pub fn update(&mut self, time_s: f64, sightings: &[Sighting], gate_m: f64) {
+        let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
+        for (ti, track) in self.tracks.iter().enumerate() {
+            let at = track.predict(time_s);
+            for (si, s) in sightings.iter().enumerate() {
+                let d = (s.centre_m - at).xy().norm();
+                if d <= gate_m {
+                    pairs.push((d, ti, si));
+                }
+            }
+        }
+        pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut track_taken = vec![false; self.tracks.len()];
+        let mut sighting_taken = vec![false; sightings.len()];
+        for (_, ti, si) in pairs {
+            if track_taken[ti] || sighting_taken[si] {
+                continue;
+            }
+            track_taken[ti] = true;
+            sighting_taken[si] = true;
+            let track = &mut self.tracks[ti];
+            track.seen.push((time_s, sightings[si].centre_m));
+            track.last = sightings[si].clone();
+        }
+        let mut kept: Vec<Track> = self
+            .tracks
+            .drain(..)
+            .zip(track_taken)
+            .filter_map(|(t, taken)| taken.then_some(t))
+            .collect();
+        for (s, taken) in sightings.iter().zip(sighting_taken) {
+            if !taken {
+                kept.push(Track {
+                    id: self.next_id,
+                    seen: vec![(time_s, s.centre_m)],
+                    last: s.clone(),
+                });
+                self.next_id += 1;
+            }
+        }
+        self.tracks = kept;
+    }
+
+    pub fn clear(&mut self) {
+        self.tracks.clear();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn at(x: f64, y: f64) -> Sighting {
+        Sighting {
+            class: Some("soda_can".into()),
+            confidence: 0.9,
+            centre_m: Point3::new(x, y, 0.0),
+            height_m: 0.12,
+            long_yaw_rad: 0.0,
+            half_long_m: 0.033,
+            half_across_m: 0.033,
+            sphere_radius_m: None,
+            flat_top: true,
+            handle_yaw_rad: None,
+            convex_yaw_rad: None,
+            at_image_edge: false,
+            points_m: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn two_objects_keep_their_tracks_and_velocities() {
+        let mut tracker = Tracker::default();
+        for k in 0..4 {
+            let t = 0.25 * f64::from(k);
+            // Listed in a different order each frame.
+            let mut frame = vec![at(0.6, -0.3 + 0.1 * t), at(0.8, 0.2 + 0.2 * t)];
+            if k % 2 == 1 {
+                frame.reverse();
+            }
+            tracker.update(t, &frame, 0.05);
+        }
+        assert_eq!(tracker.tracks.len(), 2);
+        for track in &tracker.tracks {
+            let v = track.velocity();
+            let want = if track.last.centre_m.x < 0.7 {
+                0.1
+            } else {
+                0.2
+            };
+            assert!((v.y - want).abs() < 1e-9 && v.x.abs() < 1e-9, "{v:?}");
+            assert_eq!(track.seen.len(), 4);
+        }
+        let slow = tracker
+            .tracks
+            .iter()
+            .find(|t| t.last.centre_m.x < 0.7)
+            .expect("track");
+        assert!((slow.predict(2.75).y - (-0.3 + 0.275)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_sighting_beyond_the_gate_starts_a_new_track() {
+        let mut tracker = Tracker::default();
+        tracker.update(0.0, &[at(0.7, 0.0)], 0.05);
+        tracker.update(0.25, &[at(0.7, 0.2)], 0.05);
+        assert_eq!(tracker.tracks.len(), 1);
+        assert_eq!(tracker.tracks[0].id, 1);
+        assert_eq!(tracker.tracks[0].seen.len(), 1);
+    }
+}

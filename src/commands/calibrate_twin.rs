@@ -1,0 +1,71 @@
+//! `twinpick calibrate-twin SCENARIO.toml`: the cell's marker calibration on its own, in the
+//! twin: the arm shows the marker to the synthetic camera at the scenario's points, the fit is
+//! written for the cell, and its error against the camera's true pose is reported.
+
+use anyhow::Result;
+use clap::Args;
+use std::path::PathBuf;
+use twinpick::cell::calibrate::calibrate_with_marker;
+use twinpick::run::CalibrationReport;
+use twinpick::scenario::Scenario;
+use twinpick::twin::TwinParts;
+use twinpick_sim::World;
+use twinpick_sim::world::{lock, share};
+
+#[derive(Debug, Args)]
+pub struct CalibrateTwinArgs {
+    /// Scenario file: its scene, and its `[scenario.calibration.marker]` points.
+    pub scenario: PathBuf,
+    /// Where to write the transform (TOML, as `twinpick calibrate` writes it).
+    #[arg(long, default_value = "calibration.toml")]
+    pub out: PathBuf,
+    /// Seed for the sensor noise instead of the scenario's.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(args: &CalibrateTwinArgs) -> Result<()> {
+    let scenario = Scenario::from_file(&args.scenario)?;
+    let mut scene = scenario.trial_scene(args.seed.unwrap_or(scenario.seed), 0);
+    // Calibration is done with the belt clear.
+    scene.objects.clear();
+    scene.random.clear();
+    let world = share(World::new(scene)?);
+    let mut parts = TwinParts::new(&world)?;
+    let fit = calibrate_with_marker(
+        &mut parts.camera,
+        &mut parts.arm,
+        &mut parts.clock,
+        &scenario.calibration.marker,
+        scenario.cell.motion.move_timeout_s,
+    )?;
+    fit.calibration.save(&args.out)?;
+    let truth = lock(&world).scene().camera.base_from_camera();
+    let missed = fit
+        .missed
+        .iter()
+        .map(|(p, why)| format!("{p:?}: {why}"))
+        .collect();
+    let report = CalibrationReport::new("marker", &fit.calibration, missed, &truth);
+    if args.json {
+        return super::emit(&(serde_json::to_string_pretty(&report)? + "\n"));
+    }
+    let mut text = format!(
+        "marker calibration, {} points: {:.2} mm and {:.3}° from the camera's true pose\n",
+        report.points, report.translation_error_mm, report.rotation_error_deg
+    );
+    for (pair, r) in fit.pairs.iter().zip(&report.residuals_mm) {
+        text += &format!(
+            "  marker at base ({:+.3}, {:+.3}, {:+.3}) m: residual {r:.2} mm\n",
+            pair.base[0], pair.base[1], pair.base[2]
+        );
+    }
+    text += &format!("  rms {:.2} mm\n", report.rms_mm);
+    for m in &report.missed {
+        text += &format!("  not used: {m}\n");
+    }
+    text += &format!("  written: {}\n", args.out.display());
+    super::emit(&text)
+}

@@ -1,0 +1,225 @@
+//! The report as text: the terminal's short table and the Markdown page.
+
+use crate::run::{RunOutput, RunReport};
+use std::fmt::Write;
+use std::path::PathBuf;
+
+fn opt(v: Option<f64>, unit: &str) -> String {
+    v.map_or("-".into(), |v| format!("{v:.1} {unit}"))
+}
+
+/// The few lines a run prints when it ends.
+pub fn table(r: &RunReport) -> String {
+    let t = &r.totals;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{} (seed {}, {} trial{}, {} build): {}",
+        r.scenario,
+        r.seed,
+        r.trials,
+        if r.trials == 1 { "" } else { "s" },
+        r.build,
+        if r.passed { "PASSED" } else { "FAILED" }
+    );
+    if let Some(c) = &r.calibration {
+        let _ = writeln!(
+            s,
+            "  calibration ({}, {} points): {:.2} mm, {:.3}° from the true pose; residual rms {:.2} mm",
+            c.method, c.points, c.translation_error_mm, c.rotation_error_deg, c.rms_mm
+        );
+    }
+    let _ = writeln!(s, "  positioning     {}", t.positioning);
+    let _ = writeln!(s, "  grasp (in bin)  {}", t.grasp);
+    let _ = writeln!(s, "  classification  {}", t.classification);
+    let _ = writeln!(s, "  detection       {}", t.detection);
+    let _ = writeln!(
+        s,
+        "  attempts {}, wrong picks {}, cycle mean {} (max {}), frame to decision mean {} (p95 {})",
+        t.attempts,
+        t.wrong_picks,
+        opt(t.mean_cycle_s, "s"),
+        opt(t.max_cycle_s, "s"),
+        opt(t.mean_frame_ms, "ms"),
+        opt(t.p95_frame_ms, "ms"),
+    );
+    for c in r.checks.iter().filter(|c| !c.passed) {
+        let _ = writeln!(
+            s,
+            "  below threshold: {} {} (wanted {})",
+            c.what, c.got, c.wanted
+        );
+    }
+    for e in &r.trial_errors {
+        let _ = writeln!(s, "  {e}");
+    }
+    s
+}
+
+/// The Markdown page beside `report.json`.
+pub fn markdown(output: &RunOutput, pictures: &[PathBuf]) -> String {
+    let r = &output.report;
+    let t = &r.totals;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "# {}: {}\n",
+        r.scenario,
+        if r.passed { "passed" } else { "failed" }
+    );
+    if !r.description.is_empty() {
+        let _ = writeln!(s, "{}\n", r.description);
+    }
+    let _ = writeln!(
+        s,
+        "`{}`, seed {}, {} trial(s), {} build. Rates with 95 % Wilson intervals.\n",
+        r.source, r.seed, r.trials, r.build
+    );
+    let _ = writeln!(s, "| check | threshold | result | |\n|---|---|---|---|");
+    for c in &r.checks {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} |",
+            c.what,
+            c.wanted,
+            c.got,
+            if c.passed { "ok" } else { "**below**" }
+        );
+    }
+    let _ = writeln!(s, "\n| measure | value |\n|---|---|");
+    for (name, rate) in [
+        (
+            "positioning (wanted objects, first attempt)",
+            &t.positioning,
+        ),
+        ("grasp (wanted objects in the bin)", &t.grasp),
+        ("classification (sightings, every frame)", &t.classification),
+        ("detection (wanted objects seen)", &t.detection),
+    ] {
+        let _ = writeln!(s, "| {name} | {rate} |");
+    }
+    let _ = writeln!(s, "| attempts | {} |", t.attempts);
+    let _ = writeln!(s, "| wrong picks | {} |", t.wrong_picks);
+    let _ = writeln!(
+        s,
+        "| cycle, mean / max (sim) | {} / {} |",
+        opt(t.mean_cycle_s, "s"),
+        opt(t.max_cycle_s, "s")
+    );
+    let _ = writeln!(
+        s,
+        "| frame to decision, mean / p95 (wall) | {} / {} |",
+        opt(t.mean_frame_ms, "ms"),
+        opt(t.p95_frame_ms, "ms")
+    );
+    let _ = writeln!(
+        s,
+        "| segmentation / classification, mean (wall) | {} / {} |",
+        opt(t.mean_segmentation_ms, "ms"),
+        opt(t.mean_classification_ms, "ms")
+    );
+    if let Some(c) = &r.calibration {
+        let _ = writeln!(
+            s,
+            "\n## Calibration\n\n{} with {} points: {:.2} mm and {:.3}° from the camera's true pose; residuals {} mm (rms {:.2} mm).",
+            c.method,
+            c.points,
+            c.translation_error_mm,
+            c.rotation_error_deg,
+            c.residuals_mm
+                .iter()
+                .map(|r| format!("{r:.2}"))
+                .collect::<Vec<_>>()
+                .join(", "),
+            c.rms_mm
+        );
+        for m in &c.missed {
+            let _ = writeln!(s, "- marker not used at {m}");
+        }
+    }
+    let _ = writeln!(s, "\n## Pictures\n");
+    for p in pictures {
+        let name = p
+            .file_name()
+            .map_or(String::new(), |n| n.to_string_lossy().into_owned());
+        let caption = if name.starts_with("first") {
+            "The first frame the cell decided on: each detection's box and number, the chosen grasp (white cross: TCP; red: finger 0; yellow: the others)."
+        } else {
+            "Positioning error of each attempt in order (1 px = 0.1 mm, clipped at 30 mm; green within the tolerance, blue line; red beyond; grey: not measured)."
+        };
+        let _ = writeln!(s, "![{name}]({name})\n\n{caption}\n");
+    }
+    if let Some(first) = &output.first_frame {
+        let _ = writeln!(
+            s,
+            "| # | class | confidence | base x, y (m) | height (m) |\n|---|---|---|---|---|"
+        );
+        for (i, seen) in first.sightings.iter().enumerate() {
+            let _ = writeln!(
+                s,
+                "| {i} | {} | {:.2} | {:.3}, {:.3} | {:.3} |",
+                seen.class.as_deref().unwrap_or("-"),
+                seen.confidence,
+                seen.centre_m.x,
+                seen.centre_m.y,
+                seen.height_m
+            );
+        }
+    }
+    let _ = writeln!(
+        s,
+        "\n## Attempts\n\n| trial | object | class seen | wanted | error (mm) | lifted | released | cycle (s) | failure |\n|---|---|---|---|---|---|---|---|---|"
+    );
+    for a in &r.attempts {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            a.trial,
+            if a.instance.is_empty() {
+                "(none)"
+            } else {
+                &a.instance
+            },
+            a.class_seen,
+            a.wanted,
+            a.position_error_m
+                .map_or("-".into(), |e| format!("{:.1}", e * 1e3)),
+            a.lifted,
+            a.released,
+            a.cycle_s.map_or("-".into(), |c| format!("{c:.1}")),
+            a.failure.as_deref().unwrap_or("")
+        );
+    }
+    if !r.skips.is_empty() {
+        let _ = writeln!(
+            s,
+            "\n## Left alone\n\n| trial | sim time (s) | class | at x, y (m) | why |\n|---|---|---|---|---|"
+        );
+        for k in &r.skips {
+            let _ = writeln!(
+                s,
+                "| {} | {:.1} | {} | {:.3}, {:.3} | {} |",
+                k.trial, k.time_s, k.class, k.position_m[0], k.position_m[1], k.reason
+            );
+        }
+    }
+    let _ = writeln!(
+        s,
+        "\n## Objects\n\n| trial | object | wanted | seen in frames | classified right | attempts | positioned | in bin |\n|---|---|---|---|---|---|---|---|"
+    );
+    for o in &r.objects {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {} | {} | {} | {} |",
+            o.trial,
+            o.instance,
+            o.wanted,
+            o.frames_seen,
+            o.frames_right,
+            o.attempts,
+            o.positioned,
+            o.in_bin
+        );
+    }
+    s
+}

@@ -1,0 +1,482 @@
+//! A scenario run in the twin: the cell, given only the twin's camera, arm, gripper and
+//! clock, works through every trial; the scorer compares what it did with ground truth; the
+//! result is one [`RunReport`], the same for the same file and seed (timings aside).
+
+pub mod score;
+pub mod stats;
+
+use crate::cell::calibrate::{MarkerCalibration, calibrate_with_marker};
+use crate::cell::sight::Perceiver;
+use crate::cell::{Cell, Cycle};
+use crate::error::Result;
+use crate::scenario::{CalibrationMethodName, Scenario};
+use crate::twin::TwinParts;
+use nalgebra::Isometry3;
+use score::{Attempt, FrameTiming, ObjectOutcome, Scorer, Skip};
+use serde::{Deserialize, Serialize};
+use stats::Rate;
+use twinpick_perception::classifier::Classifier;
+use twinpick_perception::{RgbImage, RgbdFrame};
+use twinpick_robot::Calibration;
+use twinpick_sim::World;
+use twinpick_sim::world::{lock, share};
+
+/// How the calibration the cell used compares with the camera's true pose.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CalibrationReport {
+    pub method: String,
+    pub points: usize,
+    pub missed: Vec<String>,
+    pub translation_error_mm: f64,
+    pub rotation_error_deg: f64,
+    pub residuals_mm: Vec<f64>,
+    pub rms_mm: f64,
+}
+
+impl CalibrationReport {
+    pub fn new(
+        method: &str,
+        calibration: &Calibration,
+        missed: Vec<String>,
+        truth: &Isometry3<f64>,
+    ) -> Self {
+        let error = truth.inverse() * calibration.base_from_camera;
+        CalibrationReport {
+            method: method.to_string(),
+            points: calibration.residuals_m.len(),
+            missed,
+            translation_error_mm: (calibration.base_from_camera.translation.vector
+                - truth.translation.vector)
+                .norm()
+                * 1e3,
+            rotation_error_deg: error.rotation.angle().to_degrees(),
+            residuals_mm: calibration.residuals_m.iter().map(|r| r * 1e3).collect(),
+            rms_mm: calibration.rms_m() * 1e3,
+        }
+    }
+}
+
+/// Totals over every trial.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Totals {
+    /// Wanted objects over which the TCP was positioned within tolerance (first attempt).
+    pub positioning: Rate,
+    /// Wanted objects that ended in the bin.
+    pub grasp: Rate,
+    /// Object sightings classified as their true family, over every frame.
+    pub classification: Rate,
+    /// Wanted objects seen at all.
+    pub detection: Rate,
+    pub attempts: usize,
+    pub wrong_picks: usize,
+    /// Mean and longest sim time of the cycles that released an object, seconds.
+    pub mean_cycle_s: Option<f64>,
+    pub max_cycle_s: Option<f64>,
+    /// Frame to decision (segmentation and classification), wall milliseconds.
+    pub mean_frame_ms: Option<f64>,
+    pub p95_frame_ms: Option<f64>,
+    pub mean_segmentation_ms: Option<f64>,
+    pub mean_classification_ms: Option<f64>,
+}
+
+/// One threshold and whether the run met it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Check {
+    pub what: String,
+    pub wanted: String,
+    pub got: String,
+    pub passed: bool,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunReport {
+    pub scenario: String,
+    pub description: String,
+    pub source: String,
+    pub seed: u64,
+    pub trials: usize,
+    /// Positioning tolerance, metres.
+    pub tolerance_m: f64,
+    /// How the binary was built (frame times mean something in release only).
+    pub build: String,
+    pub calibration: Option<CalibrationReport>,
+    pub totals: Totals,
+    pub checks: Vec<Check>,
+    pub passed: bool,
+    pub objects: Vec<ObjectOutcome>,
+    pub attempts: Vec<Attempt>,
+    /// Wanted objects the cell left alone, each time, with the reason.
+    pub skips: Vec<Skip>,
+    /// Everything the cell reported, trial by trial.
+    pub events: Vec<Vec<crate::cell::CellEvent>>,
+    /// Trials that ended on an error of the cell (camera, perception, arm unable to go home).
+    pub trial_errors: Vec<String>,
+    pub frames: Vec<FrameTiming>,
+    /// Sim time each trial ran, seconds.
+    pub trial_sim_s: Vec<f64>,
+}
+
+impl RunReport {
+    /// The report without what changes from run to run on the same file and seed: wall times.
+    pub fn without_timings(&self) -> RunReport {
+        let mut r = self.clone();
+        r.frames.clear();
+        for trial in &mut r.events {
+            for e in trial.iter_mut() {
+                if let crate::cell::CellEvent::Perceived {
+                    segmentation_ms,
+                    classification_ms,
+                    ..
+                } = e
+                {
+                    *segmentation_ms = 0.0;
+                    *classification_ms = 0.0;
+                }
+            }
+        }
+        r.totals.mean_frame_ms = None;
+        r.totals.p95_frame_ms = None;
+        r.totals.mean_segmentation_ms = None;
+        r.totals.mean_classification_ms = None;
+        r.checks.retain(|c| !c.what.starts_with("frame"));
+        r
+    }
+}
+
+/// The first frame the cell decided on, for the report's picture.
+#[derive(Debug, Clone)]
+pub struct FirstFrame {
+    pub rgb: RgbImage,
+    pub frame: RgbdFrame,
+    pub perception: twinpick_perception::Perception,
+    pub sightings: Vec<crate::cell::sight::Sighting>,
+    pub grasp: Option<crate::cell::grasp::Grasp>,
+    pub base_from_camera: Isometry3<f64>,
+}
+
+/// What a run gives besides its report.
+#[derive(Debug)]
+pub struct RunOutput {
+    pub report: RunReport,
+    pub first_frame: Option<FirstFrame>,
+}
+
+/// Per trial, after every call, so a progress bar can move.
+pub trait Progress {
+    fn trial_done(&mut self, trial: usize, of: usize);
+}
+
+impl Progress for () {
+    fn trial_done(&mut self, _: usize, _: usize) {}
+}
+
+fn mean(v: &[f64]) -> Option<f64> {
+    (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+}
+
+fn p95(v: &[f64]) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    Some(s[((s.len() - 1) as f64 * 0.95).round() as usize])
+}
+
+fn calibrate(
+    scenario: &Scenario,
+    world: &twinpick_sim::SharedWorld,
+    parts: &mut TwinParts,
+) -> Result<(Calibration, CalibrationReport)> {
+    let truth = lock(world).scene().camera.base_from_camera();
+    match scenario.calibration.method {
+        CalibrationMethodName::File => {
+            let path = scenario.calibration.file.clone().unwrap_or_default();
+            let calibration = Calibration::load(&path)?;
+            let report = CalibrationReport::new("file", &calibration, Vec::new(), &truth);
+            Ok((calibration, report))
+        }
+        CalibrationMethodName::Marker => {
+            let MarkerCalibration {
+                calibration,
+                missed,
+                ..
+            } = calibrate_with_marker(
+                &mut parts.camera,
+                &mut parts.arm,
+                &mut parts.clock,
+                &scenario.calibration.marker,
+                scenario.cell.motion.move_timeout_s,
+            )?;
+            let missed = missed
+                .into_iter()
+                .map(|(p, why)| format!("{p:?}: {why}"))
+                .collect();
+            let report = CalibrationReport::new("marker", &calibration, missed, &truth);
+            Ok((calibration, report))
+        }
+    }
+}
+
+/// Runs every trial of `scenario` with `seed` (its own unless overridden) and scores it.
+pub fn run_scenario(
+    scenario: &Scenario,
+    seed: Option<u64>,
+    classifier: Classifier,
+    progress: &mut dyn Progress,
+) -> Result<RunOutput> {
+    let seed = seed.unwrap_or(scenario.seed);
+    let mut classifier = Some(classifier);
+    let mut perceiver: Option<Perceiver> = None;
+    let mut calibration_report = None;
+    let mut objects = Vec::new();
+    let mut attempts = Vec::new();
+    let mut skips = Vec::new();
+    let mut events = Vec::new();
+    let mut frames = Vec::new();
+    let mut trial_errors = Vec::new();
+    let mut trial_sim_s = Vec::new();
+    let mut first_frame = None;
+    let at_close = scenario.cell.tracking.enabled;
+    for trial in 0..scenario.trials {
+        if perceiver.is_none() {
+            // As on the real cell, calibration is done with the belt clear.
+            let mut clear = scenario.trial_scene(seed, trial);
+            clear.objects.clear();
+            clear.random.clear();
+            let calibration_world = share(World::new(clear)?);
+            let mut calibration_parts = TwinParts::new(&calibration_world)?;
+            let (calibration, report) =
+                calibrate(scenario, &calibration_world, &mut calibration_parts)?;
+            calibration_report = Some(report);
+            let classifier = classifier.take().ok_or(crate::Error::Setting {
+                what: "classifier",
+                expected: "one classifier per run",
+                got: "none".into(),
+            })?;
+            perceiver = Some(Perceiver::new(
+                &scenario.cell,
+                classifier,
+                calibration.base_from_camera,
+            )?);
+        }
+        let world = share(World::new(scenario.trial_scene(seed, trial))?);
+        let parts = TwinParts::new(&world)?;
+        let Some(perceiver) = perceiver.as_ref() else {
+            unreachable!("set above")
+        };
+        let mut scorer = Scorer::new(world.clone(), trial, &scenario.cell.wanted, at_close);
+        let base_from_camera = *perceiver.base_from_camera();
+        let TwinParts {
+            camera,
+            arm,
+            gripper,
+            clock,
+        } = parts;
+        let outcome = (|| -> std::result::Result<_, crate::cell::CellError> {
+            let mut cell = Cell::new(
+                camera,
+                arm,
+                gripper,
+                clock,
+                perceiver,
+                scenario.cell.clone(),
+            )?;
+            cell.go_home(&mut scorer)?;
+            let mut idle_in_a_row = 0;
+            let end = lock(&world).time_s() + scenario.time_limit_s;
+            while lock(&world).time_s() < end {
+                let cycle = cell.cycle(&mut scorer)?;
+                idle_in_a_row = if cycle == Cycle::Idle {
+                    idle_in_a_row + 1
+                } else {
+                    0
+                };
+                // The harness, not the cell, knows when nothing more will come: nothing left to
+                // appear and, on a running belt, nothing still riding it.
+                if idle_in_a_row >= 2 && nothing_more_coming(&lock(&world)) {
+                    break;
+                }
+            }
+            Ok(cell.first_decision.take())
+        })();
+        match outcome {
+            Ok(decision) => {
+                if first_frame.is_none()
+                    && let Some((frame, sight, grasp)) = decision
+                    && let Some(rgb) = frame.rgb.clone()
+                {
+                    first_frame = Some(FirstFrame {
+                        rgb,
+                        frame,
+                        perception: sight.perception,
+                        sightings: sight.sightings,
+                        grasp,
+                        base_from_camera,
+                    });
+                }
+            }
+            Err(e) => trial_errors.push(format!("trial {trial}: {e}")),
+        }
+        // Give the last release time to land before the bin is counted.
+        lock(&world).run_for(0.5);
+        trial_sim_s.push(lock(&world).time_s());
+        objects.extend(scorer.outcomes(scenario.tolerances.position_m));
+        attempts.extend(scorer.attempts);
+        skips.extend(scorer.skips);
+        events.push(scorer.events);
+        frames.extend(scorer.frames);
+        progress.trial_done(trial + 1, scenario.trials);
+    }
+    let report = summarise(
+        scenario,
+        seed,
+        calibration_report,
+        objects,
+        attempts,
+        skips,
+        events,
+        frames,
+        trial_errors,
+        trial_sim_s,
+    );
+    Ok(RunOutput {
+        report,
+        first_frame,
+    })
+}
+
+fn nothing_more_coming(w: &World) -> bool {
+    use twinpick_sim::ObjectState;
+    w.pending() == 0
+        && (w.belt_speed() == 0.0
+            || (0..w.object_count()).all(|i| {
+                !matches!(
+                    w.object_state(i),
+                    Some(ObjectState::OnBelt | ObjectState::Moving)
+                )
+            }))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn summarise(
+    scenario: &Scenario,
+    seed: u64,
+    calibration: Option<CalibrationReport>,
+    objects: Vec<ObjectOutcome>,
+    attempts: Vec<Attempt>,
+    skips: Vec<Skip>,
+    events: Vec<Vec<crate::cell::CellEvent>>,
+    frames: Vec<FrameTiming>,
+    trial_errors: Vec<String>,
+    trial_sim_s: Vec<f64>,
+) -> RunReport {
+    let wanted: Vec<&ObjectOutcome> = objects.iter().filter(|o| o.wanted).collect();
+    let count = |f: &dyn Fn(&ObjectOutcome) -> bool| wanted.iter().filter(|o| f(o)).count();
+    let seen: usize = objects.iter().map(|o| o.frames_seen).sum();
+    let right: usize = objects.iter().map(|o| o.frames_right).sum();
+    let cycles: Vec<f64> = attempts
+        .iter()
+        .filter(|a| a.released)
+        .filter_map(|a| a.cycle_s)
+        .collect();
+    let frame_ms: Vec<f64> = frames.iter().map(FrameTiming::total_ms).collect();
+    let seg: Vec<f64> = frames.iter().map(|f| f.segmentation_ms).collect();
+    let cls: Vec<f64> = frames.iter().map(|f| f.classification_ms).collect();
+    let totals = Totals {
+        positioning: Rate::new(count(&|o| o.positioned), wanted.len()),
+        grasp: Rate::new(count(&|o| o.in_bin), wanted.len()),
+        classification: Rate::new(right, seen),
+        detection: Rate::new(count(&|o| o.detected), wanted.len()),
+        attempts: attempts.len(),
+        wrong_picks: objects.iter().filter(|o| o.wrongly_moved).count(),
+        mean_cycle_s: mean(&cycles),
+        max_cycle_s: cycles.iter().copied().reduce(f64::max),
+        mean_frame_ms: mean(&frame_ms),
+        p95_frame_ms: p95(&frame_ms),
+        mean_segmentation_ms: mean(&seg),
+        mean_classification_ms: mean(&cls),
+    };
+    let pass = &scenario.pass;
+    let percent = |r: &Rate| format!("{:.1} %", 100.0 * r.rate);
+    let mut checks = vec![
+        Check {
+            what: "positioning".into(),
+            wanted: format!(">= {:.1} %", 100.0 * pass.positioning),
+            got: percent(&totals.positioning),
+            passed: totals.positioning.rate >= pass.positioning,
+        },
+        Check {
+            what: "grasp".into(),
+            wanted: format!(">= {:.1} %", 100.0 * pass.grasp),
+            got: percent(&totals.grasp),
+            passed: totals.grasp.rate >= pass.grasp,
+        },
+        Check {
+            what: "classification".into(),
+            wanted: format!(">= {:.1} %", 100.0 * pass.classification),
+            got: percent(&totals.classification),
+            passed: totals.classification.rate >= pass.classification,
+        },
+        Check {
+            what: "wrong picks".into(),
+            wanted: format!("<= {}", pass.max_wrong_picks),
+            got: totals.wrong_picks.to_string(),
+            passed: totals.wrong_picks <= pass.max_wrong_picks,
+        },
+        Check {
+            what: "mean cycle".into(),
+            wanted: format!("<= {:.1} s", pass.max_cycle_s),
+            got: totals
+                .mean_cycle_s
+                .map_or("no cycles".into(), |c| format!("{c:.1} s")),
+            passed: totals.mean_cycle_s.is_none_or(|c| c <= pass.max_cycle_s),
+        },
+    ];
+    if let Some(max) = pass.max_attempts {
+        checks.push(Check {
+            what: "attempts".into(),
+            wanted: format!("<= {max}"),
+            got: totals.attempts.to_string(),
+            passed: totals.attempts <= max,
+        });
+    }
+    if !trial_errors.is_empty() {
+        checks.push(Check {
+            what: "trials without a cell error".into(),
+            wanted: "all".into(),
+            got: format!("{} failed", trial_errors.len()),
+            passed: false,
+        });
+    }
+    let release = !cfg!(debug_assertions);
+    if let (Some(max), Some(got)) = (pass.max_frame_ms, totals.mean_frame_ms) {
+        checks.push(Check {
+            what: "frame to decision".into(),
+            wanted: format!("<= {max:.0} ms (release builds)"),
+            got: format!("{got:.1} ms"),
+            passed: !release || got <= max,
+        });
+    }
+    let passed = checks.iter().all(|c| c.passed);
+    RunReport {
+        scenario: scenario.name.clone(),
+        description: scenario.description.clone(),
+        source: scenario.source.display().to_string(),
+        seed,
+        trials: scenario.trials,
+        tolerance_m: scenario.tolerances.position_m,
+        build: if release { "release" } else { "dev" }.into(),
+        calibration,
+        totals,
+        checks,
+        passed,
+        objects,
+        attempts,
+        skips,
+        events,
+        trial_errors,
+        frames,
+        trial_sim_s,
+    }
+}
