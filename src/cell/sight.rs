@@ -153,7 +153,12 @@ impl Perceiver {
                 let handle_yaw_rad = (support.method == SupportMethod::Rim
                     && off_rim.norm() > HANDLE_M)
                     .then(|| off_rim.y.atan2(off_rim.x));
-                let bend = convex_side(long_yaw_rad, &points_m);
+                // Only what has no other model bends: a rim, a sphere or a flat top has its
+                // centre from perception (a mug's handle would read as a bend of the mug).
+                let bend = match support.method {
+                    SupportMethod::CentroidProjection => convex_side(long_yaw_rad, &points_m),
+                    _ => None,
+                };
                 let convex_yaw_rad = bend.map(|(yaw, _)| yaw);
                 // A bent object is gripped at its middle, which lies off its mass centre
                 // towards the outer curve.
