@@ -98,6 +98,10 @@ pub struct Cell<'p, C, A, G, K> {
     config: CellConfig,
     planner: Planner,
     tracker: Tracker,
+    /// The belt's velocity as every track so far has shown it: the sum of each track's
+    /// velocity weighted by its time span squared, and the sum of those weights. All objects on
+    /// a belt move with it, so seconds of tracks beat the half second one object gives.
+    belt_velocity: (nalgebra::Vector3<f64>, f64),
     /// Where picks failed (support centres, base frame), to stop retrying the same object.
     failed_at: Vec<Point3<f64>>,
     /// Where the arm waits between picks: home, or watching a running belt from over it.
@@ -169,6 +173,7 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
             failed_at: Vec::new(),
             config,
             tracker: Tracker::default(),
+            belt_velocity: (nalgebra::Vector3::zeros(), 0.0),
             last_sight: None,
             first_decision: None,
         })
@@ -236,7 +241,11 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
                 Translation3::new(tcp.translation.x, tcp.translation.y, m.clearance_z_m),
                 tcp.rotation,
             );
-            self.arm.move_linear(up, speed, m.move_timeout_s)?;
+            match self.arm.move_linear(up, speed, m.move_timeout_s) {
+                // Out of reach straight up (the far end of the belt): home by the joints.
+                Err(ArmError::Unreachable(_) | ArmError::LimitViolation(_)) => {}
+                other => other?,
+            }
         }
         self.arm
             .move_joints(self.rest_joints, speed, m.move_timeout_s)
@@ -409,8 +418,20 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
             ahead(b).total_cmp(&ahead(a))
         });
         let yaw_now = tool_yaw(&self.planner.tcp_of(&q));
+        for track in &candidates {
+            if let (Some(first), Some(last)) = (track.seen.first(), track.seen.last()) {
+                let w = (last.0 - first.0).powi(2);
+                self.belt_velocity.0 += track.velocity_along(&along) * w;
+                self.belt_velocity.1 += w;
+            }
+        }
         for track in candidates {
-            let v = track.velocity_along(&along);
+            let own = track.velocity_along(&along);
+            // An object moving with the belt takes the belt's velocity, known better.
+            let v = match self.belt_velocity {
+                (sum, w) if w > 0.0 && own.norm() >= t.still_below_mps => sum / w,
+                _ => own,
+            };
             let moving = v.norm() >= t.still_below_mps;
             let downstream = v.y.atan2(v.x);
             let mut sighting = track.last.clone();

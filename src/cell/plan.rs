@@ -191,12 +191,16 @@ impl Planner {
         let m = &config.motion;
         let at = |p: Point3<f64>| tool_down(p, grasp.yaw_rad);
         let pre = grasp.tcp_m + Vector3::z() * m.approach_height_m;
-        let high = Point3::new(pre.x, pre.y, pre.z.max(m.clearance_z_m));
         let stage = |what: &str, r: Result<Step, String>| r.map_err(|e| format!("{what}: {e}"));
-        let to_high = stage(
-            "pre-grasp",
-            self.joints_to_tcp(q0, &at(high), m.speed_scale),
-        )?;
+        // Over the object at the clearance height, or as high as the arm reaches there: at the
+        // far end of the belt the clearance height is out of reach, the pre-grasp is not.
+        let mut high = Point3::new(pre.x, pre.y, pre.z.max(m.clearance_z_m));
+        let mut to_high = self.joints_to_tcp(q0, &at(high), m.speed_scale);
+        while to_high.is_err() && high.z > pre.z + 1e-6 {
+            high.z = (high.z - 0.05).max(pre.z);
+            to_high = self.joints_to_tcp(q0, &at(high), m.speed_scale);
+        }
+        let to_high = stage("pre-grasp", to_high)?;
         let Step::Joints { goal: q_high, .. } = to_high else {
             unreachable!("joints_to_tcp plans a joint move")
         };
