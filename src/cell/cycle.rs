@@ -106,8 +106,6 @@ pub struct Cell<'p, C, A, G, K> {
     failed_at: Vec<Point3<f64>>,
     /// Where the arm waits between picks: home, or watching a running belt from over it.
     rest_joints: [f64; 6],
-    /// The latest frame's objects, for reports.
-    pub last_sight: Option<Sight>,
     /// The first frame the cell decided on, and the grasp it chose there.
     pub first_decision: Option<(twinpick_perception::RgbdFrame, Sight, Option<Grasp>)>,
 }
@@ -174,7 +172,6 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
             config,
             tracker: Tracker::default(),
             belt_velocity: (nalgebra::Vector3::zeros(), 0.0),
-            last_sight: None,
             first_decision: None,
         })
     }
@@ -536,12 +533,11 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
             let target = self.choose_still(&sight, q, observer);
             (target, Some((frame, sight)))
         };
-        if let Some((frame, sight)) = decided_on {
-            if self.first_decision.is_none() && !sight.sightings.is_empty() {
-                self.first_decision =
-                    Some((frame, sight.clone(), target.as_ref().map(|t| t.grasp)));
-            }
-            self.last_sight = Some(sight);
+        if let Some((frame, sight)) = decided_on
+            && self.first_decision.is_none()
+            && !sight.sightings.is_empty()
+        {
+            self.first_decision = Some((frame, sight, target.as_ref().map(|t| t.grasp)));
         }
         let Some(target) = target else {
             observer.event(&CellEvent::Idle {

@@ -276,30 +276,7 @@ pub fn plan_grasp_among(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn can_at(x: f64, y: f64) -> Sighting {
-        let points = (0..24)
-            .map(|i| {
-                let a = TAU * f64::from(i) / 24.0;
-                Point3::new(x + 0.033 * a.cos(), y + 0.033 * a.sin(), 0.12)
-            })
-            .collect();
-        Sighting {
-            class: Some("soda_can".into()),
-            confidence: 0.9,
-            centre_m: Point3::new(x, y, 0.0),
-            height_m: 0.12,
-            long_yaw_rad: 0.0,
-            half_long_m: 0.033,
-            half_across_m: 0.033,
-            sphere_radius_m: None,
-            flat_top: true,
-            handle_yaw_rad: None,
-            convex_yaw_rad: None,
-            at_image_edge: false,
-            points_m: points,
-        }
-    }
+    use crate::cell::sight::can_at;
 
     #[test]
     fn an_object_alone_is_grasped_at_its_centre_below_its_top() {

@@ -304,6 +304,33 @@ fn convex_side(long_yaw: f64, points: &[Point3<f64>]) -> Option<(f64, f64)> {
     Some((yaw, offset))
 }
 
+/// A standing soda can seen at `(x, y)` on the belt, its top rim's points in hand: the
+/// sighting the cell's unit tests start from.
+#[cfg(test)]
+pub(crate) fn can_at(x: f64, y: f64) -> Sighting {
+    let points = (0..24)
+        .map(|i| {
+            let a = std::f64::consts::TAU * f64::from(i) / 24.0;
+            Point3::new(x + 0.033 * a.cos(), y + 0.033 * a.sin(), 0.12)
+        })
+        .collect();
+    Sighting {
+        class: Some("soda_can".into()),
+        confidence: 0.9,
+        centre_m: Point3::new(x, y, 0.0),
+        height_m: 0.12,
+        long_yaw_rad: 0.0,
+        half_long_m: 0.033,
+        half_across_m: 0.033,
+        sphere_radius_m: None,
+        flat_top: true,
+        handle_yaw_rad: None,
+        convex_yaw_rad: None,
+        at_image_edge: false,
+        points_m: points,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -118,24 +118,7 @@ impl Tracker {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn at(x: f64, y: f64) -> Sighting {
-        Sighting {
-            class: Some("soda_can".into()),
-            confidence: 0.9,
-            centre_m: Point3::new(x, y, 0.0),
-            height_m: 0.12,
-            long_yaw_rad: 0.0,
-            half_long_m: 0.033,
-            half_across_m: 0.033,
-            sphere_radius_m: None,
-            flat_top: true,
-            handle_yaw_rad: None,
-            convex_yaw_rad: None,
-            at_image_edge: false,
-            points_m: Vec::new(),
-        }
-    }
+    use crate::cell::sight::can_at as at;
 
     #[test]
     fn two_objects_keep_their_tracks_and_velocities() {

@@ -398,26 +398,20 @@ fn summarise(
         mean_classification_ms: mean(&cls),
     };
     let pass = &scenario.pass;
-    let percent = |r: &Rate| format!("{:.1} %", 100.0 * r.rate);
+    let at_least = |what: &str, rate: &Rate, wanted: f64| Check {
+        what: what.into(),
+        wanted: format!(">= {:.1} %", 100.0 * wanted),
+        got: format!("{:.1} %", 100.0 * rate.rate),
+        passed: rate.rate >= wanted,
+    };
     let mut checks = vec![
-        Check {
-            what: "positioning".into(),
-            wanted: format!(">= {:.1} %", 100.0 * pass.positioning),
-            got: percent(&totals.positioning),
-            passed: totals.positioning.rate >= pass.positioning,
-        },
-        Check {
-            what: "grasp".into(),
-            wanted: format!(">= {:.1} %", 100.0 * pass.grasp),
-            got: percent(&totals.grasp),
-            passed: totals.grasp.rate >= pass.grasp,
-        },
-        Check {
-            what: "classification".into(),
-            wanted: format!(">= {:.1} %", 100.0 * pass.classification),
-            got: percent(&totals.classification),
-            passed: totals.classification.rate >= pass.classification,
-        },
+        at_least("positioning", &totals.positioning, pass.positioning),
+        at_least("grasp", &totals.grasp, pass.grasp),
+        at_least(
+            "classification",
+            &totals.classification,
+            pass.classification,
+        ),
         Check {
             what: "wrong picks".into(),
             wanted: format!("<= {}", pass.max_wrong_picks),

@@ -103,6 +103,17 @@ pub struct Scorer {
     pub events: Vec<CellEvent>,
 }
 
+/// Object `id`'s velocity in the belt plane.
+fn velocity_of(truth: &twinpick_sim::GroundTruth, id: usize) -> Vector2<f64> {
+    truth
+        .objects
+        .iter()
+        .find(|o| o.id == id)
+        .map_or(Vector2::zeros(), |o| {
+            Vector2::new(o.linvel_mps[0], o.linvel_mps[1])
+        })
+}
+
 /// An object's footprint centre: the middle of its axis, projected on the belt. (Its frame's
 /// origin is the centre of its base only while it stands as placed: a ball set rolling by the
 /// belt carries its origin round with it.)
@@ -135,6 +146,7 @@ impl Scorer {
     /// The true object nearest `xy` (within the match distance), looking `ahead_s` into the
     /// future along its velocity.
     fn nearest(w: &World, xy: Vector2<f64>, ahead_s: f64) -> Option<usize> {
+        let truth = w.truth();
         (0..w.object_count())
             .filter(|&i| {
                 matches!(
@@ -143,10 +155,7 @@ impl Scorer {
                 )
             })
             .filter_map(|i| {
-                let p = xy_of(w, i)?
-                    + w.truth().objects.get(i).map_or(Vector2::zeros(), |o| {
-                        Vector2::new(o.linvel_mps[0], o.linvel_mps[1]) * ahead_s
-                    });
+                let p = xy_of(w, i)? + velocity_of(&truth, i) * ahead_s;
                 Some((i, (p - xy).norm()))
             })
             .filter(|(_, d)| *d <= MATCH_M)
