@@ -11,7 +11,7 @@ use super::events::{CellEvent, Observer, PickStage, SeenObject};
 use super::grasp::{Grasp, plan_grasp_among};
 use super::plan::{PickPlan, Planner, Step, tool_down, tool_yaw};
 use super::sight::{Perceiver, Sight, Sighting};
-use super::track::Tracker;
+use super::track::{BeltVelocity, LineFit, TimedPositions, Tracker};
 use nalgebra::{Isometry3, Point3, Translation3};
 use twinpick_perception::{Camera, CameraError};
 use twinpick_robot::ur::{UrParameters, forward};
@@ -85,6 +85,8 @@ struct Target {
     intercept_s: Option<f64>,
     /// A moving object's velocity along the belt.
     velocity: Option<nalgebra::Vector3<f64>>,
+    /// A moving object's track: its id and where it was seen while the arm watched.
+    track: Option<(usize, TimedPositions)>,
 }
 
 /// The cell over a camera, an arm, a gripper and a clock; it knows no more of them than
@@ -101,7 +103,7 @@ pub struct Cell<'p, C, A, G, K> {
     /// The belt's velocity as every track so far has shown it: the sum of each track's
     /// velocity weighted by its time span squared, and the sum of those weights. All objects on
     /// a belt move with it, so seconds of tracks beat the half second one object gives.
-    belt_velocity: (nalgebra::Vector3<f64>, f64),
+    belt_velocity: BeltVelocity,
     /// Where picks failed (support centres, base frame), to stop retrying the same object.
     failed_at: Vec<Point3<f64>>,
     /// Where the arm waits between picks: home, or watching a running belt from over it.
@@ -171,7 +173,7 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
             failed_at: Vec::new(),
             config,
             tracker: Tracker::default(),
-            belt_velocity: (nalgebra::Vector3::zeros(), 0.0),
+            belt_velocity: BeltVelocity::default(),
             first_decision: None,
         })
     }
@@ -355,6 +357,7 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
                         plan,
                         intercept_s: None,
                         velocity: None,
+                        track: None,
                     });
                 }
                 Err(reason) => observer.event(&CellEvent::Skipped {
@@ -376,7 +379,9 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
         observer: &mut dyn Observer,
     ) -> Result<(Option<Target>, Option<Decided>), CellError> {
         let t = self.config.tracking;
-        self.tracker.clear();
+        // Tracks carry over from the last look while the arm watches (the camera stands still),
+        // so that an object's velocity comes from every frame it was seen in; what was not seen
+        // again, picked or gone downstream, drops out at the next frame.
         let mut last = None;
         for k in 0..t.min_frames {
             if k > 0 {
@@ -416,17 +421,15 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
         });
         let yaw_now = tool_yaw(&self.planner.tcp_of(&q));
         for track in &candidates {
-            if let (Some(first), Some(last)) = (track.seen.first(), track.seen.last()) {
-                let w = (last.0 - first.0).powi(2);
-                self.belt_velocity.0 += track.velocity_along(&along) * w;
-                self.belt_velocity.1 += w;
+            if let Some(fit) = LineFit::of(&track.seen) {
+                self.belt_velocity.add(track.id, &fit.along(&along));
             }
         }
         for track in candidates {
             let own = track.velocity_along(&along);
             // An object moving with the belt takes the belt's velocity, known better.
-            let v = match self.belt_velocity {
-                (sum, w) if w > 0.0 && own.norm() >= t.still_below_mps => sum / w,
+            let v = match self.belt_velocity.mean() {
+                Some(belt) if own.norm() >= t.still_below_mps => belt,
                 _ => own,
             };
             let moving = v.norm() >= t.still_below_mps;
@@ -507,6 +510,7 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
                             plan,
                             intercept_s: moving.then_some(intercept),
                             velocity: moving.then_some(v),
+                            track: moving.then(|| (track.id, track.seen.clone())),
                         }),
                         last,
                     ));
@@ -678,7 +682,8 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
             protective_stop: false,
         };
         let planned = target.sighting.centre_m;
-        let mut predictions = Vec::new();
+        let (track_id, mut seen) = target.track.clone().unwrap_or_default();
+        let watched = seen.len();
         for k in 0..t.refine_frames {
             if k > 0 {
                 self.clock.wait(t.refine_interval_s);
@@ -694,26 +699,33 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
                 .map(|s| (s.centre_m, (s.centre_m - expected).xy().norm()))
                 .filter(|(_, d)| *d <= t.gate_m)
                 .min_by(|a, b| a.1.total_cmp(&b.1));
-            if let Some((seen, _)) = nearest {
-                predictions.push(seen + v * (at - sight.time_s));
+            if let Some((centre, _)) = nearest {
+                seen.push((sight.time_s, centre));
             }
         }
+        // The watch and the last look together span seconds, where either alone spans a
+        // fraction of one: the line through both carries a few millimetres of noise over the
+        // last second, where the watch's velocity alone carries several percent.
+        let along = v
+            .try_normalize(1e-9)
+            .unwrap_or_else(nalgebra::Vector3::zeros);
+        let found = seen.len() - watched;
         let mut grasp = target.grasp;
         let mut moved = [0.0; 2];
-        if !predictions.is_empty() {
-            let n = predictions.len() as f64;
-            let mean = predictions
-                .iter()
-                .fold(nalgebra::Vector3::zeros(), |a, p| a + p.coords)
-                / n;
-            let mut shift = mean - planned.coords;
+        let fit = match found {
+            0 => None,
+            _ => LineFit::of(&seen).map(|f| f.along(&along)),
+        };
+        if let Some(fit) = fit {
+            self.belt_velocity.add(track_id, &fit);
+            let mut shift = fit.at(at) - planned;
             shift.z = 0.0;
             grasp.tcp_m += shift;
             moved = [shift.x, shift.y];
         }
         observer.event(&CellEvent::Refined {
             time_s: self.clock.now_s(),
-            found: predictions.len(),
+            found,
             shift_m: moved,
         });
         let q = self

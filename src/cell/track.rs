@@ -5,12 +5,16 @@
 
 use super::sight::Sighting;
 use nalgebra::{Point3, Vector3};
+use std::collections::BTreeMap;
+
+/// Where an object was seen and when: sim seconds, its support centre in the base frame.
+pub type TimedPositions = Vec<(f64, Point3<f64>)>;
 
 #[derive(Debug, Clone)]
 pub struct Track {
     pub id: usize,
     /// When it was seen and where (its support centre), oldest first.
-    pub seen: Vec<(f64, Point3<f64>)>,
+    pub seen: TimedPositions,
     /// The latest sighting, for its class and shape.
     pub last: Sighting,
 }
@@ -24,27 +28,7 @@ impl Track {
 
     /// Velocity in the belt plane, m/s (zero until two sightings).
     pub fn velocity(&self) -> Vector3<f64> {
-        let n = self.seen.len();
-        if n < 2 {
-            return Vector3::zeros();
-        }
-        let mean_t = self.seen.iter().map(|s| s.0).sum::<f64>() / n as f64;
-        let mean_p = self
-            .seen
-            .iter()
-            .fold(Vector3::zeros(), |acc, s| acc + s.1.coords)
-            / n as f64;
-        let (mut stt, mut stp) = (0.0, Vector3::zeros());
-        for (t, p) in &self.seen {
-            stt += (t - mean_t).powi(2);
-            stp += (t - mean_t) * (p.coords - mean_p);
-        }
-        if stt <= 0.0 {
-            return Vector3::zeros();
-        }
-        let mut v = stp / stt;
-        v.z = 0.0;
-        v
+        LineFit::of(&self.seen).map_or(Vector3::zeros(), |f| f.velocity)
     }
 
     /// Where it will be at `time_s`.
@@ -55,6 +39,88 @@ impl Track {
             .copied()
             .unwrap_or((time_s, Point3::origin()));
         p + self.velocity() * (time_s - t)
+    }
+}
+
+/// The least-squares line through timed positions: constant velocity in the belt plane.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LineFit {
+    pub mean_time_s: f64,
+    pub mean_m: Point3<f64>,
+    pub velocity: Vector3<f64>,
+    /// From the first position to the last, s.
+    pub span_s: f64,
+}
+
+impl LineFit {
+    /// None until two positions at different times.
+    pub fn of(seen: &[(f64, Point3<f64>)]) -> Option<LineFit> {
+        let n = seen.len();
+        if n < 2 {
+            return None;
+        }
+        let mean_t = seen.iter().map(|s| s.0).sum::<f64>() / n as f64;
+        let mean_p = seen
+            .iter()
+            .fold(Vector3::zeros(), |acc, s| acc + s.1.coords)
+            / n as f64;
+        let (mut stt, mut stp) = (0.0, Vector3::zeros());
+        for (t, p) in seen {
+            stt += (t - mean_t).powi(2);
+            stp += (t - mean_t) * (p.coords - mean_p);
+        }
+        if stt <= 0.0 {
+            return None;
+        }
+        let mut velocity = stp / stt;
+        velocity.z = 0.0;
+        let (first, last) = seen
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), s| {
+                (lo.min(s.0), hi.max(s.0))
+            });
+        Some(LineFit {
+            mean_time_s: mean_t,
+            mean_m: Point3::from(mean_p),
+            velocity,
+            span_s: last - first,
+        })
+    }
+
+    /// The same line with its velocity kept to `direction` (a unit vector): the belt moves
+    /// objects only that way, so the noise across it is left out.
+    pub fn along(mut self, direction: &Vector3<f64>) -> LineFit {
+        self.velocity = direction * self.velocity.dot(direction);
+        self
+    }
+
+    pub fn at(&self, time_s: f64) -> Point3<f64> {
+        self.mean_m + self.velocity * (time_s - self.mean_time_s)
+    }
+}
+
+/// The belt's velocity from every object that rode it: each track's line, weighted by the
+/// square of its span (a slope's error falls with it), the latest fit of a track replacing
+/// its earlier ones.
+#[derive(Debug, Clone, Default)]
+pub struct BeltVelocity {
+    by_track: BTreeMap<usize, (Vector3<f64>, f64)>,
+}
+
+impl BeltVelocity {
+    pub fn add(&mut self, track_id: usize, fit: &LineFit) {
+        self.by_track
+            .insert(track_id, (fit.velocity, fit.span_s * fit.span_s));
+    }
+
+    pub fn mean(&self) -> Option<Vector3<f64>> {
+        let (sum, weight) = self
+            .by_track
+            .values()
+            .fold((Vector3::zeros(), 0.0), |(s, w), (v, wv)| {
+                (s + v * *wv, w + wv)
+            });
+        (weight > 0.0).then(|| sum / weight)
     }
 }
 
@@ -109,10 +175,6 @@ impl Tracker {
         }
         self.tracks = kept;
     }
-
-    pub fn clear(&mut self) {
-        self.tracks.clear();
-    }
 }
 
 #[cfg(test)]
@@ -149,6 +211,31 @@ mod tests {
             .find(|t| t.last.centre_m.x < 0.7)
             .expect("track");
         assert!((slow.predict(2.75).y - (-0.3 + 0.275)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_line_through_noisy_positions_over_a_long_span_holds_its_velocity() {
+        // Three frames early and three late, each off by up to 3 mm: the slope over the span
+        // is what a last look adds to a short track.
+        let offsets = [0.003, 0.0, -0.003, 0.002, -0.002, 0.001];
+        let times = [0.0, 0.25, 0.5, 3.0, 3.1, 3.2];
+        let seen: Vec<(f64, Point3<f64>)> = times
+            .iter()
+            .zip(offsets)
+            .map(|(&t, e)| (t, Point3::new(0.7 + e, -0.5 + 0.1 * t + e, 0.0)))
+            .collect();
+        let along = Vector3::y();
+        let fit = LineFit::of(&seen).expect("fit").along(&along);
+        assert!((fit.velocity.y - 0.1).abs() < 0.002, "{:?}", fit.velocity);
+        assert_eq!(fit.velocity.x, 0.0);
+        assert!((fit.at(5.0).y - 0.0).abs() < 0.004);
+        assert!((fit.span_s - 3.2).abs() < 1e-12);
+        let short = LineFit::of(&seen[..3]).expect("fit");
+        assert!(
+            (short.velocity.y - 0.1).abs() > 0.005,
+            "the short track alone is worse"
+        );
+        assert!(LineFit::of(&seen[..1]).is_none());
     }
 
     #[test]
