@@ -18,6 +18,10 @@ pub enum Error {
     Cell(#[from] crate::cell::CellError),
     #[error(transparent)]
     Calibration(#[from] crate::cell::calibrate::CalibrationError),
+    #[error(transparent)]
+    Record(#[from] crate::record::RecordError),
+    #[error(transparent)]
+    Sweep(#[from] crate::sweep::SweepError),
     /// A setting of a run that cannot be used: `what` names it, `expected` says what would do.
     #[error("{what}: expected {expected}, got {got}")]
     Setting {

@@ -8,6 +8,8 @@
 //! - [`twin`]: the twin's camera, arm, gripper and clock, the parts a cell runs on in simulation;
 //! - [`run`]: a scenario's trials in the twin, scored against ground truth;
 //! - [`report`]: a run's report as JSON, Markdown and pictures;
+//! - [`record`]: a run recorded for the rerun viewer;
+//! - [`sweep`]: scenarios × seeds in parallel, in slices for a batch engine, summed;
 //! - [`scene_run`]: a scene run in the twin for a while, or with every object picked from
 //!   ground truth over several seeds, scored per family;
 //! - [`perception_report`]: what perception found in a frame or cloud, for people and as
@@ -20,10 +22,12 @@ pub mod assets;
 pub mod cell;
 pub mod error;
 pub mod perception_report;
+pub mod record;
 pub mod report;
 pub mod run;
 pub mod scenario;
 pub mod scene_run;
+pub mod sweep;
 pub mod twin;
 
 pub use error::{Error, Result};

@@ -27,6 +27,9 @@ enum Command {
     /// Calibrate the camera to the robot in the twin with the marker on the gripper, as the
     /// real cell does; write the transform and its error against the true pose.
     CalibrateTwin(calibrate_twin::CalibrateTwinArgs),
+    /// Run scenarios × seeds in parallel (or one slice of them on a batch engine's machine)
+    /// and sum each scenario's rates with 95 % intervals; `sweep merge` joins slices.
+    Sweep(sweep::SweepArgs),
     /// Run the perception pipeline on a cloud (.pcd, .ply) or an RGB-D PNG pair.
     Perceive(perceive::PerceiveArgs),
     /// Fit the camera-to-base transform from marker point pairs; print it and its residuals.
@@ -60,6 +63,7 @@ fn main() {
     let result = match cli.command {
         Command::Run(args) => run::run(&args),
         Command::CalibrateTwin(args) => calibrate_twin::run(&args),
+        Command::Sweep(args) => sweep::run(&args),
         Command::Perceive(args) => perceive::run(&args),
         Command::Calibrate(args) => calibrate::run(&args),
         Command::Sim(args) => sim::run(&args),

@@ -1,6 +1,10 @@
-//! README's main job, as a newcomer runs it: `twinpick run scenarios/mixed_static.toml`
-//! passes its thresholds and writes its report, with its pictures, where it says.
+//! README's main job, as a newcomer runs it: `twinpick run scenarios/mixed_static.toml
+//! --rerun FILE` passes its thresholds, writes its report, with its pictures, where it says,
+//! and a recording that rerun's own `rrd verify` accepts with every entity in it.
 
+mod rerun_check;
+
+use rerun_check::check_recording;
 use std::path::Path;
 use std::process::Command;
 
@@ -15,6 +19,8 @@ fn the_main_job_passes_and_writes_its_report() {
         .arg(root.join("scenarios/mixed_static.toml"))
         .arg("--report")
         .arg(&report)
+        .arg("--rerun")
+        .arg(report.join("run.rrd"))
         .output()
         .unwrap_or_else(|e| panic!("{e}"));
     let stdout = String::from_utf8_lossy(&run.stdout);
@@ -36,6 +42,7 @@ fn the_main_job_passes_and_writes_its_report() {
     for file in ["report.md", "first_frame.png", "positioning.png"] {
         assert!(report.join(file).is_file(), "{file} missing");
     }
+    check_recording(&report.join("run.rrd"));
 }
 
 #[test]

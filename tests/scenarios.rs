@@ -2,6 +2,7 @@
 //! cell from the twin's camera, arm, gripper and clock and scores it against ground truth.
 
 use std::path::{Path, PathBuf};
+use twinpick::cell::Silent;
 use twinpick::report::table;
 use twinpick::run::{RunReport, run_scenario};
 use twinpick::scenario::Scenario;
@@ -24,7 +25,7 @@ fn classifier() -> Classifier {
 }
 
 fn run(scenario: &Scenario) -> RunReport {
-    run_scenario(scenario, None, classifier(), &mut ())
+    run_scenario(scenario, None, classifier(), &mut (), &mut Silent)
         .unwrap_or_else(|e| panic!("{e}"))
         .report
 }

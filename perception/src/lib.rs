@@ -41,4 +41,4 @@ pub mod pipeline;
 pub mod search;
 pub mod support;
 
-pub use pipeline::{DetectedObject, Perception, Pipeline, PipelineConfig};
+pub use pipeline::{DetectedObject, Perception, Pipeline, PipelineConfig, StageClouds};

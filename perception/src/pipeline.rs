@@ -98,6 +98,18 @@ pub struct Perception {
     pub object_points: Vec<Vec<[f32; 3]>>,
 }
 
+/// The cloud after each stage, in the input's frame (the camera's), for recordings and
+/// debugging; kept only when asked for, as it copies every point.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct StageClouds {
+    /// The points inside the region of interest.
+    pub roi: Vec<[f32; 3]>,
+    /// One point per occupied voxel.
+    pub voxels: Vec<[f32; 3]>,
+    /// The voxel points on the support plane.
+    pub plane_inliers: Vec<[f32; 3]>,
+}
+
 /// A validated configuration, ready to run on frames or clouds.
 #[derive(Debug, Clone)]
 pub struct Pipeline {
@@ -119,14 +131,30 @@ impl Pipeline {
         let cloud = back_project(frame, &self.config.back_project);
         let mut times = StageTimes::default();
         times.record("back_project", start);
-        self.run_timed(&cloud, times)
+        self.run_timed(&cloud, times, None)
+    }
+
+    /// As [`Pipeline::run_frame`], keeping the cloud after each stage as well.
+    pub fn run_frame_with_stages(&self, frame: &RgbdFrame) -> Result<(Perception, StageClouds)> {
+        let start = Instant::now();
+        let cloud = back_project(frame, &self.config.back_project);
+        let mut times = StageTimes::default();
+        times.record("back_project", start);
+        let mut stages = StageClouds::default();
+        let perception = self.run_timed(&cloud, times, Some(&mut stages))?;
+        Ok((perception, stages))
     }
 
     pub fn run_cloud(&self, cloud: &PointCloud) -> Result<Perception> {
-        self.run_timed(cloud, StageTimes::default())
+        self.run_timed(cloud, StageTimes::default(), None)
     }
 
-    fn run_timed(&self, input: &PointCloud, mut times: StageTimes) -> Result<Perception> {
+    fn run_timed(
+        &self,
+        input: &PointCloud,
+        mut times: StageTimes,
+        keep: Option<&mut StageClouds>,
+    ) -> Result<Perception> {
         let c = &self.config;
         let mut t = Instant::now();
         let inside = c.roi.as_ref().map(|roi| inside_indices(input, roi));
@@ -150,6 +178,18 @@ impl Pipeline {
         t = times.record("voxel", t);
         let fit = fit_plane(&voxels.cloud, &c.plane)?;
         t = times.record("plane", t);
+        if let Some(stages) = keep {
+            stages.roi = match &inside {
+                Some(indices) => indices.iter().map(|&i| input.points[i as usize]).collect(),
+                None => input.points.clone(),
+            };
+            stages.voxels = voxels.cloud.points.clone();
+            stages.plane_inliers = fit
+                .inliers
+                .iter()
+                .map(|&i| voxels.cloud.points[i as usize])
+                .collect();
+        }
         let rest = fit.outlier_points(&voxels.cloud);
         let index = NeighbourIndex::new(&rest);
         let clusters = cluster(&index, &c.clustering);

@@ -5,6 +5,7 @@
 //!   multibody;
 //! - [`world`]: the simulation and its clock, the commands the backends give it, ground truth;
 //! - [`backend`]: `SimArm` and `SimGripper`, the robot crate's `Arm` and `Gripper` over the world;
+//! - [`visual`]: the robot's looks, part by part, for the camera and for recordings;
 //! - [`camera`]: `XtionSim`, the synthetic Asus Xtion rendered with wgpu, the perception crate's
 //!   `Camera`.
 
@@ -23,6 +24,7 @@ pub mod scene;
 pub mod scripted;
 pub mod synth;
 pub mod truth;
+pub mod visual;
 pub mod world;
 
 pub use backend::{SimArm, SimGripper};
@@ -30,4 +32,4 @@ pub use camera::XtionSim;
 pub use error::{Error, Result};
 pub use scene::Scene;
 pub use truth::{EventKind, GroundTruth, ObjectState, WorldEvent};
-pub use world::{SharedWorld, World, share};
+pub use world::{SharedWorld, StepListener, World, share};

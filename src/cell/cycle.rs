@@ -13,6 +13,7 @@ use super::plan::{PickPlan, Planner, Step, tool_down, tool_yaw};
 use super::sight::{Perceiver, Sight, Sighting};
 use super::track::{BeltVelocity, LineFit, TimedPositions, Tracker};
 use nalgebra::{Isometry3, Point3, Translation3};
+use std::time::Instant;
 use twinpick_perception::{Camera, CameraError};
 use twinpick_robot::ur::{UrParameters, forward};
 use twinpick_robot::{Arm, ArmError, Gripper, GripperError, GripperState, MoveSpeed};
@@ -104,6 +105,8 @@ pub struct Cell<'p, C, A, G, K> {
     /// velocity weighted by its time span squared, and the sum of those weights. All objects on
     /// a belt move with it, so seconds of tracks beat the half second one object gives.
     belt_velocity: BeltVelocity,
+    /// Wall seconds spent planning grasps and moves, for the run's time split.
+    pub planning_s: f64,
     /// Where picks failed (support centres, base frame), to stop retrying the same object.
     failed_at: Vec<Point3<f64>>,
     /// Where the arm waits between picks: home, or watching a running belt from over it.
@@ -174,6 +177,7 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
             config,
             tracker: Tracker::default(),
             belt_velocity: BeltVelocity::default(),
+            planning_s: 0.0,
             first_decision: None,
         })
     }
@@ -270,7 +274,8 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
         observer: &mut dyn Observer,
     ) -> Result<(twinpick_perception::RgbdFrame, Sight), CellError> {
         let frame = self.camera.capture()?;
-        let sight = self.perceiver.look(&frame)?;
+        let sight = self.perceiver.look(&frame, observer.wants_detail())?;
+        observer.frame(&frame, &sight, self.perceiver.base_from_camera());
         observer.event(&CellEvent::Perceived {
             time_s: sight.time_s,
             objects: sight
@@ -342,6 +347,7 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
                 .filter(|&(j, _)| j != i)
                 .map(|(_, s)| s)
                 .collect();
+            let started = Instant::now();
             let planned =
                 plan_grasp_among(target, &others, &self.config, yaw_now, None).and_then(|grasp| {
                     let release = self.release_z(&grasp, target);
@@ -349,6 +355,7 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
                         .pick(q, &grasp, release, &self.config)
                         .map(|plan| (grasp, plan))
                 });
+            self.planning_s += started.elapsed().as_secs_f64();
             match planned {
                 Ok((grasp, plan)) => {
                     return Some(Target {
@@ -471,6 +478,7 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
                 let mut reasons = Vec::new();
                 result = Err(String::new());
                 for fixed in yaws {
+                    let started = Instant::now();
                     let planned = plan_grasp_among(&sighting, &[], &self.config, yaw_now, fixed)
                         .and_then(|grasp| {
                             let release = self.release_z(&grasp, &sighting);
@@ -478,6 +486,7 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
                                 .pick(q, &grasp, release, &self.config)
                                 .map(|plan| (grasp, plan))
                         });
+                    self.planning_s += started.elapsed().as_secs_f64();
                     match planned {
                         Ok(ok) => {
                             result = Ok(ok);
@@ -556,6 +565,9 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
             self.clock.wait(wait);
             return Ok(Cycle::Idle);
         };
+        if observer.wants_detail() {
+            observer.planned(&self.planner.tcp_path(q, target.plan.steps()));
+        }
         observer.event(&CellEvent::Chosen {
             time_s: self.clock.now_s(),
             class: target.sighting.class.clone().unwrap_or_default(),
@@ -733,6 +745,7 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
             .joint_positions()
             .map_err(arm_failure(PickStage::Descend))?;
         let pre = grasp.tcp_m + nalgebra::Vector3::z() * m.approach_height_m;
+        let started = Instant::now();
         let (over, q_over) = self
             .planner
             .line(q, &tool_down(pre, grasp.yaw_rad), m.fast_linear_speed_mps)
@@ -745,6 +758,10 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
                 m.linear_speed_mps,
             )
             .map_err(|e| failed(format!("descend: {e}")))?;
+        self.planning_s += started.elapsed().as_secs_f64();
+        if observer.wants_detail() {
+            observer.planned(&self.planner.tcp_path(q, [&over, &down]));
+        }
         self.make(&over, PickStage::Descend)?;
         self.make(&down, PickStage::Descend)
     }

@@ -1,7 +1,10 @@
 //! What the cell reports as it works: each step of the cycle, with the reason when one fails.
 //! Scoring, logs and recordings listen to these; the cell never learns what they do with them.
 
+use super::sight::Sight;
+use nalgebra::{Isometry3, Point3};
 use serde::{Deserialize, Serialize};
+use twinpick_perception::RgbdFrame;
 
 /// Where a pick stopped, for the log and the score.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -75,6 +78,26 @@ pub enum CellEvent {
     Home { time_s: f64, cycle_s: f64 },
 }
 
+impl CellEvent {
+    /// When it happened, on the cell's clock.
+    pub fn time_s(&self) -> f64 {
+        match self {
+            CellEvent::Perceived { time_s, .. }
+            | CellEvent::Idle { time_s }
+            | CellEvent::Chosen { time_s, .. }
+            | CellEvent::Skipped { time_s, .. }
+            | CellEvent::AtPreGrasp { time_s }
+            | CellEvent::Refined { time_s, .. }
+            | CellEvent::AtGrasp { time_s }
+            | CellEvent::Lifted { time_s }
+            | CellEvent::Released { time_s }
+            | CellEvent::Failed { time_s, .. }
+            | CellEvent::Unlocked { time_s, .. }
+            | CellEvent::Home { time_s, .. } => *time_s,
+        }
+    }
+}
+
 /// An object in a frame, as the cell saw it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SeenObject {
@@ -86,9 +109,23 @@ pub struct SeenObject {
     pub at_image_edge: bool,
 }
 
-/// Who hears the cell's events.
+/// Who hears the cell's events. A recording also takes the frames and the planned paths,
+/// which an event log does without.
 pub trait Observer {
     fn event(&mut self, event: &CellEvent);
+
+    /// Whether it wants the detail a recording shows, which costs time to make: the cloud
+    /// after each stage of segmentation in [`Observer::frame`], and the planned paths.
+    fn wants_detail(&self) -> bool {
+        false
+    }
+
+    /// Each frame the cell perceived, what it saw in it, and the calibration it saw it with
+    /// (the camera's pose in the base frame).
+    fn frame(&mut self, _frame: &RgbdFrame, _sight: &Sight, _base_from_camera: &Isometry3<f64>) {}
+
+    /// The path the TCP is planned to take, base frame, before the arm sets off on it.
+    fn planned(&mut self, _tcp_path_m: &[Point3<f64>]) {}
 }
 
 /// Hears nothing.

@@ -26,4 +26,4 @@ pub mod track;
 pub use clock::{Clock, WallClock};
 pub use config::CellConfig;
 pub use cycle::{Cell, CellError, Cycle};
-pub use events::{CellEvent, EventLog, Observer, PickStage};
+pub use events::{CellEvent, EventLog, Observer, PickStage, Silent};

@@ -66,6 +66,21 @@ pub struct PickPlan {
 }
 
 impl PickPlan {
+    /// Every move, in order.
+    pub fn steps(&self) -> [&Step; 9] {
+        [
+            &self.to_high,
+            &self.to_pre_grasp,
+            &self.descend,
+            &self.lift,
+            &self.clear,
+            &self.to_bin,
+            &self.lower,
+            &self.retreat,
+            &self.home,
+        ]
+    }
+
     /// From the start to the grasp pose, seconds.
     pub fn time_to_grasp_s(&self) -> f64 {
         self.to_high.duration_s() + self.to_pre_grasp.duration_s() + self.descend.duration_s()
@@ -104,6 +119,42 @@ impl Planner {
 
     pub fn tcp_of(&self, q: &[f64; 6]) -> Isometry3<f64> {
         forward(&self.params, q) * self.tool0_from_tcp
+    }
+
+    /// Where the TCP goes along `steps` from joints `from`, base frame: a joint move's path
+    /// (the joints interpolated together, as the arm makes it) sampled, a straight move's ends.
+    pub fn tcp_path<'s>(
+        &self,
+        from: [f64; 6],
+        steps: impl IntoIterator<Item = &'s Step>,
+    ) -> Vec<Point3<f64>> {
+        const SAMPLES: usize = 16;
+        let mut q = from;
+        let mut path = vec![Point3::from(self.tcp_of(&q).translation.vector)];
+        for step in steps {
+            match *step {
+                Step::Joints { goal, .. } => {
+                    for k in 1..=SAMPLES {
+                        let s = k as f64 / SAMPLES as f64;
+                        let at: [f64; 6] = std::array::from_fn(|j| q[j] + (goal[j] - q[j]) * s);
+                        path.push(Point3::from(self.tcp_of(&at).translation.vector));
+                    }
+                    q = goal;
+                }
+                Step::Line { tcp, .. } => {
+                    path.push(Point3::from(tcp.translation.vector));
+                    if let Ok(next) = inverse_on_branch(
+                        &self.params,
+                        &self.limits,
+                        &(tcp * self.tool0_from_tcp.inverse()),
+                        &q,
+                    ) {
+                        q = next;
+                    }
+                }
+            }
+        }
+        path
     }
 
     fn check(&self, path: &[(f64, [f64; 6])]) -> Result<(), String> {

@@ -9,7 +9,7 @@ use std::time::Instant;
 use twinpick_perception::classifier::Classifier;
 use twinpick_perception::roi::RoiConfig;
 use twinpick_perception::support::SupportMethod;
-use twinpick_perception::{Perception, Pipeline, RgbdFrame};
+use twinpick_perception::{Perception, Pipeline, RgbdFrame, StageClouds};
 
 /// One object as the cell sees it, base frame.
 #[derive(Debug, Clone, PartialEq)]
@@ -54,6 +54,8 @@ pub struct Sight {
     pub classification_ms: f64,
     /// Perception's own output, camera frame, for reports and recordings.
     pub perception: Perception,
+    /// The cloud after each stage, camera frame, when asked for.
+    pub stages: Option<StageClouds>,
 }
 
 /// The belt's box carried into the camera frame: the region of interest perception keeps.
@@ -104,9 +106,17 @@ impl Perceiver {
         &self.base_from_camera
     }
 
-    pub fn look(&self, frame: &RgbdFrame) -> twinpick_perception::Result<Sight> {
+    /// What is in `frame`; with `keep_stages`, the cloud after each stage as well.
+    pub fn look(&self, frame: &RgbdFrame, keep_stages: bool) -> twinpick_perception::Result<Sight> {
         let start = Instant::now();
-        let perception = match self.pipeline.run_frame(frame) {
+        let run = if keep_stages {
+            self.pipeline
+                .run_frame_with_stages(frame)
+                .map(|(p, stages)| (p, Some(stages)))
+        } else {
+            self.pipeline.run_frame(frame).map(|p| (p, None))
+        };
+        let (perception, stages) = match run {
             Ok(p) => p,
             // An empty belt leaves too few points for a plane: nothing in view.
             Err(twinpick_perception::Error::Stage { .. }) => {
@@ -125,6 +135,7 @@ impl Perceiver {
                         times: Default::default(),
                         object_points: Vec::new(),
                     },
+                    stages: None,
                 });
             }
             Err(e) => return Err(e),
@@ -199,6 +210,7 @@ impl Perceiver {
             segmentation_ms: (segmented - start).as_secs_f64() * 1e3,
             classification_ms: (classified - segmented).as_secs_f64() * 1e3,
             perception,
+            stages,
         })
     }
 }

@@ -11,6 +11,7 @@ mod progress;
 pub mod render;
 pub mod run;
 pub mod sim;
+pub mod sweep;
 pub mod train;
 
 /// Writes a report to stdout; a reader that went away (`| head`) is not an error.

@@ -2,16 +2,18 @@
 //! report written and a non-zero exit when the scenario's thresholds fail.
 
 use super::classify::load_classifier;
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::Args;
 use std::path::PathBuf;
+use twinpick::cell::Silent;
+use twinpick::record::{RecordConfig, RecordTarget, Recorder};
 use twinpick::report::{table, write_report};
 use twinpick::run::{Progress, run_scenario};
 use twinpick::scenario::Scenario;
 
 #[derive(Debug, Args)]
 #[command(
-    after_help = "Examples:\n  twinpick run scenarios/mixed_static.toml\n  twinpick run scenarios/trials_50.toml --seed 3 --report out/trials\n  twinpick run scenarios/moving_belt.toml --json > report.json"
+    after_help = "Examples:\n  twinpick run scenarios/mixed_static.toml\n  twinpick run scenarios/trials_50.toml --seed 3 --report out/trials\n  twinpick run scenarios/moving_belt.toml --json > report.json\n  twinpick run scenarios/mixed_static.toml --rerun run.rrd   (then: rerun run.rrd)\n  twinpick run scenarios/moving_belt.toml --rerun-connect   (to a viewer started with: rerun)"
 )]
 pub struct RunArgs {
     /// Scenario file (format: scenarios/README.md).
@@ -31,6 +33,21 @@ pub struct RunArgs {
     /// Classifier model folder (default: the shipped one).
     #[arg(long)]
     pub model: Option<PathBuf>,
+    /// Record the run to this file for the rerun viewer (`rerun FILE.rrd`, viewer 0.36).
+    #[arg(long, value_name = "FILE.rrd", conflicts_with = "rerun_connect")]
+    pub rerun: Option<PathBuf>,
+    /// Stream the run to a running rerun viewer instead, at its gRPC proxy address.
+    #[arg(
+        long,
+        value_name = "ADDR",
+        num_args = 0..=1,
+        default_missing_value = "rerun+http://127.0.0.1:9876/proxy"
+    )]
+    pub rerun_connect: Option<String>,
+    /// How often a recording poses the arm, the gripper and the objects, per sim second (240
+    /// poses them at every physics step).
+    #[arg(long, value_name = "HZ", default_value_t = 30.0)]
+    pub rerun_pose_hz: f64,
 }
 
 struct Bar(indicatif::ProgressBar);
@@ -54,7 +71,42 @@ pub fn run(args: &RunArgs) -> Result<()> {
     let bar = super::progress::bar(scenario.trials as u64, "trials");
     bar.set_message(scenario.name.clone());
     let mut progress = Bar(bar);
-    let output = run_scenario(&scenario, args.seed, classifier, &mut progress)?;
+    let target = match (&args.rerun, &args.rerun_connect) {
+        (Some(path), _) => {
+            if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+                std::fs::create_dir_all(dir).with_context(|| {
+                    format!("cannot create the recording's folder {}", dir.display())
+                })?;
+            }
+            Some(RecordTarget::File(path.clone()))
+        }
+        (None, Some(url)) => Some(RecordTarget::Connect(url.clone())),
+        (None, None) => None,
+    };
+    let output = match &target {
+        Some(target) => {
+            anyhow::ensure!(
+                args.rerun_pose_hz.is_finite() && args.rerun_pose_hz > 0.0,
+                "--rerun-pose-hz: expected a rate above 0, got {}",
+                args.rerun_pose_hz
+            );
+            let config = RecordConfig {
+                pose_every_s: 1.0 / args.rerun_pose_hz,
+                ..RecordConfig::default()
+            };
+            let mut recorder = Recorder::new(&scenario.name, target, config)?;
+            let output = run_scenario(
+                &scenario,
+                args.seed,
+                classifier,
+                &mut progress,
+                &mut recorder,
+            )?;
+            recorder.finish()?;
+            output
+        }
+        None => run_scenario(&scenario, args.seed, classifier, &mut progress, &mut Silent)?,
+    };
     progress.0.finish_and_clear();
     let dir = args
         .report
@@ -66,6 +118,13 @@ pub fn run(args: &RunArgs) -> Result<()> {
     } else {
         super::emit(&table(&output.report))?;
         super::emit(&format!("  report: {}\n", written.markdown.display()))?;
+        if let Some(path) = &args.rerun {
+            super::emit(&format!(
+                "  recording: {} (rerun {})\n",
+                path.display(),
+                path.display()
+            ))?;
+        }
     }
     if !output.report.passed {
         std::process::exit(BELOW_THRESHOLDS);

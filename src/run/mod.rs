@@ -4,6 +4,7 @@
 
 pub mod score;
 pub mod stats;
+pub mod watch;
 
 use crate::cell::calibrate::{MarkerCalibration, calibrate_with_marker};
 use crate::cell::sight::Perceiver;
@@ -20,6 +21,8 @@ use twinpick_perception::{RgbImage, RgbdFrame};
 use twinpick_robot::Calibration;
 use twinpick_sim::World;
 use twinpick_sim::world::{lock, share};
+use watch::Both;
+pub use watch::RunWatcher;
 
 /// How the calibration the cell used compares with the camera's true pose.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -79,6 +82,17 @@ pub struct Totals {
     pub mean_classification_ms: Option<f64>,
 }
 
+/// Where a run's wall time went, seconds over every trial (calibration left out): the world
+/// stepping, the synthetic camera rendering, segmentation and classification, and planning.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct WallSplit {
+    pub trials_s: f64,
+    pub physics_s: f64,
+    pub rendering_s: f64,
+    pub perception_s: f64,
+    pub planning_s: f64,
+}
+
 /// One threshold and whether the run met it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Check {
@@ -114,6 +128,9 @@ pub struct RunReport {
     pub frames: Vec<FrameTiming>,
     /// Sim time each trial ran, seconds.
     pub trial_sim_s: Vec<f64>,
+    /// Where the wall time went (a timing).
+    #[serde(default)]
+    pub wall: WallSplit,
 }
 
 impl RunReport {
@@ -134,6 +151,7 @@ impl RunReport {
                 }
             }
         }
+        r.wall = WallSplit::default();
         r.totals.mean_frame_ms = None;
         r.totals.p95_frame_ms = None;
         r.totals.mean_segmentation_ms = None;
@@ -224,6 +242,7 @@ pub fn run_scenario(
     seed: Option<u64>,
     classifier: Classifier,
     progress: &mut dyn Progress,
+    watcher: &mut dyn RunWatcher,
 ) -> Result<RunOutput> {
     let seed = seed.unwrap_or(scenario.seed);
     let mut classifier = Some(classifier);
@@ -237,6 +256,7 @@ pub fn run_scenario(
     let mut trial_errors = Vec::new();
     let mut trial_sim_s = Vec::new();
     let mut first_frame = None;
+    let mut wall = WallSplit::default();
     let at_close = scenario.cell.tracking.enabled;
     for trial in 0..scenario.trials {
         if perceiver.is_none() {
@@ -248,6 +268,8 @@ pub fn run_scenario(
             let mut calibration_parts = TwinParts::new(&calibration_world)?;
             let (calibration, report) =
                 calibrate(scenario, &calibration_world, &mut calibration_parts)?;
+            let truth = lock(&calibration_world).scene().camera.base_from_camera();
+            watcher.calibrated(&calibration.base_from_camera, &truth, &report);
             calibration_report = Some(report);
             let classifier = classifier.take().ok_or(crate::Error::Setting {
                 what: "classifier",
@@ -262,10 +284,15 @@ pub fn run_scenario(
         }
         let world = share(World::new(scenario.trial_scene(seed, trial))?);
         let parts = TwinParts::new(&world)?;
+        watcher.trial_started(trial, &world);
         let Some(perceiver) = perceiver.as_ref() else {
             unreachable!("set above")
         };
         let mut scorer = Scorer::new(world.clone(), trial, &scenario.cell.wanted, at_close);
+        let mut hearing = Both {
+            first: &mut scorer,
+            second: &mut *watcher,
+        };
         let base_from_camera = *perceiver.base_from_camera();
         let TwinParts {
             camera,
@@ -273,6 +300,7 @@ pub fn run_scenario(
             gripper,
             clock,
         } = parts;
+        let trial_started = std::time::Instant::now();
         let outcome = (|| -> std::result::Result<_, crate::cell::CellError> {
             let mut cell = Cell::new(
                 camera,
@@ -282,24 +310,40 @@ pub fn run_scenario(
                 perceiver,
                 scenario.cell.clone(),
             )?;
-            cell.go_home(&mut scorer)?;
-            let mut idle_in_a_row = 0;
-            let end = lock(&world).time_s() + scenario.time_limit_s;
-            while lock(&world).time_s() < end {
-                let cycle = cell.cycle(&mut scorer)?;
-                idle_in_a_row = if cycle == Cycle::Idle {
-                    idle_in_a_row + 1
-                } else {
-                    0
-                };
-                // The harness, not the cell, knows when nothing more will come: nothing left to
-                // appear and, on a running belt, nothing still riding it.
-                if idle_in_a_row >= 2 && nothing_more_coming(&lock(&world)) {
-                    break;
+            let ran = (|| -> std::result::Result<(), crate::cell::CellError> {
+                cell.go_home(&mut hearing)?;
+                let mut idle_in_a_row = 0;
+                let end = lock(&world).time_s() + scenario.time_limit_s;
+                while lock(&world).time_s() < end {
+                    let cycle = cell.cycle(&mut hearing)?;
+                    idle_in_a_row = if cycle == Cycle::Idle {
+                        idle_in_a_row + 1
+                    } else {
+                        0
+                    };
+                    // The harness, not the cell, knows when nothing more will come: nothing
+                    // left to appear and, on a running belt, nothing still riding it.
+                    if idle_in_a_row >= 2 && nothing_more_coming(&lock(&world)) {
+                        break;
+                    }
                 }
-            }
-            Ok(cell.first_decision.take())
+                Ok(())
+            })();
+            wall.rendering_s += cell.camera.render_wall_s();
+            wall.planning_s += cell.planning_s;
+            ran.map(|()| cell.first_decision.take())
         })();
+        wall.trials_s += trial_started.elapsed().as_secs_f64();
+        wall.physics_s += lock(&world).physics_wall_s();
+        wall.perception_s += scorer
+            .frames
+            .iter()
+            .map(|f| (f.segmentation_ms + f.classification_ms) * 1e-3)
+            .sum::<f64>();
+        let trial_error = outcome
+            .as_ref()
+            .err()
+            .map(|e| format!("trial {trial}: {e}"));
         match outcome {
             Ok(decision) => {
                 if first_frame.is_none()
@@ -316,12 +360,14 @@ pub fn run_scenario(
                     });
                 }
             }
-            Err(e) => trial_errors.push(format!("trial {trial}: {e}")),
+            Err(_) => trial_errors.extend(trial_error.clone()),
         }
         // Give the last release time to land before the bin is counted.
         lock(&world).run_for(0.5);
         trial_sim_s.push(lock(&world).time_s());
-        objects.extend(scorer.outcomes(scenario.tolerances.position_m));
+        let outcomes = scorer.outcomes(scenario.tolerances.position_m);
+        watcher.trial_ended(trial, &outcomes, &scorer.attempts, trial_error.as_deref());
+        objects.extend(outcomes);
         attempts.extend(scorer.attempts);
         skips.extend(scorer.skips);
         events.push(scorer.events);
@@ -341,7 +387,7 @@ pub fn run_scenario(
         trial_sim_s,
     );
     Ok(RunOutput {
-        report,
+        report: RunReport { wall, ..report },
         first_frame,
     })
 }
@@ -472,5 +518,6 @@ fn summarise(
         trial_errors,
         frames,
         trial_sim_s,
+        wall: WallSplit::default(),
     }
 }

@@ -8,13 +8,13 @@ pub mod obj;
 
 use crate::fixtures::{Role, cell_boxes};
 use crate::objects::{InstanceSpec, LidKind, Mesh, Pattern, Shape, mesh as shapes};
+use crate::visual::robot_visuals;
 use crate::world::{SharedWorld, World, lock};
 use gpu::{Frame, Item, Renderer, View};
 use nalgebra::{Isometry3, Matrix4, Translation3, UnitQuaternion, Vector3};
 use rayon::prelude::*;
 use std::collections::BTreeMap;
 use twinpick_perception::{Camera, CameraError, DepthImage, RgbImage, RgbdFrame};
-use twinpick_robot::description::Geometry;
 
 pub use crate::scene::camera::{CameraConfig, LightConfig, NoiseConfig};
 pub use gpu::RenderError;
@@ -93,6 +93,7 @@ pub struct XtionSim {
     robot: Vec<RobotPart>,
     object_meshes: BTreeMap<(String, String), usize>,
     frames: u64,
+    render_wall_s: f64,
 }
 
 impl std::fmt::Debug for XtionSim {
@@ -143,39 +144,14 @@ impl XtionSim {
             }
         }
         let mut robot = Vec::new();
-        for (body, spec) in w.rig().model.bodies.iter().enumerate() {
-            for (pose, shape, link) in &spec.visuals {
-                let (mesh, fix) = match shape {
-                    Geometry::Mesh { path, .. } => (obj::read_obj(path)?, Isometry3::identity()),
-                    // A capsule's caps are left out of its picture.
-                    Geometry::Cylinder { radius_m, length_m }
-                    | Geometry::Capsule { radius_m, length_m } => (
-                        shapes::cylinder(*radius_m, *length_m),
-                        Isometry3::translation(0.0, 0.0, -length_m / 2.0),
-                    ),
-                    Geometry::Box { size_m } => (
-                        shapes::cuboid(*size_m),
-                        Isometry3::translation(0.0, 0.0, -size_m[2] / 2.0),
-                    ),
-                    Geometry::Sphere { radius_m } => (
-                        shapes::sphere(*radius_m),
-                        Isometry3::translation(0.0, 0.0, -radius_m),
-                    ),
-                };
-                robot.push(RobotPart {
-                    body,
-                    body_from_part: pose * fix,
-                    mesh: meshes.len(),
-                    colour: if link.starts_with("marker") {
-                        MARKER_COLOUR
-                    } else if spec.link.starts_with("finger") || spec.link.starts_with("wrist_3") {
-                        [0.15, 0.15, 0.17]
-                    } else {
-                        [0.72, 0.74, 0.78]
-                    },
-                });
-                meshes.push(mesh);
-            }
+        for visual in robot_visuals(&w)? {
+            robot.push(RobotPart {
+                body: visual.body,
+                body_from_part: visual.body_from_mesh,
+                mesh: meshes.len(),
+                colour: visual.colour,
+            });
+            meshes.push(visual.mesh);
         }
         let fixtures = Self::fixture_items(&w);
         drop(w);
@@ -188,6 +164,7 @@ impl XtionSim {
             robot,
             object_meshes,
             frames: 0,
+            render_wall_s: 0.0,
         })
     }
 
@@ -300,8 +277,20 @@ impl XtionSim {
         Ok(lit)
     }
 
+    /// Wall seconds spent rendering and modelling the sensor, over every frame so far.
+    pub fn render_wall_s(&self) -> f64 {
+        self.render_wall_s
+    }
+
     /// One frame as the sensor gives it, and the perfect render's instance ids beside it.
     pub fn capture_with_ids(&mut self) -> Result<(RgbdFrame, Vec<u32>), RenderError> {
+        let started = std::time::Instant::now();
+        let result = self.render_frame();
+        self.render_wall_s += started.elapsed().as_secs_f64();
+        result
+    }
+
+    fn render_frame(&mut self) -> Result<(RgbdFrame, Vec<u32>), RenderError> {
         let world = self.world.clone();
         let w = lock(&world);
         let items = self.items(&w);

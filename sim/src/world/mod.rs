@@ -66,6 +66,14 @@ pub struct World {
     /// solver's velocities carry its position corrections).
     arm_velocity: [f64; 6],
     finger_velocity: Vec<f64>,
+    listeners: Vec<Box<dyn StepListener>>,
+    physics_wall_s: f64,
+}
+
+/// Told of every step once it is done: a recording of the run, a monitor. It runs while the
+/// world is locked, and sees the world as the step left it.
+pub trait StepListener: Send {
+    fn stepped(&mut self, world: &World);
 }
 
 impl std::fmt::Debug for World {
@@ -127,6 +135,8 @@ impl World {
             robot_contacts: Vec::new(),
             arm_velocity: [0.0; 6],
             finger_velocity: Vec::new(),
+            listeners: Vec::new(),
+            physics_wall_s: 0.0,
         };
         world.finger_velocity = vec![0.0; world.rig.fingers.len()];
         world.command_gripper(GripperCommand::Open);
@@ -236,6 +246,7 @@ impl World {
 
     /// Advances the world by one step.
     pub fn step(&mut self) {
+        let started = std::time::Instant::now();
         let (q, qd) = match &self.arm {
             ArmCommand::Hold(q) => (*q, [0.0; 6]),
             // The solver applies one set point over its substeps; the joints pass through it
@@ -272,6 +283,24 @@ impl World {
         }
         self.observe();
         self.spawn_due();
+        self.physics_wall_s += started.elapsed().as_secs_f64();
+        if !self.listeners.is_empty() {
+            let mut listeners = std::mem::take(&mut self.listeners);
+            for listener in &mut listeners {
+                listener.stepped(self);
+            }
+            self.listeners = listeners;
+        }
+    }
+
+    /// Wall seconds spent stepping so far (listeners left out).
+    pub fn physics_wall_s(&self) -> f64 {
+        self.physics_wall_s
+    }
+
+    /// Adds a listener told of every step from now on.
+    pub fn listen(&mut self, listener: Box<dyn StepListener>) {
+        self.listeners.push(listener);
     }
 
     /// Steps until `seconds` more of sim time have passed.

@@ -1,0 +1,82 @@
+//! A run streamed to a viewer that is already running (`--rerun-connect`), as a developer
+//! watches one live: a rerun server saving what it receives gets the whole run.
+
+mod rerun_check;
+
+use rerun_check::rerun_cli;
+use std::net::{TcpListener, TcpStream};
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn free_port() -> u16 {
+    TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .map(|a| a.port())
+        .unwrap_or_else(|e| panic!("{e}"))
+}
+
+#[test]
+fn a_run_streams_to_a_running_viewer() {
+    let Some(mut server) = rerun_cli() else {
+        return;
+    };
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let out = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let saved = out.path().join("streamed.rrd");
+    let port = free_port();
+    let mut child = server
+        .args(["--port", &port.to_string(), "--save"])
+        .arg(&saved)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap_or_else(|e| panic!("{e}"));
+    let start = Instant::now();
+    while TcpStream::connect(("127.0.0.1", port)).is_err() {
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "the rerun server never listened"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let run = Command::new(env!("CARGO_BIN_EXE_twinpick"))
+        .current_dir(out.path())
+        .arg("run")
+        .arg(root.join("scenarios/empty_belt.toml"))
+        .arg("--rerun-connect")
+        .arg(format!("rerun+http://127.0.0.1:{port}/proxy"))
+        .output()
+        .unwrap_or_else(|e| panic!("{e}"));
+    // Stopped as with Ctrl-C, so that it closes the file.
+    let _ = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status();
+    let _ = child.wait();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let Some(mut print) = rerun_cli() else {
+        return;
+    };
+    let printed = print
+        .args(["rrd", "print"])
+        .arg(&saved)
+        .output()
+        .unwrap_or_else(|e| panic!("{e}"));
+    let listing = String::from_utf8_lossy(&printed.stdout);
+    for entity in [
+        "/world/cell/00_belt",
+        "/world/robot",
+        "/world/camera/image/depth",
+        "/world/camera/cloud/voxels",
+        "/log",
+    ] {
+        assert!(
+            listing.contains(entity),
+            "{entity} did not arrive: {listing}"
+        );
+    }
+}
