@@ -56,9 +56,10 @@ pub fn log_frame(
     full: bool,
 ) {
     log_camera_pose(stream, c, base_from_camera);
-    log(stream, c, "world/camera/image", &pinhole(frame), false);
     if c.frames == 1 {
-        // The true camera's frustum beside the calibrated one's.
+        // The intrinsics hold for the whole run, and images in a 3D view need their pinhole at
+        // every time, before the first frame too. The true camera gets its frustum beside.
+        log(stream, c, "world/camera/image", &pinhole(frame), true);
         log(stream, c, "world/camera_true/image", &pinhole(frame), true);
     }
     let size = [frame.intrinsics.width, frame.intrinsics.height];
