@@ -15,7 +15,9 @@
 //! - [`safety`]: the envelope every plan is checked against (joints, workspace box, floor,
 //!   speeds), refusing with the limit and by how much;
 //! - [`arm`]: the `Arm` and `Gripper` traits the twin and the real cell implement;
-//! - [`mesh`]: the generated visual meshes of the UR10's links.
+//! - [`mesh`]: the generated visual meshes of the UR10's links;
+//! - [`rtde`]: UR's Real-Time Data Exchange protocol as bytes, for the real controller's client
+//!   and the twin that serves it.
 
 #![forbid(unsafe_code)]
 
@@ -28,6 +30,7 @@ pub mod error;
 pub mod mesh;
 pub mod motion;
 pub mod pick;
+pub mod rtde;
 pub mod safety;
 pub mod section;
 pub mod ur;
