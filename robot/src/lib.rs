@@ -17,7 +17,8 @@
 //! - [`arm`]: the `Arm` and `Gripper` traits the twin and the real cell implement;
 //! - [`mesh`]: the generated visual meshes of the UR10's links;
 //! - [`rtde`]: UR's Real-Time Data Exchange protocol as bytes, for the real controller's client
-//!   and the twin that serves it.
+//!   and the twin that serves it;
+//! - [`urscript`]: the URScript subset the cell sends, written and read back strictly.
 
 #![forbid(unsafe_code)]
 
@@ -34,6 +35,7 @@ pub mod rtde;
 pub mod safety;
 pub mod section;
 pub mod ur;
+pub mod urscript;
 
 pub use arm::{Arm, ArmError, Gripper, GripperError, GripperState, MoveSpeed};
 pub use calibration::{Calibration, CalibrationMethod, PointPair};
