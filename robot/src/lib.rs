@@ -18,7 +18,9 @@
 //! - [`mesh`]: the generated visual meshes of the UR10's links;
 //! - [`rtde`]: UR's Real-Time Data Exchange protocol as bytes, for the real controller's client
 //!   and the twin that serves it;
-//! - [`urscript`]: the URScript subset the cell sends, written and read back strictly.
+//! - [`urscript`]: the URScript subset the cell sends, written and read back strictly;
+//! - [`dashboard`]: the dashboard server's commands and reply lines, and the robot and safety
+//!   modes they name.
 
 #![forbid(unsafe_code)]
 
@@ -26,6 +28,7 @@ pub mod arm;
 pub mod calibration;
 pub mod cartesian;
 pub mod chain;
+pub mod dashboard;
 pub mod description;
 pub mod error;
 pub mod mesh;
