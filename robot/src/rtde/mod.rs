@@ -5,10 +5,13 @@
 //! codec; it never panics on what the network gives it.
 //!
 //! - `mod.rs`: packets and their framing;
-//! - `fields.rs`: field types, values, the name table and recipes.
+//! - `fields.rs`: field types, values, the name table and recipes;
+//! - `client.rs`: the handshake and the state stream over TCP, as the UR backend reads them.
 
+pub mod client;
 mod fields;
 
+pub use client::{ClientConfig, ClientError, Incoming, RtdeClient};
 pub use fields::{FieldType, Recipe, Value, output_type};
 
 /// The largest packet either side sends (a CB3's full output list is about 1.2 kB); a header
