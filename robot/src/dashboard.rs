@@ -5,93 +5,69 @@
 /// What the server says first on every connection.
 pub const GREETING: &str = "Connected: Universal Robots Dashboard Server";
 
-/// A UR's robot mode, as RTDE's `robot_mode` numbers it and `robotmode` names it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum RobotMode {
-    NoController,
-    Disconnected,
-    ConfirmSafety,
-    Booting,
-    PowerOff,
-    PowerOn,
-    Idle,
-    Backdrive,
-    Running,
+/// An enumeration with RTDE's number and the dashboard's name for each value, and the
+/// lookups both ways; the two mode types differ only in their tables.
+macro_rules! modes {
+    ($(#[$doc:meta])* $name:ident, unknown = $unknown:expr, { $($variant:ident = $code:expr, $text:expr;)* }) => {
+        $(#[$doc])*
+        #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+        pub enum $name {
+            $($variant,)*
+        }
+
+        impl $name {
+            const ALL: &[($name, i32, &'static str)] = &[$(($name::$variant, $code, $text),)*];
+
+            /// RTDE's number for it.
+            pub fn code(self) -> i32 {
+                Self::ALL.iter().find(|m| m.0 == self).map_or($unknown, |m| m.1)
+            }
+
+            pub fn from_code(code: i32) -> Option<$name> {
+                Self::ALL.iter().find(|m| m.1 == code).map(|m| m.0)
+            }
+
+            /// The dashboard's name for it.
+            pub fn name(self) -> &'static str {
+                Self::ALL.iter().find(|m| m.0 == self).map_or("", |m| m.2)
+            }
+
+            pub fn from_name(name: &str) -> Option<$name> {
+                Self::ALL.iter().find(|m| m.2 == name).map(|m| m.0)
+            }
+        }
+    };
 }
 
-impl RobotMode {
-    const ALL: [(RobotMode, i32, &'static str); 9] = [
-        (RobotMode::NoController, -1, "NO_CONTROLLER"),
-        (RobotMode::Disconnected, 0, "DISCONNECTED"),
-        (RobotMode::ConfirmSafety, 1, "CONFIRM_SAFETY"),
-        (RobotMode::Booting, 2, "BOOTING"),
-        (RobotMode::PowerOff, 3, "POWER_OFF"),
-        (RobotMode::PowerOn, 4, "POWER_ON"),
-        (RobotMode::Idle, 5, "IDLE"),
-        (RobotMode::Backdrive, 6, "BACKDRIVE"),
-        (RobotMode::Running, 7, "RUNNING"),
-    ];
-
-    pub fn code(self) -> i32 {
-        Self::ALL.iter().find(|m| m.0 == self).map_or(-1, |m| m.1)
+modes!(
+    /// A UR's robot mode, as RTDE's `robot_mode` numbers it and `robotmode` names it.
+    RobotMode, unknown = -1, {
+        NoController = -1, "NO_CONTROLLER";
+        Disconnected = 0, "DISCONNECTED";
+        ConfirmSafety = 1, "CONFIRM_SAFETY";
+        Booting = 2, "BOOTING";
+        PowerOff = 3, "POWER_OFF";
+        PowerOn = 4, "POWER_ON";
+        Idle = 5, "IDLE";
+        Backdrive = 6, "BACKDRIVE";
+        Running = 7, "RUNNING";
     }
+);
 
-    pub fn from_code(code: i32) -> Option<RobotMode> {
-        Self::ALL.iter().find(|m| m.1 == code).map(|m| m.0)
+modes!(
+    /// A UR's safety mode, as RTDE's `safety_mode` numbers it and `safetymode` names it.
+    SafetyMode, unknown = 11, {
+        Normal = 1, "NORMAL";
+        Reduced = 2, "REDUCED";
+        ProtectiveStop = 3, "PROTECTIVE_STOP";
+        Recovery = 4, "RECOVERY";
+        SafeguardStop = 5, "SAFEGUARD_STOP";
+        SystemEmergencyStop = 6, "SYSTEM_EMERGENCY_STOP";
+        RobotEmergencyStop = 7, "ROBOT_EMERGENCY_STOP";
+        Violation = 8, "VIOLATION";
+        Fault = 9, "FAULT";
     }
-
-    pub fn name(self) -> &'static str {
-        Self::ALL.iter().find(|m| m.0 == self).map_or("", |m| m.2)
-    }
-
-    pub fn from_name(name: &str) -> Option<RobotMode> {
-        Self::ALL.iter().find(|m| m.2 == name).map(|m| m.0)
-    }
-}
-
-/// A UR's safety mode, as RTDE's `safety_mode` numbers it and `safetymode` names it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum SafetyMode {
-    Normal,
-    Reduced,
-    ProtectiveStop,
-    Recovery,
-    SafeguardStop,
-    SystemEmergencyStop,
-    RobotEmergencyStop,
-    Violation,
-    Fault,
-}
-
-impl SafetyMode {
-    const ALL: [(SafetyMode, i32, &'static str); 9] = [
-        (SafetyMode::Normal, 1, "NORMAL"),
-        (SafetyMode::Reduced, 2, "REDUCED"),
-        (SafetyMode::ProtectiveStop, 3, "PROTECTIVE_STOP"),
-        (SafetyMode::Recovery, 4, "RECOVERY"),
-        (SafetyMode::SafeguardStop, 5, "SAFEGUARD_STOP"),
-        (SafetyMode::SystemEmergencyStop, 6, "SYSTEM_EMERGENCY_STOP"),
-        (SafetyMode::RobotEmergencyStop, 7, "ROBOT_EMERGENCY_STOP"),
-        (SafetyMode::Violation, 8, "VIOLATION"),
-        (SafetyMode::Fault, 9, "FAULT"),
-    ];
-
-    pub fn code(self) -> i32 {
-        Self::ALL.iter().find(|m| m.0 == self).map_or(11, |m| m.1)
-    }
-
-    pub fn from_code(code: i32) -> Option<SafetyMode> {
-        Self::ALL.iter().find(|m| m.1 == code).map(|m| m.0)
-    }
-
-    pub fn name(self) -> &'static str {
-        Self::ALL.iter().find(|m| m.0 == self).map_or("", |m| m.2)
-    }
-
-    pub fn from_name(name: &str) -> Option<SafetyMode> {
-        Self::ALL.iter().find(|m| m.2 == name).map(|m| m.0)
-    }
-}
+);
 
 /// The commands a cell sends.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -5,12 +5,8 @@
 use anyhow::Result;
 use clap::Args;
 use std::path::PathBuf;
-use twinpick::cell::calibrate::calibrate_with_marker;
-use twinpick::run::CalibrationReport;
+use twinpick::run::{CalibrationReport, calibrate_with_marker_in_twin};
 use twinpick::scenario::Scenario;
-use twinpick::twin::TwinParts;
-use twinpick_sim::World;
-use twinpick_sim::world::{lock, share};
 
 #[derive(Debug, Args)]
 pub struct CalibrateTwinArgs {
@@ -28,27 +24,10 @@ pub struct CalibrateTwinArgs {
 
 pub fn run(args: &CalibrateTwinArgs) -> Result<()> {
     let scenario = Scenario::from_file(&args.scenario)?;
-    let mut scene = scenario.trial_scene(args.seed.unwrap_or(scenario.seed), 0);
-    // Calibration is done with the belt clear.
-    scene.objects.clear();
-    scene.random.clear();
-    let world = share(World::new(scene)?);
-    let mut parts = TwinParts::new(&world)?;
-    let fit = calibrate_with_marker(
-        &mut parts.camera,
-        &mut parts.arm,
-        &mut parts.clock,
-        &scenario.calibration.marker,
-        scenario.cell.motion.move_timeout_s,
-    )?;
+    let (fit, truth) =
+        calibrate_with_marker_in_twin(&scenario, args.seed.unwrap_or(scenario.seed))?;
     fit.calibration.save(&args.out)?;
-    let truth = lock(&world).scene().camera.base_from_camera();
-    let missed = fit
-        .missed
-        .iter()
-        .map(|(p, why)| format!("{p:?}: {why}"))
-        .collect();
-    let report = CalibrationReport::new("marker", &fit.calibration, missed, &truth);
+    let report = CalibrationReport::of_marker(&fit, &truth);
     if args.json {
         return super::emit(&(serde_json::to_string_pretty(&report)? + "\n"));
     }

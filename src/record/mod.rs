@@ -126,7 +126,6 @@ pub struct Recorder {
     stream: RecordingStream,
     config: RecordConfig,
     clock: SharedClock,
-    trial: usize,
     trial_time_s: f64,
     last_full_frame_s: Option<f64>,
     /// Between the pre-grasp and the grasp: the cell's last look, every frame of it kept.
@@ -138,7 +137,7 @@ pub struct Recorder {
 impl std::fmt::Debug for Recorder {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Recorder")
-            .field("trial", &self.trial)
+            .field("config", &self.config)
             .finish_non_exhaustive()
     }
 }
@@ -163,7 +162,6 @@ impl Recorder {
             stream,
             config,
             clock: SharedClock::default(),
-            trial: 0,
             trial_time_s: 0.0,
             last_full_frame_s: None,
             looking_again: false,
@@ -405,7 +403,6 @@ impl RunWatcher for Recorder {
     }
 
     fn trial_started(&mut self, trial: usize, world: &SharedWorld) {
-        self.trial = trial;
         self.last_full_frame_s = None;
         let mut w = lock(world);
         let mut c = clock(&self.clock);

@@ -37,6 +37,16 @@ pub struct CalibrationReport {
 }
 
 impl CalibrationReport {
+    /// A marker calibration's report, the points it could not use listed with the reason.
+    pub fn of_marker(fit: &MarkerCalibration, truth: &Isometry3<f64>) -> Self {
+        let missed = fit
+            .missed
+            .iter()
+            .map(|(p, why)| format!("{p:?}: {why}"))
+            .collect();
+        CalibrationReport::new("marker", &fit.calibration, missed, truth)
+    }
+
     pub fn new(
         method: &str,
         calibration: &Calibration,
@@ -201,37 +211,43 @@ fn p95(v: &[f64]) -> Option<f64> {
     Some(s[((s.len() - 1) as f64 * 0.95).round() as usize])
 }
 
+/// The scenario's marker routine in a world with the belt clear, as on the real cell; with
+/// the camera's true pose to compare against.
+pub fn calibrate_with_marker_in_twin(
+    scenario: &Scenario,
+    seed: u64,
+) -> Result<(MarkerCalibration, Isometry3<f64>)> {
+    let world = share(World::new(scenario.clear_belt_scene(seed))?);
+    let mut parts = TwinParts::new(&world)?;
+    let fit = calibrate_with_marker(
+        &mut parts.camera,
+        &mut parts.arm,
+        &mut parts.clock,
+        &scenario.calibration.marker,
+        scenario.cell.motion.move_timeout_s,
+    )?;
+    let truth = lock(&world).scene().camera.base_from_camera();
+    Ok((fit, truth))
+}
+
+/// The calibration the cell will use, as the scenario says to get it, its report, and the
+/// camera's true pose.
 fn calibrate(
     scenario: &Scenario,
-    world: &twinpick_sim::SharedWorld,
-    parts: &mut TwinParts,
-) -> Result<(Calibration, CalibrationReport)> {
-    let truth = lock(world).scene().camera.base_from_camera();
+    seed: u64,
+) -> Result<(Calibration, CalibrationReport, Isometry3<f64>)> {
     match scenario.calibration.method {
         CalibrationMethodName::File => {
+            let truth = scenario.clear_belt_scene(seed).camera.base_from_camera();
             let path = scenario.calibration.file.clone().unwrap_or_default();
             let calibration = Calibration::load(&path)?;
             let report = CalibrationReport::new("file", &calibration, Vec::new(), &truth);
-            Ok((calibration, report))
+            Ok((calibration, report, truth))
         }
         CalibrationMethodName::Marker => {
-            let MarkerCalibration {
-                calibration,
-                missed,
-                ..
-            } = calibrate_with_marker(
-                &mut parts.camera,
-                &mut parts.arm,
-                &mut parts.clock,
-                &scenario.calibration.marker,
-                scenario.cell.motion.move_timeout_s,
-            )?;
-            let missed = missed
-                .into_iter()
-                .map(|(p, why)| format!("{p:?}: {why}"))
-                .collect();
-            let report = CalibrationReport::new("marker", &calibration, missed, &truth);
-            Ok((calibration, report))
+            let (fit, truth) = calibrate_with_marker_in_twin(scenario, seed)?;
+            let report = CalibrationReport::of_marker(&fit, &truth);
+            Ok((fit.calibration, report, truth))
         }
     }
 }
@@ -260,15 +276,7 @@ pub fn run_scenario(
     let at_close = scenario.cell.tracking.enabled;
     for trial in 0..scenario.trials {
         if perceiver.is_none() {
-            // As on the real cell, calibration is done with the belt clear.
-            let mut clear = scenario.trial_scene(seed, trial);
-            clear.objects.clear();
-            clear.random.clear();
-            let calibration_world = share(World::new(clear)?);
-            let mut calibration_parts = TwinParts::new(&calibration_world)?;
-            let (calibration, report) =
-                calibrate(scenario, &calibration_world, &mut calibration_parts)?;
-            let truth = lock(&calibration_world).scene().camera.base_from_camera();
+            let (calibration, report, truth) = calibrate(scenario, seed)?;
             watcher.calibrated(&calibration.base_from_camera, &truth, &report);
             calibration_report = Some(report);
             let classifier = classifier.take().ok_or(crate::Error::Setting {

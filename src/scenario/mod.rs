@@ -361,6 +361,15 @@ impl Scenario {
     /// The scene of trial `trial` (from 0) with `seed` applied: every random placement's and
     /// the sensor noise's seed offset by it, the trial's own objects where re-spawning, its
     /// belt speed where the scenario cycles them.
+    /// The first trial's scene with nothing on the belt: calibration is done with it clear,
+    /// as on the real cell.
+    pub fn clear_belt_scene(&self, seed: u64) -> Scene {
+        let mut scene = self.trial_scene(seed, 0);
+        scene.objects.clear();
+        scene.random.clear();
+        scene
+    }
+
     pub fn trial_scene(&self, seed: u64, trial: usize) -> Scene {
         let mut scene = self.scene.clone();
         let offset = seed.wrapping_mul(1_000_003).wrapping_add(trial as u64);
