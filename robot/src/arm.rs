@@ -41,6 +41,15 @@ pub enum ArmError {
     ProtectiveStop(String),
     #[error("connection lost: {0}")]
     ConnectionLost(String),
+    /// The controller's emergency stop is pressed: nothing moves until an operator releases it.
+    #[error("emergency stop: {0}")]
+    EmergencyStop(String),
+    /// The robot is not in a mode that moves (powered off, brakes on, safeguard stop).
+    #[error("not ready: {0}")]
+    NotReady(String),
+    /// The controller refused or aborted the program (a runtime error).
+    #[error("rejected: {0}")]
+    Rejected(String),
 }
 
 pub trait Arm: Send {

@@ -3,6 +3,9 @@
 //! ways, so that the client and the twin that serves the port read them alike.
 
 /// What the server says first on every connection.
+/// What the twin answers `PolyscopeVersion` with: the CB3 release it reports over RTDE too.
+pub const POLYSCOPE_VERSION: &str = "URSoftware 3.15.8.106339 (Jun 23 2023)";
+
 pub const GREETING: &str = "Connected: Universal Robots Dashboard Server";
 
 /// An enumeration with RTDE's number and the dashboard's name for each value, and the
@@ -80,11 +83,12 @@ pub enum Command {
     UnlockProtectiveStop,
     CloseSafetyPopup,
     Stop,
+    PolyscopeVersion,
     Quit,
 }
 
 impl Command {
-    const ALL: [(Command, &'static str); 9] = [
+    const ALL: [(Command, &'static str); 10] = [
         (Command::PowerOn, "power on"),
         (Command::PowerOff, "power off"),
         (Command::BrakeRelease, "brake release"),
@@ -93,6 +97,7 @@ impl Command {
         (Command::UnlockProtectiveStop, "unlock protective stop"),
         (Command::CloseSafetyPopup, "close safety popup"),
         (Command::Stop, "stop"),
+        (Command::PolyscopeVersion, "polyscopeversion"),
         (Command::Quit, "quit"),
     ];
 
@@ -133,6 +138,7 @@ pub fn reply(command: Command, robot: RobotMode, safety: SafetyMode) -> String {
         }
         Command::CloseSafetyPopup => "closing safety popup".into(),
         Command::Stop => "Stopped".into(),
+        Command::PolyscopeVersion => POLYSCOPE_VERSION.into(),
         Command::Quit => "Disconnected".into(),
     }
 }

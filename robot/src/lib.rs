@@ -20,7 +20,10 @@
 //!   and the twin that serves it;
 //! - [`urscript`]: the URScript subset the cell sends, written and read back strictly;
 //! - [`dashboard`]: the dashboard server's commands and reply lines, and the robot and safety
-//!   modes they name.
+//!   modes they name;
+//! - [`secondary`]: the secondary interface's robot messages and how script text is cut into
+//!   programs;
+//! - [`ur_client`]: `Arm` and `Gripper` over a UR controller's network interfaces.
 
 #![forbid(unsafe_code)]
 
@@ -36,8 +39,10 @@ pub mod motion;
 pub mod pick;
 pub mod rtde;
 pub mod safety;
+pub mod secondary;
 pub mod section;
 pub mod ur;
+pub mod ur_client;
 pub mod urscript;
 
 pub use arm::{Arm, ArmError, Gripper, GripperError, GripperState, MoveSpeed};

@@ -166,6 +166,53 @@ pub fn plan_joint_move(
     })
 }
 
+/// A controller's `movej(q, a, v)`: the leading axis (the one with the farthest to go) at
+/// acceleration `a` and speed `v`, the others arriving with it. What the twin runs when a
+/// client sends `movej`.
+pub fn plan_movej(start: [f64; 6], goal: [f64; 6], a: f64, v: f64) -> Result<JointTrajectory> {
+    if !(a > 0.0 && a.is_finite() && v > 0.0 && v.is_finite()) {
+        return Err(Error::LimitViolation(format!(
+            "movej needs a and v above 0, got a = {a}, v = {v}"
+        )));
+    }
+    let limits = DynamicLimits {
+        max_velocity: [v; 6],
+        max_acceleration: [a; 6],
+    };
+    plan_joint_move(start, goal, &limits, 1.0)
+}
+
+/// The `a` and `v` a client sends with `movej` so that no joint exceeds its own limits (times
+/// `speed_scale`) while the leading axis goes as fast as they allow.
+///
+/// Under [`plan_movej`] a joint with a shorter way than the leading one cruises at most at `v`
+/// times the ratio of the two distances (the cruise speed grows convexly with distance at a
+/// fixed time), so capping `v` by each joint's limit over that ratio keeps every joint in its.
+pub fn movej_arguments(
+    start: [f64; 6],
+    goal: [f64; 6],
+    limits: &DynamicLimits,
+    speed_scale: f64,
+) -> (f64, f64) {
+    let d: [f64; 6] = [0, 1, 2, 3, 4, 5].map(|j| (goal[j] - start[j]).abs());
+    let lead = d.iter().copied().fold(0.0, f64::max);
+    let mut v = f64::INFINITY;
+    for j in 0..6 {
+        if d[j] > 0.0 {
+            v = v.min(limits.max_velocity[j] * lead / d[j]);
+        }
+    }
+    if !v.is_finite() {
+        v = limits.max_velocity.iter().copied().fold(f64::INFINITY, f64::min);
+    }
+    let a = limits
+        .max_acceleration
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min);
+    (a * speed_scale * speed_scale, v * speed_scale)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -201,6 +248,25 @@ mod tests {
     }
 
     proptest! {
+        #[test]
+        fn a_movej_with_the_client_arguments_keeps_every_joint_in_its_limits(
+            start in prop::array::uniform6(-6.0f64..6.0),
+            goal in prop::array::uniform6(-6.0f64..6.0),
+            scale in 0.05f64..1.0,
+        ) {
+            let limits = DynamicLimits::UR10;
+            let (a, v) = movej_arguments(start, goal, &limits, scale);
+            let traj = plan_movej(start, goal, a, v).expect("plans");
+            let end = traj.position(traj.duration_secs);
+            prop_assert!((0..6).all(|j| (end[j] - goal[j]).abs() < 1e-9));
+            for k in 0..=400 {
+                let vel = traj.velocity(k as f64 * traj.duration_secs / 400.0);
+                for j in 0..6 {
+                    prop_assert!(vel[j].abs() <= limits.max_velocity[j] * scale + 1e-9, "joint {} at {}", j, vel[j]);
+                }
+            }
+        }
+
         #[test]
         fn limits_hold_and_the_goal_is_reached(
             start in prop::array::uniform6(-6.0f64..6.0),

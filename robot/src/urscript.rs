@@ -52,6 +52,12 @@ pub enum Instruction {
         pin: u8,
         on: bool,
     },
+    /// `set_standard_analog_out(n, f)`: output 0–1 at `fraction` of its range, [0, 1] (what
+    /// sets a gripper's force on a cell wired that way).
+    AnalogOut {
+        pin: u8,
+        fraction: f64,
+    },
     Sleep {
         seconds: f64,
     },
@@ -91,7 +97,7 @@ pub struct Program {
     pub body: Vec<(usize, Instruction)>,
 }
 
-const FUNCTIONS: &str = "movej, movel, stopj, set_digital_out, set_standard_digital_out, set_tool_digital_out, sleep, textmsg";
+const FUNCTIONS: &str = "movej, movel, stopj, set_digital_out, set_standard_digital_out, set_tool_digital_out, set_standard_analog_out, sleep, textmsg";
 
 fn number(v: f64) -> String {
     // Round trips exactly: Rust prints the shortest text that parses back to the same f64.
@@ -155,6 +161,9 @@ impl Instruction {
                 bank.function(),
                 if *on { "True" } else { "False" }
             ),
+            Instruction::AnalogOut { pin, fraction } => {
+                format!("set_standard_analog_out({pin}, {})", number(*fraction))
+            }
             Instruction::Sleep { seconds } => format!("sleep({})", number(*seconds)),
             Instruction::TextMsg(s) => format!("textmsg({})", quoted(s)),
         }
@@ -494,6 +503,25 @@ fn instruction(call: Call, n: usize) -> Result<Instruction, ScriptError> {
                 }
             }
         }
+        "set_standard_analog_out" => {
+            known_keywords(&[])?;
+            match call.positional.as_slice() {
+                [Arg::Number(p), Arg::Number(f)]
+                    if (*p == 0.0 || *p == 1.0) && (0.0..=1.0).contains(f) =>
+                {
+                    Instruction::AnalogOut {
+                        pin: *p as u8,
+                        fraction: *f,
+                    }
+                }
+                _ => {
+                    return Err(err(
+                        "set_standard_analog_out: expected a pin 0..1 and a fraction in [0, 1]"
+                            .into(),
+                    ));
+                }
+            }
+        }
         "sleep" => {
             at_most(1)?;
             known_keywords(&[])?;
@@ -623,6 +651,13 @@ mod tests {
                 (5, Instruction::Sleep { seconds: 0.25 }),
                 (6, Instruction::TextMsg("picked \"bottle\"".into())),
                 (7, Instruction::StopJ { a: 2.0 }),
+                (
+                    8,
+                    Instruction::AnalogOut {
+                        pin: 0,
+                        fraction: 0.4,
+                    },
+                ),
             ],
         };
         let text = program.to_script();
@@ -679,6 +714,7 @@ mod tests {
             ("x = 3", 1, "expected ( after x"),
             ("def p():\nend\nsleep(1)", 3, "after the program's end"),
             ("stopj()", 1, "deceleration"),
+            ("set_standard_analog_out(0, 1.5)", 1, "fraction in [0, 1]"),
         ];
         for (script, line, words) in cases {
             let e = parse(script).expect_err(script);

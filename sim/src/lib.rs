@@ -22,6 +22,7 @@ pub mod rig;
 pub mod robot_model;
 pub mod scene;
 pub mod scripted;
+pub mod server;
 pub mod synth;
 pub mod truth;
 pub mod visual;

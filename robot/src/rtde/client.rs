@@ -212,6 +212,12 @@ impl RtdeClient {
         }
     }
 
+    /// Another handle on the connection, to shut it down from elsewhere (a reader blocked on
+    /// it then returns).
+    pub fn stream_handle(&self) -> std::io::Result<TcpStream> {
+        self.stream.try_clone()
+    }
+
     /// A field of a state, by its output name.
     pub fn field<'v>(&self, state: &'v [Value], name: &str) -> Option<&'v Value> {
         self.recipe

@@ -148,6 +148,24 @@ impl World {
         self.stop.as_deref()
     }
 
+    /// Stops the arm as a safety input wired to the controller does (a light curtain, a
+    /// door): held where it is, until unlocked.
+    pub fn trip_protective_stop(&mut self, cause: &str) {
+        if self.stop.is_some() {
+            return;
+        }
+        self.stop = Some(format!("safety input: {cause}"));
+        self.hold();
+        self.event(
+            None,
+            crate::truth::EventKind::ProtectiveStop {
+                link: "safety input".into(),
+                other: cause.into(),
+                force_n: 0.0,
+            },
+        );
+    }
+
     /// Clears a protective stop, as the pendant's or dashboard's "unlock" does.
     pub fn unlock_protective_stop(&mut self) {
         self.stop = None;

@@ -1,0 +1,543 @@
+//! The twin's UR controller: runs the programs clients send (one at a time, a new one
+//! replacing the running one, as on a real controller) over the simulated arm and gripper,
+//! keeps the robot and safety modes, and steps the world in step with the wall clock (times a
+//! speed factor). What it shows the interfaces is a [`Snapshot`] taken after every step.
+
+use crate::world::{ArmPath, GripperCommand, SharedWorld, World, lock};
+use nalgebra::Isometry3;
+use std::collections::VecDeque;
+use std::sync::mpsc::Sender;
+use std::sync::{Arc, Condvar, Mutex, MutexGuard};
+use std::time::{Duration, Instant};
+use twinpick_robot::cartesian::{LinearMove, plan_linear_move};
+use twinpick_robot::dashboard::{RobotMode, SafetyMode};
+use twinpick_robot::motion::{DynamicLimits, plan_movej};
+use twinpick_robot::secondary::Message;
+use twinpick_robot::ur::{JointLimits, UrParameters, forward, inverse_nearest};
+use twinpick_robot::ur_client::GripperIo;
+use twinpick_robot::ur_client::arm::{pose_of, pose_vector};
+use twinpick_robot::urscript::{Instruction, Program, Target};
+
+/// RTDE's `runtime_state` values.
+pub const STOPPED: u32 = 1;
+pub const PLAYING: u32 = 2;
+
+/// A move has arrived when every joint is this close to its goal and this slow (as the
+/// in-process arm has it).
+const ARRIVED_RAD: f64 = 1e-3;
+const ARRIVED_RAD_PER_S: f64 = 0.02;
+/// Fingers slower than this for `STALL_S` have stopped; one this far short of closed is on
+/// an object (as the in-process gripper has it).
+const STALL_RAD_PER_S: f64 = 0.15;
+const STALL_S: f64 = 0.1;
+const HOLDING_MARGIN_RAD: f64 = 0.03;
+/// How long powering on and releasing the brakes take, sim seconds.
+const POWER_STEP_S: f64 = 0.3;
+
+/// What the interfaces read: the controller as of its last step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Snapshot {
+    pub time_s: f64,
+    pub q: [f64; 6],
+    pub qd: [f64; 6],
+    pub target_q: [f64; 6],
+    pub tcp: [f64; 6],
+    pub robot_mode: RobotMode,
+    pub safety_mode: SafetyMode,
+    pub runtime_state: u32,
+    pub digital_inputs: u64,
+    pub digital_outputs: u64,
+    pub analog_outputs: [f64; 2],
+}
+
+enum Step {
+    Idle,
+    Moving { goal: [f64; 6] },
+    Sleeping { until_s: f64 },
+}
+
+struct Running {
+    name: String,
+    /// The connection that sent it: when that connection closes, the program stops.
+    client: u64,
+    body: VecDeque<(usize, Instruction)>,
+    step: Step,
+}
+
+/// The controller's own state, behind the server's one lock.
+pub struct Controller {
+    world: SharedWorld,
+    params: UrParameters,
+    limits: JointLimits,
+    dynamics: DynamicLimits,
+    tool0_from_tcp: Isometry3<f64>,
+    finger_length_m: f64,
+    io: GripperIo,
+    robot_mode: RobotMode,
+    /// A mode reached later: powering on, releasing the brakes.
+    pending_mode: Option<(RobotMode, f64)>,
+    safety_mode: SafetyMode,
+    program: Option<Running>,
+    digital_outputs: u64,
+    analog_outputs: [f64; 2],
+    gripper_slow_steps: usize,
+    snapshot: Snapshot,
+    /// The secondary clients' outboxes, by connection.
+    secondary: Vec<(u64, Sender<Vec<u8>>)>,
+    /// Every `textmsg` and runtime error, for the server's log.
+    pub log: Vec<String>,
+}
+
+impl std::fmt::Debug for Controller {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Controller")
+            .field("robot_mode", &self.robot_mode)
+            .field("safety_mode", &self.safety_mode)
+            .field("snapshot", &self.snapshot)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Controller {
+    pub fn new(world: SharedWorld, io: GripperIo, powered_on: bool) -> Controller {
+        let (tool0_from_tcp, finger_length_m) = {
+            let w = lock(&world);
+            let model = &w.rig().model;
+            let (tcp_body, body_from_tcp) = w.rig().tcp;
+            let tool0_from_tcp = match model.link("tool0") {
+                Some((body, body_from_tool0)) if body == tcp_body => {
+                    body_from_tool0.inverse() * body_from_tcp
+                }
+                _ => Isometry3::translation(0.0, 0.0, 0.16),
+            };
+            let finger = model
+                .link("finger_0_tip")
+                .map_or(0.1, |(_, b)| b.translation.vector.norm());
+            (tool0_from_tcp, finger)
+        };
+        let robot_mode = if powered_on {
+            RobotMode::Running
+        } else {
+            RobotMode::PowerOff
+        };
+        let mut c = Controller {
+            world,
+            params: UrParameters::UR10,
+            limits: JointLimits::UR10,
+            dynamics: DynamicLimits::UR10,
+            tool0_from_tcp,
+            finger_length_m,
+            io,
+            robot_mode,
+            pending_mode: None,
+            safety_mode: SafetyMode::Normal,
+            program: None,
+            digital_outputs: 0,
+            analog_outputs: [0.0; 2],
+            gripper_slow_steps: 0,
+            snapshot: Snapshot {
+                time_s: 0.0,
+                q: [0.0; 6],
+                qd: [0.0; 6],
+                target_q: [0.0; 6],
+                tcp: [0.0; 6],
+                robot_mode,
+                safety_mode: SafetyMode::Normal,
+                runtime_state: STOPPED,
+                digital_inputs: 0,
+                digital_outputs: 0,
+                analog_outputs: [0.0; 2],
+            },
+            secondary: Vec::new(),
+            log: Vec::new(),
+        };
+        let world = c.world.clone();
+        c.snapshot = c.take_snapshot(&lock(&world));
+        c
+    }
+
+    pub fn snapshot(&self) -> Snapshot {
+        self.snapshot
+    }
+
+    pub fn world(&self) -> &SharedWorld {
+        &self.world
+    }
+
+    /// Runs `program` from the start, replacing whatever was running.
+    pub fn submit(&mut self, program: Program, client: u64) {
+        let world = self.world.clone();
+        let mut w = lock(&world);
+        w.hold();
+        self.program = Some(Running {
+            name: program.name.unwrap_or_else(|| "statement".into()),
+            client,
+            body: program.body.into(),
+            step: Step::Idle,
+        });
+        self.snapshot = self.take_snapshot(&w);
+    }
+
+    /// Stops the running program and holds the arm (the dashboard's `stop`, a client gone).
+    pub fn stop_program(&mut self) {
+        if self.program.take().is_some() {
+            lock(&self.world).hold();
+        }
+    }
+
+    /// A connection closed: a program it sent stops, as UR's External Control stops when its
+    /// socket closes.
+    pub fn client_gone(&mut self, client: u64) {
+        self.secondary.retain(|(id, _)| *id != client);
+        if self.program.as_ref().is_some_and(|p| p.client == client) {
+            self.log
+                .push(format!("program stopped: connection {client} closed"));
+            self.stop_program();
+        }
+    }
+
+    pub fn add_secondary_client(&mut self, client: u64, outbox: Sender<Vec<u8>>) {
+        self.secondary.push((client, outbox));
+    }
+
+    /// Sends `message` to every secondary client.
+    pub fn broadcast(&mut self, message: &Message) {
+        let bytes = message.encode((self.snapshot.time_s * 1e6) as u64);
+        self.secondary.retain(|(_, tx)| tx.send(bytes.clone()).is_ok());
+    }
+
+    pub fn robot_mode(&self) -> RobotMode {
+        self.robot_mode
+    }
+
+    pub fn safety_mode(&self) -> SafetyMode {
+        self.safety_mode
+    }
+
+    pub fn power_on(&mut self) {
+        if self.robot_mode == RobotMode::PowerOff {
+            self.robot_mode = RobotMode::PowerOn;
+            self.pending_mode = Some((RobotMode::Idle, self.snapshot.time_s + POWER_STEP_S));
+        }
+    }
+
+    pub fn power_off(&mut self) {
+        self.stop_program();
+        self.robot_mode = RobotMode::PowerOff;
+        self.pending_mode = None;
+    }
+
+    pub fn release_brakes(&mut self) {
+        if self.robot_mode == RobotMode::Idle {
+            self.pending_mode = Some((RobotMode::Running, self.snapshot.time_s + POWER_STEP_S));
+        }
+    }
+
+    /// `unlock protective stop`: true when there was one to unlock.
+    pub fn unlock_protective_stop(&mut self) -> bool {
+        if self.safety_mode != SafetyMode::ProtectiveStop {
+            return false;
+        }
+        lock(&self.world).unlock_protective_stop();
+        self.safety_mode = SafetyMode::Normal;
+        true
+    }
+
+    /// Ends the running program with an error every secondary client is told of; `w` is the
+    /// world, already locked by the caller.
+    fn runtime_error(&mut self, w: &mut World, line: usize, text: String) {
+        let name = self.program.as_ref().map_or("", |p| p.name.as_str()).to_string();
+        self.log.push(format!("runtime error in {name}, line {line}: {text}"));
+        if self.program.take().is_some() {
+            w.hold();
+        }
+        self.broadcast(&Message::RuntimeException {
+            line: line as i32,
+            column: 0,
+            text,
+        });
+    }
+
+    /// Plans one move from where the arm is.
+    fn plan(&self, w: &World, instruction: &Instruction) -> Result<ArmPath, String> {
+        let start = w.joint_positions();
+        let goal_joints = |target: &Target| -> Result<[f64; 6], String> {
+            match target {
+                Target::Joints(q) => Ok(*q),
+                Target::Pose(p) => {
+                    let tool0 = pose_of(p) * self.tool0_from_tcp.inverse();
+                    inverse_nearest(&self.params, &self.limits, &tool0, &start)
+                        .map_err(|e| format!("no joint solution for {p:?}: {e}"))
+                }
+            }
+        };
+        let within_limits = |q: &[f64; 6]| -> Result<(), String> {
+            for (j, v) in q.iter().enumerate() {
+                let (lo, hi) = (self.limits.lower[j], self.limits.upper[j]);
+                if !(lo..=hi).contains(v) {
+                    return Err(format!(
+                        "joint {} target {v:.4} rad outside its limits [{lo:.4}, {hi:.4}]",
+                        j + 1
+                    ));
+                }
+            }
+            Ok(())
+        };
+        match instruction {
+            Instruction::MoveJ { target, a, v, t, .. } => {
+                let goal = goal_joints(target)?;
+                within_limits(&goal)?;
+                let mut plan = plan_movej(start, goal, *a, *v).map_err(|e| e.to_string())?;
+                if *t > 0.0 && plan.duration_secs > 0.0 {
+                    // A time given overrides a and v: the same profile, stretched to it.
+                    let s = plan.duration_secs / t;
+                    plan = plan_movej(start, goal, a * s * s, v * s).map_err(|e| e.to_string())?;
+                }
+                Ok(ArmPath::Joint(Box::new(plan)))
+            }
+            Instruction::MoveL { target, a, v, .. } => {
+                let goal = match target {
+                    Target::Pose(p) => pose_of(p) * self.tool0_from_tcp.inverse(),
+                    Target::Joints(q) => forward(&self.params, q),
+                };
+                let motion = LinearMove {
+                    max_speed_mps: *v,
+                    max_acceleration_mps2: *a,
+                    ..LinearMove::default()
+                };
+                plan_linear_move(
+                    &self.params,
+                    &self.limits,
+                    &self.dynamics,
+                    start,
+                    &goal,
+                    &motion,
+                )
+                .map(ArmPath::Samples)
+                .map_err(|e| e.to_string())
+            }
+            other => Err(format!("{other:?} is not a move")),
+        }
+    }
+
+    /// Starts the next instruction; false when the program has none left.
+    fn start_next(&mut self, w: &mut World) -> bool {
+        let Some(program) = self.program.as_mut() else {
+            return false;
+        };
+        let Some((line, instruction)) = program.body.pop_front() else {
+            self.program = None;
+            return false;
+        };
+        match &instruction {
+            Instruction::MoveJ { .. } | Instruction::MoveL { .. } => {
+                match self.plan(w, &instruction) {
+                    Ok(path) => {
+                        let goal = path.end();
+                        w.follow(path);
+                        if let Some(p) = self.program.as_mut() {
+                            p.step = Step::Moving { goal };
+                        }
+                    }
+                    Err(why) => {
+                        self.runtime_error(w, line, why);
+                        return false;
+                    }
+                }
+            }
+            Instruction::StopJ { .. } => w.hold(),
+            Instruction::DigitalOut { bank, pin, on } => {
+                use twinpick_robot::urscript::OutputBank;
+                let bit = match bank {
+                    OutputBank::Standard => u32::from(*pin),
+                    OutputBank::Tool => 16 + u32::from(*pin),
+                    // The deprecated call: 8 and 9 are the tool's.
+                    OutputBank::Digital if *pin >= 8 => 16 + u32::from(*pin - 8),
+                    OutputBank::Digital => u32::from(*pin),
+                };
+                if *on {
+                    self.digital_outputs |= 1 << bit;
+                } else {
+                    self.digital_outputs &= !(1 << bit);
+                }
+                if bit == 16 + u32::from(self.io.close_tool_output) {
+                    let force_n = self.analog_outputs[usize::from(self.io.force_analog_output)]
+                        * self.io.max_force_n;
+                    w.command_gripper(if *on {
+                        GripperCommand::Close {
+                            torque_nm: force_n.max(1.0) * self.finger_length_m,
+                        }
+                    } else {
+                        GripperCommand::Open
+                    });
+                    self.gripper_slow_steps = 0;
+                }
+            }
+            Instruction::AnalogOut { pin, fraction } => {
+                self.analog_outputs[usize::from(*pin).min(1)] = *fraction;
+            }
+            Instruction::Sleep { seconds } => {
+                let until_s = w.time_s() + seconds;
+                if let Some(p) = self.program.as_mut() {
+                    p.step = Step::Sleeping { until_s };
+                }
+            }
+            Instruction::TextMsg(text) => self.log.push(text.clone()),
+        }
+        true
+    }
+
+    /// One physics step with the program advanced before it.
+    pub fn tick(&mut self) {
+        let world = self.world.clone();
+        let mut w = lock(&world);
+        if let Some((mode, at)) = self.pending_mode
+            && w.time_s() >= at
+        {
+            self.robot_mode = mode;
+            self.pending_mode = None;
+        }
+        if let Some(stop) = w.protective_stop() {
+            if self.safety_mode == SafetyMode::Normal {
+                let stop = stop.to_string();
+                self.safety_mode = SafetyMode::ProtectiveStop;
+                self.log.push(format!("protective stop: {stop}"));
+                if self.program.is_some() {
+                    self.program = None;
+                    self.broadcast(&Message::Text(format!("protective stop: {stop}")));
+                }
+            }
+        } else if self.safety_mode == SafetyMode::ProtectiveStop {
+            self.safety_mode = SafetyMode::Normal;
+        }
+        let may_run =
+            self.robot_mode == RobotMode::Running && self.safety_mode == SafetyMode::Normal;
+        if !may_run && self.program.is_some() {
+            let line = self.program.as_ref().and_then(|p| p.body.front().map(|b| b.0));
+            self.runtime_error(
+                &mut w,
+                line.unwrap_or(0),
+                format!("robot mode {}: the program cannot run", self.robot_mode.name()),
+            );
+        }
+        // Instructions that take no time run back to back within one step.
+        while let Some(step) = self.program.as_ref().map(|p| &p.step) {
+            let busy = match step {
+                Step::Idle => false,
+                Step::Moving { goal } => {
+                    let near = w
+                        .joint_positions()
+                        .iter()
+                        .zip(goal)
+                        .all(|(a, b)| (a - b).abs() < ARRIVED_RAD);
+                    let still = w
+                        .joint_velocities()
+                        .iter()
+                        .all(|v| v.abs() < ARRIVED_RAD_PER_S);
+                    !(w.path_remaining_s() <= 0.0 && near && still)
+                }
+                Step::Sleeping { until_s } => w.time_s() < *until_s,
+            };
+            if busy {
+                break;
+            }
+            if let Some(p) = self.program.as_mut() {
+                p.step = Step::Idle;
+            }
+            if !self.start_next(&mut w) {
+                break;
+            }
+        }
+        w.step();
+        let slow = w
+            .finger_velocities()
+            .iter()
+            .all(|v| v.abs() < STALL_RAD_PER_S);
+        self.gripper_slow_steps = if slow { self.gripper_slow_steps + 1 } else { 0 };
+        self.snapshot = self.take_snapshot(&w);
+    }
+
+    fn take_snapshot(&self, w: &World) -> Snapshot {
+        let q = w.joint_positions();
+        let window = (STALL_S / w.dt()).ceil() as usize;
+        let settled = self.gripper_slow_steps >= window;
+        let holding = matches!(w.gripper_command(), GripperCommand::Close { .. })
+            && w
+                .finger_positions()
+                .iter()
+                .zip(w.finger_limits())
+                .any(|(q, (_, closed))| closed - q > HOLDING_MARGIN_RAD);
+        let mut inputs = 0u64;
+        if settled {
+            inputs |= 1 << self.io.settled_input_bit;
+        }
+        if holding {
+            inputs |= 1 << self.io.holding_input_bit;
+        }
+        Snapshot {
+            time_s: w.time_s(),
+            q,
+            qd: w.joint_velocities(),
+            target_q: w.arm_goal(),
+            // The controller reports the TCP from its encoders through its own kinematics.
+            tcp: pose_vector(&(forward(&self.params, &q) * self.tool0_from_tcp)),
+            robot_mode: self.robot_mode,
+            safety_mode: self.safety_mode,
+            runtime_state: if self.program.is_some() { PLAYING } else { STOPPED },
+            digital_inputs: inputs,
+            digital_outputs: self.digital_outputs,
+            analog_outputs: self.analog_outputs,
+        }
+    }
+}
+
+/// The controller behind the server's lock, with a signal for every new snapshot.
+#[derive(Debug)]
+pub struct Shared {
+    pub controller: Mutex<Controller>,
+    pub stepped: Condvar,
+    pub stopping: std::sync::atomic::AtomicBool,
+}
+
+impl Shared {
+    pub fn controller(&self) -> MutexGuard<'_, Controller> {
+        self.controller
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner())
+    }
+
+    pub fn stopping(&self) -> bool {
+        self.stopping.load(std::sync::atomic::Ordering::Relaxed)
+    }
+}
+
+/// Steps the controller until the server stops: `speed` sim seconds per wall second, or as
+/// fast as the world steps when `None`.
+pub fn run(shared: Arc<Shared>, speed: Option<f64>) {
+    let dt = {
+        let c = shared.controller();
+        let w = lock(c.world());
+        w.dt()
+    };
+    let started = Instant::now();
+    let mut stepped = 0u64;
+    while !shared.stopping() {
+        if let Some(speed) = speed {
+            let due = started.elapsed().as_secs_f64() * speed;
+            let done = stepped as f64 * dt;
+            if done > due {
+                std::thread::sleep(Duration::from_secs_f64(((done - due) / speed).min(0.01)));
+                continue;
+            }
+        }
+        {
+            let mut c = shared.controller();
+            c.tick();
+        }
+        stepped += 1;
+        shared.stepped.notify_all();
+        if speed.is_none() {
+            std::thread::yield_now();
+        }
+    }
+}

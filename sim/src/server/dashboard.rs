@@ -1,0 +1,81 @@
+//! The dashboard server (port 29999): a greeting, then one reply line per command line. A
+//! line it does not know gets the controller's `could not understand` and the connection
+//! stays; one longer than any command is refused and the connection closed.
+
+use super::controller::Shared;
+use std::io::{BufRead, BufReader, Write};
+use std::net::TcpStream;
+use std::sync::Arc;
+use std::time::Duration;
+use twinpick_robot::dashboard::{Command, GREETING, reply};
+
+/// Longer than any dashboard command (`load` takes a path).
+const MAX_LINE: usize = 1024;
+
+pub fn serve(shared: Arc<Shared>, stream: TcpStream) {
+    let _ = stream.set_read_timeout(Some(Duration::from_millis(200)));
+    let Ok(mut writer) = stream.try_clone() else {
+        return;
+    };
+    if writeln!(writer, "{GREETING}").is_err() {
+        return;
+    }
+    let mut reader = BufReader::new(stream);
+    let mut line = Vec::new();
+    while !shared.stopping() {
+        match reader.read_until(b'\n', &mut line) {
+            Ok(0) => return,
+            Ok(_) if line.ends_with(b"\n") => {}
+            Ok(_) => continue,
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                ) =>
+            {
+                if line.len() > MAX_LINE {
+                    let _ = writeln!(writer, "could not understand: line longer than {MAX_LINE} bytes");
+                    return;
+                }
+                continue;
+            }
+            Err(_) => return,
+        }
+        if line.len() > MAX_LINE {
+            let _ = writeln!(writer, "could not understand: line longer than {MAX_LINE} bytes");
+            return;
+        }
+        let text = String::from_utf8_lossy(&line).into_owned();
+        line.clear();
+        let answer = match Command::parse(&text) {
+            Ok(command) => {
+                let mut c = shared.controller();
+                let (robot, safety) = (c.robot_mode(), c.safety_mode());
+                match command {
+                    Command::PowerOn => c.power_on(),
+                    Command::PowerOff => c.power_off(),
+                    Command::BrakeRelease => c.release_brakes(),
+                    Command::UnlockProtectiveStop => {
+                        c.unlock_protective_stop();
+                    }
+                    Command::Stop => c.stop_program(),
+                    Command::RobotMode
+                    | Command::SafetyMode
+                    | Command::CloseSafetyPopup
+                    | Command::PolyscopeVersion
+                    | Command::Quit => {}
+                }
+                let answer = reply(command, robot, safety);
+                if command == Command::Quit {
+                    let _ = writeln!(writer, "{answer}");
+                    return;
+                }
+                answer
+            }
+            Err(not_understood) => not_understood,
+        };
+        if writeln!(writer, "{answer}").is_err() {
+            return;
+        }
+    }
+}

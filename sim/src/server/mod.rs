@@ -1,0 +1,280 @@
+//! The twin as a UR controller on the network: the secondary interface (URScript programs),
+//! RTDE (state at 125 Hz) and the dashboard server over the simulated UR10, and the twin's
+//! Xtion on a port of its own, so that a cell in another process, or any client written for a
+//! real CB3, drives the twin as it would the robot. Each connection is served on its own
+//! thread; a client that sends what cannot be read loses its connection, the others go on.
+
+pub mod camera;
+pub mod controller;
+pub mod dashboard;
+pub mod rtde;
+pub mod secondary;
+
+use crate::camera::XtionSim;
+use crate::world::SharedWorld;
+use controller::{Controller, Shared};
+use serde::{Deserialize, Serialize};
+use std::net::{IpAddr, Ipv4Addr, Shutdown, SocketAddr, TcpListener, TcpStream};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Condvar, Mutex};
+use std::thread::JoinHandle;
+use std::time::Duration;
+use twinpick_robot::ur_client::GripperIo;
+
+/// Where the twin listens and how it runs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ServerConfig {
+    /// Loopback unless told otherwise: the twin takes programs from anyone who can reach it.
+    pub listen: IpAddr,
+    /// Added to every port (30002, 30004, 29999 and the camera's 30100), so that several
+    /// twins can share a machine; `None` picks free ports.
+    pub port_offset: Option<u16>,
+    /// Sim seconds per wall second (1: real time, as a controller); `None`: as fast as the
+    /// world steps.
+    pub speed: Option<f64>,
+    /// Whether the arm starts powered on with its brakes released (a real one boots off).
+    pub powered_on: bool,
+    /// Which I/O the gripper is wired to: the client's defaults.
+    pub gripper: GripperIo,
+}
+
+impl Default for ServerConfig {
+    fn default() -> Self {
+        ServerConfig {
+            listen: IpAddr::V4(Ipv4Addr::LOCALHOST),
+            port_offset: Some(0),
+            speed: Some(1.0),
+            powered_on: true,
+            gripper: GripperIo::default(),
+        }
+    }
+}
+
+/// The ports a stock controller uses, and the camera's.
+pub const SECONDARY_PORT: u16 = 30002;
+pub const RTDE_PORT: u16 = 30004;
+pub const DASHBOARD_PORT: u16 = 29999;
+pub const CAMERA_PORT: u16 = 30100;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Ports {
+    pub secondary: u16,
+    pub rtde: u16,
+    pub dashboard: u16,
+    pub camera: u16,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ServerError {
+    #[error("cannot listen on {addr}: {source}")]
+    Listen {
+        addr: SocketAddr,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("server setting {field}: {reason}")]
+    Setting { field: &'static str, reason: String },
+    #[error("the twin's camera: {0}")]
+    Camera(String),
+}
+
+#[derive(Clone, Copy)]
+enum Interface {
+    Secondary,
+    Rtde,
+    Dashboard,
+    Camera,
+}
+
+/// A running twin server; dropping it stops it.
+#[derive(Debug)]
+pub struct TwinServer {
+    shared: Arc<Shared>,
+    pub ports: Ports,
+    pub listen: IpAddr,
+    threads: Vec<JoinHandle<()>>,
+    /// Every connection open now, to cut them (a fault test, or stopping).
+    connections: Arc<Mutex<Vec<(u64, TcpStream)>>>,
+}
+
+impl TwinServer {
+    /// Serves `world` as configured; returns once every port listens.
+    pub fn start(world: SharedWorld, config: &ServerConfig) -> Result<TwinServer, ServerError> {
+        if let Some(s) = config.speed
+            && !(s.is_finite() && s > 0.0)
+        {
+            return Err(ServerError::Setting {
+                field: "speed",
+                reason: format!("expected sim seconds per wall second above 0, got {s}"),
+            });
+        }
+        let camera = XtionSim::new(world.clone()).map_err(|e| ServerError::Camera(e.to_string()))?;
+        let controller = Controller::new(world, config.gripper.clone(), config.powered_on);
+        let shared = Arc::new(Shared {
+            controller: Mutex::new(controller),
+            stepped: Condvar::new(),
+            stopping: AtomicBool::new(false),
+        });
+        let bind = |port: u16| -> Result<TcpListener, ServerError> {
+            let port = match config.port_offset {
+                Some(offset) => port.checked_add(offset).ok_or(ServerError::Setting {
+                    field: "port_offset",
+                    reason: format!("{port} + {offset} is past the last port"),
+                })?,
+                None => 0,
+            };
+            let addr = SocketAddr::new(config.listen, port);
+            let listener =
+                TcpListener::bind(addr).map_err(|source| ServerError::Listen { addr, source })?;
+            listener
+                .set_nonblocking(true)
+                .map_err(|source| ServerError::Listen { addr, source })?;
+            Ok(listener)
+        };
+        let listeners = [
+            (Interface::Secondary, bind(SECONDARY_PORT)?),
+            (Interface::Rtde, bind(RTDE_PORT)?),
+            (Interface::Dashboard, bind(DASHBOARD_PORT)?),
+            (Interface::Camera, bind(CAMERA_PORT)?),
+        ];
+        let port = |l: &TcpListener| l.local_addr().map_or(0, |a| a.port());
+        let ports = Ports {
+            secondary: port(&listeners[0].1),
+            rtde: port(&listeners[1].1),
+            dashboard: port(&listeners[2].1),
+            camera: port(&listeners[3].1),
+        };
+        let camera = Arc::new(Mutex::new(camera));
+        let connections = Arc::new(Mutex::new(Vec::new()));
+        let next_client = Arc::new(AtomicU64::new(1));
+        let mut threads = Vec::new();
+        {
+            let shared = shared.clone();
+            let speed = config.speed;
+            threads.push(std::thread::spawn(move || controller::run(shared, speed)));
+        }
+        for (interface, listener) in listeners {
+            let (shared, camera, connections, next_client) = (
+                shared.clone(),
+                camera.clone(),
+                connections.clone(),
+                next_client.clone(),
+            );
+            threads.push(std::thread::spawn(move || {
+                accept(
+                    &listener,
+                    interface,
+                    &shared,
+                    &camera,
+                    &connections,
+                    &next_client,
+                );
+            }));
+        }
+        Ok(TwinServer {
+            shared,
+            ports,
+            listen: config.listen,
+            threads,
+            connections,
+        })
+    }
+
+    pub fn world(&self) -> SharedWorld {
+        self.shared.controller().world().clone()
+    }
+
+    /// The controller's log: every `textmsg`, runtime error and protective stop so far.
+    pub fn log(&self) -> Vec<String> {
+        self.shared.controller().log.clone()
+    }
+
+    /// Cuts every open connection, as a network failure would; the server keeps listening.
+    pub fn disconnect_all(&self) {
+        if let Ok(mut c) = self.connections.lock() {
+            for (_, s) in c.drain(..) {
+                let _ = s.shutdown(Shutdown::Both);
+            }
+        }
+    }
+
+    /// The safety input trips: the arm stops as in a protective stop.
+    pub fn trip_protective_stop(&self, cause: &str) {
+        let c = self.shared.controller();
+        crate::world::lock(c.world()).trip_protective_stop(cause);
+    }
+
+    /// Blocks until the controller has stepped `steps` more times.
+    pub fn wait_steps(&self, steps: u64) {
+        let start = crate::world::lock(&self.world()).steps();
+        loop {
+            let c = self.shared.controller();
+            let now = crate::world::lock(c.world()).steps();
+            if now >= start + steps || self.shared.stopping() {
+                return;
+            }
+            let _ = self
+                .shared
+                .stepped
+                .wait_timeout(c, Duration::from_millis(50));
+        }
+    }
+
+    pub fn addr(&self, port: u16) -> SocketAddr {
+        SocketAddr::new(self.listen, port)
+    }
+}
+
+impl Drop for TwinServer {
+    fn drop(&mut self) {
+        self.shared.stopping.store(true, Ordering::Relaxed);
+        self.disconnect_all();
+        for t in self.threads.drain(..) {
+            let _ = t.join();
+        }
+    }
+}
+
+fn accept(
+    listener: &TcpListener,
+    interface: Interface,
+    shared: &Arc<Shared>,
+    camera: &Arc<Mutex<XtionSim>>,
+    connections: &Arc<Mutex<Vec<(u64, TcpStream)>>>,
+    next_client: &AtomicU64,
+) {
+    let mut served: Vec<JoinHandle<()>> = Vec::new();
+    while !shared.stopping() {
+        match listener.accept() {
+            Ok((stream, _)) => {
+                let _ = stream.set_nonblocking(false);
+                let client = next_client.fetch_add(1, Ordering::Relaxed);
+                if let (Ok(copy), Ok(mut list)) = (stream.try_clone(), connections.lock()) {
+                    list.push((client, copy));
+                }
+                let (shared, camera, connections) =
+                    (shared.clone(), camera.clone(), connections.clone());
+                served.push(std::thread::spawn(move || {
+                    match interface {
+                        Interface::Secondary => secondary::serve(shared, stream, client),
+                        Interface::Rtde => rtde::serve(shared, stream),
+                        Interface::Dashboard => dashboard::serve(shared, stream),
+                        Interface::Camera => camera::serve(shared, camera, stream),
+                    }
+                    if let Ok(mut list) = connections.lock() {
+                        list.retain(|(id, _)| *id != client);
+                    }
+                }));
+                served.retain(|t| !t.is_finished());
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            Err(_) => std::thread::sleep(Duration::from_millis(10)),
+        }
+    }
+    for t in served {
+        let _ = t.join();
+    }
+}

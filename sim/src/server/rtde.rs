@@ -1,0 +1,300 @@
+//! RTDE (port 30004) as a CB3 serves it: protocol 2, the controller's version, output recipes
+//! of any names a CB3 knows (`NOT_FOUND` for the others, the empty token after a trailing
+//! comma dropped), input recipes numbered 1, 2, 3 … per connection, start and pause, then the
+//! state at the asked frequency (125 Hz at most). A packet it cannot read ends that
+//! connection only.
+
+use super::controller::{Shared, Snapshot};
+use std::io::{Read, Write};
+use std::net::TcpStream;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+use twinpick_robot::rtde::{
+    Command, FieldType, Recipe, Reply, Request, Value, frame, output_type, split_packet,
+};
+
+/// The controller version the twin reports: a CB3 on the last 3.15 release.
+pub const VERSION: [u32; 4] = [3, 15, 8, 106339];
+const MAX_HZ: f64 = 125.0;
+
+/// A field's value in `s`, zero for the fields the twin does not model (currents, voltages,
+/// registers nobody writes).
+fn value(name: &str, t: FieldType, s: &Snapshot) -> Value {
+    match name {
+        "timestamp" => Value::Double(s.time_s),
+        "actual_q" => Value::Vector6d(s.q),
+        "actual_qd" => Value::Vector6d(s.qd),
+        "target_q" => Value::Vector6d(s.target_q),
+        "actual_TCP_pose" | "target_TCP_pose" => Value::Vector6d(s.tcp),
+        "robot_mode" => Value::Int32(s.robot_mode.code()),
+        "safety_mode" => Value::Int32(s.safety_mode.code()),
+        "runtime_state" => Value::Uint32(s.runtime_state),
+        "actual_digital_input_bits" => Value::Uint64(s.digital_inputs),
+        "actual_digital_output_bits" => Value::Uint64(s.digital_outputs),
+        "standard_analog_output0" => Value::Double(s.analog_outputs[0]),
+        "standard_analog_output1" => Value::Double(s.analog_outputs[1]),
+        "speed_scaling" | "target_speed_fraction" => Value::Double(1.0),
+        "robot_status_bits" => {
+            // Bit 0 power on, bit 1 program running.
+            let on = u32::from(s.robot_mode.code() >= 5);
+            Value::Uint32(on | (u32::from(s.runtime_state == 2) << 1))
+        }
+        "safety_status_bits" => {
+            // Bit 0 normal, bit 2 protective stop, bit 7 robot emergency stop (RTDE's table).
+            let bit = match s.safety_mode.code() {
+                1 => 0,
+                3 => 2,
+                7 => 7,
+                6 => 6,
+                _ => 0,
+            };
+            Value::Uint32(1 << bit)
+        }
+        "joint_mode" => Value::Vector6Int32([253; 6]),
+        "actual_main_voltage" | "actual_robot_voltage" => Value::Double(48.0),
+        _ => zero(t),
+    }
+}
+
+fn zero(t: FieldType) -> Value {
+    match t {
+        FieldType::Bool => Value::Bool(false),
+        FieldType::Uint8 => Value::Uint8(0),
+        FieldType::Uint32 => Value::Uint32(0),
+        FieldType::Int32 => Value::Int32(0),
+        FieldType::Uint64 => Value::Uint64(0),
+        FieldType::Double => Value::Double(0.0),
+        FieldType::Vector3d => Value::Vector3d([0.0; 3]),
+        FieldType::Vector6d => Value::Vector6d([0.0; 6]),
+        FieldType::Vector6Int32 => Value::Vector6Int32([0; 6]),
+        FieldType::Vector6Uint32 => Value::Vector6Uint32([0; 6]),
+    }
+}
+
+struct Stream {
+    recipe: Recipe,
+    period: Duration,
+}
+
+/// Serves one client until it leaves, sends what cannot be read, or the server stops.
+pub fn serve(shared: Arc<Shared>, stream: TcpStream) {
+    let _ = stream.set_nodelay(true);
+    let _ = stream.set_read_timeout(Some(Duration::from_millis(50)));
+    let Ok(writer) = stream.try_clone() else {
+        return;
+    };
+    let writer = Arc::new(Mutex::new(writer));
+    let streaming: Arc<Mutex<Option<Stream>>> = Arc::new(Mutex::new(None));
+    let sender = {
+        let (shared, writer, streaming) = (shared.clone(), writer.clone(), streaming.clone());
+        std::thread::spawn(move || publish(&shared, &writer, &streaming))
+    };
+    let _ = answer(&shared, stream, &writer, &streaming);
+    if let Ok(w) = writer.lock() {
+        let _ = w.shutdown(std::net::Shutdown::Both);
+    }
+    let _ = sender.join();
+}
+
+fn send(writer: &Mutex<TcpStream>, bytes: &[u8]) -> std::io::Result<()> {
+    let mut w = writer
+        .lock()
+        .map_err(|_| std::io::Error::other("writer poisoned"))?;
+    w.write_all(bytes)
+}
+
+/// The request-reply half: reads packets, answers each.
+fn answer(
+    shared: &Shared,
+    mut stream: TcpStream,
+    writer: &Mutex<TcpStream>,
+    streaming: &Mutex<Option<Stream>>,
+) -> Result<(), String> {
+    let mut buf = Vec::new();
+    let mut chunk = [0u8; 4096];
+    let mut outputs: Option<(Recipe, f64)> = None;
+    let mut inputs = 0u8;
+    while !shared.stopping() {
+        match stream.read(&mut chunk) {
+            Ok(0) => return Ok(()),
+            Ok(n) => buf.extend_from_slice(&chunk[..n]),
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                ) =>
+            {
+                continue;
+            }
+            Err(e) => return Err(e.to_string()),
+        }
+        loop {
+            let (command, payload, length) = match split_packet(&buf) {
+                Ok(Some(p)) => (p.command, p.payload.to_vec(), p.length),
+                Ok(None) => break,
+                Err(e) => {
+                    let text = Reply::Text {
+                        message: format!("{e}: closing the connection"),
+                        source: "RTDE".into(),
+                        level: 1,
+                    };
+                    if let Ok(bytes) = text.encode() {
+                        let _ = send(writer, &bytes);
+                    }
+                    return Err(e.to_string());
+                }
+            };
+            buf.drain(..length);
+            let request = match Request::decode(command, &payload) {
+                Ok(r) => r,
+                Err(e) => {
+                    let text = Reply::Text {
+                        message: e.to_string(),
+                        source: "RTDE".into(),
+                        level: 1,
+                    };
+                    let _ = text.encode().map(|b| send(writer, &b));
+                    return Err(e.to_string());
+                }
+            };
+            let reply = match request {
+                Request::ProtocolVersion(v) => Some(Reply::ProtocolVersion {
+                    accepted: v == 1 || v == 2,
+                }),
+                Request::UrcontrolVersion => Some(Reply::UrcontrolVersion {
+                    major: VERSION[0],
+                    minor: VERSION[1],
+                    bugfix: VERSION[2],
+                    build: VERSION[3],
+                }),
+                Request::SetupOutputs {
+                    frequency_hz,
+                    names,
+                } => {
+                    let types: Vec<String> = names
+                        .iter()
+                        .map(|n| output_type(n).map_or("NOT_FOUND".into(), |t| t.name().into()))
+                        .collect();
+                    let ok = frequency_hz > 0.0 && frequency_hz <= MAX_HZ && !names.is_empty();
+                    let recipe_id = if ok { 1 } else { 0 };
+                    if ok && let Ok(recipe) = Recipe::from_reply(recipe_id, &names, &types) {
+                        outputs = Some((recipe, frequency_hz));
+                    }
+                    Some(Reply::Setup { recipe_id, types })
+                }
+                Request::SetupInputs { names } => {
+                    let types: Vec<String> = names
+                        .iter()
+                        .map(|n| {
+                            input_type(n).map_or("NOT_FOUND".into(), |t| t.name().to_string())
+                        })
+                        .collect();
+                    inputs = inputs.saturating_add(1);
+                    Some(Reply::Setup {
+                        recipe_id: inputs,
+                        types,
+                    })
+                }
+                Request::Start => {
+                    let accepted = outputs.is_some();
+                    if let Some((recipe, hz)) = outputs.clone()
+                        && let Ok(mut s) = streaming.lock()
+                    {
+                        *s = Some(Stream {
+                            recipe,
+                            period: Duration::from_secs_f64(1.0 / hz),
+                        });
+                    }
+                    Some(Reply::Start { accepted })
+                }
+                Request::Pause => {
+                    if let Ok(mut s) = streaming.lock() {
+                        *s = None;
+                    }
+                    Some(Reply::Pause { accepted: true })
+                }
+                // Inputs: the twin runs no program that reads registers.
+                Request::Data { .. } => None,
+            };
+            if let Some(reply) = reply {
+                let bytes = reply
+                    .encode_as(command_of(&reply, command))
+                    .map_err(|e| e.to_string())?;
+                send(writer, &bytes).map_err(|e| e.to_string())?;
+            }
+        }
+    }
+    Ok(())
+}
+
+fn command_of(reply: &Reply, asked: Command) -> Command {
+    match reply {
+        Reply::Setup { .. } => asked,
+        other => other.command(),
+    }
+}
+
+/// What a client may write: the input registers and the standard outputs' mask fields.
+fn input_type(name: &str) -> Option<FieldType> {
+    let input = name.starts_with("input_")
+        || name.starts_with("standard_digital_output")
+        || name.starts_with("configurable_digital_output")
+        || name.starts_with("tool_digital_output")
+        || name.starts_with("standard_analog_output")
+        || name == "speed_slider_mask"
+        || name == "speed_slider_fraction"
+        || name == "external_force_torque";
+    if !input {
+        return None;
+    }
+    output_type(name).or(match name {
+        "speed_slider_fraction" => Some(FieldType::Double),
+        "standard_analog_output_mask" | "standard_analog_output_type" => Some(FieldType::Uint8),
+        "standard_analog_output_0" | "standard_analog_output_1" => Some(FieldType::Double),
+        n if n.starts_with("configurable_digital_output") || n.starts_with("tool_digital_output") => {
+            Some(FieldType::Uint8)
+        }
+        _ => None,
+    })
+}
+
+/// The streaming half: the latest snapshot at the recipe's frequency, once started.
+fn publish(shared: &Shared, writer: &Mutex<TcpStream>, streaming: &Mutex<Option<Stream>>) {
+    let mut next = Instant::now();
+    while !shared.stopping() {
+        let plan = streaming
+            .lock()
+            .ok()
+            .and_then(|s| s.as_ref().map(|s| (s.recipe.clone(), s.period)));
+        let Some((recipe, period)) = plan else {
+            std::thread::sleep(Duration::from_millis(5));
+            next = Instant::now();
+            continue;
+        };
+        let snapshot = shared.controller().snapshot();
+        let values: Vec<Value> = recipe
+            .names
+            .iter()
+            .zip(&recipe.types)
+            .map(|(n, t)| value(n, *t, &snapshot))
+            .collect();
+        let Ok(payload) = recipe.pack(&values) else {
+            return;
+        };
+        let mut body = vec![recipe.id];
+        body.extend_from_slice(&payload);
+        let Ok(bytes) = frame(Command::DataPackage, &body) else {
+            return;
+        };
+        if send(writer, &bytes).is_err() {
+            return;
+        }
+        next += period;
+        let now = Instant::now();
+        if next > now {
+            std::thread::sleep(next - now);
+        } else {
+            next = now;
+        }
+    }
+}

@@ -1,0 +1,98 @@
+//! The secondary interface (port 30002): the controller's version message on connect, then
+//! script text in, each whole program run as it completes (replacing the running one), and
+//! robot messages out: runtime exceptions, for a script it cannot read or a move it cannot
+//! make. The program a connection sent stops when that connection closes.
+
+use super::controller::Shared;
+use std::io::{Read, Write};
+use std::net::TcpStream;
+use std::sync::Arc;
+use std::sync::mpsc::{Receiver, channel};
+use std::time::Duration;
+use twinpick_robot::secondary::{Message, ScriptAssembler};
+use twinpick_robot::urscript::parse;
+
+pub fn serve(shared: Arc<Shared>, stream: TcpStream, client: u64) {
+    let _ = stream.set_nodelay(true);
+    let _ = stream.set_read_timeout(Some(Duration::from_millis(200)));
+    let Ok(writer) = stream.try_clone() else {
+        return;
+    };
+    let (tx, rx) = channel();
+    {
+        let mut c = shared.controller();
+        let version = Message::Version {
+            name: "URControl".into(),
+            major: super::rtde::VERSION[0] as u8,
+            minor: super::rtde::VERSION[1] as u8,
+            bugfix: super::rtde::VERSION[2] as i32,
+            build: super::rtde::VERSION[3] as i32,
+            date: "twinpick twin".into(),
+        };
+        let _ = tx.send(version.encode((c.snapshot().time_s * 1e6) as u64));
+        c.add_secondary_client(client, tx.clone());
+    }
+    let sender = std::thread::spawn(move || forward(writer, rx));
+    read_scripts(&shared, stream, client, &tx);
+    drop(tx);
+    shared.controller().client_gone(client);
+    let _ = sender.join();
+}
+
+fn forward(mut writer: TcpStream, rx: Receiver<Vec<u8>>) {
+    while let Ok(bytes) = rx.recv() {
+        if writer.write_all(&bytes).is_err() {
+            break;
+        }
+    }
+    let _ = writer.shutdown(std::net::Shutdown::Both);
+}
+
+fn read_scripts(
+    shared: &Shared,
+    mut stream: TcpStream,
+    client: u64,
+    tx: &std::sync::mpsc::Sender<Vec<u8>>,
+) {
+    let mut assembler = ScriptAssembler::default();
+    let mut chunk = [0u8; 4096];
+    let reply = |line: usize, text: String| {
+        let time = shared.controller().snapshot().time_s;
+        let _ = tx.send(
+            Message::RuntimeException {
+                line: line as i32,
+                column: 0,
+                text,
+            }
+            .encode((time * 1e6) as u64),
+        );
+    };
+    while !shared.stopping() {
+        let n = match stream.read(&mut chunk) {
+            Ok(0) => return,
+            Ok(n) => n,
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                ) =>
+            {
+                continue;
+            }
+            Err(_) => return,
+        };
+        let scripts = match assembler.push(&chunk[..n]) {
+            Ok(s) => s,
+            Err(why) => {
+                reply(0, format!("{why}: closing the connection"));
+                return;
+            }
+        };
+        for script in scripts {
+            match parse(&script) {
+                Ok(program) => shared.controller().submit(program, client),
+                Err(e) => reply(e.line, e.reason),
+            }
+        }
+    }
+}

@@ -1,0 +1,263 @@
+//! The twin served as a UR controller, driven by the robot crate's UR client over loopback:
+//! moves arrive, the envelope and the robot's modes are enforced before anything is sent,
+//! and the faults a real cell meets (a protective stop, a cut connection, garbage on any port)
+//! are reported as such while the server keeps serving.
+
+mod support;
+
+use std::io::{Read, Write};
+use std::net::{SocketAddr, TcpStream};
+use std::time::Duration;
+use support::world;
+use twinpick_perception::Camera;
+use twinpick_robot::secondary::{Message, split_message};
+use twinpick_robot::ur_client::{UrConfig, UrRobot};
+use twinpick_robot::{Arm, ArmError, Gripper, GripperState, MoveSpeed};
+use twinpick_sim::server::camera::TwinCamera;
+use twinpick_sim::server::{ServerConfig, TwinServer};
+use twinpick_sim::world::{lock, share};
+
+fn serve(powered_on: bool) -> TwinServer {
+    let config = ServerConfig {
+        port_offset: None,
+        speed: Some(4.0),
+        powered_on,
+        ..ServerConfig::default()
+    };
+    TwinServer::start(share(world("")), &config).expect("the twin serves")
+}
+
+fn client_config(server: &TwinServer) -> UrConfig {
+    UrConfig {
+        secondary_port: server.ports.secondary,
+        rtde_port: server.ports.rtde,
+        dashboard_port: server.ports.dashboard,
+        reconnect_interval_s: 0.1,
+        ..UrConfig::default()
+    }
+}
+
+fn connect(server: &TwinServer) -> UrRobot {
+    UrRobot::connect(client_config(server)).expect("the client connects")
+}
+
+fn fast() -> MoveSpeed {
+    MoveSpeed {
+        scale: 0.4,
+        ..MoveSpeed::default()
+    }
+}
+
+fn joints_of(server: &TwinServer) -> [f64; 6] {
+    lock(&server.world()).joint_positions()
+}
+
+fn near(a: &[f64; 6], b: &[f64; 6], tol: f64) -> bool {
+    a.iter().zip(b).all(|(x, y)| (x - y).abs() < tol)
+}
+
+#[test]
+fn the_client_moves_the_twin_and_reads_back_where_it_went() {
+    let server = serve(true);
+    let robot = connect(&server);
+    let mut arm = robot.arm();
+    let start = arm.joint_positions().expect("state");
+    assert!(near(&start, &joints_of(&server), 1e-6));
+    let mut goal = start;
+    goal[0] += 0.3;
+    goal[2] -= 0.2;
+    arm.move_joints(goal, fast(), 10.0).expect("moves");
+    assert!(near(&joints_of(&server), &goal, 2e-3), "{:?}", joints_of(&server));
+    let mut down = arm.tcp_pose().expect("tcp");
+    down.translation.vector.z -= 0.05;
+    arm.move_linear(down, fast(), 10.0).expect("moves down");
+    let at = lock(&server.world()).tcp_pose();
+    let off = (at.translation.vector - down.translation.vector).norm();
+    assert!(off < 2e-3, "TCP {off} m off");
+    let mut gripper = robot.gripper();
+    assert_eq!(gripper.close(40.0, 5.0).expect("closes"), GripperState::Closed);
+    assert_eq!(gripper.state().expect("state"), GripperState::Closed);
+    assert_eq!(gripper.open(5.0).expect("opens"), GripperState::Open);
+    assert!(gripper.close(1e4, 5.0).is_err(), "more than the gripper's force");
+}
+
+#[test]
+fn what_the_envelope_or_the_robot_s_mode_refuses_is_never_sent() {
+    let server = serve(false);
+    let robot = connect(&server);
+    let mut arm = robot.arm();
+    let start = arm.joint_positions().expect("state");
+    let mut goal = start;
+    goal[1] += 0.2;
+    match arm.move_joints(goal, fast(), 5.0) {
+        Err(ArmError::NotReady(why)) => assert!(why.contains("POWER_OFF"), "{why}"),
+        other => panic!("a powered-off arm moved: {other:?}"),
+    }
+    arm.bring_up(5.0).expect("powers on and releases the brakes");
+    let mut below = arm.tcp_pose().expect("tcp");
+    below.translation.vector.z = -0.5;
+    match arm.move_linear(below, fast(), 5.0) {
+        Err(ArmError::LimitViolation(why)) => assert!(why.contains("TCP"), "{why}"),
+        other => panic!("a move under the floor was not refused: {other:?}"),
+    }
+    assert!(near(&joints_of(&server), &start, 1e-4), "the arm moved");
+    arm.move_joints(goal, fast(), 10.0).expect("moves once running");
+}
+
+#[test]
+fn a_protective_stop_mid_move_is_reported_then_unlocked() {
+    let server = serve(true);
+    let robot = connect(&server);
+    let mut arm = robot.arm();
+    let start = arm.joint_positions().expect("state");
+    let mut goal = start;
+    goal[0] += 1.0;
+    std::thread::scope(|s| {
+        s.spawn(|| {
+            server.wait_steps(150);
+            server.trip_protective_stop("light curtain");
+        });
+        match arm.move_joints(goal, fast(), 20.0) {
+            Err(ArmError::ProtectiveStop(_)) => {}
+            other => panic!("expected a protective stop, got {other:?}"),
+        }
+    });
+    assert!(!near(&joints_of(&server), &goal, 1e-2), "the arm went on");
+    assert!(arm.move_joints(goal, fast(), 20.0).is_err(), "moved while stopped");
+    arm.unlock_protective_stop().expect("unlocks");
+    arm.move_joints(goal, fast(), 20.0).expect("moves after the unlock");
+    assert!(near(&joints_of(&server), &goal, 2e-3));
+}
+
+#[test]
+fn a_cut_connection_stops_the_arm_and_the_client_connects_again() {
+    let server = serve(true);
+    let robot = connect(&server);
+    let mut arm = robot.arm();
+    let start = arm.joint_positions().expect("state");
+    let mut goal = start;
+    goal[0] += 1.2;
+    std::thread::scope(|s| {
+        s.spawn(|| {
+            server.wait_steps(150);
+            server.disconnect_all();
+        });
+        match arm.move_joints(goal, fast(), 20.0) {
+            Err(ArmError::ConnectionLost(_)) => {}
+            other => panic!("expected a lost connection, got {other:?}"),
+        }
+    });
+    // The twin stops a program whose connection closed; the arm comes to rest short of it.
+    server.wait_steps(200);
+    let world = server.world();
+    let w = lock(&world);
+    assert!(w.joint_velocities().iter().all(|v| v.abs() < 0.05), "still moving");
+    let stopped_at = w.joint_positions();
+    drop(w);
+    assert!(!near(&stopped_at, &goal, 1e-2), "the arm went on without its client");
+    arm.move_joints(goal, fast(), 20.0).expect("connects again and finishes");
+    assert!(near(&joints_of(&server), &goal, 2e-3));
+}
+
+fn raw(server: &TwinServer, port: u16) -> TcpStream {
+    let s = TcpStream::connect(SocketAddr::new(server.listen, port)).expect("connects");
+    s.set_read_timeout(Some(Duration::from_secs(3))).expect("timeout");
+    s
+}
+
+/// Reads until the peer closes or `wanted` bytes have come.
+fn read_some(s: &mut TcpStream, wanted: usize) -> Vec<u8> {
+    let mut out = Vec::new();
+    let mut chunk = [0u8; 4096];
+    while out.len() < wanted {
+        match s.read(&mut chunk) {
+            Ok(0) | Err(_) => break,
+            Ok(n) => out.extend_from_slice(&chunk[..n]),
+        }
+    }
+    out
+}
+
+fn closed(s: &mut TcpStream) -> bool {
+    let mut chunk = [0u8; 64];
+    loop {
+        match s.read(&mut chunk) {
+            Ok(0) => return true,
+            Ok(_) => continue,
+            Err(e) => return e.kind() != std::io::ErrorKind::WouldBlock,
+        }
+    }
+}
+
+/// Every robot message the secondary port sends within `wait`.
+fn messages(s: &mut TcpStream, wait: Duration) -> Vec<Message> {
+    s.set_read_timeout(Some(wait)).expect("timeout");
+    let bytes = read_some(s, usize::MAX);
+    let mut out = Vec::new();
+    let mut at = 0;
+    while let Ok(Some((m, used))) = split_message(&bytes[at..]) {
+        out.push(m);
+        at += used;
+    }
+    out
+}
+
+#[test]
+fn garbage_on_any_port_ends_that_connection_only() {
+    let server = serve(true);
+    let robot = connect(&server);
+    let mut arm = robot.arm();
+
+    // RTDE: a length under the header's, one over any packet's, and a packet cut short.
+    for bytes in [&[0u8, 1, b'V'][..], &[0xff, 0xff, b'V'], &[0, 9, b'V', 0, 2]] {
+        let mut s = raw(&server, server.ports.rtde);
+        s.write_all(bytes).expect("writes");
+        if bytes.len() == 5 {
+            s.shutdown(std::net::Shutdown::Write).expect("half-closes");
+        }
+        assert!(closed(&mut s), "RTDE kept a connection that sent {bytes:?}");
+    }
+
+    // Secondary: a script the twin cannot run and bytes that are not text.
+    let mut s = raw(&server, server.ports.secondary);
+    s.write_all(b"def p():\n  servoj([0,0,0,0,0,0])\nend\nmovej([9,0,0,0,0,0])\n")
+        .expect("writes");
+    let got = messages(&mut s, Duration::from_millis(800));
+    assert!(matches!(got.first(), Some(Message::Version { .. })), "{got:?}");
+    let errors: Vec<_> = got
+        .iter()
+        .filter_map(|m| match m {
+            Message::RuntimeException { line, text, .. } => Some((*line, text.clone())),
+            _ => None,
+        })
+        .collect();
+    assert!(errors.iter().any(|(l, t)| *l == 2 && t.contains("servoj")), "{errors:?}");
+    assert!(errors.iter().any(|(_, t)| t.contains("joint 1")), "{errors:?}");
+    let mut s = raw(&server, server.ports.secondary);
+    s.write_all(&[0xff, 0xfe, b'\n']).expect("writes");
+    assert!(closed(&mut s), "the secondary port kept a connection sending non-text");
+
+    // Dashboard: an unknown line is answered; a line longer than any command ends it.
+    let mut s = raw(&server, server.ports.dashboard);
+    s.write_all(b"fly away\n").expect("writes");
+    let reply = String::from_utf8_lossy(&read_some(&mut s, 80)).into_owned();
+    assert!(reply.contains("could not understand: 'fly away'"), "{reply}");
+    s.write_all(&[b'x'; 5000]).expect("writes");
+    assert!(closed(&mut s), "the dashboard kept a connection sending one endless line");
+
+    // Camera: an unknown request gets an error package.
+    let mut s = raw(&server, server.ports.camera);
+    s.write_all(b"photograph\n").expect("writes");
+    let reply = read_some(&mut s, 12);
+    assert_eq!(&reply[..4], b"TPE1");
+
+    // And the first client still drives the twin, and the camera still serves.
+    let mut goal = arm.joint_positions().expect("state");
+    goal[5] += 0.4;
+    arm.move_joints(goal, fast(), 10.0).expect("the first client still moves the arm");
+    let mut camera = TwinCamera::connect(server.addr(server.ports.camera), Duration::from_secs(10))
+        .expect("camera connects");
+    let frame = camera.capture().expect("a frame");
+    assert_eq!(frame.intrinsics.width, 640);
+    assert!(frame.rgb.is_some());
+}

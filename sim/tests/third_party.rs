@@ -1,0 +1,70 @@
+//! A client the project did not write reads the twin as it reads a CB3: ur_rtde's RTDE
+//! receive interface and dashboard client (`pip install ur-rtde`), through the library's own
+//! handshake (its trailing comma, its version-dependent output list). Runs when the package
+//! is installed; CI installs it and sets `TWINPICK_REQUIRE_UR_RTDE`, so there it must run.
+
+mod support;
+
+use std::process::Command;
+use support::world;
+use twinpick_sim::server::{ServerConfig, TwinServer};
+use twinpick_sim::world::{lock, share};
+
+fn ur_rtde_installed() -> bool {
+    Command::new("python3")
+        .args(["-c", "import rtde_receive, dashboard_client"])
+        .output()
+        .is_ok_and(|o| o.status.success())
+}
+
+#[test]
+fn ur_rtde_reads_the_twin_as_a_controller() {
+    if !ur_rtde_installed() {
+        assert!(
+            std::env::var_os("TWINPICK_REQUIRE_UR_RTDE").is_none(),
+            "TWINPICK_REQUIRE_UR_RTDE is set but python3 cannot import rtde_receive"
+        );
+        eprintln!("skipped: ur_rtde is not installed (pip install ur-rtde==1.6.5)");
+        return;
+    }
+    // ur_rtde's receive interface takes no port: the twin must be on RTDE's own, 30004.
+    let server = TwinServer::start(share(world("")), &ServerConfig::default())
+        .expect("the twin serves on the stock ports (is another twin or a robot driver running?)");
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/third_party/ur_rtde_client.py");
+    let out = Command::new("python3")
+        .args([script, "127.0.0.1", &server.ports.dashboard.to_string()])
+        .output()
+        .expect("python3 runs");
+    assert!(
+        out.status.success(),
+        "ur_rtde failed against the twin:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let got: serde_json::Value =
+        serde_json::from_slice(&out.stdout).expect("the script prints JSON");
+    let q: Vec<f64> = serde_json::from_value(got["actual_q"].clone()).expect("six joints");
+    let truth = lock(&server.world()).joint_positions();
+    assert_eq!(q.len(), 6);
+    for (a, b) in q.iter().zip(&truth) {
+        assert!((a - b).abs() < 1e-6, "ur_rtde read {q:?}, the twin's arm is at {truth:?}");
+    }
+    let tcp: Vec<f64> = serde_json::from_value(got["actual_tcp_pose"].clone()).expect("pose");
+    assert_eq!(tcp.len(), 6);
+    assert!(got["connected"].as_bool().unwrap_or(false));
+    assert_eq!(got["robot_mode"], 7, "{got}");
+    assert_eq!(got["safety_mode"], 1, "{got}");
+    assert_eq!(got["protective_stopped"], false);
+    let (t0, t1) = (
+        got["timestamp_first"].as_f64().unwrap_or(0.0),
+        got["timestamp"].as_f64().unwrap_or(0.0),
+    );
+    assert!(t1 > t0, "the controller's clock did not advance: {t0} then {t1}");
+    assert_eq!(got["dashboard_robotmode"], "Robotmode: RUNNING", "{got}");
+    assert_eq!(got["dashboard_safetymode"], "Safetymode: NORMAL", "{got}");
+    assert!(
+        got["dashboard_version"]
+            .as_str()
+            .is_some_and(|v| v.contains("3.15.8")),
+        "{got}"
+    );
+}
