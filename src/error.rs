@@ -22,6 +22,11 @@ pub enum Error {
     Record(#[from] crate::record::RecordError),
     #[error(transparent)]
     Sweep(#[from] crate::sweep::SweepError),
+    /// The twin could not be served as a controller (a port taken, no renderer).
+    #[error("twin server: {0}")]
+    Served(String),
+    #[error(transparent)]
+    Recording(#[from] crate::hardware::recorded::RecordingError),
     /// A setting of a run that cannot be used: `what` names it, `expected` says what would do.
     #[error("{what}: expected {expected}, got {got}")]
     Setting {

@@ -6,6 +6,8 @@
 //!   the twin and the real robot, and its marker calibration;
 //! - [`scenario`]: scenario files, parsed strictly and validated;
 //! - [`twin`]: the twin's camera, arm, gripper and clock, the parts a cell runs on in simulation;
+//! - [`hardware`]: the same parts over the network (the UR client, the twin's camera served
+//!   beside it, recorded frames, the controller's clock), for a real cell or a served twin;
 //! - [`run`]: a scenario's trials in the twin, scored against ground truth;
 //! - [`report`]: a run's report as JSON, Markdown and pictures;
 //! - [`record`]: a run recorded for the rerun viewer;
@@ -21,6 +23,7 @@
 pub mod assets;
 pub mod cell;
 pub mod error;
+pub mod hardware;
 pub mod perception_report;
 pub mod record;
 pub mod report;

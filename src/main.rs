@@ -24,6 +24,14 @@ enum Command {
     /// Run a scenario in the twin: the cell picks from camera frames, scored against ground
     /// truth; writes report.json, report.md and pictures; exits 1 below the thresholds.
     Run(run::RunArgs),
+    /// Serve the twin as a UR10 controller (secondary interface, RTDE, dashboard) and its
+    /// camera, for a cell or any UR client in another process.
+    Twin(twin::TwinArgs),
+    /// Hardware mode: the cell on a UR10 controller over TCP (a real one or `twinpick twin`)
+    /// and a camera; `--dry-run` reads state and moves nothing.
+    Cell(cell::CellArgs),
+    /// Save frames from a camera (the twin's, a recording, an OpenNI2 device) as a recording.
+    Record(record::RecordArgs),
     /// Calibrate the camera to the robot in the twin with the marker on the gripper, as the
     /// real cell does; write the transform and its error against the true pose.
     CalibrateTwin(calibrate_twin::CalibrateTwinArgs),
@@ -62,6 +70,9 @@ fn main() {
     twinpick_kernels::reuse_freed_buffers();
     let result = match cli.command {
         Command::Run(args) => run::run(&args),
+        Command::Twin(args) => twin::run(&args),
+        Command::Cell(args) => cell::run(&args),
+        Command::Record(args) => record::run(&args),
         Command::CalibrateTwin(args) => calibrate_twin::run(&args),
         Command::Sweep(args) => sweep::run(&args),
         Command::Perceive(args) => perceive::run(&args),

@@ -5,7 +5,7 @@
 use anyhow::Result;
 use clap::Args;
 use std::path::PathBuf;
-use twinpick::run::{CalibrationReport, calibrate_with_marker_in_twin};
+use twinpick::run::{Backend, CalibrationReport, calibrate_with_marker_in_twin};
 use twinpick::scenario::Scenario;
 
 #[derive(Debug, Args)]
@@ -25,7 +25,7 @@ pub struct CalibrateTwinArgs {
 pub fn run(args: &CalibrateTwinArgs) -> Result<()> {
     let scenario = Scenario::from_file(&args.scenario)?;
     let (fit, truth) =
-        calibrate_with_marker_in_twin(&scenario, args.seed.unwrap_or(scenario.seed))?;
+        calibrate_with_marker_in_twin(&scenario, args.seed.unwrap_or(scenario.seed), Backend::InProcess)?;
     fit.calibration.save(&args.out)?;
     let report = CalibrationReport::of_marker(&fit, &truth);
     if args.json {

@@ -2,17 +2,20 @@
 
 pub mod calibrate;
 pub mod calibrate_twin;
+pub mod cell;
 pub mod classify;
 pub mod dataset;
 pub mod eval;
 pub mod model;
 pub mod perceive;
+pub mod record;
 mod progress;
 pub mod render;
 pub mod run;
 pub mod sim;
 pub mod sweep;
 pub mod train;
+pub mod twin;
 
 /// Writes a report to stdout; a reader that went away (`| head`) is not an error.
 fn emit(text: &str) -> anyhow::Result<()> {

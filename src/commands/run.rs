@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use twinpick::cell::Silent;
 use twinpick::record::{RecordConfig, RecordTarget, Recorder};
 use twinpick::report::{table, write_report};
-use twinpick::run::{Progress, run_scenario};
+use twinpick::run::{Backend, Faults, Progress, run_scenario_on};
 use twinpick::scenario::Scenario;
 
 #[derive(Debug, Args)]
@@ -48,6 +48,20 @@ pub struct RunArgs {
     /// poses them at every physics step).
     #[arg(long, value_name = "HZ", default_value_t = 30.0)]
     pub rerun_pose_hz: f64,
+    /// Where the cell's parts are: `in-process`, or `tcp`: the twin served as a UR controller
+    /// on loopback and the cell on the UR client (hardware mode against the twin).
+    #[arg(long, value_name = "BACKEND", default_value = "in-process")]
+    pub backend: BackendName,
+    /// With `--backend tcp`: sim seconds per wall second of the served twin (default: as fast
+    /// as it steps).
+    #[arg(long, value_name = "FACTOR")]
+    pub twin_speed: Option<f64>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum BackendName {
+    InProcess,
+    Tcp,
 }
 
 struct Bar(indicatif::ProgressBar);
@@ -67,6 +81,16 @@ pub fn run(args: &RunArgs) -> Result<()> {
         anyhow::ensure!(n >= 1, "--trials: expected at least 1");
         scenario.trials = n;
     }
+    let backend = match args.backend {
+        BackendName::InProcess => {
+            anyhow::ensure!(args.twin_speed.is_none(), "--twin-speed: only with --backend tcp");
+            Backend::InProcess
+        }
+        BackendName::Tcp => Backend::Served {
+            speed: args.twin_speed,
+            faults: Faults::default(),
+        },
+    };
     let classifier = load_classifier(args.model.as_deref())?;
     let bar = super::progress::bar(scenario.trials as u64, "trials");
     bar.set_message(scenario.name.clone());
@@ -95,7 +119,8 @@ pub fn run(args: &RunArgs) -> Result<()> {
                 ..RecordConfig::default()
             };
             let mut recorder = Recorder::new(&scenario.name, target, config)?;
-            let output = run_scenario(
+            let output = run_scenario_on(
+                backend,
                 &scenario,
                 args.seed,
                 classifier,
@@ -105,7 +130,14 @@ pub fn run(args: &RunArgs) -> Result<()> {
             recorder.finish()?;
             output
         }
-        None => run_scenario(&scenario, args.seed, classifier, &mut progress, &mut Silent)?,
+        None => run_scenario_on(
+            backend,
+            &scenario,
+            args.seed,
+            classifier,
+            &mut progress,
+            &mut Silent,
+        )?,
     };
     progress.0.finish_and_clear();
     let dir = args

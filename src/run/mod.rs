@@ -11,7 +11,14 @@ use crate::cell::sight::Perceiver;
 use crate::cell::{Cell, Cycle};
 use crate::error::Result;
 use crate::scenario::{CalibrationMethodName, Scenario};
+use crate::cell::Clock;
+use crate::hardware::{NetworkParts, connect_to_twin};
 use crate::twin::TwinParts;
+use twinpick_perception::Camera;
+use twinpick_robot::{Arm, Gripper};
+use twinpick_sim::XtionSim;
+use twinpick_sim::server::{ServerConfig, TwinServer};
+use twinpick_sim::world::SharedWorld;
 use nalgebra::Isometry3;
 use score::{Attempt, FrameTiming, ObjectOutcome, Scorer, Skip};
 use serde::{Deserialize, Serialize};
@@ -216,16 +223,25 @@ fn p95(v: &[f64]) -> Option<f64> {
 pub fn calibrate_with_marker_in_twin(
     scenario: &Scenario,
     seed: u64,
+    backend: Backend,
 ) -> Result<(MarkerCalibration, Isometry3<f64>)> {
     let world = share(World::new(scenario.clear_belt_scene(seed))?);
-    let mut parts = TwinParts::new(&world)?;
-    let fit = calibrate_with_marker(
-        &mut parts.camera,
-        &mut parts.arm,
-        &mut parts.clock,
+    let (marker, timeout) = (
         &scenario.calibration.marker,
         scenario.cell.motion.move_timeout_s,
-    )?;
+    );
+    let fit = match backend {
+        Backend::InProcess => {
+            let mut p = TwinParts::new(&world)?;
+            calibrate_with_marker(&mut p.camera, &mut p.arm, &mut p.clock, marker, timeout)?
+        }
+        Backend::Served { speed, .. } => {
+            let server = TwinServer::start(world.clone(), &served(speed))
+                .map_err(|e| crate::Error::Served(e.to_string()))?;
+            let mut p = connect_to_twin(&server, &scenario.cell)?;
+            calibrate_with_marker(&mut p.camera, &mut p.arm, &mut p.clock, marker, timeout)?
+        }
+    };
     let truth = lock(&world).scene().camera.base_from_camera();
     Ok((fit, truth))
 }
@@ -235,6 +251,7 @@ pub fn calibrate_with_marker_in_twin(
 fn calibrate(
     scenario: &Scenario,
     seed: u64,
+    backend: Backend,
 ) -> Result<(Calibration, CalibrationReport, Isometry3<f64>)> {
     match scenario.calibration.method {
         CalibrationMethodName::File => {
@@ -245,7 +262,7 @@ fn calibrate(
             Ok((calibration, report, truth))
         }
         CalibrationMethodName::Marker => {
-            let (fit, truth) = calibrate_with_marker_in_twin(scenario, seed)?;
+            let (fit, truth) = calibrate_with_marker_in_twin(scenario, seed, backend)?;
             let report = CalibrationReport::of_marker(&fit, &truth);
             Ok((fit.calibration, report, truth))
         }
@@ -254,6 +271,25 @@ fn calibrate(
 
 /// Runs every trial of `scenario` with `seed` (its own unless overridden) and scores it.
 pub fn run_scenario(
+    scenario: &Scenario,
+    seed: Option<u64>,
+    classifier: Classifier,
+    progress: &mut dyn Progress,
+    watcher: &mut dyn RunWatcher,
+) -> Result<RunOutput> {
+    run_scenario_on(
+        Backend::InProcess,
+        scenario,
+        seed,
+        classifier,
+        progress,
+        watcher,
+    )
+}
+
+/// As [`run_scenario`], with the cell's parts on `backend`.
+pub fn run_scenario_on(
+    backend: Backend,
     scenario: &Scenario,
     seed: Option<u64>,
     classifier: Classifier,
@@ -276,7 +312,7 @@ pub fn run_scenario(
     let at_close = scenario.cell.tracking.enabled;
     for trial in 0..scenario.trials {
         if perceiver.is_none() {
-            let (calibration, report, truth) = calibrate(scenario, seed)?;
+            let (calibration, report, truth) = calibrate(scenario, seed, backend)?;
             watcher.calibrated(&calibration.base_from_camera, &truth, &report);
             calibration_report = Some(report);
             let classifier = classifier.take().ok_or(crate::Error::Setting {
@@ -291,7 +327,6 @@ pub fn run_scenario(
             )?);
         }
         let world = share(World::new(scenario.trial_scene(seed, trial))?);
-        let parts = TwinParts::new(&world)?;
         watcher.trial_started(trial, &world);
         let Some(perceiver) = perceiver.as_ref() else {
             unreachable!("set above")
@@ -302,45 +337,55 @@ pub fn run_scenario(
             second: &mut *watcher,
         };
         let base_from_camera = *perceiver.base_from_camera();
-        let TwinParts {
-            camera,
-            arm,
-            gripper,
-            clock,
-        } = parts;
         let trial_started = std::time::Instant::now();
-        let outcome = (|| -> std::result::Result<_, crate::cell::CellError> {
-            let mut cell = Cell::new(
-                camera,
-                arm,
-                gripper,
-                clock,
-                perceiver,
-                scenario.cell.clone(),
-            )?;
-            let ran = (|| -> std::result::Result<(), crate::cell::CellError> {
-                cell.go_home(&mut hearing)?;
-                let mut idle_in_a_row = 0;
-                let end = lock(&world).time_s() + scenario.time_limit_s;
-                while lock(&world).time_s() < end {
-                    let cycle = cell.cycle(&mut hearing)?;
-                    idle_in_a_row = if cycle == Cycle::Idle {
-                        idle_in_a_row + 1
-                    } else {
-                        0
-                    };
-                    // The harness, not the cell, knows when nothing more will come: nothing
-                    // left to appear and, on a running belt, nothing still riding it.
-                    if idle_in_a_row >= 2 && nothing_more_coming(&lock(&world)) {
-                        break;
-                    }
-                }
-                Ok(())
-            })();
-            wall.rendering_s += cell.camera.render_wall_s();
-            wall.planning_s += cell.planning_s;
-            ran.map(|()| cell.first_decision.take())
-        })();
+        let outcome = match backend {
+            Backend::InProcess => {
+                let TwinParts {
+                    camera,
+                    arm,
+                    gripper,
+                    clock,
+                } = TwinParts::new(&world)?;
+                run_trial(
+                    (camera, arm, gripper, clock),
+                    &world,
+                    perceiver,
+                    scenario,
+                    &mut hearing,
+                    &mut wall,
+                    XtionSim::render_wall_s,
+                )
+            }
+            Backend::Served { speed, faults } => {
+                let server = TwinServer::start(world.clone(), &served(speed))
+                    .map_err(|e| crate::Error::Served(e.to_string()))?;
+                let NetworkParts {
+                    camera,
+                    arm,
+                    gripper,
+                    clock,
+                    ..
+                } = connect_to_twin(&server, &scenario.cell)?;
+                let done = std::sync::atomic::AtomicBool::new(false);
+                let outcome = std::thread::scope(|scope| {
+                    faults.inject(scope, &server, &done);
+                    let outcome = run_trial(
+                        (camera, arm, gripper, clock),
+                        &world,
+                        perceiver,
+                        scenario,
+                        &mut hearing,
+                        &mut wall,
+                        |_| 0.0,
+                    );
+                    done.store(true, std::sync::atomic::Ordering::Relaxed);
+                    outcome
+                });
+                // The world steps on its own while served: stop it before it is scored.
+                drop(server);
+                outcome
+            }
+        };
         wall.trials_s += trial_started.elapsed().as_secs_f64();
         wall.physics_s += lock(&world).physics_wall_s();
         wall.perception_s += scorer
@@ -398,6 +443,113 @@ pub fn run_scenario(
         report: RunReport { wall, ..report },
         first_frame,
     })
+}
+
+/// Which side of the network the cell's parts are on.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Backend {
+    /// The twin's parts in this process, the world stepped by the calls on them.
+    #[default]
+    InProcess,
+    /// The twin served as a UR controller on loopback, the cell on the UR client over TCP:
+    /// hardware mode against the twin. `speed` is sim seconds per wall second (`None`: as
+    /// fast as the world steps). `faults` are the network's and the safety system's, injected
+    /// by the harness while the cell works.
+    Served { speed: Option<f64>, faults: Faults },
+}
+
+/// Faults a served trial meets: at the first arm motion after each time (sim seconds into
+/// the trial), the connections are cut, or the safety input trips a protective stop.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Faults {
+    pub cut_connections_at_s: Option<f64>,
+    pub protective_stop_at_s: Option<f64>,
+}
+
+impl Faults {
+    /// Injects the faults into `server` from a thread of their own, until `done` is set.
+    fn inject<'s>(
+        self,
+        scope: &'s std::thread::Scope<'s, '_>,
+        server: &'s TwinServer,
+        done: &'s std::sync::atomic::AtomicBool,
+    ) {
+        let start = lock(&server.world()).time_s();
+        scope.spawn(move || {
+            let mut due: Vec<(f64, bool)> = [
+                self.cut_connections_at_s.map(|t| (t, true)),
+                self.protective_stop_at_s.map(|t| (t, false)),
+            ]
+            .into_iter()
+            .flatten()
+            .collect();
+            due.sort_by(|a, b| a.0.total_cmp(&b.0));
+            for (at, cut) in due {
+                if !server.wait_for_motion_after(start + at, done) {
+                    return;
+                }
+                if cut {
+                    server.disconnect_all();
+                } else {
+                    server.trip_protective_stop("the harness's fault");
+                }
+            }
+        });
+    }
+}
+
+fn served(speed: Option<f64>) -> ServerConfig {
+    ServerConfig {
+        port_offset: None,
+        speed,
+        ..ServerConfig::default()
+    }
+}
+
+/// The cell's decision on its first frame, when it made one.
+type FirstDecision = Option<(RgbdFrame, crate::cell::sight::Sight, Option<crate::cell::grasp::Grasp>)>;
+
+/// One trial's cycles on whatever parts the backend gives, until nothing more will come or
+/// the scenario's time runs out.
+fn run_trial<C: Camera, A: Arm, G: Gripper, K: Clock>(
+    (camera, arm, gripper, clock): (C, A, G, K),
+    world: &SharedWorld,
+    perceiver: &Perceiver,
+    scenario: &Scenario,
+    hearing: &mut dyn crate::cell::Observer,
+    wall: &mut WallSplit,
+    render_wall_s: fn(&C) -> f64,
+) -> std::result::Result<FirstDecision, crate::cell::CellError> {
+    let mut cell = Cell::new(
+        camera,
+        arm,
+        gripper,
+        clock,
+        perceiver,
+        scenario.cell.clone(),
+    )?;
+    let ran = (|| -> std::result::Result<(), crate::cell::CellError> {
+        cell.go_home(hearing)?;
+        let mut idle_in_a_row = 0;
+        let end = lock(world).time_s() + scenario.time_limit_s;
+        while lock(world).time_s() < end {
+            let cycle = cell.cycle(hearing)?;
+            idle_in_a_row = if cycle == Cycle::Idle {
+                idle_in_a_row + 1
+            } else {
+                0
+            };
+            // The harness, not the cell, knows when nothing more will come: nothing
+            // left to appear and, on a running belt, nothing still riding it.
+            if idle_in_a_row >= 2 && nothing_more_coming(&lock(world)) {
+                break;
+            }
+        }
+        Ok(())
+    })();
+    wall.rendering_s += render_wall_s(&cell.camera);
+    wall.planning_s += cell.planning_s;
+    ran.map(|()| cell.first_decision.take())
 }
 
 fn nothing_more_coming(w: &World) -> bool {

@@ -491,10 +491,15 @@ impl Controller {
     }
 }
 
+/// How long the stepping thread lets go of its locks between steps.
+const HAND_ON: Duration = Duration::from_micros(20);
+
 /// The controller behind the server's lock, with a signal for every new snapshot.
 #[derive(Debug)]
 pub struct Shared {
     pub controller: Mutex<Controller>,
+    /// The latest snapshot, for the streams to read without the controller's lock.
+    pub snapshot: Mutex<Snapshot>,
     pub stepped: Condvar,
     pub stopping: std::sync::atomic::AtomicBool,
 }
@@ -504,6 +509,37 @@ impl Shared {
         self.controller
             .lock()
             .unwrap_or_else(|poisoned| poisoned.into_inner())
+    }
+
+    pub fn snapshot(&self) -> Snapshot {
+        *self
+            .snapshot
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner())
+    }
+
+    /// The first snapshot at or after controller time `t_s`, waiting at most `timeout` of
+    /// wall time for the world to get there.
+    pub fn wait_for_time(&self, t_s: f64, timeout: Duration) -> Option<Snapshot> {
+        let deadline = Instant::now() + timeout;
+        let mut s = self
+            .snapshot
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner());
+        loop {
+            if s.time_s >= t_s {
+                return Some(*s);
+            }
+            let left = deadline.saturating_duration_since(Instant::now());
+            if left.is_zero() || self.stopping() {
+                return None;
+            }
+            s = self
+                .stepped
+                .wait_timeout(s, left)
+                .map(|(g, _)| g)
+                .unwrap_or_else(|p| p.into_inner().0);
+        }
     }
 
     pub fn stopping(&self) -> bool {
@@ -530,14 +566,18 @@ pub fn run(shared: Arc<Shared>, speed: Option<f64>) {
                 continue;
             }
         }
-        {
+        let snapshot = {
             let mut c = shared.controller();
             c.tick();
+            c.snapshot()
+        };
+        if let Ok(mut s) = shared.snapshot.lock() {
+            *s = snapshot;
         }
         stepped += 1;
         shared.stepped.notify_all();
-        if speed.is_none() {
-            std::thread::yield_now();
-        }
+        // A lock released and taken straight back is never handed on: the interfaces and the
+        // camera waiting on the controller or the world get their turn in this pause.
+        std::thread::sleep(HAND_ON);
     }
 }

@@ -112,6 +112,7 @@ impl TwinServer {
         let camera = XtionSim::new(world.clone()).map_err(|e| ServerError::Camera(e.to_string()))?;
         let controller = Controller::new(world, config.gripper.clone(), config.powered_on);
         let shared = Arc::new(Shared {
+            snapshot: Mutex::new(controller.snapshot()),
             controller: Mutex::new(controller),
             stepped: Condvar::new(),
             stopping: AtomicBool::new(false),
@@ -207,17 +208,33 @@ impl TwinServer {
 
     /// Blocks until the controller has stepped `steps` more times.
     pub fn wait_steps(&self, steps: u64) {
-        let start = crate::world::lock(&self.world()).steps();
-        loop {
-            let c = self.shared.controller();
-            let now = crate::world::lock(c.world()).steps();
-            if now >= start + steps || self.shared.stopping() {
+        let dt = crate::world::lock(&self.world()).dt();
+        let until = self.shared.snapshot().time_s + steps as f64 * dt - 1e-9;
+        while self
+            .shared
+            .wait_for_time(until, Duration::from_millis(100))
+            .is_none()
+        {
+            if self.shared.stopping() {
                 return;
+            }
+        }
+    }
+
+    /// Blocks until the arm moves (a joint faster than 0.05 rad/s) at or after controller
+    /// time `t_s`; false if `give_up` was set or the server stopped first.
+    pub fn wait_for_motion_after(&self, t_s: f64, give_up: &AtomicBool) -> bool {
+        loop {
+            if give_up.load(Ordering::Relaxed) || self.shared.stopping() {
+                return false;
+            }
+            let s = self.shared.snapshot();
+            if s.time_s >= t_s && s.qd.iter().any(|v| v.abs() > 0.05) {
+                return true;
             }
             let _ = self
                 .shared
-                .stepped
-                .wait_timeout(c, Duration::from_millis(50));
+                .wait_for_time(s.time_s + 1e-6, Duration::from_millis(50));
         }
     }
 

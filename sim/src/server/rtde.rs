@@ -8,7 +8,7 @@ use super::controller::{Shared, Snapshot};
 use std::io::{Read, Write};
 use std::net::TcpStream;
 use std::sync::{Arc, Mutex};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 use twinpick_robot::rtde::{
     Command, FieldType, Recipe, Reply, Request, Value, frame, output_type, split_packet,
 };
@@ -258,9 +258,11 @@ fn input_type(name: &str) -> Option<FieldType> {
     })
 }
 
-/// The streaming half: the latest snapshot at the recipe's frequency, once started.
+/// The streaming half, once started: a snapshot every period of the controller's time (so
+/// every 8 ms of the world at 125 Hz, however fast the twin is served), or as soon after as
+/// the world has stepped.
 fn publish(shared: &Shared, writer: &Mutex<TcpStream>, streaming: &Mutex<Option<Stream>>) {
-    let mut next = Instant::now();
+    let mut last_sent: Option<f64> = None;
     while !shared.stopping() {
         let plan = streaming
             .lock()
@@ -268,10 +270,22 @@ fn publish(shared: &Shared, writer: &Mutex<TcpStream>, streaming: &Mutex<Option<
             .and_then(|s| s.as_ref().map(|s| (s.recipe.clone(), s.period)));
         let Some((recipe, period)) = plan else {
             std::thread::sleep(Duration::from_millis(5));
-            next = Instant::now();
+            last_sent = None;
             continue;
         };
-        let snapshot = shared.controller().snapshot();
+        let period_s = period.as_secs_f64();
+        let snapshot = shared.wait_for_time(
+            last_sent.map_or(f64::NEG_INFINITY, |t| t + period_s - 1e-9),
+            Duration::from_millis(20),
+        );
+        let Some(snapshot) = snapshot else {
+            continue;
+        };
+        last_sent = Some(match last_sent {
+            // Keep to the grid unless the world has run past it (a lagging stream skips on).
+            Some(t) if snapshot.time_s < t + 2.0 * period_s => t + period_s,
+            _ => snapshot.time_s,
+        });
         let values: Vec<Value> = recipe
             .names
             .iter()
@@ -288,13 +302,6 @@ fn publish(shared: &Shared, writer: &Mutex<TcpStream>, streaming: &Mutex<Option<
         };
         if send(writer, &bytes).is_err() {
             return;
-        }
-        next += period;
-        let now = Instant::now();
-        if next > now {
-            std::thread::sleep(next - now);
-        } else {
-            next = now;
         }
     }
 }

@@ -57,7 +57,7 @@ fn read_scripts(
     let mut assembler = ScriptAssembler::default();
     let mut chunk = [0u8; 4096];
     let reply = |line: usize, text: String| {
-        let time = shared.controller().snapshot().time_s;
+        let time = shared.snapshot().time_s;
         let _ = tx.send(
             Message::RuntimeException {
                 line: line as i32,

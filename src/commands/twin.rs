@@ -1,0 +1,99 @@
+//! `twinpick twin SCENARIO.toml`: the twin served as a UR10 controller, for a cell (or any UR
+//! client) in another process or on another machine. It serves until stopped (Ctrl-C) or for
+//! `--for` wall seconds, printing the controller's log as it goes.
+
+use anyhow::{Context, Result};
+use clap::Args;
+use std::net::IpAddr;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+use twinpick::scenario::Scenario;
+use twinpick_sim::World;
+use twinpick_sim::server::{ServerConfig, TwinServer};
+use twinpick_sim::world::share;
+
+#[derive(Debug, Args)]
+#[command(
+    after_help = "Examples:\n  twinpick twin scenarios/mixed_static.toml\n  twinpick twin scenarios/clutter.toml --port-offset 100 --speed 4\n  (then: twinpick cell --robot 127.0.0.1 --port-offset 100 --scenario scenarios/clutter.toml)"
+)]
+pub struct TwinArgs {
+    /// Scenario file: the scene of the world served (its first trial's).
+    pub scenario: PathBuf,
+    /// Address to listen on; anything but loopback lets other machines drive the twin.
+    #[arg(long, default_value = "127.0.0.1")]
+    pub listen: IpAddr,
+    /// Added to every port: 30002 (secondary), 30004 (RTDE), 29999 (dashboard), 30100 (camera).
+    #[arg(long, default_value_t = 0)]
+    pub port_offset: u16,
+    /// Sim seconds per wall second, or `max` to step as fast as the machine allows.
+    #[arg(long, default_value = "1")]
+    pub speed: String,
+    /// Seed instead of the scenario's own.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Which trial's scene to serve.
+    #[arg(long, default_value_t = 0)]
+    pub trial: usize,
+    /// Boot with the arm powered off, brakes on, as a real controller does.
+    #[arg(long)]
+    pub powered_off: bool,
+    /// Stop after this many wall seconds.
+    #[arg(long = "for", value_name = "SECONDS")]
+    pub run_for: Option<f64>,
+}
+
+pub fn run(args: &TwinArgs) -> Result<()> {
+    let scenario = Scenario::from_file(&args.scenario)?;
+    let speed = match args.speed.as_str() {
+        "max" => None,
+        s => Some(
+            s.parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite() && *v > 0.0)
+                .with_context(|| format!("--speed: expected a factor above 0 or max, got {s:?}"))?,
+        ),
+    };
+    anyhow::ensure!(
+        args.trial < scenario.trials,
+        "--trial: the scenario has {} trials (0 to {})",
+        scenario.trials,
+        scenario.trials - 1
+    );
+    let seed = args.seed.unwrap_or(scenario.seed);
+    let world = share(World::new(scenario.trial_scene(seed, args.trial))?);
+    let config = ServerConfig {
+        listen: args.listen,
+        port_offset: Some(args.port_offset),
+        speed,
+        powered_on: !args.powered_off,
+        ..ServerConfig::default()
+    };
+    let server = TwinServer::start(world, &config)?;
+    let p = server.ports;
+    super::emit(&format!(
+        "twin of {} on {}: secondary {}, RTDE {}, dashboard {}, camera {} ({})\n",
+        scenario.name,
+        args.listen,
+        p.secondary,
+        p.rtde,
+        p.dashboard,
+        p.camera,
+        speed.map_or("as fast as it steps".to_string(), |s| format!("{s}x real time"))
+    ))?;
+    let started = Instant::now();
+    let mut printed = 0;
+    loop {
+        let log = server.log();
+        for line in &log[printed.min(log.len())..] {
+            super::emit(&format!("  {line}\n"))?;
+        }
+        printed = log.len();
+        if args
+            .run_for
+            .is_some_and(|s| started.elapsed().as_secs_f64() >= s)
+        {
+            return Ok(());
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    }
+}

@@ -1,0 +1,191 @@
+//! Hardware mode against the twin: the cell on the UR client over TCP and the twin served as
+//! a controller on loopback scores the static scenarios as the in-process cell does, and
+//! carries on through a cut connection and a protective stop with every wanted object binned.
+//! The commands a real cell's bring-up uses (`twin`, `cell --dry-run`, `record`) run end to
+//! end.
+
+mod common;
+
+use common::twinpick;
+use std::path::{Path, PathBuf};
+use twinpick::cell::{CellEvent, Silent};
+use twinpick::report::table;
+use twinpick::run::{Backend, Faults, RunReport, run_scenario_on};
+use twinpick::scenario::Scenario;
+use twinpick_perception::classifier::{Classifier, ClassifierConfig};
+
+fn scenario(name: &str) -> Scenario {
+    let path: PathBuf = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios")
+        .join(format!("{name}.toml"));
+    Scenario::from_file(&path).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn classifier() -> Classifier {
+    Classifier::load(
+        &twinpick::assets::shipped_model_dir(),
+        &ClassifierConfig::default(),
+        &burn::tensor::Device::flex(),
+    )
+    .unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn run(scenario: &Scenario, backend: Backend) -> RunReport {
+    run_scenario_on(backend, scenario, None, classifier(), &mut (), &mut Silent)
+        .unwrap_or_else(|e| panic!("{}: {e}", scenario.name))
+        .report
+}
+
+fn over_tcp(faults: Faults) -> Backend {
+    Backend::Served { speed: None, faults }
+}
+
+#[test]
+fn the_static_scenarios_score_over_tcp_as_in_process() {
+    for name in [
+        "static_two_bottles",
+        "mixed_static",
+        "clutter",
+        "sensor_stress",
+        "full_speed",
+        "empty_belt",
+    ] {
+        let s = scenario(name);
+        let here = run(&s, Backend::InProcess);
+        let there = run(&s, over_tcp(Faults::default()));
+        eprintln!("{name}\n in process: {}\n over TCP: {}", table(&here), table(&there));
+        let (a, b) = (&here.totals, &there.totals);
+        for (what, x, y) in [
+            ("positioned", a.positioning.successes, b.positioning.successes),
+            ("binned", a.grasp.successes, b.grasp.successes),
+        ] {
+            assert!(
+                x.abs_diff(y) <= 1,
+                "{name}: {what} {x} in process, {y} over TCP"
+            );
+        }
+        assert_eq!(a.positioning.trials, b.positioning.trials, "{name}");
+        assert!(there.trial_errors.is_empty(), "{name}: {:?}", there.trial_errors);
+        assert_eq!(b.wrong_picks, 0, "{name}");
+        let (c_here, c_there) = (
+            here.calibration.as_ref().expect("calibrated"),
+            there.calibration.as_ref().expect("calibrated over TCP"),
+        );
+        assert!(
+            (c_here.translation_error_mm - c_there.translation_error_mm).abs() < 0.5,
+            "{name}: calibration {c_here:?} in process, {c_there:?} over TCP"
+        );
+    }
+}
+
+fn events(report: &RunReport) -> Vec<&CellEvent> {
+    report.events.iter().flatten().collect()
+}
+
+#[test]
+fn a_cut_connection_mid_move_is_reported_and_the_cell_carries_on() {
+    let s = scenario("static_two_bottles");
+    let report = run(
+        &s,
+        over_tcp(Faults {
+            cut_connections_at_s: Some(3.0),
+            ..Faults::default()
+        }),
+    );
+    let lost = events(&report).into_iter().any(|e| {
+        matches!(e, CellEvent::Failed { reason, .. } if reason.contains("connection lost"))
+    });
+    assert!(lost, "no step failed on the cut connection: {}", table(&report));
+    assert!(report.trial_errors.is_empty(), "{:?}", report.trial_errors);
+    assert_eq!(report.totals.grasp.successes, 2, "{}", table(&report));
+}
+
+#[test]
+fn a_protective_stop_mid_move_is_unlocked_and_the_cycle_resumes() {
+    let s = scenario("static_two_bottles");
+    let report = run(
+        &s,
+        over_tcp(Faults {
+            protective_stop_at_s: Some(3.0),
+            ..Faults::default()
+        }),
+    );
+    let unlocked = events(&report)
+        .into_iter()
+        .any(|e| matches!(e, CellEvent::Unlocked { .. }));
+    assert!(unlocked, "the stop was not unlocked: {}", table(&report));
+    assert!(report.trial_errors.is_empty(), "{:?}", report.trial_errors);
+    assert_eq!(report.totals.grasp.successes, 2, "{}", table(&report));
+}
+
+/// A port offset of this test process's own, so parallel runs of the suite do not collide.
+fn offset() -> u16 {
+    1000 + (std::process::id() % 20000) as u16
+}
+
+#[test]
+fn the_bring_up_commands_work_against_a_served_twin() {
+    let off = offset().to_string();
+    let mut twin = std::process::Command::new(env!("CARGO_BIN_EXE_twinpick"))
+        .args([
+            "twin",
+            "scenarios/static_two_bottles.toml",
+            "--port-offset",
+            &off,
+            "--speed",
+            "4",
+            "--for",
+            "120",
+        ])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("twinpick twin starts");
+    // The twin prints its ports once it listens.
+    let mut banner = String::new();
+    {
+        use std::io::BufRead;
+        let out = twin.stdout.take().expect("stdout");
+        let mut reader = std::io::BufReader::new(out);
+        reader.read_line(&mut banner).expect("banner");
+        std::thread::spawn(move || for _ in reader.lines() {});
+    }
+    assert!(banner.contains("RTDE"), "{banner}");
+
+    let (code, out, err) = twinpick(&["cell", "--robot", "127.0.0.1", "--port-offset", &off, "--dry-run"]);
+    assert_eq!(code, 0, "{err}");
+    let dry: serde_json::Value = serde_json::from_str(&out).expect("JSON");
+    assert_eq!(dry["robot_mode"], "RUNNING", "{out}");
+    assert_eq!(dry["safety_mode"], "NORMAL", "{out}");
+    assert_eq!(dry["frame"]["width"], 640, "{out}");
+    assert!(dry["not_ready"].is_null(), "{out}");
+
+    let dir = tempfile::tempdir().expect("tempdir");
+    let rec = dir.path().join("frames");
+    let rec_s = rec.to_string_lossy().into_owned();
+    let (code, out, err) = twinpick(&[
+        "record", "--camera", "twin", &rec_s, "--frames", "2", "--port-offset", &off,
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("2 frames"), "{out}");
+    let recorded = format!("recorded:{rec_s}");
+    let (code, out, err) = twinpick(&[
+        "cell", "--robot", "127.0.0.1", "--port-offset", &off, "--camera", &recorded, "--dry-run",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let dry: serde_json::Value = serde_json::from_str(&out).expect("JSON");
+    assert_eq!(dry["frame"]["height"], 480, "{out}");
+
+    let (code, _, err) = twinpick(&[
+        "cell", "--robot", "127.0.0.1", "--port-offset", &off, "--camera", "openni2", "--for", "1",
+    ]);
+    assert_ne!(code, 0);
+    assert!(err.contains("OpenNI2"), "{err}");
+    let _ = twin.kill();
+    let _ = twin.wait();
+
+    let (code, _, err) = twinpick(&["cell", "--robot", "127.0.0.1", "--port-offset", &off, "--dry-run"]);
+    assert_ne!(code, 0, "a dry run with no controller there succeeded");
+    assert!(err.contains("cannot reach the controller at 127.0.0.1"), "{err}");
+}
