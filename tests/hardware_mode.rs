@@ -181,7 +181,13 @@ fn the_bring_up_commands_work_against_a_served_twin() {
         "cell", "--robot", "127.0.0.1", "--port-offset", &off, "--camera", "openni2", "--for", "1",
     ]);
     assert_ne!(code, 0);
-    assert!(err.contains("OpenNI2"), "{err}");
+    // With the feature, OpenNI2 itself finds no device; without it, the build says so.
+    let expected = if cfg!(feature = "openni2") {
+        "plugged in"
+    } else {
+        "--features openni2"
+    };
+    assert!(err.contains("OpenNI2") && err.contains(expected), "{err}");
     let _ = twin.kill();
     let _ = twin.wait();
 

@@ -39,6 +39,8 @@ impl std::str::FromStr for CameraChoice {
 pub enum AnyCamera {
     Twin(TwinCamera),
     Recorded(RecordedCamera),
+    #[cfg(feature = "openni2")]
+    OpenNi2(super::openni2::OpenNi2Camera),
 }
 
 impl Camera for AnyCamera {
@@ -46,6 +48,8 @@ impl Camera for AnyCamera {
         match self {
             AnyCamera::Twin(c) => c.capture(),
             AnyCamera::Recorded(c) => c.capture(),
+            #[cfg(feature = "openni2")]
+            AnyCamera::OpenNi2(c) => c.capture(),
         }
     }
 }
@@ -68,6 +72,9 @@ impl CameraChoice {
             CameraChoice::Recorded(dir) => RecordedCamera::open(dir, false)
                 .map(AnyCamera::Recorded)
                 .map_err(|e| CameraError::Device(e.to_string())),
+            #[cfg(feature = "openni2")]
+            CameraChoice::OpenNi2 => super::openni2::OpenNi2Camera::open().map(AnyCamera::OpenNi2),
+            #[cfg(not(feature = "openni2"))]
             CameraChoice::OpenNi2 => Err(CameraError::Device(
                 "this build has no OpenNI2 support: build with `--features openni2` (needs Debian's libopenni2-dev)".into(),
             )),

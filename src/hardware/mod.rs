@@ -5,6 +5,8 @@
 
 pub mod camera;
 pub mod clock;
+#[cfg(feature = "openni2")]
+pub mod openni2;
 pub mod recorded;
 pub mod session;
 

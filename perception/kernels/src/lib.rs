@@ -17,7 +17,8 @@
 //!   pass forward and two back;
 //! - [`train_dense`]: the FC with its ReLU and its gradients.
 //!
-//! Beside them: [`rng`], the seeded generator every randomised stage of the project draws
+//! Beside them: `openni2` (with the feature of that name), the one binding to a C library,
+//! an OpenNI2 depth sensor's streams; [`rng`], the seeded generator every randomised stage of the project draws
 //! from, and [`reuse_freed_buffers`], the allocator policy a binary that runs these kernels
 //! sets once at start.
 
@@ -28,6 +29,8 @@ mod direct;
 mod matmul;
 mod memory;
 pub mod moments;
+#[cfg(feature = "openni2")]
+pub mod openni2;
 pub mod rng;
 pub mod train_conv;
 pub mod train_dense;
