@@ -37,7 +37,10 @@ fn run(scenario: &Scenario, backend: Backend) -> RunReport {
 }
 
 fn over_tcp(faults: Faults) -> Backend {
-    Backend::Served { speed: None, faults }
+    Backend::Served {
+        speed: None,
+        faults,
+    }
 }
 
 #[test]
@@ -53,10 +56,18 @@ fn the_static_scenarios_score_over_tcp_as_in_process() {
         let s = scenario(name);
         let here = run(&s, Backend::InProcess);
         let there = run(&s, over_tcp(Faults::default()));
-        eprintln!("{name}\n in process: {}\n over TCP: {}", table(&here), table(&there));
+        eprintln!(
+            "{name}\n in process: {}\n over TCP: {}",
+            table(&here),
+            table(&there)
+        );
         let (a, b) = (&here.totals, &there.totals);
         for (what, x, y) in [
-            ("positioned", a.positioning.successes, b.positioning.successes),
+            (
+                "positioned",
+                a.positioning.successes,
+                b.positioning.successes,
+            ),
             ("binned", a.grasp.successes, b.grasp.successes),
         ] {
             assert!(
@@ -65,7 +76,11 @@ fn the_static_scenarios_score_over_tcp_as_in_process() {
             );
         }
         assert_eq!(a.positioning.trials, b.positioning.trials, "{name}");
-        assert!(there.trial_errors.is_empty(), "{name}: {:?}", there.trial_errors);
+        assert!(
+            there.trial_errors.is_empty(),
+            "{name}: {:?}",
+            there.trial_errors
+        );
         assert_eq!(b.wrong_picks, 0, "{name}");
         let (c_here, c_there) = (
             here.calibration.as_ref().expect("calibrated"),
@@ -92,10 +107,14 @@ fn a_cut_connection_mid_move_is_reported_and_the_cell_carries_on() {
             ..Faults::default()
         }),
     );
-    let lost = events(&report).into_iter().any(|e| {
-        matches!(e, CellEvent::Failed { reason, .. } if reason.contains("connection lost"))
-    });
-    assert!(lost, "no step failed on the cut connection: {}", table(&report));
+    let lost = events(&report).into_iter().any(
+        |e| matches!(e, CellEvent::Failed { reason, .. } if reason.contains("connection lost")),
+    );
+    assert!(
+        lost,
+        "no step failed on the cut connection: {}",
+        table(&report)
+    );
     assert!(report.trial_errors.is_empty(), "{:?}", report.trial_errors);
     assert_eq!(report.totals.grasp.successes, 2, "{}", table(&report));
 }
@@ -153,7 +172,14 @@ fn the_bring_up_commands_work_against_a_served_twin() {
     }
     assert!(banner.contains("RTDE"), "{banner}");
 
-    let (code, out, err) = twinpick(&["cell", "--robot", "127.0.0.1", "--port-offset", &off, "--dry-run"]);
+    let (code, out, err) = twinpick(&[
+        "cell",
+        "--robot",
+        "127.0.0.1",
+        "--port-offset",
+        &off,
+        "--dry-run",
+    ]);
     assert_eq!(code, 0, "{err}");
     let dry: serde_json::Value = serde_json::from_str(&out).expect("JSON");
     assert_eq!(dry["robot_mode"], "RUNNING", "{out}");
@@ -165,20 +191,42 @@ fn the_bring_up_commands_work_against_a_served_twin() {
     let rec = dir.path().join("frames");
     let rec_s = rec.to_string_lossy().into_owned();
     let (code, out, err) = twinpick(&[
-        "record", "--camera", "twin", &rec_s, "--frames", "2", "--port-offset", &off,
+        "record",
+        "--camera",
+        "twin",
+        &rec_s,
+        "--frames",
+        "2",
+        "--port-offset",
+        &off,
     ]);
     assert_eq!(code, 0, "{err}");
     assert!(out.contains("2 frames"), "{out}");
     let recorded = format!("recorded:{rec_s}");
     let (code, out, err) = twinpick(&[
-        "cell", "--robot", "127.0.0.1", "--port-offset", &off, "--camera", &recorded, "--dry-run",
+        "cell",
+        "--robot",
+        "127.0.0.1",
+        "--port-offset",
+        &off,
+        "--camera",
+        &recorded,
+        "--dry-run",
     ]);
     assert_eq!(code, 0, "{err}");
     let dry: serde_json::Value = serde_json::from_str(&out).expect("JSON");
     assert_eq!(dry["frame"]["height"], 480, "{out}");
 
     let (code, _, err) = twinpick(&[
-        "cell", "--robot", "127.0.0.1", "--port-offset", &off, "--camera", "openni2", "--for", "1",
+        "cell",
+        "--robot",
+        "127.0.0.1",
+        "--port-offset",
+        &off,
+        "--camera",
+        "openni2",
+        "--for",
+        "1",
     ]);
     assert_ne!(code, 0);
     // With the feature, OpenNI2 itself finds no device; without it, the build says so.
@@ -191,7 +239,17 @@ fn the_bring_up_commands_work_against_a_served_twin() {
     let _ = twin.kill();
     let _ = twin.wait();
 
-    let (code, _, err) = twinpick(&["cell", "--robot", "127.0.0.1", "--port-offset", &off, "--dry-run"]);
+    let (code, _, err) = twinpick(&[
+        "cell",
+        "--robot",
+        "127.0.0.1",
+        "--port-offset",
+        &off,
+        "--dry-run",
+    ]);
     assert_ne!(code, 0, "a dry run with no controller there succeeded");
-    assert!(err.contains("cannot reach the controller at 127.0.0.1"), "{err}");
+    assert!(
+        err.contains("cannot reach the controller at 127.0.0.1"),
+        "{err}"
+    );
 }

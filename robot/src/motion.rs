@@ -197,13 +197,17 @@ pub fn movej_arguments(
     let d: [f64; 6] = [0, 1, 2, 3, 4, 5].map(|j| (goal[j] - start[j]).abs());
     let lead = d.iter().copied().fold(0.0, f64::max);
     let mut v = f64::INFINITY;
-    for j in 0..6 {
-        if d[j] > 0.0 {
-            v = v.min(limits.max_velocity[j] * lead / d[j]);
+    for (dj, vmax) in d.iter().zip(&limits.max_velocity) {
+        if *dj > 0.0 {
+            v = v.min(vmax * lead / dj);
         }
     }
     if !v.is_finite() {
-        v = limits.max_velocity.iter().copied().fold(f64::INFINITY, f64::min);
+        v = limits
+            .max_velocity
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
     }
     let a = limits
         .max_acceleration
@@ -261,8 +265,8 @@ mod tests {
             prop_assert!((0..6).all(|j| (end[j] - goal[j]).abs() < 1e-9));
             for k in 0..=400 {
                 let vel = traj.velocity(k as f64 * traj.duration_secs / 400.0);
-                for j in 0..6 {
-                    prop_assert!(vel[j].abs() <= limits.max_velocity[j] * scale + 1e-9, "joint {} at {}", j, vel[j]);
+                for (j, (v, vmax)) in vel.iter().zip(&limits.max_velocity).enumerate() {
+                    prop_assert!(v.abs() <= vmax * scale + 1e-9, "joint {} at {}", j, v);
                 }
             }
         }

@@ -50,7 +50,10 @@ pub enum Message {
         text: String,
     },
     /// A package this client does not read (robot state, other message types): its type.
-    Other { package: u8, message: Option<u8> },
+    Other {
+        package: u8,
+        message: Option<u8>,
+    },
 }
 
 impl Message {
@@ -175,7 +178,8 @@ pub fn split_message(buf: &[u8]) -> Result<Option<(Message, usize)>, SecondaryEr
                 return Err(bad());
             }
             let at = 1 + n;
-            let i32_at = |k: usize| i32::from_be_bytes([rest[k], rest[k + 1], rest[k + 2], rest[k + 3]]);
+            let i32_at =
+                |k: usize| i32::from_be_bytes([rest[k], rest[k + 1], rest[k + 2], rest[k + 3]]);
             Message::Version {
                 name: text(&rest[1..at]),
                 major: rest[at],
@@ -209,8 +213,8 @@ impl ScriptAssembler {
         let mut scripts = Vec::new();
         while let Some(end) = self.pending.iter().position(|&b| b == b'\n') {
             let line: Vec<u8> = self.pending.drain(..=end).collect();
-            let line = String::from_utf8(line)
-                .map_err(|_| "script text is not UTF-8".to_string())?;
+            let line =
+                String::from_utf8(line).map_err(|_| "script text is not UTF-8".to_string())?;
             let line = line.trim_end_matches(['\n', '\r']);
             match &mut self.program {
                 Some(program) => {
@@ -292,7 +296,10 @@ mod tests {
     #[test]
     fn scripts_are_cut_where_a_controller_runs_them() {
         let mut a = ScriptAssembler::default();
-        assert_eq!(a.push(b"def p():\n  movej([0,0,0,0,0,0])\n").unwrap().len(), 0);
+        assert_eq!(
+            a.push(b"def p():\n  movej([0,0,0,0,0,0])\n").unwrap().len(),
+            0
+        );
         let got = a.push(b"  end_marker = 1\nend\nstopj(2)\n\n").unwrap();
         assert_eq!(got.len(), 2);
         assert!(got[0].starts_with("def p():") && got[0].ends_with("end\n"));

@@ -67,7 +67,11 @@ fn the_client_moves_the_twin_and_reads_back_where_it_went() {
     goal[0] += 0.3;
     goal[2] -= 0.2;
     arm.move_joints(goal, fast(), 10.0).expect("moves");
-    assert!(near(&joints_of(&server), &goal, 2e-3), "{:?}", joints_of(&server));
+    assert!(
+        near(&joints_of(&server), &goal, 2e-3),
+        "{:?}",
+        joints_of(&server)
+    );
     let mut down = arm.tcp_pose().expect("tcp");
     down.translation.vector.z -= 0.05;
     arm.move_linear(down, fast(), 10.0).expect("moves down");
@@ -75,10 +79,16 @@ fn the_client_moves_the_twin_and_reads_back_where_it_went() {
     let off = (at.translation.vector - down.translation.vector).norm();
     assert!(off < 2e-3, "TCP {off} m off");
     let mut gripper = robot.gripper();
-    assert_eq!(gripper.close(40.0, 5.0).expect("closes"), GripperState::Closed);
+    assert_eq!(
+        gripper.close(40.0, 5.0).expect("closes"),
+        GripperState::Closed
+    );
     assert_eq!(gripper.state().expect("state"), GripperState::Closed);
     assert_eq!(gripper.open(5.0).expect("opens"), GripperState::Open);
-    assert!(gripper.close(1e4, 5.0).is_err(), "more than the gripper's force");
+    assert!(
+        gripper.close(1e4, 5.0).is_err(),
+        "more than the gripper's force"
+    );
 }
 
 #[test]
@@ -93,7 +103,8 @@ fn what_the_envelope_or_the_robot_s_mode_refuses_is_never_sent() {
         Err(ArmError::NotReady(why)) => assert!(why.contains("POWER_OFF"), "{why}"),
         other => panic!("a powered-off arm moved: {other:?}"),
     }
-    arm.bring_up(5.0).expect("powers on and releases the brakes");
+    arm.bring_up(5.0)
+        .expect("powers on and releases the brakes");
     let mut below = arm.tcp_pose().expect("tcp");
     below.translation.vector.z = -0.5;
     match arm.move_linear(below, fast(), 5.0) {
@@ -101,7 +112,8 @@ fn what_the_envelope_or_the_robot_s_mode_refuses_is_never_sent() {
         other => panic!("a move under the floor was not refused: {other:?}"),
     }
     assert!(near(&joints_of(&server), &start, 1e-4), "the arm moved");
-    arm.move_joints(goal, fast(), 10.0).expect("moves once running");
+    arm.move_joints(goal, fast(), 10.0)
+        .expect("moves once running");
 }
 
 #[test]
@@ -123,9 +135,13 @@ fn a_protective_stop_mid_move_is_reported_then_unlocked() {
         }
     });
     assert!(!near(&joints_of(&server), &goal, 1e-2), "the arm went on");
-    assert!(arm.move_joints(goal, fast(), 20.0).is_err(), "moved while stopped");
+    assert!(
+        arm.move_joints(goal, fast(), 20.0).is_err(),
+        "moved while stopped"
+    );
     arm.unlock_protective_stop().expect("unlocks");
-    arm.move_joints(goal, fast(), 20.0).expect("moves after the unlock");
+    arm.move_joints(goal, fast(), 20.0)
+        .expect("moves after the unlock");
     assert!(near(&joints_of(&server), &goal, 2e-3));
 }
 
@@ -151,17 +167,25 @@ fn a_cut_connection_stops_the_arm_and_the_client_connects_again() {
     server.wait_steps(200);
     let world = server.world();
     let w = lock(&world);
-    assert!(w.joint_velocities().iter().all(|v| v.abs() < 0.05), "still moving");
+    assert!(
+        w.joint_velocities().iter().all(|v| v.abs() < 0.05),
+        "still moving"
+    );
     let stopped_at = w.joint_positions();
     drop(w);
-    assert!(!near(&stopped_at, &goal, 1e-2), "the arm went on without its client");
-    arm.move_joints(goal, fast(), 20.0).expect("connects again and finishes");
+    assert!(
+        !near(&stopped_at, &goal, 1e-2),
+        "the arm went on without its client"
+    );
+    arm.move_joints(goal, fast(), 20.0)
+        .expect("connects again and finishes");
     assert!(near(&joints_of(&server), &goal, 2e-3));
 }
 
 fn raw(server: &TwinServer, port: u16) -> TcpStream {
     let s = TcpStream::connect(SocketAddr::new(server.listen, port)).expect("connects");
-    s.set_read_timeout(Some(Duration::from_secs(3))).expect("timeout");
+    s.set_read_timeout(Some(Duration::from_secs(3)))
+        .expect("timeout");
     s
 }
 
@@ -209,7 +233,11 @@ fn garbage_on_any_port_ends_that_connection_only() {
     let mut arm = robot.arm();
 
     // RTDE: a length under the header's, one over any packet's, and a packet cut short.
-    for bytes in [&[0u8, 1, b'V'][..], &[0xff, 0xff, b'V'], &[0, 9, b'V', 0, 2]] {
+    for bytes in [
+        &[0u8, 1, b'V'][..],
+        &[0xff, 0xff, b'V'],
+        &[0, 9, b'V', 0, 2],
+    ] {
         let mut s = raw(&server, server.ports.rtde);
         s.write_all(bytes).expect("writes");
         if bytes.len() == 5 {
@@ -223,7 +251,10 @@ fn garbage_on_any_port_ends_that_connection_only() {
     s.write_all(b"def p():\n  servoj([0,0,0,0,0,0])\nend\nmovej([9,0,0,0,0,0])\n")
         .expect("writes");
     let got = messages(&mut s, Duration::from_millis(800));
-    assert!(matches!(got.first(), Some(Message::Version { .. })), "{got:?}");
+    assert!(
+        matches!(got.first(), Some(Message::Version { .. })),
+        "{got:?}"
+    );
     let errors: Vec<_> = got
         .iter()
         .filter_map(|m| match m {
@@ -231,19 +262,34 @@ fn garbage_on_any_port_ends_that_connection_only() {
             _ => None,
         })
         .collect();
-    assert!(errors.iter().any(|(l, t)| *l == 2 && t.contains("servoj")), "{errors:?}");
-    assert!(errors.iter().any(|(_, t)| t.contains("joint 1")), "{errors:?}");
+    assert!(
+        errors.iter().any(|(l, t)| *l == 2 && t.contains("servoj")),
+        "{errors:?}"
+    );
+    assert!(
+        errors.iter().any(|(_, t)| t.contains("joint 1")),
+        "{errors:?}"
+    );
     let mut s = raw(&server, server.ports.secondary);
     s.write_all(&[0xff, 0xfe, b'\n']).expect("writes");
-    assert!(closed(&mut s), "the secondary port kept a connection sending non-text");
+    assert!(
+        closed(&mut s),
+        "the secondary port kept a connection sending non-text"
+    );
 
     // Dashboard: an unknown line is answered; a line longer than any command ends it.
     let mut s = raw(&server, server.ports.dashboard);
     s.write_all(b"fly away\n").expect("writes");
     let reply = String::from_utf8_lossy(&read_some(&mut s, 80)).into_owned();
-    assert!(reply.contains("could not understand: 'fly away'"), "{reply}");
+    assert!(
+        reply.contains("could not understand: 'fly away'"),
+        "{reply}"
+    );
     s.write_all(&[b'x'; 5000]).expect("writes");
-    assert!(closed(&mut s), "the dashboard kept a connection sending one endless line");
+    assert!(
+        closed(&mut s),
+        "the dashboard kept a connection sending one endless line"
+    );
 
     // Camera: an unknown request gets an error package.
     let mut s = raw(&server, server.ports.camera);
@@ -254,7 +300,8 @@ fn garbage_on_any_port_ends_that_connection_only() {
     // And the first client still drives the twin, and the camera still serves.
     let mut goal = arm.joint_positions().expect("state");
     goal[5] += 0.4;
-    arm.move_joints(goal, fast(), 10.0).expect("the first client still moves the arm");
+    arm.move_joints(goal, fast(), 10.0)
+        .expect("the first client still moves the arm");
     let mut camera = TwinCamera::connect(server.addr(server.ports.camera), Duration::from_secs(10))
         .expect("camera connects");
     let frame = camera.capture().expect("a frame");

@@ -30,7 +30,10 @@ fn ur_rtde_reads_the_twin_as_a_controller() {
     // ur_rtde's receive interface takes no port: the twin must be on RTDE's own, 30004.
     let server = TwinServer::start(share(world("")), &ServerConfig::default())
         .expect("the twin serves on the stock ports (is another twin or a robot driver running?)");
-    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/third_party/ur_rtde_client.py");
+    let script = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/third_party/ur_rtde_client.py"
+    );
     let out = Command::new("python3")
         .args([script, "127.0.0.1", &server.ports.dashboard.to_string()])
         .output()
@@ -46,7 +49,10 @@ fn ur_rtde_reads_the_twin_as_a_controller() {
     let truth = lock(&server.world()).joint_positions();
     assert_eq!(q.len(), 6);
     for (a, b) in q.iter().zip(&truth) {
-        assert!((a - b).abs() < 1e-6, "ur_rtde read {q:?}, the twin's arm is at {truth:?}");
+        assert!(
+            (a - b).abs() < 1e-6,
+            "ur_rtde read {q:?}, the twin's arm is at {truth:?}"
+        );
     }
     let tcp: Vec<f64> = serde_json::from_value(got["actual_tcp_pose"].clone()).expect("pose");
     assert_eq!(tcp.len(), 6);
@@ -58,7 +64,10 @@ fn ur_rtde_reads_the_twin_as_a_controller() {
         got["timestamp_first"].as_f64().unwrap_or(0.0),
         got["timestamp"].as_f64().unwrap_or(0.0),
     );
-    assert!(t1 > t0, "the controller's clock did not advance: {t0} then {t1}");
+    assert!(
+        t1 > t0,
+        "the controller's clock did not advance: {t0} then {t1}"
+    );
     assert_eq!(got["dashboard_robotmode"], "Robotmode: RUNNING", "{got}");
     assert_eq!(got["dashboard_safetymode"], "Safetymode: NORMAL", "{got}");
     assert!(

@@ -24,8 +24,11 @@ pub struct CalibrateTwinArgs {
 
 pub fn run(args: &CalibrateTwinArgs) -> Result<()> {
     let scenario = Scenario::from_file(&args.scenario)?;
-    let (fit, truth) =
-        calibrate_with_marker_in_twin(&scenario, args.seed.unwrap_or(scenario.seed), Backend::InProcess)?;
+    let (fit, truth) = calibrate_with_marker_in_twin(
+        &scenario,
+        args.seed.unwrap_or(scenario.seed),
+        Backend::InProcess,
+    )?;
     fit.calibration.save(&args.out)?;
     let report = CalibrationReport::of_marker(&fit, &truth);
     if args.json {

@@ -10,7 +10,7 @@ use twinpick::cell::{CellEvent, Observer};
 use twinpick::hardware::session::{calibration_for, dry_run, run_session};
 use twinpick::hardware::{CameraChoice, ControllerClock, ur_config};
 use twinpick::scenario::Scenario;
-use twinpick_robot::ur_client::UrRobot;
+use twinpick_robot::ur_client::{UrConfig, UrRobot};
 
 #[derive(Debug, Args)]
 #[command(
@@ -37,6 +37,10 @@ pub struct CellArgs {
     /// Classifier model folder (default: the shipped one).
     #[arg(long)]
     pub model: Option<PathBuf>,
+    /// The UR client's settings (TOML: ports, timeouts, speed_scale, the envelope, the
+    /// gripper's I/O; see robot/src/ur_client/config.rs); `--robot` sets the host.
+    #[arg(long)]
+    pub robot_config: Option<PathBuf>,
     /// Added to the controller's ports, for a twin served with --port-offset.
     #[arg(long, default_value_t = 0)]
     pub port_offset: u16,
@@ -68,7 +72,19 @@ pub fn run(args: &CellArgs) -> Result<()> {
         // The shipped cell's layout (assets/scenes' defaults), with the scenario defaults.
         None => Scenario::from_toml("[scenario]\n", std::path::Path::new("the shipped cell"))?,
     };
-    let mut config = ur_config(&args.robot, &scenario.cell);
+    let mut config = match &args.robot_config {
+        Some(path) => {
+            let c: UrConfig =
+                twinpick_files::read_toml::<_, twinpick::Error>(path, "read the robot's settings")?;
+            c.validate()
+                .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+            UrConfig {
+                host: args.robot.clone(),
+                ..c
+            }
+        }
+        None => ur_config(&args.robot, &scenario.cell),
+    };
     for port in [
         &mut config.secondary_port,
         &mut config.rtde_port,

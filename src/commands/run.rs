@@ -83,7 +83,10 @@ pub fn run(args: &RunArgs) -> Result<()> {
     }
     let backend = match args.backend {
         BackendName::InProcess => {
-            anyhow::ensure!(args.twin_speed.is_none(), "--twin-speed: only with --backend tcp");
+            anyhow::ensure!(
+                args.twin_speed.is_none(),
+                "--twin-speed: only with --backend tcp"
+            );
             Backend::InProcess
         }
         BackendName::Tcp => Backend::Served {

@@ -78,7 +78,9 @@ pub fn run(args: &TwinArgs) -> Result<()> {
         p.rtde,
         p.dashboard,
         p.camera,
-        speed.map_or("as fast as it steps".to_string(), |s| format!("{s}x real time"))
+        speed.map_or("as fast as it steps".to_string(), |s| format!(
+            "{s}x real time"
+        ))
     ))?;
     let started = Instant::now();
     let mut printed = 0;

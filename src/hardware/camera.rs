@@ -12,7 +12,9 @@ use twinpick_sim::server::camera::TwinCamera;
 #[derive(Debug, Clone, PartialEq)]
 pub enum CameraChoice {
     /// The twin's camera at the robot's host, on the camera port plus this offset.
-    Twin { port_offset: u16 },
+    Twin {
+        port_offset: u16,
+    },
     Recorded(PathBuf),
     OpenNi2,
 }

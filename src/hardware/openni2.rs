@@ -3,9 +3,7 @@
 //! OpenNI2 reports them for the device.
 
 use twinpick_kernels::openni2::Device;
-use twinpick_perception::{
-    Camera, CameraError, CameraIntrinsics, DepthImage, RgbImage, RgbdFrame,
-};
+use twinpick_perception::{Camera, CameraError, CameraIntrinsics, DepthImage, RgbImage, RgbdFrame};
 
 #[derive(Debug)]
 pub struct OpenNi2Camera {

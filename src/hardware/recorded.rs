@@ -6,7 +6,9 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use twinpick_files::{FormatError, IoError, Location};
-use twinpick_perception::io::rgbd::{read_intrinsics, read_rgbd_pair, write_depth_png, write_rgb_png};
+use twinpick_perception::io::rgbd::{
+    read_intrinsics, read_rgbd_pair, write_depth_png, write_rgb_png,
+};
 use twinpick_perception::{Camera, CameraError, CameraIntrinsics, RgbdFrame};
 
 pub const INTRINSICS: &str = "intrinsics.toml";
@@ -178,7 +180,10 @@ impl FrameWriter {
                 return Err(FormatError::new(
                     self.dir.join(INTRINSICS),
                     Location::File,
-                    format!("frame {} has intrinsics {k:?}, the recording {first:?}", self.written),
+                    format!(
+                        "frame {} has intrinsics {k:?}, the recording {first:?}",
+                        self.written
+                    ),
                 )
                 .into());
             }
@@ -189,10 +194,9 @@ impl FrameWriter {
         let depth = format!("depth_{n:06}.png");
         let mm: Vec<u16> = (0..frame.depth.len())
             .map(|i| {
-                frame
-                    .depth
-                    .metres_at(i)
-                    .map_or(0, |z| (f64::from(z) * 1000.0).round().clamp(0.0, 65535.0) as u16)
+                frame.depth.metres_at(i).map_or(0, |z| {
+                    (f64::from(z) * 1000.0).round().clamp(0.0, 65535.0) as u16
+                })
             })
             .collect();
         write_depth_png(&self.dir.join(&depth), k.width, k.height, &mm)?;
@@ -268,10 +272,14 @@ mod tests {
             format!("{HEADER}\n0,0.5,colour_000000.png,depth_000000.png\n1,soon,a.png,b.png\n"),
         )
         .expect("writes");
-        let e = RecordedCamera::open(dir.path(), false).expect_err("refused").to_string();
+        let e = RecordedCamera::open(dir.path(), false)
+            .expect_err("refused")
+            .to_string();
         assert!(e.contains("line 3") && e.contains("timestamp_s"), "{e}");
         std::fs::write(dir.path().join(INDEX), "frame,time\n").expect("writes");
-        let e = RecordedCamera::open(dir.path(), false).expect_err("refused").to_string();
+        let e = RecordedCamera::open(dir.path(), false)
+            .expect_err("refused")
+            .to_string();
         assert!(e.contains("line 1") && e.contains("header"), "{e}");
     }
 }

@@ -67,7 +67,9 @@ pub fn dry_run<C: Camera>(robot: &UrRobot, camera: Option<&mut C>) -> Result<Dry
         Some(c) => {
             let f = c.capture().map_err(crate::cell::CellError::Camera)?;
             let n = f.depth.len().max(1);
-            let with_depth = (0..f.depth.len()).filter(|&i| f.depth.metres_at(i).is_some()).count();
+            let with_depth = (0..f.depth.len())
+                .filter(|&i| f.depth.metres_at(i).is_some())
+                .count();
             Some(FrameSummary {
                 width: f.intrinsics.width,
                 height: f.intrinsics.height,

@@ -6,27 +6,27 @@ pub mod score;
 pub mod stats;
 pub mod watch;
 
+use crate::cell::Clock;
 use crate::cell::calibrate::{MarkerCalibration, calibrate_with_marker};
 use crate::cell::sight::Perceiver;
 use crate::cell::{Cell, Cycle};
 use crate::error::Result;
-use crate::scenario::{CalibrationMethodName, Scenario};
-use crate::cell::Clock;
 use crate::hardware::{NetworkParts, connect_to_twin};
+use crate::scenario::{CalibrationMethodName, Scenario};
 use crate::twin::TwinParts;
-use twinpick_perception::Camera;
-use twinpick_robot::{Arm, Gripper};
-use twinpick_sim::XtionSim;
-use twinpick_sim::server::{ServerConfig, TwinServer};
-use twinpick_sim::world::SharedWorld;
 use nalgebra::Isometry3;
 use score::{Attempt, FrameTiming, ObjectOutcome, Scorer, Skip};
 use serde::{Deserialize, Serialize};
 use stats::Rate;
+use twinpick_perception::Camera;
 use twinpick_perception::classifier::Classifier;
 use twinpick_perception::{RgbImage, RgbdFrame};
 use twinpick_robot::Calibration;
+use twinpick_robot::{Arm, Gripper};
 use twinpick_sim::World;
+use twinpick_sim::XtionSim;
+use twinpick_sim::server::{ServerConfig, TwinServer};
+use twinpick_sim::world::SharedWorld;
 use twinpick_sim::world::{lock, share};
 use watch::Both;
 pub use watch::RunWatcher;
@@ -507,7 +507,11 @@ fn served(speed: Option<f64>) -> ServerConfig {
 }
 
 /// The cell's decision on its first frame, when it made one.
-type FirstDecision = Option<(RgbdFrame, crate::cell::sight::Sight, Option<crate::cell::grasp::Grasp>)>;
+type FirstDecision = Option<(
+    RgbdFrame,
+    crate::cell::sight::Sight,
+    Option<crate::cell::grasp::Grasp>,
+)>;
 
 /// One trial's cycles on whatever parts the backend gives, until nothing more will come or
 /// the scenario's time runs out.

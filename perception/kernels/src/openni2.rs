@@ -205,7 +205,10 @@ impl Device {
             // Not every device syncs the two; registration is what the cell needs.
             let _ = oniDeviceEnableDepthColorSync(device);
             for (property, slot) in [
-                (ONI_STREAM_PROPERTY_HORIZONTAL_FOV, &mut d.horizontal_fov_rad),
+                (
+                    ONI_STREAM_PROPERTY_HORIZONTAL_FOV,
+                    &mut d.horizontal_fov_rad,
+                ),
                 (ONI_STREAM_PROPERTY_VERTICAL_FOV, &mut d.vertical_fov_rad),
             ] {
                 let mut size = std::mem::size_of::<f32>() as c_int;
@@ -226,7 +229,10 @@ impl Device {
 
     /// Waits for the next frame of `stream` and copies it out: its pixels, size and stamp.
     #[allow(unsafe_code)]
-    fn read(stream: *mut c_void, bytes_per_pixel: usize) -> Result<(Vec<u8>, u32, u32, u64), String> {
+    fn read(
+        stream: *mut c_void,
+        bytes_per_pixel: usize,
+    ) -> Result<(Vec<u8>, u32, u32, u64), String> {
         // SAFETY: `stream` is a started stream of this device; the frame the library hands
         // out is read within its `dataSize` and released before returning.
         unsafe {
@@ -245,7 +251,9 @@ impl Device {
             let (w, h) = (f.width.max(0) as usize, f.height.max(0) as usize);
             let stride = (f.stride.max(0) as usize).max(w * bytes_per_pixel);
             let size = f.data_size.max(0) as usize;
-            let result = if f.data.is_null() || size < stride * h.saturating_sub(1) + w * bytes_per_pixel {
+            let result = if f.data.is_null()
+                || size < stride * h.saturating_sub(1) + w * bytes_per_pixel
+            {
                 Err(format!(
                     "OpenNI2: a {w}x{h} frame of {size} bytes, too few for its rows"
                 ))

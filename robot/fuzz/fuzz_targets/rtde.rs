@@ -31,9 +31,10 @@ fuzz_target!(|data: &[u8]| {
         .iter()
         .map(|n| output_type(n).map_or("NOT_FOUND".into(), |t| t.name().to_string()))
         .collect();
+    let payload = data.get(1..).unwrap_or(&[]);
     if let Ok(recipe) = Recipe::from_reply(1, &names, &types)
-        && let Ok(values) = recipe.unpack(data.get(1..).unwrap_or(&[]))
+        && let Ok(values) = recipe.unpack(payload)
     {
-        assert_eq!(recipe.pack(&values).ok().as_deref(), data.get(1..));
+        assert_eq!(recipe.pack(&values).ok().as_deref(), Some(payload));
     }
 });

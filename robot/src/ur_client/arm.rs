@@ -92,11 +92,7 @@ impl UrArm {
         forward(&self.params, &state.q).inverse() * pose_of(&state.tcp)
     }
 
-    fn check_envelope(
-        &self,
-        state: &RobotState,
-        path: &[(f64, [f64; 6])],
-    ) -> Result<(), ArmError> {
+    fn check_envelope(&self, state: &RobotState, path: &[(f64, [f64; 6])]) -> Result<(), ArmError> {
         self.link
             .config
             .envelope
@@ -162,7 +158,9 @@ impl UrArm {
                 }
             };
             if let Some(e) = self.link.exception_since(exceptions) {
-                return Err(ArmError::Rejected(format!("the controller stopped the program: {e}")));
+                return Err(ArmError::Rejected(format!(
+                    "the controller stopped the program: {e}"
+                )));
             }
             ready(&state)?;
             started |= state.runtime_state == PLAYING;
@@ -204,8 +202,14 @@ impl UrArm {
     /// mode as a controller reaches it; a no-op on an arm already running.
     pub fn bring_up(&self, timeout_secs: f64) -> Result<(), ArmError> {
         let steps = [
-            (DashboardCommand::PowerOn, [RobotMode::Idle, RobotMode::Running]),
-            (DashboardCommand::BrakeRelease, [RobotMode::Running, RobotMode::Running]),
+            (
+                DashboardCommand::PowerOn,
+                [RobotMode::Idle, RobotMode::Running],
+            ),
+            (
+                DashboardCommand::BrakeRelease,
+                [RobotMode::Running, RobotMode::Running],
+            ),
         ];
         for (command, wanted) in steps {
             let state = self.link.state().map_err(lost)?;
@@ -243,8 +247,8 @@ impl Arm for UrArm {
         let state = self.ready_state()?;
         let scale = speed.scale * self.link.config.speed_scale;
         let (a, v) = movej_arguments(state.q, goal, &self.dynamics, scale);
-        let plan = plan_movej(state.q, goal, a, v)
-            .map_err(|e| ArmError::LimitViolation(e.to_string()))?;
+        let plan =
+            plan_movej(state.q, goal, a, v).map_err(|e| ArmError::LimitViolation(e.to_string()))?;
         self.check_envelope(&state, &plan.samples(0.01))?;
         let instruction = Instruction::MoveJ {
             target: Target::Joints(goal),

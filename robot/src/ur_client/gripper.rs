@@ -44,7 +44,12 @@ impl UrGripper {
         }
     }
 
-    fn command(&self, close: bool, force_n: f64, timeout_secs: f64) -> Result<GripperState, GripperError> {
+    fn command(
+        &self,
+        close: bool,
+        force_n: f64,
+        timeout_secs: f64,
+    ) -> Result<GripperState, GripperError> {
         let io = self.link.config.gripper.clone();
         let start = self.link.state().map_err(lost)?;
         let mut body = Vec::new();
@@ -80,7 +85,9 @@ impl UrGripper {
                 )));
             }
             // The inputs mean the new command only once the output shows it.
-            if self.closing(&state) == close && Self::bit(state.digital_inputs, io.settled_input_bit) {
+            if self.closing(&state) == close
+                && Self::bit(state.digital_inputs, io.settled_input_bit)
+            {
                 return Ok(self.state_of(&state));
             }
             if state.timestamp_s > deadline {

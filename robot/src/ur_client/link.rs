@@ -164,7 +164,8 @@ impl UrLink {
         let script = TcpStream::connect_timeout(&script_addr, self.timeout())
             .map_err(|e| LinkError(format!("secondary interface at {script_addr}: {e}")))?;
         let _ = script.set_nodelay(true);
-        let io = |e: std::io::Error| LinkError(format!("secondary interface at {script_addr}: {e}"));
+        let io =
+            |e: std::io::Error| LinkError(format!("secondary interface at {script_addr}: {e}"));
         let script_reader = script.try_clone().map_err(io)?;
         {
             let mut streams = lock(&self.streams);
@@ -395,7 +396,9 @@ fn read_messages(signals: &Signals, mut stream: TcpStream, generation: u64) {
                 Err(e) => {
                     let mut shared = lock(&signals.shared);
                     if shared.generation == generation {
-                        shared.lost.get_or_insert(format!("secondary interface: {e}"));
+                        shared
+                            .lost
+                            .get_or_insert(format!("secondary interface: {e}"));
                         signals.changed.notify_all();
                     }
                     return;

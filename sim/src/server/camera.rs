@@ -11,9 +11,7 @@ use std::io::{BufRead, BufReader, Read, Write};
 use std::net::{SocketAddr, TcpStream};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
-use twinpick_perception::{
-    Camera, CameraError, CameraIntrinsics, DepthImage, RgbImage, RgbdFrame,
-};
+use twinpick_perception::{Camera, CameraError, CameraIntrinsics, DepthImage, RgbImage, RgbdFrame};
 
 const FRAME: &[u8; 4] = b"TPF1";
 const ERROR: &[u8; 4] = b"TPE1";
@@ -36,10 +34,9 @@ pub fn encode(frame: &RgbdFrame) -> Vec<u8> {
     }
     body.push(u8::from(frame.rgb.is_some()));
     for i in 0..n {
-        let mm = frame
-            .depth
-            .metres_at(i)
-            .map_or(0, |z| (f64::from(z) * 1000.0).round().clamp(0.0, 65535.0) as u16);
+        let mm = frame.depth.metres_at(i).map_or(0, |z| {
+            (f64::from(z) * 1000.0).round().clamp(0.0, 65535.0) as u16
+        });
         body.extend_from_slice(&mm.to_be_bytes());
     }
     if let Some(rgb) = &frame.rgb {
@@ -94,7 +91,9 @@ pub fn decode(body: &[u8]) -> Result<RgbdFrame, String> {
         width,
         height,
     };
-    intrinsics.validate().map_err(|e| format!("intrinsics: {e}"))?;
+    intrinsics
+        .validate()
+        .map_err(|e| format!("intrinsics: {e}"))?;
     let depth: Vec<u16> = body[HEADER..HEADER + 2 * n]
         .chunks_exact(2)
         .map(|c| u16::from_be_bytes([c[0], c[1]]))

@@ -203,7 +203,8 @@ impl Controller {
     /// Sends `message` to every secondary client.
     pub fn broadcast(&mut self, message: &Message) {
         let bytes = message.encode((self.snapshot.time_s * 1e6) as u64);
-        self.secondary.retain(|(_, tx)| tx.send(bytes.clone()).is_ok());
+        self.secondary
+            .retain(|(_, tx)| tx.send(bytes.clone()).is_ok());
     }
 
     pub fn robot_mode(&self) -> RobotMode {
@@ -246,8 +247,13 @@ impl Controller {
     /// Ends the running program with an error every secondary client is told of; `w` is the
     /// world, already locked by the caller.
     fn runtime_error(&mut self, w: &mut World, line: usize, text: String) {
-        let name = self.program.as_ref().map_or("", |p| p.name.as_str()).to_string();
-        self.log.push(format!("runtime error in {name}, line {line}: {text}"));
+        let name = self
+            .program
+            .as_ref()
+            .map_or("", |p| p.name.as_str())
+            .to_string();
+        self.log
+            .push(format!("runtime error in {name}, line {line}: {text}"));
         if self.program.take().is_some() {
             w.hold();
         }
@@ -284,7 +290,9 @@ impl Controller {
             Ok(())
         };
         match instruction {
-            Instruction::MoveJ { target, a, v, t, .. } => {
+            Instruction::MoveJ {
+                target, a, v, t, ..
+            } => {
                 let goal = goal_joints(target)?;
                 within_limits(&goal)?;
                 let mut plan = plan_movej(start, goal, *a, *v).map_err(|e| e.to_string())?;
@@ -413,11 +421,17 @@ impl Controller {
         let may_run =
             self.robot_mode == RobotMode::Running && self.safety_mode == SafetyMode::Normal;
         if !may_run && self.program.is_some() {
-            let line = self.program.as_ref().and_then(|p| p.body.front().map(|b| b.0));
+            let line = self
+                .program
+                .as_ref()
+                .and_then(|p| p.body.front().map(|b| b.0));
             self.runtime_error(
                 &mut w,
                 line.unwrap_or(0),
-                format!("robot mode {}: the program cannot run", self.robot_mode.name()),
+                format!(
+                    "robot mode {}: the program cannot run",
+                    self.robot_mode.name()
+                ),
             );
         }
         // Instructions that take no time run back to back within one step.
@@ -462,8 +476,7 @@ impl Controller {
         let window = (STALL_S / w.dt()).ceil() as usize;
         let settled = self.gripper_slow_steps >= window;
         let holding = matches!(w.gripper_command(), GripperCommand::Close { .. })
-            && w
-                .finger_positions()
+            && w.finger_positions()
                 .iter()
                 .zip(w.finger_limits())
                 .any(|(q, (_, closed))| closed - q > HOLDING_MARGIN_RAD);
@@ -483,7 +496,11 @@ impl Controller {
             tcp: pose_vector(&(forward(&self.params, &q) * self.tool0_from_tcp)),
             robot_mode: self.robot_mode,
             safety_mode: self.safety_mode,
-            runtime_state: if self.program.is_some() { PLAYING } else { STOPPED },
+            runtime_state: if self.program.is_some() {
+                PLAYING
+            } else {
+                STOPPED
+            },
             digital_inputs: inputs,
             digital_outputs: self.digital_outputs,
             analog_outputs: self.analog_outputs,

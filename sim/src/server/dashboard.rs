@@ -34,7 +34,10 @@ pub fn serve(shared: Arc<Shared>, stream: TcpStream) {
                 ) =>
             {
                 if line.len() > MAX_LINE {
-                    let _ = writeln!(writer, "could not understand: line longer than {MAX_LINE} bytes");
+                    let _ = writeln!(
+                        writer,
+                        "could not understand: line longer than {MAX_LINE} bytes"
+                    );
                     return;
                 }
                 continue;
@@ -42,7 +45,10 @@ pub fn serve(shared: Arc<Shared>, stream: TcpStream) {
             Err(_) => return,
         }
         if line.len() > MAX_LINE {
-            let _ = writeln!(writer, "could not understand: line longer than {MAX_LINE} bytes");
+            let _ = writeln!(
+                writer,
+                "could not understand: line longer than {MAX_LINE} bytes"
+            );
             return;
         }
         let text = String::from_utf8_lossy(&line).into_owned();

@@ -109,7 +109,8 @@ impl TwinServer {
                 reason: format!("expected sim seconds per wall second above 0, got {s}"),
             });
         }
-        let camera = XtionSim::new(world.clone()).map_err(|e| ServerError::Camera(e.to_string()))?;
+        let camera =
+            XtionSim::new(world.clone()).map_err(|e| ServerError::Camera(e.to_string()))?;
         let controller = Controller::new(world, config.gripper.clone(), config.powered_on);
         let shared = Arc::new(Shared {
             snapshot: Mutex::new(controller.snapshot()),

@@ -185,9 +185,7 @@ fn answer(
                 Request::SetupInputs { names } => {
                     let types: Vec<String> = names
                         .iter()
-                        .map(|n| {
-                            input_type(n).map_or("NOT_FOUND".into(), |t| t.name().to_string())
-                        })
+                        .map(|n| input_type(n).map_or("NOT_FOUND".into(), |t| t.name().to_string()))
                         .collect();
                     inputs = inputs.saturating_add(1);
                     Some(Reply::Setup {
@@ -251,7 +249,9 @@ fn input_type(name: &str) -> Option<FieldType> {
         "speed_slider_fraction" => Some(FieldType::Double),
         "standard_analog_output_mask" | "standard_analog_output_type" => Some(FieldType::Uint8),
         "standard_analog_output_0" | "standard_analog_output_1" => Some(FieldType::Double),
-        n if n.starts_with("configurable_digital_output") || n.starts_with("tool_digital_output") => {
+        n if n.starts_with("configurable_digital_output")
+            || n.starts_with("tool_digital_output") =>
+        {
             Some(FieldType::Uint8)
         }
         _ => None,
