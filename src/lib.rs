@@ -14,6 +14,8 @@
 //! - [`sweep`]: scenarios × seeds in parallel, in slices for a batch engine, summed;
 //! - [`scene_run`]: a scene run in the twin for a while, or with every object picked from
 //!   ground truth over several seeds, scored per family;
+//! - [`segmentation_score`]: the twin's labelled clutter sets, and segmentation scored on
+//!   them and on labelled real scans (recall and precision at 3 and 5 cm);
 //! - [`perception_report`]: what perception found in a frame or cloud, for people and as
 //!   JSON;
 //! - [`assets`]: where the shipped assets are.
@@ -30,6 +32,7 @@ pub mod report;
 pub mod run;
 pub mod scenario;
 pub mod scene_run;
+pub mod segmentation_score;
 pub mod sweep;
 pub mod twin;
 

@@ -40,6 +40,9 @@ enum Command {
     Sweep(sweep::SweepArgs),
     /// Run the perception pipeline on a cloud (.pcd, .ply) or an RGB-D PNG pair.
     Perceive(perceive::PerceiveArgs),
+    /// Recall and precision of the segmentation at 3 and 5 cm on a labelled clutter set
+    /// (`dataset clutter`) or labelled real scans.
+    ScoreSegmentation(score_segmentation::ScoreSegmentationArgs),
     /// Fit the camera-to-base transform from marker point pairs; print it and its residuals.
     Calibrate(calibrate::CalibrateArgs),
     /// Run the twin's world from a scene file: the belt and its objects, or scripted picks of
@@ -76,6 +79,7 @@ fn main() {
         Command::CalibrateTwin(args) => calibrate_twin::run(&args),
         Command::Sweep(args) => sweep::run(&args),
         Command::Perceive(args) => perceive::run(&args),
+        Command::ScoreSegmentation(args) => score_segmentation::run(&args),
         Command::Calibrate(args) => calibrate::run(&args),
         Command::Sim(args) => sim::run(&args),
         Command::Render(args) => render::run(&args),

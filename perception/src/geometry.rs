@@ -95,6 +95,57 @@ pub fn principal_axes(cov: &Matrix3<f64>) -> ([f64; 3], Matrix3<f64>) {
     (values, axes)
 }
 
+/// The eigenvalues of a symmetric 3x3 matrix, ascending, and a unit eigenvector of the
+/// smallest: what a surface normal needs, in closed form (the trigonometric solution of the
+/// characteristic cubic, then the largest cross product of two rows of `cov - λI`), several
+/// times faster than the iterative decomposition [`principal_axes`] does. `None` when the
+/// smallest eigenvalue is not separated from the middle one well enough to define its axis.
+pub fn smallest_axis(cov: &Matrix3<f64>) -> Option<([f64; 3], Vector3<f64>)> {
+    let (a00, a01, a02, a11, a12, a22) = (
+        cov[(0, 0)],
+        cov[(0, 1)],
+        cov[(0, 2)],
+        cov[(1, 1)],
+        cov[(1, 2)],
+        cov[(2, 2)],
+    );
+    let p1 = a01 * a01 + a02 * a02 + a12 * a12;
+    let q = (a00 + a11 + a22) / 3.0;
+    let p2 = (a00 - q).powi(2) + (a11 - q).powi(2) + (a22 - q).powi(2) + 2.0 * p1;
+    let p = (p2 / 6.0).sqrt();
+    if !(p > 0.0 && p.is_finite()) {
+        return None;
+    }
+    let b = (cov - Matrix3::identity() * q) / p;
+    let r = (b.determinant() / 2.0).clamp(-1.0, 1.0);
+    let phi = r.acos() / 3.0;
+    let largest = q + 2.0 * p * phi.cos();
+    let smallest = q + 2.0 * p * (phi + 2.0 * std::f64::consts::PI / 3.0).cos();
+    let middle = 3.0 * q - largest - smallest;
+    let m = cov - Matrix3::identity() * smallest;
+    let rows = [
+        m.row(0).transpose(),
+        m.row(1).transpose(),
+        m.row(2).transpose(),
+    ];
+    let candidates = [
+        rows[0].cross(&rows[1]),
+        rows[0].cross(&rows[2]),
+        rows[1].cross(&rows[2]),
+    ];
+    let best = candidates
+        .iter()
+        .max_by(|x, y| x.norm_squared().total_cmp(&y.norm_squared()))?;
+    let norm = best.norm();
+    if norm.is_nan() || norm <= 1e-12 * (1.0 + largest.abs()).powi(2) {
+        return None;
+    }
+    Some((
+        [smallest.max(0.0), middle.max(0.0), largest.max(0.0)],
+        best / norm,
+    ))
+}
+
 /// Rotation from roll, pitch, yaw in degrees (applied about x, then y, then z: R = Rz·Ry·Rx).
 pub fn rotation_from_rpy_deg(rpy_deg: [f64; 3]) -> Rotation3<f64> {
     let [r, p, y] = rpy_deg.map(f64::to_radians);
@@ -104,6 +155,26 @@ pub fn rotation_from_rpy_deg(rpy_deg: [f64; 3]) -> Rotation3<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_closed_form_smallest_axis_is_the_decomposition_s() {
+        let mut rng = twinpick_kernels::rng::SplitMix64::new(3);
+        for _ in 0..200 {
+            let m = Matrix3::from_fn(|_, _| rng.unit() - 0.5);
+            let cov = m * m.transpose() + Matrix3::from_diagonal(&Vector3::new(0.0, 1e-3, 0.0));
+            let (values, axes) = principal_axes(&cov);
+            let Some((fast, normal)) = smallest_axis(&cov) else {
+                continue;
+            };
+            for k in 0..3 {
+                assert!((fast[k] - values[k]).abs() < 1e-9, "{fast:?} {values:?}");
+            }
+            let along = normal.dot(&axes.column(0)).abs();
+            if values[1] - values[0] > 1e-6 {
+                assert!((along - 1.0).abs() < 1e-6, "{along}");
+            }
+        }
+    }
 
     #[test]
     fn covariance_of_a_line_has_one_large_axis() {

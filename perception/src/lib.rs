@@ -27,6 +27,7 @@ pub mod kdtree;
 pub mod ransac;
 pub use twinpick_kernels::rng;
 pub mod roi;
+pub mod score;
 pub mod voxel;
 
 pub use cloud::{ImageSize, PointCloud};

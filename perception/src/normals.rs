@@ -1,7 +1,7 @@
 //! Surface normals and curvature from the principal axes of each point's neighbourhood,
 //! turned toward the viewpoint (the camera at the origin).
 
-use crate::geometry::{mean_and_covariance, principal_axes};
+use crate::geometry::{mean_and_covariance, principal_axes, smallest_axis};
 use crate::search::NeighbourIndex;
 use rayon::prelude::*;
 
@@ -19,57 +19,105 @@ pub fn estimate_normals(
     radius_m: f32,
     viewpoint: [f32; 3],
 ) -> Vec<SurfaceNormal> {
-    let points = index.points();
-    points
+    index
+        .points()
         .par_iter()
         .map_init(Vec::new, |scratch, p| {
-            index.within(p, radius_m, scratch);
-            let to_view = [
-                viewpoint[0] - p[0],
-                viewpoint[1] - p[1],
-                viewpoint[2] - p[2],
-            ];
-            let fallback = || {
-                let len = (to_view[0].powi(2) + to_view[1].powi(2) + to_view[2].powi(2))
-                    .sqrt()
-                    .max(1e-12);
-                SurfaceNormal {
-                    normal: to_view.map(|v| v / len),
-                    curvature: 1.0,
-                }
-            };
-            if scratch.len() < 3 {
-                return fallback();
-            }
-            let Some((_, cov, _)) =
-                mean_and_covariance(scratch.iter().map(|&i| points[i as usize].map(f64::from)))
-            else {
-                return fallback();
-            };
-            let (values, axes) = principal_axes(&cov);
-            let sum = values[0] + values[1] + values[2];
-            if sum <= 0.0 {
-                return fallback();
-            }
-            let mut n = [
-                axes[(0, 0)] as f32,
-                axes[(1, 0)] as f32,
-                axes[(2, 0)] as f32,
-            ];
-            if n[0] * to_view[0] + n[1] * to_view[1] + n[2] * to_view[2] < 0.0 {
-                n = n.map(|v| -v);
-            }
-            SurfaceNormal {
-                normal: n,
-                curvature: (values[0] / sum) as f32,
-            }
+            normal_at(index, p, radius_m, viewpoint, scratch)
         })
         .collect()
+}
+
+/// The normals of the index's points at `which` only, in that order: the same as
+/// [`estimate_normals`] gives them, for a caller that needs a few.
+pub fn estimate_normals_at(
+    index: &NeighbourIndex<'_>,
+    which: &[usize],
+    radius_m: f32,
+    viewpoint: [f32; 3],
+) -> Vec<SurfaceNormal> {
+    let points = index.points();
+    let mut scratch = Vec::new();
+    which
+        .iter()
+        .map(|&i| normal_at(index, &points[i], radius_m, viewpoint, &mut scratch))
+        .collect()
+}
+
+fn normal_at(
+    index: &NeighbourIndex<'_>,
+    p: &[f32; 3],
+    radius_m: f32,
+    viewpoint: [f32; 3],
+    scratch: &mut Vec<u32>,
+) -> SurfaceNormal {
+    let points = index.points();
+    index.within(p, radius_m, scratch);
+    let to_view = [
+        viewpoint[0] - p[0],
+        viewpoint[1] - p[1],
+        viewpoint[2] - p[2],
+    ];
+    let fallback = || {
+        let len = (to_view[0].powi(2) + to_view[1].powi(2) + to_view[2].powi(2))
+            .sqrt()
+            .max(1e-12);
+        SurfaceNormal {
+            normal: to_view.map(|v| v / len),
+            curvature: 1.0,
+        }
+    };
+    if scratch.len() < 3 {
+        return fallback();
+    }
+    let Some((_, cov, _)) =
+        mean_and_covariance(scratch.iter().map(|&i| points[i as usize].map(f64::from)))
+    else {
+        return fallback();
+    };
+    let (values, axis) = match smallest_axis(&cov) {
+        Some(found) => found,
+        None => {
+            // Degenerate spreads (a line, repeated points): the iterative decomposition still
+            // picks an axis.
+            let (values, axes) = principal_axes(&cov);
+            (values, axes.column(0).into_owned())
+        }
+    };
+    let sum = values[0] + values[1] + values[2];
+    if sum <= 0.0 {
+        return fallback();
+    }
+    let mut n = [axis.x as f32, axis.y as f32, axis.z as f32];
+    if n[0] * to_view[0] + n[1] * to_view[1] + n[2] * to_view[2] < 0.0 {
+        n = n.map(|v| -v);
+    }
+    SurfaceNormal {
+        normal: n,
+        curvature: (values[0] / sum) as f32,
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn normals_at_a_few_points_are_those_of_the_whole() {
+        let pts: Vec<[f32; 3]> = (0..400)
+            .map(|i| {
+                let (x, y) = (0.004 * (i % 20) as f32, 0.004 * (i / 20) as f32);
+                [x, y, 1.0 + 0.3 * x * x + 0.1 * y]
+            })
+            .collect();
+        let index = NeighbourIndex::new(&pts);
+        let all = estimate_normals(&index, 0.012, [0.0; 3]);
+        let which = [0, 7, 199, 399];
+        let some = estimate_normals_at(&index, &which, 0.012, [0.0; 3]);
+        for (k, &i) in which.iter().enumerate() {
+            assert_eq!(some[k], all[i]);
+        }
+    }
 
     #[test]
     fn plane_normals_face_the_camera() {

@@ -76,6 +76,31 @@ impl StageTimes {
     pub fn total_ms(&self) -> f64 {
         self.0.iter().map(|(_, ms)| ms).sum()
     }
+
+    /// Each stage's median over `runs` (stages in the first run's order); `None` when there
+    /// are no runs or a run's stages differ from the first's.
+    pub fn median_of(runs: &[StageTimes]) -> Option<StageTimes> {
+        let first = runs.first()?;
+        let mut out = Vec::with_capacity(first.0.len());
+        for (k, (stage, _)) in first.0.iter().enumerate() {
+            let mut v = Vec::with_capacity(runs.len());
+            for run in runs {
+                match run.0.get(k) {
+                    Some((s, ms)) if s == stage => v.push(*ms),
+                    _ => return None,
+                }
+            }
+            v.sort_by(f64::total_cmp);
+            let n = v.len();
+            let median = if n % 2 == 1 {
+                v[n / 2]
+            } else {
+                (v[n / 2 - 1] + v[n / 2]) / 2.0
+            };
+            out.push((stage.clone(), median));
+        }
+        Some(StageTimes(out))
+    }
 }
 
 /// Point counts after each stage.
@@ -241,6 +266,18 @@ impl Pipeline {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn stage_medians_are_taken_stage_by_stage() {
+        let run = |a: f64, b: f64| StageTimes(vec![("roi".into(), a), ("voxel".into(), b)]);
+        let m = StageTimes::median_of(&[run(1.0, 9.0), run(3.0, 5.0), run(2.0, 7.0)]).unwrap();
+        assert_eq!(m, run(2.0, 7.0));
+        let even = StageTimes::median_of(&[run(1.0, 1.0), run(3.0, 2.0)]).unwrap();
+        assert_eq!(even, run(2.0, 1.5));
+        assert_eq!(StageTimes::median_of(&[]), None);
+        let other = StageTimes(vec![("plane".into(), 1.0)]);
+        assert_eq!(StageTimes::median_of(&[run(1.0, 1.0), other]), None);
+    }
 
     #[test]
     fn defaults_are_the_spec_values_and_validate() {

@@ -14,7 +14,7 @@
 
 use crate::error::{Error, Result};
 use crate::geometry::Plane;
-use crate::normals::estimate_normals;
+use crate::normals::estimate_normals_at;
 use crate::search::NeighbourIndex;
 use nalgebra::{Matrix4, Vector3, Vector4};
 use serde::{Deserialize, Serialize};
@@ -109,9 +109,10 @@ pub fn estimate_support(
     }
     let heights: Vec<f64> = points.iter().map(|p| plane.signed_distance(*p)).collect();
     let mut sorted = heights.clone();
-    sorted.sort_by(f64::total_cmp);
+    let rank = ((sorted.len() - 1) as f64 * 0.98).round() as usize;
     // A high percentile rather than the maximum: one noisy point should not move the top.
-    let top = sorted[((sorted.len() - 1) as f64 * 0.98).round() as usize];
+    let (_, top, _) = sorted.select_nth_unstable_by(rank, f64::total_cmp);
+    let top = *top;
 
     if let Some((center, radius, rms)) = fit_sphere(points) {
         let center_height = plane.signed_distance(center.map(|v| v as f32));
@@ -163,19 +164,19 @@ pub fn estimate_support(
         });
     }
 
+    // Normals only where the top face can be: the band under the top.
+    let band: Vec<usize> = (0..points.len())
+        .filter(|&i| heights[i] >= top - config.top_band_m)
+        .collect();
     let index = NeighbourIndex::new(points);
-    let normals = estimate_normals(&index, config.normal_radius_m as f32, [0.0; 3]);
+    let normals = estimate_normals_at(&index, &band, config.normal_radius_m as f32, [0.0; 3]);
     let up = plane.normal.map(|v| v as f32);
     let min_cos = config.top_normal_deg.to_radians().cos() as f32;
-    let top_face: Vec<[f64; 3]> = points
+    let top_face: Vec<[f64; 3]> = band
         .iter()
-        .zip(&heights)
         .zip(&normals)
-        .filter(|((_, h), n)| {
-            **h >= top - config.top_band_m
-                && n.normal[0] * up[0] + n.normal[1] * up[1] + n.normal[2] * up[2] >= min_cos
-        })
-        .map(|((p, _), _)| p.map(f64::from))
+        .filter(|(_, n)| n.normal[0] * up[0] + n.normal[1] * up[1] + n.normal[2] * up[2] >= min_cos)
+        .map(|(&i, _)| points[i].map(f64::from))
         .collect();
     if top_face.len() >= config.min_top_points {
         return Some(SupportEstimate {

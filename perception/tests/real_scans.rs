@@ -107,3 +107,52 @@ fn separating_mode_splits_touching_objects() {
         assert!(extra <= 1, "{file}: {extra} spurious clusters");
     }
 }
+
+#[test]
+fn the_separating_mode_on_the_mosd_scans_at_3_and_5_cm() {
+    use twinpick_perception::score::{Score, match_centroids, mosd_objects as labelled};
+    let mut config = PipelineConfig::default();
+    config.clustering.mode = ClusteringMode::Separate;
+    let pipeline = Pipeline::new(config).expect("valid");
+    let (mut at3, mut at5) = (Score::default(), Score::default());
+    for file in ["mOSD/test31.pcd", "mOSD/test43.pcd", "mOSD/test55.pcd"] {
+        let cloud = read_cloud(&data_dir().join(file)).unwrap_or_else(|e| panic!("{e}"));
+        let truth = labelled(&cloud).expect("labels");
+        let found: Vec<[f64; 3]> = pipeline
+            .run_cloud(&cloud)
+            .expect("runs")
+            .objects
+            .iter()
+            .map(|o| o.shape.centroid_m)
+            .collect();
+        let m3 = match_centroids(&truth, &found, 0.03);
+        let m5 = match_centroids(&truth, &found, 0.05);
+        let far: Vec<String> = m5
+            .pairings
+            .iter()
+            .filter_map(|p| {
+                p.distance_m
+                    .filter(|d| *d > 0.01)
+                    .map(|d| format!("object {}: {:.1} mm", p.object, d * 1e3))
+            })
+            .collect();
+        eprintln!(
+            "{file}: {} of {} within 3 cm, {} within 5 cm; beyond 1 cm: {far:?}",
+            m3.matched, m3.objects, m5.matched
+        );
+        at3.add(&m3);
+        at5.add(&m5);
+    }
+    eprintln!(
+        "3 cm: recall {:.3}, precision {:.3}; 5 cm: recall {:.3}, precision {:.3}",
+        at3.recall(),
+        at3.precision(),
+        at5.recall(),
+        at5.precision()
+    );
+    // What the mode gives today (22 and 24 of 24, of 26 clusters); the target is 0.95
+    // at 3 cm for both figures.
+    assert_eq!(at5.matched, 24, "every object within 5 cm");
+    assert!(at5.precision() >= 0.9, "{at5:?}");
+    assert!(at3.recall() >= 0.9, "{at3:?}");
+}

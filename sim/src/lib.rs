@@ -13,6 +13,7 @@
 
 pub mod backend;
 pub mod camera;
+pub mod clutter;
 pub mod convert;
 pub mod error;
 pub mod fixtures;

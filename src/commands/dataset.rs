@@ -5,12 +5,32 @@ use super::progress;
 use anyhow::Result;
 use clap::{Args, Subcommand};
 use std::path::{Path, PathBuf};
+use twinpick::segmentation_score::write_clutter_set;
+use twinpick_sim::clutter::ClutterConfig;
 use twinpick_sim::synth::{SynthConfig, generate};
 
 #[derive(Debug, Subcommand)]
 pub enum DatasetCommand {
     /// Render a training set in the twin, cropped by the perception pipeline.
     Synth(SynthArgs),
+    /// Render labelled clutter (objects touching, leaning, lying across each other) for
+    /// scoring segmentation with `twinpick score-segmentation`.
+    Clutter(ClutterArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct ClutterArgs {
+    /// Output folder: `frame_NNNN/{rgb,depth,ids}.png`, `intrinsics.toml`, `labels.json`, and
+    /// `manifest.json`.
+    pub out: PathBuf,
+    #[arg(long, default_value_t = 40)]
+    pub frames: usize,
+    /// Frame k is drawn from seed + k.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// The share of frames (the last ones) held out of all tuning.
+    #[arg(long, default_value_t = 0.5)]
+    pub held_out: f64,
 }
 
 #[derive(Debug, Args)]
@@ -29,7 +49,10 @@ pub struct SynthArgs {
 }
 
 pub fn run(command: &DatasetCommand) -> Result<()> {
-    let DatasetCommand::Synth(args) = command;
+    let args = match command {
+        DatasetCommand::Synth(args) => args,
+        DatasetCommand::Clutter(args) => return clutter(args),
+    };
     let mut config = match &args.config {
         Some(path) => SynthConfig::from_file(path)?,
         None => SynthConfig::default(),
@@ -56,6 +79,32 @@ pub fn run(command: &DatasetCommand) -> Result<()> {
         manifest.run.frames_rendered,
         manifest.run.clusters_skipped,
         manifest.run.seconds
+    );
+    Ok(())
+}
+
+fn clutter(args: &ClutterArgs) -> Result<()> {
+    anyhow::ensure!(args.frames >= 1, "--frames: expected at least 1");
+    anyhow::ensure!(
+        (0.0..1.0).contains(&args.held_out),
+        "--held-out: expected a share in [0, 1), got {}",
+        args.held_out
+    );
+    let config = ClutterConfig {
+        seed: args.seed,
+        ..ClutterConfig::default()
+    };
+    let bar = progress::bar(args.frames as u64, "frames");
+    let manifest = write_clutter_set(&args.out, &config, args.frames, args.held_out, &mut |k| {
+        bar.set_position(k as u64)
+    })?;
+    bar.finish_and_clear();
+    println!(
+        "{}: {} labelled frames, {} held out (frames {} on)",
+        args.out.display(),
+        manifest.frames,
+        manifest.frames - manifest.held_out_from,
+        manifest.held_out_from
     );
     Ok(())
 }

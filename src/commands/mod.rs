@@ -12,6 +12,7 @@ mod progress;
 pub mod record;
 pub mod render;
 pub mod run;
+pub mod score_segmentation;
 pub mod sim;
 pub mod sweep;
 pub mod train;

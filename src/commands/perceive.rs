@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use twinpick::perception_report;
 use twinpick_perception::cluster::ClusteringMode;
 use twinpick_perception::io::{read_cloud, rgbd};
+use twinpick_perception::pipeline::StageTimes;
 use twinpick_perception::{CameraIntrinsics, Pipeline, PipelineConfig};
 
 #[derive(Debug, Args)]
@@ -47,6 +48,11 @@ pub struct PerceiveArgs {
     /// Write the colour image with each object's box outlined and numbered (needs --rgb).
     #[arg(long, requires = "rgb")]
     pub annotate: Option<PathBuf>,
+    /// Run the pipeline N more times in this process after the first (warm: files read, memory
+    /// touched) and report each stage's median over those N, as the benches measure. Set
+    /// RAYON_NUM_THREADS=1 for one thread, as PCL's harness runs.
+    #[arg(long, value_name = "N")]
+    pub repeat: Option<usize>,
     /// Print the configuration that would be used, as TOML, and exit.
     #[arg(long)]
     pub print_config: bool,
@@ -65,19 +71,35 @@ pub fn run(args: &PerceiveArgs) -> Result<()> {
         return Ok(());
     }
     let pipeline = Pipeline::new(config)?;
+    if args.repeat == Some(0) {
+        bail!("--repeat: expected at least 1 run");
+    }
     let mut labels = Vec::new();
     let (source, result) = match (&args.input, &args.depth) {
-        (Some(path), _) => (
-            path.display().to_string(),
-            pipeline.run_cloud(&read_cloud(path)?)?,
-        ),
+        (Some(path), _) => {
+            let cloud = read_cloud(path)?;
+            let mut result = pipeline.run_cloud(&cloud)?;
+            if let Some(n) = args.repeat {
+                let runs = (0..n)
+                    .map(|_| pipeline.run_cloud(&cloud).map(|r| r.times))
+                    .collect::<Result<Vec<_>, _>>()?;
+                result.times = StageTimes::median_of(&runs).unwrap_or(result.times);
+            }
+            (path.display().to_string(), result)
+        }
         (None, Some(depth)) => {
             let intrinsics = match &args.intrinsics {
                 Some(p) => rgbd::read_intrinsics(p)?,
                 None => CameraIntrinsics::XTION,
             };
             let frame = rgbd::read_rgbd_pair(args.rgb.as_deref(), depth, intrinsics)?;
-            let result = pipeline.run_frame(&frame)?;
+            let mut result = pipeline.run_frame(&frame)?;
+            if let Some(n) = args.repeat {
+                let runs = (0..n)
+                    .map(|_| pipeline.run_frame(&frame).map(|r| r.times))
+                    .collect::<Result<Vec<_>, _>>()?;
+                result.times = StageTimes::median_of(&runs).unwrap_or(result.times);
+            }
             if args.classify {
                 labels =
                     load_classifier(args.model.as_deref())?.classify_objects(&frame, &result)?;
