@@ -86,8 +86,10 @@ pub fn write_clutter_set(
 pub struct PartScore {
     pub part: String,
     pub at: Vec<(f64, Score)>,
-    /// The labelled objects of this part left unmatched at 3 cm: where, and why if known.
+    /// The labelled objects of this part left unmatched at 3 cm, and where.
     pub misses: Vec<String>,
+    /// The clusters matched to no labelled object at 3 cm: where, and how many points.
+    pub extras: Vec<String>,
 }
 
 fn score_frame(truth: &[[f64; 3]], result: &twinpick_perception::Perception) -> Vec<Matching> {
@@ -103,10 +105,17 @@ fn part(name: &str) -> PartScore {
         part: name.to_string(),
         at: RADII_M.iter().map(|&r| (r, Score::default())).collect(),
         misses: Vec::new(),
+        extras: Vec::new(),
     }
 }
 
-fn add(part: &mut PartScore, source: &str, matchings: &[Matching], truth: &[[f64; 3]]) {
+fn add(
+    part: &mut PartScore,
+    source: &str,
+    matchings: &[Matching],
+    truth: &[[f64; 3]],
+    result: &twinpick_perception::Perception,
+) {
     for ((_, score), m) in part.at.iter_mut().zip(matchings) {
         score.add(m);
     }
@@ -116,6 +125,17 @@ fn add(part: &mut PartScore, source: &str, matchings: &[Matching], truth: &[[f64
             part.misses.push(format!(
                 "{source}: object {} at ({:+.3}, {:+.3}, {:.3}) m",
                 p.object, c[0], c[1], c[2]
+            ));
+        }
+        let mut used = vec![false; m.clusters];
+        for c in m.pairings.iter().filter_map(|p| p.cluster) {
+            used[c] = true;
+        }
+        for (k, o) in result.objects.iter().enumerate().filter(|(k, _)| !used[*k]) {
+            let c = o.shape.centroid_m;
+            part.extras.push(format!(
+                "{source}: cluster {k} at ({:+.3}, {:+.3}, {:.3}) m, {} points",
+                c[0], c[1], c[2], o.shape.points
             ));
         }
     }
@@ -163,7 +183,7 @@ pub fn score_paths(paths: &[PathBuf], config: &PipelineConfig) -> Result<Vec<Par
                 } else {
                     &mut held
                 };
-                add(target, &format!("frame {k}"), &m, &truth);
+                add(target, &format!("frame {k}"), &m, &truth, &result);
             }
             parts.push(tune);
             parts.push(held);
@@ -178,7 +198,13 @@ pub fn score_paths(paths: &[PathBuf], config: &PipelineConfig) -> Result<Vec<Par
             };
             let result = pipeline.run_cloud(&cloud)?;
             let m = score_frame(&truth, &result);
-            add(&mut clouds, &path.display().to_string(), &m, &truth);
+            add(
+                &mut clouds,
+                &path.display().to_string(),
+                &m,
+                &truth,
+                &result,
+            );
         }
     }
     if clouds.at.iter().any(|(_, s)| s.frames > 0) {

@@ -20,6 +20,7 @@ pub mod classifier;
 pub mod cloud;
 mod disjoint;
 pub mod error;
+pub mod floor;
 pub mod frame;
 pub mod geometry;
 pub mod io;

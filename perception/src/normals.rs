@@ -28,6 +28,31 @@ pub fn estimate_normals(
         .collect()
 }
 
+/// As [`estimate_normals`], with the radius growing with each point's distance from the
+/// viewpoint: `radius_m` up to `reference_m`, times `(distance / reference_m)^exponent`
+/// beyond. The sensor's depth steps grow with the square of the depth, so a fixed radius that
+/// spans several steps near the camera spans too few far from it.
+pub fn estimate_normals_by_distance(
+    index: &NeighbourIndex<'_>,
+    radius_m: f32,
+    reference_m: f32,
+    exponent: f32,
+    viewpoint: [f32; 3],
+) -> Vec<SurfaceNormal> {
+    index
+        .points()
+        .par_iter()
+        .map_init(Vec::new, |scratch, p| {
+            let d = ((p[0] - viewpoint[0]).powi(2)
+                + (p[1] - viewpoint[1]).powi(2)
+                + (p[2] - viewpoint[2]).powi(2))
+            .sqrt();
+            let r = radius_m * (d / reference_m).max(1.0).powf(exponent);
+            normal_at(index, p, r, viewpoint, scratch)
+        })
+        .collect()
+}
+
 /// The normals of the index's points at `which` only, in that order: the same as
 /// [`estimate_normals`] gives them, for a caller that needs a few.
 pub fn estimate_normals_at(

@@ -4,8 +4,9 @@
 //! (centroid, extents, image region, support centre).
 
 use crate::cloud::PointCloud;
-use crate::cluster::{ClusteringConfig, cluster};
+use crate::cluster::{ClusteringConfig, ClusteringMode, cluster};
 use crate::error::{Error, Result};
+use crate::floor::recover_floors;
 use crate::frame::{BackProjectConfig, RgbdFrame, back_project};
 use crate::geometry::Plane;
 use crate::objects::{ClusterShape, ImageRegion, describe};
@@ -221,11 +222,33 @@ impl Pipeline {
         t = times.record("clustering", t);
 
         let pixel_source = input.pixels.as_deref().zip(input.image_size);
+        let cluster_points: Vec<Vec<[f32; 3]>> = clusters
+            .iter()
+            .map(|members| members.iter().map(|&i| rest[i as usize]).collect())
+            .collect();
+        // The separating mode is the one that means to find every object whole: it takes back
+        // the floors of hollow objects that the plane removal took for table.
+        let floor_above = c.clustering.separate.recover_floor_above_m;
+        let floors = if c.clustering.mode == ClusteringMode::Separate && floor_above > 0.0 {
+            let inliers: Vec<[f32; 3]> = fit
+                .inliers
+                .iter()
+                .map(|&i| voxels.cloud.points[i as usize])
+                .collect();
+            recover_floors(&cluster_points, &inliers, &fit.plane, floor_above)
+        } else {
+            vec![Vec::new(); clusters.len()]
+        };
         let objects: Vec<(DetectedObject, Vec<[f32; 3]>)> = clusters
             .par_iter()
-            .filter_map(|members| {
-                let pts: Vec<[f32; 3]> = members.iter().map(|&i| rest[i as usize]).collect();
-                let shape = describe(&pts)?;
+            .zip(cluster_points.into_par_iter().zip(floors.par_iter()))
+            .filter_map(|(members, (pts, floor))| {
+                let shape = if floor.is_empty() {
+                    describe(&pts)?
+                } else {
+                    let whole: Vec<[f32; 3]> = pts.iter().chain(floor).copied().collect();
+                    describe(&whole)?
+                };
                 let image_region = pixel_source.and_then(|(pixels, size)| {
                     let source = members.iter().flat_map(|&i| {
                         let voxel = fit.outliers[i as usize] as usize;

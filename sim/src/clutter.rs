@@ -212,11 +212,12 @@ pub fn render_frame(config: &ClutterConfig, index: u64) -> Result<LabelledFrame>
         .iter()
         .enumerate()
         .filter(|(i, _)| {
-            // Resting on the belt or on another object; not fallen off, not still tumbling.
+            // Anything the camera sees that has not fallen off the belt: resting on it or on
+            // another object, or still rolling along it.
             sums[*i].1 >= config.min_visible_pixels
                 && matches!(
                     states[*i],
-                    Some(ObjectState::OnBelt | ObjectState::Elsewhere)
+                    Some(ObjectState::OnBelt | ObjectState::Elsewhere | ObjectState::Moving)
                 )
         })
         .map(|(i, p)| LabelledObject {

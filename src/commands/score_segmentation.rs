@@ -24,7 +24,7 @@ pub struct ScoreSegmentationArgs {
     /// Print JSON instead of the table.
     #[arg(long)]
     pub json: bool,
-    /// List every labelled object missed at 3 cm.
+    /// List every labelled object missed, and every cluster left over, at 3 cm.
     #[arg(long)]
     pub misses: bool,
 }
@@ -46,6 +46,9 @@ pub fn run(args: &ScoreSegmentationArgs) -> Result<()> {
         for p in &parts {
             for m in &p.misses {
                 out += &format!("missed in {}: {m}\n", p.part);
+            }
+            for e in &p.extras {
+                out += &format!("extra in {}: {e}\n", p.part);
             }
         }
     }

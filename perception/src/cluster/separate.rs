@@ -15,7 +15,7 @@
 
 use crate::disjoint::DisjointSets;
 use crate::error::{Error, Result};
-use crate::normals::{SurfaceNormal, estimate_normals};
+use crate::normals::{SurfaceNormal, estimate_normals, estimate_normals_by_distance};
 use crate::search::NeighbourIndex;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
@@ -25,6 +25,11 @@ use std::collections::HashMap;
 pub struct SeparateConfig {
     /// Neighbourhood radius for the surface normals, metres (default: `0.012`).
     pub normal_radius_m: f64,
+    /// Beyond this distance from the camera the normals' radius grows (default: `0.8`)...
+    pub normal_reference_m: f64,
+    /// ... as the distance's ratio to it to this power (default: `2`, as the sensor's depth
+    /// steps grow: at 1.3 m the radius is 32 mm, where the steps are 5 mm; 0 keeps it fixed).
+    pub normal_radius_exponent: f64,
     /// Neighbourhood radius for growing and for region adjacency, metres; just over the voxel
     /// diagonal (default: `0.009`).
     pub adjacency_radius_m: f64,
@@ -47,12 +52,18 @@ pub struct SeparateConfig {
     /// anything the cell picks; a small object on its own has no neighbour and stays
     /// (default: `200`).
     pub min_object_points: usize,
+    /// Plane inliers at least this high above the plane inside a cluster's footprint are the
+    /// floor of a hollow object (a mug's, a bowl's) and count in its shape; 0 turns it off
+    /// (default: `0.004`, above the table's noise, under a mug's floor).
+    pub recover_floor_above_m: f64,
 }
 
 impl Default for SeparateConfig {
     fn default() -> Self {
         SeparateConfig {
             normal_radius_m: 0.012,
+            normal_reference_m: 0.8,
+            normal_radius_exponent: 2.0,
             adjacency_radius_m: 0.009,
             bridge_radius_m: 0.02,
             smoothness_deg: 10.0,
@@ -61,6 +72,7 @@ impl Default for SeparateConfig {
             min_convex_fraction: 0.6,
             min_region_points: 30,
             min_object_points: 200,
+            recover_floor_above_m: 0.004,
         }
     }
 }
@@ -78,6 +90,24 @@ impl SeparateConfig {
             }
         };
         positive("normal_radius_m", self.normal_radius_m)?;
+        positive("normal_reference_m", self.normal_reference_m)?;
+        if !(self.recover_floor_above_m.is_finite() && self.recover_floor_above_m >= 0.0) {
+            return Err(Error::config(
+                "clustering.separate.recover_floor_above_m",
+                format!(
+                    "must be 0 (off) or a height in metres, got {}",
+                    self.recover_floor_above_m
+                ),
+            ));
+        }
+        if !(self.normal_radius_exponent.is_finite()
+            && (0.0..=3.0).contains(&self.normal_radius_exponent))
+        {
+            return Err(Error::config(
+                "clustering.separate.normal_radius_exponent",
+                format!("must be in [0, 3], got {}", self.normal_radius_exponent),
+            ));
+        }
         positive("smoothness_deg", self.smoothness_deg)?;
         positive("max_spread_curvature", self.max_spread_curvature)?;
         positive("bridge_radius_m", self.bridge_radius_m)?;
@@ -107,7 +137,17 @@ pub fn separate_clusters(index: &NeighbourIndex<'_>, config: &SeparateConfig) ->
     if n == 0 {
         return Vec::new();
     }
-    let normals = estimate_normals(index, config.normal_radius_m as f32, [0.0; 3]);
+    let normals = if config.normal_radius_exponent == 0.0 {
+        estimate_normals(index, config.normal_radius_m as f32, [0.0; 3])
+    } else {
+        estimate_normals_by_distance(
+            index,
+            config.normal_radius_m as f32,
+            config.normal_reference_m as f32,
+            config.normal_radius_exponent as f32,
+            [0.0; 3],
+        )
+    };
     let radius = config.adjacency_radius_m as f32;
     let labels = grow_regions(index, &normals, radius, config);
     let region_count = labels.iter().max().map_or(0, |&m| m as usize + 1);
