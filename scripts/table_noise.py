@@ -9,8 +9,9 @@ patches, each patch's points fitted with a plane of their own, and the standard 
 their residuals along the optical axis taken. Patches are binned by depth (0.1 m), and each
 bin's median is reported, so that a slow warp of the whole table does not count as noise.
 
-The twin's curve is the model in sim/src/camera/noise.rs, through the same quantisation:
-the axial sigma of Nguyen et al. (times `axial_scale`), then disparity steps of 1/8 px
+The twin's curves are the models in sim/src/camera/noise.rs, through the same quantisation:
+the axial sigma of Nguyen et al. (the `nguyen2012` preset) or the one fitted here (`fitted`,
+the default), then disparity steps of 1/8 px
 (fx 570.3, baseline 75 mm) and whole millimetres, simulated on tilted patches like the
 table's. The fitted `axial_scale` is the one that brings the twin's curve nearest the
 measured one (least squares over the bins).
@@ -163,13 +164,13 @@ def main():
     ]
     form = forms[int(np.argmin(form_cost))]
     print(f"scans: {', '.join(paths)}")
-    print(f"fitted axial_scale: {best:.3f} (today's default: 1.0)")
+    print(f"fitted axial_scale of Nguyen's curve: {best:.3f}")
     print(
         f"fitted form: {form[0] * 1e3:.2f} mm + {form[1] * 1e3:.2f} mm/m^2 (z - 0.4)^2 "
-        "(today's: 1.20 mm + 1.90 mm/m^2 (z - 0.4)^2)"
+        "(Nguyen's: 1.20 mm + 1.90 mm/m^2 (z - 0.4)^2; the twin's fitted default: 1.40 and 0.60)"
     )
     print(
-        "| depth (m) | patches | measured sigma (mm) | twin today (mm) | twin, scale fitted (mm) "
+        "| depth (m) | patches | measured sigma (mm) | twin, nguyen2012 (mm) | twin, its scale fitted (mm) "
         "| twin, form fitted (mm) |"
     )
     print("|---|---|---|---|---|---|")

@@ -8,7 +8,7 @@ use nalgebra::{Point3, Vector3};
 use support::{object, world};
 use twinpick_perception::{DepthImage, Pipeline, PipelineConfig};
 use twinpick_sim::XtionSim;
-use twinpick_sim::camera::{ID_CELL, ID_FIRST_OBJECT, noise};
+use twinpick_sim::camera::{AxialModel, ID_CELL, ID_FIRST_OBJECT, noise};
 use twinpick_sim::objects::Shape;
 use twinpick_sim::world::share;
 
@@ -77,7 +77,8 @@ fn a_plane_reads_its_distance_and_the_published_noise() {
         let sd =
             (errors.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / errors.len() as f64).sqrt();
         // 1 mm output steps add 0.29 mm in quadrature.
-        let model = (noise::axial_sigma_m(z, 0.0).powi(2) + 0.001f64.powi(2) / 12.0).sqrt();
+        let sigma = noise::axial_sigma_of(AxialModel::default(), z, 0.0);
+        let model = (sigma.powi(2) + 0.001f64.powi(2) / 12.0).sqrt();
         assert!(
             (sd / model - 1.0).abs() < 0.15,
             "at {z} m: sd {:.2} mm, model {:.2} mm",

@@ -16,7 +16,7 @@ use rayon::prelude::*;
 use std::collections::BTreeMap;
 use twinpick_perception::{Camera, CameraError, DepthImage, RgbImage, RgbdFrame};
 
-pub use crate::scene::camera::{CameraConfig, LightConfig, NoiseConfig};
+pub use crate::scene::camera::{AxialModel, CameraConfig, LightConfig, NoiseConfig};
 pub use gpu::RenderError;
 
 fn columns(m: &Matrix4<f64>) -> [[f32; 4]; 4] {

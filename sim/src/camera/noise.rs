@@ -8,14 +8,21 @@ use rayon::prelude::*;
 use std::f64::consts::FRAC_PI_2;
 use twinpick_perception::rng::SplitMix64;
 
-use crate::scene::camera::NoiseConfig;
+use crate::scene::camera::{AxialModel, NoiseConfig};
 
 /// Nguyen et al.'s axial standard deviation, metres, at depth `z` (m) and surface angle
 /// `theta` (rad, 0 face-on).
 pub fn axial_sigma_m(z: f64, theta: f64) -> f64 {
+    axial_sigma_of(AxialModel::Nguyen2012, z, theta)
+}
+
+/// The axial standard deviation of `model`, metres, at depth `z` (m) and surface angle
+/// `theta` (rad, 0 face-on); the angle's term is Nguyen et al.'s in both.
+pub fn axial_sigma_of(model: AxialModel, z: f64, theta: f64) -> f64 {
     let theta = theta.min(FRAC_PI_2 - 1e-3);
-    0.0012
-        + 0.0019 * (z - 0.4).powi(2)
+    let (constant, quadratic) = model.coefficients();
+    constant
+        + quadratic * (z - 0.4).powi(2)
         + (0.0001 / z.sqrt()) * theta * theta / (FRAC_PI_2 - theta).powi(2)
 }
 
@@ -142,7 +149,9 @@ pub fn apply(config: &NoiseConfig, frame_seed: u64, perfect: &Perfect<'_>) -> Ve
             }
             let mut z = z;
             if config.axial {
-                z += noise.normal() * axial_sigma_m(z, theta) * config.axial_scale;
+                z += noise.normal()
+                    * axial_sigma_of(config.axial_model, z, theta)
+                    * config.axial_scale;
             }
             if config.quantise {
                 z = quantise_depth_m(z, fx, baseline, config.disparity_step_px);
@@ -166,6 +175,10 @@ mod tests {
         assert!((axial_sigma_m(1.0, 0.0) - 0.00188).abs() < 1e-4);
         assert!((axial_sigma_m(2.0, 0.0) - 0.00606).abs() < 1e-4);
         assert!((axial_sigma_m(3.0, 0.0) - 0.01404).abs() < 1e-4);
+        // The fitted curve: the same near the sensor, weaker far from it.
+        assert!((axial_sigma_of(AxialModel::Fitted, 1.3, 0.0) - 0.001886).abs() < 1e-6);
+        assert!(axial_sigma_of(AxialModel::Fitted, 0.7, 0.0) > axial_sigma_m(0.7, 0.0));
+        assert!(axial_sigma_of(AxialModel::Fitted, 1.5, 0.0) < 0.7 * axial_sigma_m(1.5, 0.0));
         assert!((lateral_sigma_px(0.0) - 0.8).abs() < 1e-12);
     }
 

@@ -79,6 +79,32 @@ impl CameraConfig {
     }
 }
 
+/// The axial noise's curve: sigma = constant + quadratic (z - 0.4 m)², plus Nguyen et al.'s
+/// term for surfaces seen at an angle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AxialModel {
+    /// Fitted to the tables of three PrimeSense-family scans (`scripts/table_noise.py` on the
+    /// mOSD scans, through the model's own disparity steps): 1.40 mm + 0.60 mm/m² (z - 0.4)²;
+    /// 2.4 mm of noise on the belt at 1.3 m.
+    #[default]
+    Fitted,
+    /// Nguyen, Izadi and Lovell (2012), measured on a Kinect: 1.2 mm + 1.9 mm/m² (z - 0.4)²;
+    /// as the fit up to 0.85 m, 1.3 to 1.45 times its noise from 1.35 m (3.1 mm at 1.3 m).
+    /// The twin's default until the fit; the stronger preset.
+    Nguyen2012,
+}
+
+impl AxialModel {
+    /// The curve's constant and quadratic coefficients, metres and metres per m².
+    pub fn coefficients(self) -> (f64, f64) {
+        match self {
+            AxialModel::Fitted => (0.0014, 0.0006),
+            AxialModel::Nguyen2012 => (0.0012, 0.0019),
+        }
+    }
+}
+
 /// The sensor model's switches and strengths (the camera's `noise` module applies them).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -93,6 +119,8 @@ pub struct NoiseConfig {
     /// A pixel counts as lit when the projector sees its point within this depth, metres.
     pub shadow_tolerance_m: f64,
     pub axial: bool,
+    /// Which curve the axial standard deviation follows with depth.
+    pub axial_model: AxialModel,
     /// Multiplies the axial standard deviation.
     pub axial_scale: f64,
     pub lateral: bool,
@@ -118,6 +146,7 @@ impl Default for NoiseConfig {
             shadows: true,
             shadow_tolerance_m: 0.01,
             axial: true,
+            axial_model: AxialModel::default(),
             axial_scale: 1.0,
             lateral: true,
             lateral_scale: 1.0,
