@@ -6,29 +6,11 @@
 
 mod common;
 
-use common::twinpick;
-use std::path::{Path, PathBuf};
+use common::{classifier, scenario, twinpick};
 use twinpick::cell::{CellEvent, Silent};
 use twinpick::report::table;
 use twinpick::run::{Backend, Faults, RunReport, run_scenario_on};
 use twinpick::scenario::Scenario;
-use twinpick_perception::classifier::{Classifier, ClassifierConfig};
-
-fn scenario(name: &str) -> Scenario {
-    let path: PathBuf = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("scenarios")
-        .join(format!("{name}.toml"));
-    Scenario::from_file(&path).unwrap_or_else(|e| panic!("{e}"))
-}
-
-fn classifier() -> Classifier {
-    Classifier::load(
-        &twinpick::assets::shipped_model_dir(),
-        &ClassifierConfig::default(),
-        &burn::tensor::Device::flex(),
-    )
-    .unwrap_or_else(|e| panic!("{e}"))
-}
 
 fn run(scenario: &Scenario, backend: Backend) -> RunReport {
     run_scenario_on(backend, scenario, None, classifier(), &mut (), &mut Silent)

@@ -1,28 +1,13 @@
 //! Every shipped scenario, run in the twin and held to its own thresholds. Each builds the
 //! cell from the twin's camera, arm, gripper and clock and scores it against ground truth.
 
-use std::path::{Path, PathBuf};
+mod common;
+
+use common::{classifier, scenario};
 use twinpick::cell::Silent;
 use twinpick::report::table;
 use twinpick::run::{RunReport, run_scenario};
 use twinpick::scenario::Scenario;
-use twinpick_perception::classifier::{Classifier, ClassifierConfig};
-
-fn scenario(name: &str) -> Scenario {
-    let path: PathBuf = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("scenarios")
-        .join(format!("{name}.toml"));
-    Scenario::from_file(&path).unwrap_or_else(|e| panic!("{e}"))
-}
-
-fn classifier() -> Classifier {
-    Classifier::load(
-        &twinpick::assets::shipped_model_dir(),
-        &ClassifierConfig::default(),
-        &burn::tensor::Device::flex(),
-    )
-    .unwrap_or_else(|e| panic!("{e}"))
-}
 
 fn run(scenario: &Scenario) -> RunReport {
     run_scenario(scenario, None, classifier(), &mut (), &mut Silent)

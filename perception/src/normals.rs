@@ -19,13 +19,8 @@ pub fn estimate_normals(
     radius_m: f32,
     viewpoint: [f32; 3],
 ) -> Vec<SurfaceNormal> {
-    index
-        .points()
-        .par_iter()
-        .map_init(Vec::new, |scratch, p| {
-            normal_at(index, p, radius_m, viewpoint, scratch)
-        })
-        .collect()
+    // A growth exponent of 0 keeps the radius fixed at every distance.
+    estimate_normals_by_distance(index, radius_m, 1.0, 0.0, viewpoint)
 }
 
 /// As [`estimate_normals`], with the radius growing with each point's distance from the

@@ -3,15 +3,16 @@
 
 mod support;
 
-use support::{data_dir, match_centroids, mosd_objects};
+use support::data_dir;
 use twinpick_perception::cluster::ClusteringMode;
 use twinpick_perception::io::read_cloud;
+use twinpick_perception::score::{match_centroids, mosd_objects};
 use twinpick_perception::{Pipeline, PipelineConfig};
 
 fn run(file: &str, mode: ClusteringMode) -> (usize, usize, usize) {
     let path = data_dir().join(file);
     let cloud = read_cloud(&path).unwrap_or_else(|e| panic!("{e}"));
-    let truth = mosd_objects(&cloud);
+    let truth = mosd_objects(&cloud).expect("mOSD clouds carry a label field");
     let mut config = PipelineConfig::default();
     config.clustering.mode = mode;
     let result = Pipeline::new(config)
@@ -19,7 +20,8 @@ fn run(file: &str, mode: ClusteringMode) -> (usize, usize, usize) {
         .run_cloud(&cloud)
         .expect("runs");
     let found: Vec<[f64; 3]> = result.objects.iter().map(|o| o.shape.centroid_m).collect();
-    let (matched, extra) = match_centroids(&truth, &found, 0.05);
+    let m = match_centroids(&truth, &found, 0.05);
+    let (matched, extra) = (m.matched, m.clusters - m.matched);
     eprintln!(
         "{file} {mode:?}: {matched} of {} objects, {extra} extra clusters",
         truth.len()
@@ -73,6 +75,7 @@ fn mosd_labels_are_read() {
         .iter()
         .map(|f| {
             mosd_objects(&read_cloud(&data_dir().join(format!("mOSD/{f}.pcd"))).expect("loads"))
+                .expect("labels")
                 .len()
         })
         .collect();
@@ -110,14 +113,14 @@ fn separating_mode_splits_touching_objects() {
 
 #[test]
 fn the_separating_mode_on_the_mosd_scans_at_3_and_5_cm() {
-    use twinpick_perception::score::{Score, match_centroids, mosd_objects as labelled};
+    use twinpick_perception::score::Score;
     let mut config = PipelineConfig::default();
     config.clustering.mode = ClusteringMode::Separate;
     let pipeline = Pipeline::new(config).expect("valid");
     let (mut at3, mut at5) = (Score::default(), Score::default());
     for file in ["mOSD/test31.pcd", "mOSD/test43.pcd", "mOSD/test55.pcd"] {
         let cloud = read_cloud(&data_dir().join(file)).unwrap_or_else(|e| panic!("{e}"));
-        let truth = labelled(&cloud).expect("labels");
+        let truth = mosd_objects(&cloud).expect("labels");
         let found: Vec<[f64; 3]> = pipeline
             .run_cloud(&cloud)
             .expect("runs")

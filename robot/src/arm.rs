@@ -52,6 +52,16 @@ pub enum ArmError {
     Rejected(String),
 }
 
+impl ArmError {
+    /// A planning failure as a move reports it: no reach, or a limit it would break.
+    pub fn from_planning(e: crate::Error) -> ArmError {
+        match e {
+            crate::Error::Unreachable(m) | crate::Error::Singular(m) => ArmError::Unreachable(m),
+            other => ArmError::LimitViolation(other.to_string()),
+        }
+    }
+}
+
 pub trait Arm: Send {
     /// Moves in joint space to `goal` (radians).
     fn move_joints(

@@ -10,8 +10,8 @@ use twinpick_robot::ur::{JointLimits, UrParameters, forward};
 use twinpick_robot::{Arm, ArmError, Gripper, GripperError, GripperState, MoveSpeed};
 
 /// A move has arrived when every joint is this close to its goal and this slow.
-const ARRIVED_RAD: f64 = 1e-3;
-const ARRIVED_RAD_PER_S: f64 = 0.02;
+pub(crate) const ARRIVED_RAD: f64 = 1e-3;
+pub(crate) const ARRIVED_RAD_PER_S: f64 = 0.02;
 
 #[derive(Debug, Clone)]
 pub struct SimArm {
@@ -25,17 +25,7 @@ pub struct SimArm {
 
 impl SimArm {
     pub fn new(world: SharedWorld) -> Self {
-        let tool0_from_tcp = {
-            let w = lock(&world);
-            let model = &w.rig().model;
-            let (tcp_body, body_from_tcp) = w.rig().tcp;
-            match model.link("tool0") {
-                Some((body, body_from_tool0)) if body == tcp_body => {
-                    body_from_tool0.inverse() * body_from_tcp
-                }
-                _ => Isometry3::translation(0.0, 0.0, 0.16),
-            }
-        };
+        let tool0_from_tcp = tool0_from_tcp(&lock(&world));
         SimArm {
             world,
             params: UrParameters::UR10,
@@ -90,15 +80,6 @@ impl SimArm {
     }
 }
 
-fn planning(e: twinpick_robot::Error) -> ArmError {
-    match e {
-        twinpick_robot::Error::Unreachable(m) | twinpick_robot::Error::Singular(m) => {
-            ArmError::Unreachable(m)
-        }
-        other => ArmError::LimitViolation(other.to_string()),
-    }
-}
-
 impl Arm for SimArm {
     fn move_joints(
         &mut self,
@@ -122,7 +103,8 @@ impl Arm for SimArm {
             return Err(ArmError::ProtectiveStop(stop.to_string()));
         }
         let start = w.joint_positions();
-        let traj = plan_joint_move(start, goal, &self.dynamics, speed.scale).map_err(planning)?;
+        let traj = plan_joint_move(start, goal, &self.dynamics, speed.scale)
+            .map_err(ArmError::from_planning)?;
         self.run(&mut w, ArmPath::Joint(Box::new(traj)), timeout_secs)
     }
 
@@ -153,7 +135,7 @@ impl Arm for SimArm {
             &goal,
             &motion,
         )
-        .map_err(planning)?;
+        .map_err(ArmError::from_planning)?;
         self.run(&mut w, ArmPath::Samples(path), timeout_secs)
     }
 
@@ -178,12 +160,35 @@ impl Arm for SimArm {
     }
 }
 
+/// From the URDF: where the TCP link is relative to `tool0`, as a controller's TCP setting
+/// holds it.
+pub fn tool0_from_tcp(w: &World) -> Isometry3<f64> {
+    let model = &w.rig().model;
+    let (tcp_body, body_from_tcp) = w.rig().tcp;
+    match model.link("tool0") {
+        Some((body, body_from_tool0)) if body == tcp_body => {
+            body_from_tool0.inverse() * body_from_tcp
+        }
+        _ => Isometry3::translation(0.0, 0.0, 0.16),
+    }
+}
+
+/// Hinge to fingertip, metres: turns a fingertip force into a finger's joint torque.
+pub fn finger_length_m(w: &World) -> f64 {
+    w.rig()
+        .model
+        .link("finger_0_tip")
+        .map_or(0.1, |(_, body_from_tip)| {
+            body_from_tip.translation.vector.norm()
+        })
+}
+
 /// Fingers slower than this for `STALL_S` have stopped: on an object that may still creep as
 /// the contacts settle, or at their limit.
-const STALL_RAD_PER_S: f64 = 0.15;
-const STALL_S: f64 = 0.1;
+pub(crate) const STALL_RAD_PER_S: f64 = 0.15;
+pub(crate) const STALL_S: f64 = 0.1;
 /// A finger this far short of fully closed is on an object.
-const HOLDING_MARGIN_RAD: f64 = 0.03;
+pub(crate) const HOLDING_MARGIN_RAD: f64 = 0.03;
 
 #[derive(Debug, Clone)]
 pub struct SimGripper {
@@ -194,15 +199,7 @@ pub struct SimGripper {
 
 impl SimGripper {
     pub fn new(world: SharedWorld) -> Self {
-        let finger_length_m = {
-            let w = lock(&world);
-            w.rig()
-                .model
-                .link("finger_0_tip")
-                .map_or(0.1, |(_, body_from_tip)| {
-                    body_from_tip.translation.vector.norm()
-                })
-        };
+        let finger_length_m = finger_length_m(&lock(&world));
         SimGripper {
             world,
             finger_length_m,

@@ -1,6 +1,29 @@
-//! Shared by the CLI tests: run the built `twinpick` binary.
+//! Shared by the tests: run the built `twinpick` binary; a shipped scenario and the shipped
+//! classifier for the runs that call the library.
+#![allow(dead_code)]
 
+use std::path::{Path, PathBuf};
 use std::process::Command;
+use twinpick::scenario::Scenario;
+use twinpick_perception::classifier::{Classifier, ClassifierConfig};
+
+/// `scenarios/NAME.toml` of the checkout.
+pub fn scenario(name: &str) -> Scenario {
+    let path: PathBuf = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios")
+        .join(format!("{name}.toml"));
+    Scenario::from_file(&path).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// The shipped classifier, on the CPU.
+pub fn classifier() -> Classifier {
+    Classifier::load(
+        &twinpick::assets::shipped_model_dir(),
+        &ClassifierConfig::default(),
+        &burn::tensor::Device::flex(),
+    )
+    .unwrap_or_else(|e| panic!("{e}"))
+}
 
 /// Exit code, stdout and stderr of `twinpick ARGS`.
 pub fn twinpick(args: &[&str]) -> (i32, String, String) {

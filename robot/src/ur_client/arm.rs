@@ -282,10 +282,7 @@ impl Arm for UrArm {
             &goal_tool0,
             &motion,
         )
-        .map_err(|e| match e {
-            crate::Error::Unreachable(m) | crate::Error::Singular(m) => ArmError::Unreachable(m),
-            other => ArmError::LimitViolation(other.to_string()),
-        })?;
+        .map_err(ArmError::from_planning)?;
         self.check_envelope(&state, &path)?;
         let instruction = Instruction::MoveL {
             target: Target::Pose(pose_vector(&base_from_tcp)),

@@ -22,15 +22,12 @@ use twinpick_robot::urscript::{Instruction, Program, Target};
 pub const STOPPED: u32 = 1;
 pub const PLAYING: u32 = 2;
 
-/// A move has arrived when every joint is this close to its goal and this slow (as the
-/// in-process arm has it).
-const ARRIVED_RAD: f64 = 1e-3;
-const ARRIVED_RAD_PER_S: f64 = 0.02;
-/// Fingers slower than this for `STALL_S` have stopped; one this far short of closed is on
-/// an object (as the in-process gripper has it).
-const STALL_RAD_PER_S: f64 = 0.15;
-const STALL_S: f64 = 0.1;
-const HOLDING_MARGIN_RAD: f64 = 0.03;
+// When a move has arrived and when the fingers have stopped: as the in-process arm and
+// gripper have it.
+use crate::backend::{
+    ARRIVED_RAD, ARRIVED_RAD_PER_S, HOLDING_MARGIN_RAD, STALL_RAD_PER_S, STALL_S, finger_length_m,
+    tool0_from_tcp,
+};
 /// How long powering on and releasing the brakes take, sim seconds.
 const POWER_STEP_S: f64 = 0.3;
 
@@ -102,18 +99,7 @@ impl Controller {
     pub fn new(world: SharedWorld, io: GripperIo, powered_on: bool) -> Controller {
         let (tool0_from_tcp, finger_length_m) = {
             let w = lock(&world);
-            let model = &w.rig().model;
-            let (tcp_body, body_from_tcp) = w.rig().tcp;
-            let tool0_from_tcp = match model.link("tool0") {
-                Some((body, body_from_tool0)) if body == tcp_body => {
-                    body_from_tool0.inverse() * body_from_tcp
-                }
-                _ => Isometry3::translation(0.0, 0.0, 0.16),
-            };
-            let finger = model
-                .link("finger_0_tip")
-                .map_or(0.1, |(_, b)| b.translation.vector.norm());
-            (tool0_from_tcp, finger)
+            (tool0_from_tcp(&w), finger_length_m(&w))
         };
         let robot_mode = if powered_on {
             RobotMode::Running
