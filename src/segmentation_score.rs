@@ -11,7 +11,7 @@ use twinpick_perception::io::read_cloud;
 use twinpick_perception::io::rgbd::{
     read_intrinsics, read_rgbd_pair, write_depth_png, write_rgb_png,
 };
-use twinpick_perception::score::{Matching, Score, match_centroids, mosd_objects};
+use twinpick_perception::score::{Matching, Score, match_centroids, mosd_objects, mosd_segments};
 use twinpick_perception::{Pipeline, PipelineConfig};
 use twinpick_sim::clutter::{ClutterConfig, LabelledObject, render_frame};
 
@@ -146,6 +146,7 @@ pub fn score_paths(paths: &[PathBuf], config: &PipelineConfig) -> Result<Vec<Par
     let pipeline = Pipeline::new(*config)?;
     let mut parts = Vec::new();
     let mut clouds = part("labelled clouds");
+    let mut segments = part("labelled clouds, disjoint parts apart");
     for path in paths {
         if path.join(MANIFEST).is_file() {
             let manifest: ClutterManifest = twinpick_files::read_json::<_, crate::Error>(
@@ -197,18 +198,17 @@ pub fn score_paths(paths: &[PathBuf], config: &PipelineConfig) -> Result<Vec<Par
                 });
             };
             let result = pipeline.run_cloud(&cloud)?;
+            let name = path.display().to_string();
             let m = score_frame(&truth, &result);
-            add(
-                &mut clouds,
-                &path.display().to_string(),
-                &m,
-                &truth,
-                &result,
-            );
+            add(&mut clouds, &name, &m, &truth, &result);
+            let apart = mosd_segments(&cloud).unwrap_or_default();
+            let m = score_frame(&apart, &result);
+            add(&mut segments, &name, &m, &apart, &result);
         }
     }
     if clouds.at.iter().any(|(_, s)| s.frames > 0) {
         parts.push(clouds);
+        parts.push(segments);
     }
     Ok(parts)
 }

@@ -14,7 +14,9 @@ use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 use twinpick_perception::cloud::{PointCloud, mean_of};
-use twinpick_perception::cluster::{EuclideanConfig, euclidean_clusters};
+use twinpick_perception::cluster::{
+    ClusteringConfig, ClusteringMode, EuclideanConfig, cluster_objects, euclidean_clusters,
+};
 use twinpick_perception::frame::{BackProjectConfig, back_project};
 use twinpick_perception::io::{read_cloud, rgbd};
 use twinpick_perception::ransac::{PlaneConfig, fit_plane};
@@ -180,12 +182,12 @@ fn benches(c: &mut Criterion) {
         });
         group.bench_function(BenchmarkId::new("separate", n), |b| {
             one.install(|| {
-                b.iter(|| {
-                    twinpick_perception::cluster::separate_clusters(
-                        &NeighbourIndex::new(&rest),
-                        &Default::default(),
-                    )
-                })
+                // As the pipeline runs the mode: regions, convexity, waists and fragments.
+                let config = ClusteringConfig {
+                    mode: ClusteringMode::Separate,
+                    ..Default::default()
+                };
+                b.iter(|| cluster_objects(&NeighbourIndex::new(&rest), &fit.plane, 0.005, &config))
             })
         });
     }

@@ -21,15 +21,18 @@ pub mod cloud;
 mod disjoint;
 pub mod error;
 pub mod floor;
+pub mod fragments;
 pub mod frame;
 pub mod geometry;
 pub mod io;
 pub mod kdtree;
 pub mod ransac;
+pub mod rims;
 pub use twinpick_kernels::rng;
 pub mod roi;
 pub mod score;
 pub mod voxel;
+pub mod waist;
 
 pub use cloud::{ImageSize, PointCloud};
 pub use error::{Error, Result};

@@ -4,7 +4,7 @@
 //! (centroid, extents, image region, support centre).
 
 use crate::cloud::PointCloud;
-use crate::cluster::{ClusteringConfig, ClusteringMode, cluster};
+use crate::cluster::{ClusteringConfig, ClusteringMode, cluster_objects};
 use crate::error::{Error, Result};
 use crate::floor::recover_floors;
 use crate::frame::{BackProjectConfig, RgbdFrame, back_project};
@@ -218,7 +218,7 @@ impl Pipeline {
         }
         let rest = fit.outlier_points(&voxels.cloud);
         let index = NeighbourIndex::new(&rest);
-        let clusters = cluster(&index, &c.clustering);
+        let clusters = cluster_objects(&index, &fit.plane, c.voxel.leaf_m, &c.clustering);
         t = times.record("clustering", t);
 
         let pixel_source = input.pixels.as_deref().zip(input.image_size);

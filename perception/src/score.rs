@@ -9,12 +9,23 @@ use serde::{Deserialize, Serialize};
 /// The visible centroid of each object a mOSD label field names: labels 20-29 are the first
 /// object's parts, 30-39 the second's, and so on; below 20 is the table or nothing.
 pub fn mosd_objects(cloud: &PointCloud) -> Option<Vec<[f64; 3]>> {
+    mosd_centroids(cloud, |label| label / 10)
+}
+
+/// The visible centroid of each segment a mOSD label field names: the parts of one object that
+/// lie apart (a bowl's outer wall and, beyond its near rim, its inside) are separate, as the
+/// data set labels them for methods that use no model of the objects.
+pub fn mosd_segments(cloud: &PointCloud) -> Option<Vec<[f64; 3]>> {
+    mosd_centroids(cloud, |label| label)
+}
+
+fn mosd_centroids(cloud: &PointCloud, key: impl Fn(u64) -> u64) -> Option<Vec<[f64; 3]>> {
     let label = cloud.field("label")?;
     let mut sums: std::collections::BTreeMap<u64, ([f64; 3], usize)> = Default::default();
     for (i, p) in cloud.points.iter().enumerate() {
         let l = label.value(i) as u64;
         if l >= 20 {
-            let e = sums.entry(l / 10).or_insert(([0.0; 3], 0));
+            let e = sums.entry(key(l)).or_insert(([0.0; 3], 0));
             for (sum, v) in e.0.iter_mut().zip(p) {
                 *sum += f64::from(*v);
             }

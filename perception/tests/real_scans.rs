@@ -6,7 +6,7 @@ mod support;
 use support::data_dir;
 use twinpick_perception::cluster::ClusteringMode;
 use twinpick_perception::io::read_cloud;
-use twinpick_perception::score::{match_centroids, mosd_objects};
+use twinpick_perception::score::{match_centroids, mosd_objects, mosd_segments};
 use twinpick_perception::{Pipeline, PipelineConfig};
 
 fn run(file: &str, mode: ClusteringMode) -> (usize, usize, usize) {
@@ -100,14 +100,14 @@ fn separating_mode_splits_touching_objects() {
     for (file, need) in [
         ("mOSD/test31.pcd", 3),
         ("mOSD/test43.pcd", 7),
-        ("mOSD/test55.pcd", 12),
+        ("mOSD/test55.pcd", 14),
     ] {
         let (_, matched, extra) = run(file, ClusteringMode::Separate);
         assert!(
             matched >= need,
             "{file}: {matched} objects found, {need} needed"
         );
-        assert!(extra <= 1, "{file}: {extra} spurious clusters");
+        assert_eq!(extra, 0, "{file}: {extra} spurious clusters");
     }
 }
 
@@ -117,10 +117,11 @@ fn the_separating_mode_on_the_mosd_scans_at_3_and_5_cm() {
     let mut config = PipelineConfig::default();
     config.clustering.mode = ClusteringMode::Separate;
     let pipeline = Pipeline::new(config).expect("valid");
-    let (mut at3, mut at5) = (Score::default(), Score::default());
+    let (mut at3, mut at5, mut segments) = (Score::default(), Score::default(), Score::default());
     for file in ["mOSD/test31.pcd", "mOSD/test43.pcd", "mOSD/test55.pcd"] {
         let cloud = read_cloud(&data_dir().join(file)).unwrap_or_else(|e| panic!("{e}"));
         let truth = mosd_objects(&cloud).expect("labels");
+        let apart = mosd_segments(&cloud).expect("labels");
         let found: Vec<[f64; 3]> = pipeline
             .run_cloud(&cloud)
             .expect("runs")
@@ -145,6 +146,7 @@ fn the_separating_mode_on_the_mosd_scans_at_3_and_5_cm() {
         );
         at3.add(&m3);
         at5.add(&m5);
+        segments.add(&match_centroids(&apart, &found, 0.03));
     }
     eprintln!(
         "3 cm: recall {:.3}, precision {:.3}; 5 cm: recall {:.3}, precision {:.3}",
@@ -153,9 +155,20 @@ fn the_separating_mode_on_the_mosd_scans_at_3_and_5_cm() {
         at5.recall(),
         at5.precision()
     );
-    // What the mode gives today (22 and 24 of 24, of 26 clusters); the target is 0.95
-    // at 3 cm for both figures.
+    eprintln!(
+        "3 cm, disjoint parts apart: recall {:.3}, precision {:.3}",
+        segments.recall(),
+        segments.precision()
+    );
+    // Every object within 3 cm, one cluster each (24 of 24, of 24 clusters). Two bowls,
+    // test43's and test55's, come as two pieces each, their outer wall and, beyond the near
+    // rim, their inside, 4 and 2 cm apart, which the data set labels as separate segments; the
+    // rims join them. Counted as segments, 22 of 26 are within 3 cm.
+    assert_eq!(
+        (at3.matched, at3.objects, at3.clusters),
+        (24, 24, 24),
+        "{at3:?}"
+    );
+    assert_eq!(segments.objects, 26, "{segments:?}");
     assert_eq!(at5.matched, 24, "every object within 5 cm");
-    assert!(at5.precision() >= 0.9, "{at5:?}");
-    assert!(at3.recall() >= 0.9, "{at3:?}");
 }

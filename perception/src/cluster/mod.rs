@@ -5,7 +5,11 @@ pub mod euclidean;
 pub mod separate;
 
 use crate::error::Result;
+use crate::fragments::attach_floating;
+use crate::geometry::Plane;
+use crate::rims::join_rims;
 use crate::search::NeighbourIndex;
+use crate::waist::split_at_waists;
 pub use euclidean::{EuclideanConfig, euclidean_clusters};
 pub use separate::{SeparateConfig, separate_clusters};
 use serde::{Deserialize, Serialize};
@@ -61,4 +65,43 @@ pub fn cluster(index: &NeighbourIndex<'_>, config: &ClusteringConfig) -> Vec<Vec
             bounds.1,
         ),
     }
+}
+
+/// The clusters of the points above `plane` (the support's), as [`cluster`] gives them; in the
+/// separating mode also cut at their outlines' waists and with floating fragments given to the
+/// cluster under them. `leaf_m` is the voxel grid's.
+pub fn cluster_objects(
+    index: &NeighbourIndex<'_>,
+    plane: &Plane,
+    leaf_m: f64,
+    config: &ClusteringConfig,
+) -> Vec<Vec<u32>> {
+    let mut clusters = cluster(index, config);
+    if config.mode != ClusteringMode::Separate {
+        return clusters;
+    }
+    let separate = &config.separate;
+    let (min_points, max_points) = (config.euclidean.min_points, config.euclidean.max_points);
+    if separate.waist_min_depth_m > 0.0 {
+        clusters = split_at_waists(
+            clusters,
+            index.points(),
+            leaf_m,
+            separate.waist_min_depth_m,
+            min_points,
+        );
+    }
+    if separate.join_rims {
+        clusters = join_rims(
+            clusters,
+            index.points(),
+            plane,
+            separate.min_object_points,
+            &separate.rim,
+        );
+    }
+    if separate.attach_floating_fragments {
+        clusters = attach_floating(clusters, index.points(), plane, separate.min_object_points);
+    }
+    euclidean::filter_and_order(clusters, min_points, max_points)
 }

@@ -12,10 +12,15 @@
 //!    would glue neighbours together); two surfaces that only a band connects vote across it
 //!    with the longer `bridge_radius_m`.
 //! 3. Groups too small to be objects are absorbed by the neighbour they share most border with.
+//!
+//! The pipeline then cuts clusters whose outline in the image has a waist
+//! ([`crate::waist`]: two cans side by side, whose lids are one smooth surface) and gives
+//! floating fragments to the cluster they stand over ([`crate::fragments`]: a bottle's cap).
 
 use crate::disjoint::DisjointSets;
 use crate::error::{Error, Result};
 use crate::normals::{SurfaceNormal, estimate_normals, estimate_normals_by_distance};
+use crate::rims::RimConfig;
 use crate::search::NeighbourIndex;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
@@ -38,7 +43,8 @@ pub struct SeparateConfig {
     pub bridge_radius_m: f64,
     /// Largest angle between neighbouring normals inside one region, degrees (default: `10`).
     pub smoothness_deg: f64,
-    /// Points with curvature above this join a region without spreading it (default: `0.04`).
+    /// Points with curvature above this join a region without spreading it (default: `0.05`:
+    /// a banana's top at the belt's distance, under the normals' 30 mm there, is 0.04-0.05).
     pub max_spread_curvature: f64,
     /// Normals closer than this count as a flat, hence convex, connection, degrees (default: `15`).
     pub flat_tolerance_deg: f64,
@@ -56,6 +62,16 @@ pub struct SeparateConfig {
     /// floor of a hollow object (a mug's, a bowl's) and count in its shape; 0 turns it off
     /// (default: `0.004`, above the table's noise, under a mug's floor).
     pub recover_floor_above_m: f64,
+    /// A group under `min_object_points` that touches nothing but floats over another
+    /// cluster's footprint (a bottle's cap over its shoulders) joins that cluster (default: on).
+    pub attach_floating_fragments: bool,
+    /// A cluster whose footprint's distance to its edge dips by at least this much between two
+    /// peaks (two cans side by side) is cut along the dip; 0 turns it off (default: `0.012`).
+    pub waist_min_depth_m: f64,
+    /// Two clusters whose top edges lie on one circle, a bowl's outer wall and its inside seen
+    /// from the side, are joined (default: on).
+    pub join_rims: bool,
+    pub rim: RimConfig,
 }
 
 impl Default for SeparateConfig {
@@ -67,12 +83,16 @@ impl Default for SeparateConfig {
             adjacency_radius_m: 0.009,
             bridge_radius_m: 0.02,
             smoothness_deg: 10.0,
-            max_spread_curvature: 0.04,
+            max_spread_curvature: 0.05,
             flat_tolerance_deg: 15.0,
             min_convex_fraction: 0.6,
             min_region_points: 30,
             min_object_points: 200,
             recover_floor_above_m: 0.004,
+            attach_floating_fragments: true,
+            waist_min_depth_m: 0.012,
+            join_rims: true,
+            rim: RimConfig::default(),
         }
     }
 }
@@ -100,6 +120,16 @@ impl SeparateConfig {
                 ),
             ));
         }
+        if !(self.waist_min_depth_m.is_finite() && self.waist_min_depth_m >= 0.0) {
+            return Err(Error::config(
+                "clustering.separate.waist_min_depth_m",
+                format!(
+                    "must be 0 (off) or a depth in metres, got {}",
+                    self.waist_min_depth_m
+                ),
+            ));
+        }
+        self.rim.validate()?;
         if !(self.normal_radius_exponent.is_finite()
             && (0.0..=3.0).contains(&self.normal_radius_exponent))
         {
@@ -151,7 +181,6 @@ pub fn separate_clusters(index: &NeighbourIndex<'_>, config: &SeparateConfig) ->
     let radius = config.adjacency_radius_m as f32;
     let labels = grow_regions(index, &normals, radius, config);
     let region_count = labels.iter().max().map_or(0, |&m| m as usize + 1);
-
     let mut region_size = vec![0usize; region_count];
     for &l in &labels {
         region_size[l as usize] += 1;
