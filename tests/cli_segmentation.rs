@@ -13,17 +13,21 @@ fn a_clutter_set_is_written_and_scored_in_its_two_parts() {
     assert_eq!(code, 0, "{err}");
     assert!(out.contains("6 labelled frames, 3 held out"), "{out}");
     let config = concat!(env!("CARGO_MANIFEST_DIR"), "/docs/twin_frame.toml");
-    let (code, out, err) = twinpick(&[
-        "score-segmentation",
-        &set_s,
-        "--config",
-        config,
-        "--clustering",
-        "separate",
-        "--json",
-    ]);
-    assert_eq!(code, 0, "{err}");
-    let parts: serde_json::Value = serde_json::from_str(&out).expect("JSON");
+    let score = |mode: &str| -> serde_json::Value {
+        let (code, out, err) = twinpick(&[
+            "score-segmentation",
+            &set_s,
+            "--config",
+            config,
+            "--clustering",
+            mode,
+            "--json",
+        ]);
+        assert_eq!(code, 0, "{err}");
+        serde_json::from_str(&out).unwrap_or_else(|e| panic!("{e}: {out}"))
+    };
+    let parts = score("separate");
+    let out = parts.to_string();
     assert_eq!(parts.as_array().map(Vec::len), Some(2), "{out}");
     let tuning = &parts[0]["at"][0][1];
     assert_eq!(tuning["frames"], 3);
@@ -43,18 +47,8 @@ fn a_clutter_set_is_written_and_scored_in_its_two_parts() {
         matched * 10 >= objects * 9 && matched * 10 >= clusters * 9,
         "{matched} matched of {objects} objects, {clusters} clusters"
     );
-    let (code, out, err) = twinpick(&[
-        "score-segmentation",
-        &set_s,
-        "--config",
-        config,
-        "--clustering",
-        "euclidean",
-        "--json",
-    ]);
-    assert_eq!(code, 0, "{err}");
-    let euclidean: serde_json::Value = serde_json::from_str(&out).expect("JSON");
-    assert!(at_3cm(&euclidean).0 < matched, "{out}");
+    let euclidean = score("euclidean");
+    assert!(at_3cm(&euclidean).0 < matched, "{euclidean}");
 
     let mug = concat!(
         env!("CARGO_MANIFEST_DIR"),

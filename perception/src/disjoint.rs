@@ -33,6 +33,50 @@ impl DisjointSets {
     }
 }
 
+impl DisjointSets {
+    /// Merges each group under `min_size` points, smallest first, into the neighbouring group
+    /// it shares the most border with (ties: the lower root). `size` holds each root's point
+    /// count and is kept up to date; `borders` are `(a, b, count)` between members of any
+    /// groups. A group that has grown past `min_size` by absorbing others stays itself, and one
+    /// with no neighbour stays alone.
+    pub fn absorb_small(
+        &mut self,
+        size: &mut [usize],
+        borders: &[(usize, usize, u32)],
+        min_size: usize,
+    ) {
+        let mut small: Vec<usize> = (0..size.len())
+            .filter(|&g| self.find(g) == g && size[g] > 0 && size[g] < min_size)
+            .collect();
+        small.sort_by_key(|&g| (size[g], g));
+        for g in small {
+            let root = self.find(g);
+            if size[root] >= min_size {
+                continue;
+            }
+            let mut shared: std::collections::HashMap<usize, u32> = Default::default();
+            for &(a, b, count) in borders {
+                let (ra, rb) = (self.find(a), self.find(b));
+                if ra == root && rb != root {
+                    *shared.entry(rb).or_default() += count;
+                } else if rb == root && ra != root {
+                    *shared.entry(ra).or_default() += count;
+                }
+            }
+            let best = shared
+                .into_iter()
+                .max_by_key(|&(to, count)| (count, std::cmp::Reverse(to)))
+                .map(|(to, _)| to);
+            if let Some(to) = best {
+                let merged = size[root] + size[to];
+                self.union(root, to);
+                let new_root = self.find(root);
+                size[new_root] = merged;
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

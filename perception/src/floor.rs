@@ -54,14 +54,8 @@ pub fn recover_floors(
     plane: &Plane,
     min_height_m: f64,
 ) -> Vec<Vec<[f32; 3]>> {
-    let (u, v) = plane.basis();
-    let flat = |p: &[f32; 3]| {
-        let q = [f64::from(p[0]), f64::from(p[1]), f64::from(p[2])];
-        [
-            u.x * q[0] + u.y * q[1] + u.z * q[2],
-            v.x * q[0] + v.y * q[1] + v.z * q[2],
-        ]
-    };
+    let in_plane = plane.in_plane();
+    let flat = |p: &[f32; 3]| in_plane(p.map(f64::from));
     let hulls: Vec<(Vec<[f64; 2]>, [f64; 4])> = clusters
         .iter()
         .map(|c| {

@@ -11,19 +11,13 @@ use crate::geometry::Plane;
 /// points, merged into the cluster it stands over; over two footprints, into the one whose
 /// points are on average highest (the one right under it). The rest are returned unchanged.
 pub fn attach_floating(
-    clusters: Vec<Vec<u32>>,
+    mut clusters: Vec<Vec<u32>>,
     points: &[[f32; 3]],
     plane: &Plane,
     max_fragment_points: usize,
 ) -> Vec<Vec<u32>> {
-    let (u, v) = plane.basis();
-    let flat = |p: &[f32; 3]| {
-        let q = p.map(f64::from);
-        [
-            u.x * q[0] + u.y * q[1] + u.z * q[2],
-            v.x * q[0] + v.y * q[1] + v.z * q[2],
-        ]
-    };
+    let in_plane = plane.in_plane();
+    let flat = |p: &[f32; 3]| in_plane(p.map(f64::from));
     let mean_height = |c: &[u32]| {
         c.iter()
             .map(|&i| plane.signed_distance(points[i as usize]))
@@ -60,34 +54,21 @@ pub fn attach_floating(
             .max_by(|(a, _), (b, _)| heights[*a].total_cmp(&heights[*b]).then(b.cmp(a)))
             .map(|(g, _)| g);
     }
-    let mut out = clusters.clone();
+    // Owners are never fragments themselves, so no move depends on another.
     for (f, to) in owner.iter().enumerate() {
         if let Some(g) = *to {
-            let moved = std::mem::take(&mut out[f]);
-            out[g].extend(moved);
+            let moved = std::mem::take(&mut clusters[f]);
+            clusters[g].extend(moved);
         }
     }
-    out.retain(|c| !c.is_empty());
-    out
+    clusters.retain(|c| !c.is_empty());
+    clusters
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn disc(centre: [f32; 2], radius: f32, height: f32) -> Vec<[f32; 3]> {
-        let mut pts = Vec::new();
-        let steps = (radius / 0.005) as i32;
-        for i in -steps..=steps {
-            for j in -steps..=steps {
-                let (x, y) = (0.005 * i as f32, 0.005 * j as f32);
-                if x * x + y * y <= radius * radius {
-                    pts.push([centre[0] + x, centre[1] + y, height]);
-                }
-            }
-        }
-        pts
-    }
+    use crate::test_shapes::disc;
 
     #[test]
     fn a_cap_over_its_bottle_joins_it_and_a_small_neighbour_stays() {

@@ -44,12 +44,56 @@ impl Plane {
         (u, v)
     }
 
+    /// A point's coordinates along the in-plane axes of [`Plane::basis`], for 2-D work on the
+    /// plane (footprints, rims).
+    pub fn in_plane(&self) -> impl Fn([f64; 3]) -> [f64; 2] + use<> {
+        let (u, v) = self.basis();
+        move |p| {
+            [
+                u.x * p[0] + u.y * p[1] + u.z * p[2],
+                v.x * p[0] + v.y * p[1] + v.z * p[2],
+            ]
+        }
+    }
+
     /// Orthogonal projection of `p` onto the plane.
     pub fn project(&self, p: [f64; 3]) -> [f64; 3] {
         let n = self.normal;
         let s = n[0] * p[0] + n[1] * p[1] + n[2] * p[2] + self.offset;
         [p[0] - s * n[0], p[1] - s * n[1], p[2] - s * n[2]]
     }
+}
+
+/// The circle through 2-D points by least squares on `x² + y² + D x + E y + F = 0` (Kåsa's
+/// algebraic fit, about the points' mean for conditioning): its centre and radius.
+pub fn fit_circle(pts: &[[f64; 2]]) -> Option<([f64; 2], f64)> {
+    if pts.len() < 3 {
+        return None;
+    }
+    let n = pts.len() as f64;
+    let (mx, my) = (
+        pts.iter().map(|q| q[0]).sum::<f64>() / n,
+        pts.iter().map(|q| q[1]).sum::<f64>() / n,
+    );
+    let (mut sxx, mut sxy, mut syy, mut sxz, mut syz) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for q in pts {
+        let (x, y) = (q[0] - mx, q[1] - my);
+        let z = x * x + y * y;
+        sxx += x * x;
+        sxy += x * y;
+        syy += y * y;
+        sxz += x * z;
+        syz += y * z;
+    }
+    let det = sxx * syy - sxy * sxy;
+    if det.abs() < 1e-18 {
+        return None;
+    }
+    // About the mean, the centre's offset (a, b) solves [sxx sxy; sxy syy] [a b]ᵀ = ½ [sxz syz]ᵀ.
+    let a = (sxz * syy - syz * sxy) / (2.0 * det);
+    let b = (syz * sxx - sxz * sxy) / (2.0 * det);
+    let radius = (a * a + b * b + (sxx + syy) / n).sqrt();
+    Some(([mx + a, my + b], radius))
 }
 
 /// Mean and covariance (divided by n) of a set of points, in f64.

@@ -45,5 +45,7 @@ pub mod objects;
 pub mod pipeline;
 pub mod search;
 pub mod support;
+#[cfg(test)]
+mod test_shapes;
 
 pub use pipeline::{DetectedObject, Perception, Pipeline, PipelineConfig, StageClouds};

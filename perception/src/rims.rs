@@ -7,7 +7,7 @@
 //! top edge is straight: neither fits.
 
 use crate::error::{Error, Result};
-use crate::geometry::Plane;
+use crate::geometry::{Plane, fit_circle};
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -74,14 +74,8 @@ pub fn join_rims(
     min_points: usize,
     config: &RimConfig,
 ) -> Vec<Vec<u32>> {
-    let (u, v) = plane.basis();
-    let flat = |p: &[f32; 3]| {
-        let q = p.map(f64::from);
-        [
-            u.x * q[0] + u.y * q[1] + u.z * q[2],
-            v.x * q[0] + v.y * q[1] + v.z * q[2],
-        ]
-    };
+    let in_plane = plane.in_plane();
+    let flat = |p: &[f32; 3]| in_plane(p.map(f64::from));
     let edges: Vec<Option<(f64, Vec<[f64; 2]>)>> = clusters
         .iter()
         .map(|c| {
@@ -117,7 +111,7 @@ pub fn join_rims(
                 continue;
             }
             let both: Vec<[f64; 2]> = edge_a.iter().chain(edge_b).copied().collect();
-            let Some((centre, radius, rms)) = fit_circle(&both) else {
+            let Some((centre, radius, rms)) = circle_and_rms(&both) else {
                 continue;
             };
             let [r_min, r_max] = config.radius_range_m;
@@ -180,44 +174,14 @@ fn within(a: &[[f64; 2]], b: &[[f64; 2]], gap: f64) -> bool {
     })
 }
 
-/// The circle through `pts` by least squares on `x² + y² + D x + E y + F = 0` (Kåsa's fit):
-/// centre, radius and the RMS of the points' distances from it.
-pub fn fit_circle(pts: &[[f64; 2]]) -> Option<([f64; 2], f64, f64)> {
-    if pts.len() < 3 {
-        return None;
-    }
-    let n = pts.len() as f64;
-    let mean = pts
-        .iter()
-        .fold([0.0; 2], |m, p| [m[0] + p[0] / n, m[1] + p[1] / n]);
-    // Centred coordinates keep the normal equations well conditioned.
-    let (mut sxx, mut sxy, mut syy, mut sxz, mut syz) = (0.0, 0.0, 0.0, 0.0, 0.0);
-    for p in pts {
-        let (x, y) = (p[0] - mean[0], p[1] - mean[1]);
-        let z = x * x + y * y;
-        sxx += x * x;
-        sxy += x * y;
-        syy += y * y;
-        sxz += x * z;
-        syz += y * z;
-    }
-    let det = sxx * syy - sxy * sxy;
-    if det.abs() < 1e-18 {
-        return None;
-    }
-    // With centred data the fit's centre (a, b) solves [sxx sxy; sxy syy] [a b]ᵀ = ½ [sxz syz]ᵀ.
-    let a = 0.5 * (sxz * syy - syz * sxy) / det;
-    let b = 0.5 * (syz * sxx - sxz * sxy) / det;
-    let r2 = a * a + b * b + (sxx + syy) / n;
-    let radius = r2.sqrt();
-    let centre = [mean[0] + a, mean[1] + b];
-    let rms = (pts
+/// The circle through `pts` (Kåsa's fit) and the RMS of the points' distances from it.
+fn circle_and_rms(pts: &[[f64; 2]]) -> Option<([f64; 2], f64, f64)> {
+    let (centre, radius) = fit_circle(pts)?;
+    let sum: f64 = pts
         .iter()
         .map(|p| ((p[0] - centre[0]).hypot(p[1] - centre[1]) - radius).powi(2))
-        .sum::<f64>()
-        / n)
-        .sqrt();
-    Some((centre, radius, rms))
+        .sum();
+    Some((centre, radius, (sum / pts.len() as f64).sqrt()))
 }
 
 /// The angle around `centre` that `pts` cover: 2π less the widest gap between their bearings.
@@ -240,6 +204,7 @@ fn arc_span(pts: &[[f64; 2]], centre: [f64; 2]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_shapes::disc;
 
     /// Points of a bowl's wall (radius 5 cm at its foot, 8 cm at its rim 9 cm up) between two
     /// heights and two bearings, degrees.
@@ -252,23 +217,6 @@ mod tests {
                 let a =
                     (bearings[0] + (bearings[1] - bearings[0]) * f64::from(j) / 30.0).to_radians();
                 pts.push([(r * a.cos()) as f32, (r * a.sin()) as f32, h as f32]);
-            }
-        }
-        pts
-    }
-
-    fn disc(centre: [f64; 2], radius: f64, height: f64) -> Vec<[f32; 3]> {
-        let mut pts = Vec::new();
-        for i in -7..=7 {
-            for j in -7..=7 {
-                let (x, y) = (0.005 * f64::from(i), 0.005 * f64::from(j));
-                if x.hypot(y) <= radius {
-                    pts.push([
-                        (centre[0] + x) as f32,
-                        (centre[1] + y) as f32,
-                        height as f32,
-                    ]);
-                }
             }
         }
         pts
@@ -321,7 +269,7 @@ mod tests {
                 [0.3 + 0.08 * a.cos(), -0.1 + 0.08 * a.sin()]
             })
             .collect();
-        let (centre, radius, rms) = fit_circle(&pts).expect("fits");
+        let (centre, radius, rms) = circle_and_rms(&pts).expect("fits");
         assert!((centre[0] - 0.3).abs() < 1e-9 && (centre[1] + 0.1).abs() < 1e-9);
         assert!((radius - 0.08).abs() < 1e-9 && rms < 1e-9);
         assert!((arc_span(&pts, centre) - 3.8).abs() < 1e-9);

@@ -13,7 +13,7 @@
 //! Objects that fit neither get the plane projection of their centroid, marked as such.
 
 use crate::error::{Error, Result};
-use crate::geometry::Plane;
+use crate::geometry::{Plane, fit_circle};
 use crate::normals::estimate_normals_at;
 use crate::search::NeighbourIndex;
 use nalgebra::{Matrix4, Vector3, Vector4};
@@ -118,13 +118,7 @@ pub fn estimate_support(
         let center_height = plane.signed_distance(center.map(|v| v as f32));
         // The sphere must also explain the cluster's size: its visible cap spans about a
         // diameter in the plane, and its centre lies over the points.
-        let (u, v) = plane.basis();
-        let in_plane = |p: [f64; 3]| {
-            [
-                u.x * p[0] + u.y * p[1] + u.z * p[2],
-                v.x * p[0] + v.y * p[1] + v.z * p[2],
-            ]
-        };
+        let in_plane = plane.in_plane();
         let c2 = in_plane(center);
         let max_offset = points
             .iter()
@@ -220,31 +214,11 @@ fn rim_center(
     if band.len() < 12 {
         return None;
     }
-    // Kåsa: x² + y² = 2 a x + 2 b y + c, least squares about the mean for conditioning.
+    let (centre, _) = fit_circle(&band)?;
     let n = band.len() as f64;
-    let (mx, my) = (
-        band.iter().map(|q| q[0]).sum::<f64>() / n,
-        band.iter().map(|q| q[1]).sum::<f64>() / n,
-    );
-    let (mut sxx, mut sxy, mut syy, mut sxz, mut syz) = (0.0, 0.0, 0.0, 0.0, 0.0);
-    for q in &band {
-        let (x, y) = (q[0] - mx, q[1] - my);
-        let z = x * x + y * y;
-        sxx += x * x;
-        sxy += x * y;
-        syy += y * y;
-        sxz += x * z;
-        syz += y * z;
-    }
-    let det = sxx * syy - sxy * sxy;
-    if det.abs() < 1e-18 {
-        return None;
-    }
-    let a = (sxz * syy - syz * sxy) / (2.0 * det);
-    let b = (syz * sxx - sxz * sxy) / (2.0 * det);
     let radii: Vec<f64> = band
         .iter()
-        .map(|q| (q[0] - mx - a).hypot(q[1] - my - b))
+        .map(|q| (q[0] - centre[0]).hypot(q[1] - centre[1]))
         .collect();
     let r = radii.iter().sum::<f64>() / n;
     if r < 0.02 {
@@ -257,13 +231,13 @@ fn rim_center(
         .zip(&radii)
         .fold((0.0, 0.0), |(sx, sy), (q, d)| {
             let d = d.max(1e-9);
-            (sx + (q[0] - mx - a) / d, sy + (q[1] - my - b) / d)
+            (sx + (q[0] - centre[0]) / d, sy + (q[1] - centre[1]) / d)
         });
     let spread = (cx.hypot(cy) / n) < 0.5;
     if near < 0.85 * n || !spread {
         return None;
     }
-    let centre_in_plane = [mx + a, my + b];
+    let centre_in_plane = centre;
     // Back to 3-D on the plane: the in-plane coordinates plus the plane's own offset.
     let origin = plane.project([0.0, 0.0, 0.0]);
     let o = Vector3::from(origin);

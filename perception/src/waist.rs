@@ -29,7 +29,7 @@ pub fn split_at_waists(
         }
     }
     let mut out = Vec::with_capacity(clusters.len());
-    for (c, cluster) in clusters.iter().enumerate() {
+    for (c, cluster) in clusters.into_iter().enumerate() {
         let depth_sum: f64 = cluster
             .iter()
             .map(|&i| f64::from(points[i as usize][2]))
@@ -37,7 +37,7 @@ pub fn split_at_waists(
         let depth = depth_sum / cluster.len().max(1) as f64;
         let in_front = cluster.iter().all(|&i| points[i as usize][2] > 1e-3);
         if cluster.len() < 2 * min_part_points || !in_front {
-            out.push(cluster.clone());
+            out.push(cluster);
             continue;
         }
         // Image coordinates, in metres at the cluster's depth.
@@ -67,10 +67,15 @@ pub fn split_at_waists(
             .collect();
         let basins = Basins::of(&cells, &occluded, min_depth_m / cell_m);
         if basins.count < 2 {
-            out.push(cluster.clone());
+            out.push(cluster);
             continue;
         }
-        out.extend(merge_small_parts(&basins, &cells, cluster, min_part_points));
+        out.extend(merge_small_parts(
+            &basins,
+            &cells,
+            &cluster,
+            min_part_points,
+        ));
     }
     out
 }
@@ -89,7 +94,7 @@ fn merge_small_parts(
     }
     // Borders between basins, counted over the grid; basins of occluding cells only hold no
     // points and join nothing.
-    let mut touching: HashMap<(usize, usize), usize> = HashMap::new();
+    let mut touching: HashMap<(usize, usize), u32> = HashMap::new();
     for (k, &b) in basins.label.iter().enumerate() {
         if b == NONE || size[b as usize] == 0 {
             continue;
@@ -107,36 +112,10 @@ fn merge_small_parts(
             }
         }
     }
+    let borders: Vec<(usize, usize, u32)> =
+        touching.into_iter().map(|((a, b), n)| (a, b, n)).collect();
     let mut sets = DisjointSets::new(n);
-    let mut order: Vec<usize> = (0..n).filter(|&k| size[k] > 0).collect();
-    order.sort_by_key(|&k| (size[k], k));
-    for k in order {
-        let root = sets.find(k);
-        if size[root] >= min_part_points {
-            continue;
-        }
-        let mut best: Option<(usize, usize)> = None;
-        for (&(a, b), &count) in &touching {
-            let (ra, rb) = (sets.find(a), sets.find(b));
-            let other = match (ra == root, rb == root) {
-                (true, false) => rb,
-                (false, true) => ra,
-                _ => continue,
-            };
-            let better = match best {
-                None => true,
-                Some((to, most)) => count > most || (count == most && other < to),
-            };
-            if better {
-                best = Some((other, count));
-            }
-        }
-        if let Some((to, _)) = best {
-            let merged = size[root] + size[to];
-            sets.union(root, to);
-            size[sets.find(root)] = merged;
-        }
-    }
+    sets.absorb_small(&mut size, &borders, min_part_points);
     let mut groups: HashMap<usize, Vec<u32>> = HashMap::new();
     for (k, &c) in cells.iter().enumerate() {
         let part = basins.at(c) as usize;
@@ -394,21 +373,7 @@ impl Ord for Depth {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// Points of a disc of `radius` at `depth` in front of the camera, on the 5 mm grid.
-    fn disc(centre: [f32; 2], radius: f32, depth: f32) -> Vec<[f32; 3]> {
-        let steps = (radius / 0.005) as i32;
-        let mut pts = Vec::new();
-        for i in -steps..=steps {
-            for j in -steps..=steps {
-                let (x, y) = (0.005 * i as f32, 0.005 * j as f32);
-                if x * x + y * y <= radius * radius {
-                    pts.push([centre[0] + x, centre[1] + y, depth]);
-                }
-            }
-        }
-        pts
-    }
+    use crate::test_shapes::disc;
 
     fn one_cluster(points: &[[f32; 3]]) -> Vec<Vec<u32>> {
         vec![(0..points.len() as u32).collect()]

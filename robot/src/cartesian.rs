@@ -32,6 +32,18 @@ impl Default for LinearMove {
     }
 }
 
+impl LinearMove {
+    /// A move at this cruise speed (m/s) and acceleration (m/s²), as URScript's `movel` takes
+    /// `v` and `a`, with the default path step.
+    pub fn at(max_speed_mps: f64, max_acceleration_mps2: f64) -> Self {
+        LinearMove {
+            max_speed_mps,
+            max_acceleration_mps2,
+            ..LinearMove::default()
+        }
+    }
+}
+
 /// Largest joint change between neighbouring waypoints that still counts as continuous.
 const MAX_STEP_RAD: f64 = 0.3;
 

@@ -122,11 +122,7 @@ impl Arm for SimArm {
         }
         let start = w.joint_positions();
         let goal = base_from_tcp * self.tool0_from_tcp.inverse();
-        let motion = LinearMove {
-            max_speed_mps: speed.max_tool_speed_mps,
-            max_acceleration_mps2: speed.tool_acceleration_mps2,
-            ..LinearMove::default()
-        };
+        let motion = LinearMove::at(speed.max_tool_speed_mps, speed.tool_acceleration_mps2);
         let path = plan_linear_move(
             &self.params,
             &self.limits,

@@ -204,11 +204,7 @@ impl Planner {
         tcp: &Isometry3<f64>,
         speed_mps: f64,
     ) -> Result<(Step, [f64; 6]), String> {
-        let motion = LinearMove {
-            max_speed_mps: speed_mps,
-            max_acceleration_mps2: self.linear_acceleration_mps2,
-            ..LinearMove::default()
-        };
+        let motion = LinearMove::at(speed_mps, self.linear_acceleration_mps2);
         let path = plan_linear_move(
             &self.params,
             &self.limits,

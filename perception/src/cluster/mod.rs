@@ -68,8 +68,8 @@ pub fn cluster(index: &NeighbourIndex<'_>, config: &ClusteringConfig) -> Vec<Vec
 }
 
 /// The clusters of the points above `plane` (the support's), as [`cluster`] gives them; in the
-/// separating mode also cut at their outlines' waists and with floating fragments given to the
-/// cluster under them. `leaf_m` is the voxel grid's.
+/// separating mode also cut at their outlines' waists, the pieces of one rim joined, and
+/// floating fragments given to the cluster under them. `leaf_m` is the voxel grid's.
 pub fn cluster_objects(
     index: &NeighbourIndex<'_>,
     plane: &Plane,

@@ -252,43 +252,15 @@ pub fn separate_clusters(index: &NeighbourIndex<'_>, config: &SeparateConfig) ->
         }
     }
 
-    // Absorb fragments, smallest first, into the neighbour group they share most border with.
-    // A group that has grown past the threshold (by absorbing others) stays itself.
     let mut group_size = vec![0usize; region_count];
     for &l in &labels {
         group_size[sets.find(l as usize)] += 1;
     }
-    let mut small: Vec<usize> = (0..region_count)
-        .filter(|&g| {
-            sets.find(g) == g && group_size[g] > 0 && group_size[g] < config.min_object_points
-        })
+    let borders: Vec<(usize, usize, u32)> = adjacency
+        .iter()
+        .map(|(&(a, b), border)| (a as usize, b as usize, border.total))
         .collect();
-    small.sort_by_key(|&g| (group_size[g], g));
-    for g in small {
-        let root = sets.find(g);
-        if group_size[root] >= config.min_object_points {
-            continue;
-        }
-        let mut shared: HashMap<usize, u32> = HashMap::new();
-        for (&(a, b), border) in &adjacency {
-            let (ra, rb) = (sets.find(a as usize), sets.find(b as usize));
-            if ra == root && rb != root {
-                *shared.entry(rb).or_default() += border.total;
-            } else if rb == root && ra != root {
-                *shared.entry(ra).or_default() += border.total;
-            }
-        }
-        let best = shared
-            .into_iter()
-            .max_by_key(|&(to, count)| (count, std::cmp::Reverse(to)))
-            .map(|(to, _)| to);
-        if let Some(to) = best {
-            let merged = group_size[root] + group_size[to];
-            sets.union(root, to);
-            let new_root = sets.find(root);
-            group_size[new_root] = merged;
-        }
-    }
+    sets.absorb_small(&mut group_size, &borders, config.min_object_points);
 
     let mut by_group: HashMap<usize, Vec<u32>> = HashMap::new();
     for (i, &l) in labels.iter().enumerate() {

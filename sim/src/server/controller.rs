@@ -294,11 +294,7 @@ impl Controller {
                     Target::Pose(p) => pose_of(p) * self.tool0_from_tcp.inverse(),
                     Target::Joints(q) => forward(&self.params, q),
                 };
-                let motion = LinearMove {
-                    max_speed_mps: *v,
-                    max_acceleration_mps2: *a,
-                    ..LinearMove::default()
-                };
+                let motion = LinearMove::at(*v, *a);
                 plan_linear_move(
                     &self.params,
                     &self.limits,
