@@ -7,6 +7,7 @@ mod support;
 
 use std::io::{Read, Write};
 use std::net::{SocketAddr, TcpStream};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 use support::world;
 use twinpick_perception::Camera;
@@ -59,10 +60,20 @@ fn near(a: &[f64; 6], b: &[f64; 6], tol: f64) -> bool {
 #[test]
 fn the_client_moves_the_twin_and_reads_back_where_it_went() {
     let server = serve(true);
+    // The arm holds under physics and wanders by micro-radians between steps: what the client
+    // read is held to the snapshot of the step its RTDE package came from.
+    let sent = server.snapshots();
+    server.wait_steps(1);
     let robot = connect(&server);
     let mut arm = robot.arm();
-    let start = arm.joint_positions().expect("state");
-    assert!(near(&start, &joints_of(&server), 1e-6));
+    let state = robot.link.state().expect("state");
+    let snapshot = sent
+        .try_iter()
+        .find(|s| s.time_s == state.timestamp_s)
+        .expect("the client's package is one the twin sent");
+    assert_eq!(state.q, snapshot.q);
+    assert_eq!(state.tcp, snapshot.tcp);
+    let start = state.q;
     let mut goal = start;
     goal[0] += 0.3;
     goal[2] -= 0.2;
@@ -116,6 +127,28 @@ fn what_the_envelope_or_the_robot_s_mode_refuses_is_never_sent() {
         .expect("moves once running");
 }
 
+/// Runs `make_move` while `fault` strikes the server once the arm has started moving: timed by
+/// the arm's motion, not by a count of steps, which a loaded machine can spend before the
+/// client's program even arrives.
+fn mid_move<T>(
+    server: &TwinServer,
+    fault: impl FnOnce(&TwinServer) + Send,
+    make_move: impl FnOnce() -> T,
+) -> T {
+    let done = AtomicBool::new(false);
+    let from = server.controller_time_s();
+    std::thread::scope(|s| {
+        s.spawn(|| {
+            if server.wait_for_motion_after(from, &done) {
+                fault(server);
+            }
+        });
+        let result = make_move();
+        done.store(true, Ordering::Relaxed);
+        result
+    })
+}
+
 #[test]
 fn a_protective_stop_mid_move_is_reported_then_unlocked() {
     let server = serve(true);
@@ -124,16 +157,15 @@ fn a_protective_stop_mid_move_is_reported_then_unlocked() {
     let start = arm.joint_positions().expect("state");
     let mut goal = start;
     goal[0] += 1.0;
-    std::thread::scope(|s| {
-        s.spawn(|| {
-            server.wait_steps(150);
-            server.trip_protective_stop("light curtain");
-        });
-        match arm.move_joints(goal, fast(), 20.0) {
-            Err(ArmError::ProtectiveStop(_)) => {}
-            other => panic!("expected a protective stop, got {other:?}"),
-        }
-    });
+    let moved = mid_move(
+        &server,
+        |server| server.trip_protective_stop("light curtain"),
+        || arm.move_joints(goal, fast(), 20.0),
+    );
+    match moved {
+        Err(ArmError::ProtectiveStop(_)) => {}
+        other => panic!("expected a protective stop, got {other:?}"),
+    }
     assert!(!near(&joints_of(&server), &goal, 1e-2), "the arm went on");
     assert!(
         arm.move_joints(goal, fast(), 20.0).is_err(),
@@ -153,16 +185,13 @@ fn a_cut_connection_stops_the_arm_and_the_client_connects_again() {
     let start = arm.joint_positions().expect("state");
     let mut goal = start;
     goal[0] += 1.2;
-    std::thread::scope(|s| {
-        s.spawn(|| {
-            server.wait_steps(150);
-            server.disconnect_all();
-        });
-        match arm.move_joints(goal, fast(), 20.0) {
-            Err(ArmError::ConnectionLost(_)) => {}
-            other => panic!("expected a lost connection, got {other:?}"),
-        }
+    let moved = mid_move(&server, TwinServer::disconnect_all, || {
+        arm.move_joints(goal, fast(), 20.0)
     });
+    match moved {
+        Err(ArmError::ConnectionLost(_)) => {}
+        other => panic!("expected a lost connection, got {other:?}"),
+    }
     // The twin stops a program whose connection closed; the arm comes to rest short of it.
     server.wait_steps(200);
     let world = server.world();
@@ -182,11 +211,27 @@ fn a_cut_connection_stops_the_arm_and_the_client_connects_again() {
     assert!(near(&joints_of(&server), &goal, 2e-3));
 }
 
+/// How long a raw connection waits for what the test expects before calling it missing: long
+/// enough for a loaded machine, and only ever waited out when the twin is wrong.
+const PATIENCE: Duration = Duration::from_secs(20);
+
 fn raw(server: &TwinServer, port: u16) -> TcpStream {
     let s = TcpStream::connect(SocketAddr::new(server.listen, port)).expect("connects");
-    s.set_read_timeout(Some(Duration::from_secs(3)))
-        .expect("timeout");
+    s.set_read_timeout(Some(PATIENCE)).expect("timeout");
     s
+}
+
+/// Reads one reply line (or what came before the peer closed or went quiet).
+fn read_line(s: &mut TcpStream) -> String {
+    let mut out = Vec::new();
+    let mut byte = [0u8; 1];
+    while !out.ends_with(b"\n") {
+        match s.read(&mut byte) {
+            Ok(0) | Err(_) => break,
+            Ok(_) => out.push(byte[0]),
+        }
+    }
+    String::from_utf8_lossy(&out).into_owned()
 }
 
 /// Reads until the peer closes or `wanted` bytes have come.
@@ -213,17 +258,33 @@ fn closed(s: &mut TcpStream) -> bool {
     }
 }
 
-/// Every robot message the secondary port sends within `wait`.
-fn messages(s: &mut TcpStream, wait: Duration) -> Vec<Message> {
-    s.set_read_timeout(Some(wait)).expect("timeout");
-    let bytes = read_some(s, usize::MAX);
+/// The robot messages the secondary port sends, until `enough` says they are all there (or
+/// the port goes quiet for [`PATIENCE`]).
+fn messages_until(s: &mut TcpStream, enough: impl Fn(&[Message]) -> bool) -> Vec<Message> {
+    let mut bytes = Vec::new();
+    let mut chunk = [0u8; 4096];
     let mut out = Vec::new();
     let mut at = 0;
-    while let Ok(Some((m, used))) = split_message(&bytes[at..]) {
-        out.push(m);
-        at += used;
+    while !enough(&out) {
+        match s.read(&mut chunk) {
+            Ok(0) | Err(_) => break,
+            Ok(n) => bytes.extend_from_slice(&chunk[..n]),
+        }
+        while let Ok(Some((m, used))) = split_message(&bytes[at..]) {
+            out.push(m);
+            at += used;
+        }
     }
     out
+}
+
+fn runtime_errors(got: &[Message]) -> Vec<(i32, String)> {
+    got.iter()
+        .filter_map(|m| match m {
+            Message::RuntimeException { line, text, .. } => Some((*line, text.clone())),
+            _ => None,
+        })
+        .collect()
 }
 
 #[test]
@@ -250,18 +311,16 @@ fn garbage_on_any_port_ends_that_connection_only() {
     let mut s = raw(&server, server.ports.secondary);
     s.write_all(b"def p():\n  servoj([0,0,0,0,0,0])\nend\nmovej([9,0,0,0,0,0])\n")
         .expect("writes");
-    let got = messages(&mut s, Duration::from_millis(800));
+    let both = |errors: &[(i32, String)]| {
+        errors.iter().any(|(l, t)| *l == 2 && t.contains("servoj"))
+            && errors.iter().any(|(_, t)| t.contains("joint 1"))
+    };
+    let got = messages_until(&mut s, |got| both(&runtime_errors(got)));
     assert!(
         matches!(got.first(), Some(Message::Version { .. })),
         "{got:?}"
     );
-    let errors: Vec<_> = got
-        .iter()
-        .filter_map(|m| match m {
-            Message::RuntimeException { line, text, .. } => Some((*line, text.clone())),
-            _ => None,
-        })
-        .collect();
+    let errors = runtime_errors(&got);
     assert!(
         errors.iter().any(|(l, t)| *l == 2 && t.contains("servoj")),
         "{errors:?}"
@@ -279,8 +338,10 @@ fn garbage_on_any_port_ends_that_connection_only() {
 
     // Dashboard: an unknown line is answered; a line longer than any command ends it.
     let mut s = raw(&server, server.ports.dashboard);
+    let greeting = read_line(&mut s);
+    assert!(greeting.contains("Dashboard"), "{greeting}");
     s.write_all(b"fly away\n").expect("writes");
-    let reply = String::from_utf8_lossy(&read_some(&mut s, 80)).into_owned();
+    let reply = read_line(&mut s);
     assert!(
         reply.contains("could not understand: 'fly away'"),
         "{reply}"

@@ -30,6 +30,10 @@ fn ur_rtde_reads_the_twin_as_a_controller() {
     // ur_rtde's receive interface takes no port: the twin must be on RTDE's own, 30004.
     let server = TwinServer::start(share(world("")), &ServerConfig::default())
         .expect("the twin serves on the stock ports (is another twin or a robot driver running?)");
+    // The arm holds at home under physics and its joints wander by micro-radians from step to
+    // step, so what ur_rtde read is compared with the snapshot of the step its package came
+    // from, not with the world as it is when the script has finished.
+    let sent = server.snapshots();
     let script = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/tests/third_party/ur_rtde_client.py"
@@ -46,16 +50,36 @@ fn ur_rtde_reads_the_twin_as_a_controller() {
     let got: serde_json::Value =
         serde_json::from_slice(&out.stdout).expect("the script prints JSON");
     let q: Vec<f64> = serde_json::from_value(got["actual_q"].clone()).expect("six joints");
-    let truth = lock(&server.world()).joint_positions();
+    let tcp: Vec<f64> = serde_json::from_value(got["actual_tcp_pose"].clone()).expect("pose");
+    let at = got["timestamp"].as_f64().expect("the package's timestamp");
+    let sent: Vec<_> = sent.try_iter().collect();
+    // The values went through JSON text twice (Python's shortest repr, then serde_json's
+    // parse), which may move a double by an ulp: far below any joint's step to step wander.
+    let same = |a: f64, b: f64| (a - b).abs() <= 1e-12 * a.abs().max(1.0);
+    let Some(truth) = sent.iter().find(|s| same(s.time_s, at)) else {
+        panic!(
+            "ur_rtde read a package stamped {at} s; the twin sent none then ({} snapshots, {:?} to {:?} s)",
+            sent.len(),
+            sent.first().map(|s| s.time_s),
+            sent.last().map(|s| s.time_s)
+        );
+    };
     assert_eq!(q.len(), 6);
-    for (a, b) in q.iter().zip(&truth) {
+    assert_eq!(tcp.len(), 6);
+    for (read, sent, what) in [
+        (&q, &truth.q, "actual_q"),
+        (&tcp, &truth.tcp, "actual_TCP_pose"),
+    ] {
         assert!(
-            (a - b).abs() < 1e-6,
-            "ur_rtde read {q:?}, the twin's arm is at {truth:?}"
+            read.iter().zip(sent).all(|(a, b)| same(*a, *b)),
+            "{what} at {at} s: ur_rtde read {read:?}, the twin sent {sent:?}"
         );
     }
-    let tcp: Vec<f64> = serde_json::from_value(got["actual_tcp_pose"].clone()).expect("pose");
-    assert_eq!(tcp.len(), 6);
+    // And the snapshot is the world's state at that step: the arm is where it was sent to be.
+    let now = lock(&server.world()).joint_positions();
+    for (a, b) in truth.q.iter().zip(&now) {
+        assert!((a - b).abs() < 1e-3, "the arm left home: {now:?}");
+    }
     assert!(got["connected"].as_bool().unwrap_or(false));
     assert_eq!(got["robot_mode"], 7, "{got}");
     assert_eq!(got["safety_mode"], 1, "{got}");

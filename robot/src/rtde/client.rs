@@ -366,9 +366,12 @@ mod tests {
     fn a_silent_controller_times_out_instead_of_hanging() {
         let listener = TcpListener::bind("127.0.0.1:0").expect("bind");
         let addr = listener.local_addr().expect("addr");
+        // The controller accepts and says nothing until the client has given up: held by the
+        // client's answer, not by a pause a loaded machine could outlast before it connects.
+        let (given_up, wait_for_it) = std::sync::mpsc::channel::<()>();
         let hold = std::thread::spawn(move || {
             let accepted = listener.accept();
-            std::thread::sleep(Duration::from_millis(400));
+            let _ = wait_for_it.recv();
             drop(accepted);
         });
         let config = ClientConfig {
@@ -376,6 +379,7 @@ mod tests {
             ..ClientConfig::default()
         };
         let err = RtdeClient::connect(addr, &["timestamp"], config).expect_err("times out");
+        let _ = given_up.send(());
         assert!(matches!(err, ClientError::Io { .. }), "{err}");
         let _ = hold.join();
     }

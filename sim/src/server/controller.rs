@@ -501,6 +501,9 @@ pub struct Shared {
     pub snapshot: Mutex<Snapshot>,
     pub stepped: Condvar,
     pub stopping: std::sync::atomic::AtomicBool,
+    /// Whoever asked for every snapshot (a test comparing what a client read with what the
+    /// controller sent at that time, a recorder); a tap whose receiver is gone is dropped.
+    pub taps: Mutex<Vec<Sender<Snapshot>>>,
 }
 
 impl Shared {
@@ -544,6 +547,26 @@ impl Shared {
     pub fn stopping(&self) -> bool {
         self.stopping.load(std::sync::atomic::Ordering::Relaxed)
     }
+
+    /// A receiver of every snapshot from now on.
+    pub fn tap(&self) -> std::sync::mpsc::Receiver<Snapshot> {
+        let (tx, rx) = std::sync::mpsc::channel();
+        if let Ok(mut taps) = self.taps.lock() {
+            taps.push(tx);
+        }
+        rx
+    }
+
+    fn publish(&self, snapshot: Snapshot) {
+        if let Ok(mut s) = self.snapshot.lock() {
+            *s = snapshot;
+        }
+        if let Ok(mut taps) = self.taps.lock()
+            && !taps.is_empty()
+        {
+            taps.retain(|tx| tx.send(snapshot).is_ok());
+        }
+    }
 }
 
 /// Steps the controller until the server stops: `speed` sim seconds per wall second, or as
@@ -570,9 +593,7 @@ pub fn run(shared: Arc<Shared>, speed: Option<f64>) {
             c.tick();
             c.snapshot()
         };
-        if let Ok(mut s) = shared.snapshot.lock() {
-            *s = snapshot;
-        }
+        shared.publish(snapshot);
         stepped += 1;
         shared.stepped.notify_all();
         // A lock released and taken straight back is never handed on: the interfaces and the

@@ -117,6 +117,7 @@ impl TwinServer {
             controller: Mutex::new(controller),
             stepped: Condvar::new(),
             stopping: AtomicBool::new(false),
+            taps: Mutex::new(Vec::new()),
         });
         let bind = |port: u16| -> Result<TcpListener, ServerError> {
             let port = match config.port_offset {
@@ -193,18 +194,38 @@ impl TwinServer {
     }
 
     /// Cuts every open connection, as a network failure would; the server keeps listening.
+    /// The programs the cut connections sent stop before the sockets close, so that a client
+    /// told of the cut finds its program already stopped, however late the thread serving it
+    /// notices.
     pub fn disconnect_all(&self) {
         if let Ok(mut c) = self.connections.lock() {
+            {
+                let mut controller = self.shared.controller();
+                for (client, _) in c.iter() {
+                    controller.client_gone(*client);
+                }
+            }
             for (_, s) in c.drain(..) {
                 let _ = s.shutdown(Shutdown::Both);
             }
         }
     }
 
+    /// Every snapshot the controller takes from now on (one per physics step), the state
+    /// RTDE's packages are made of, with the controller time they carry.
+    pub fn snapshots(&self) -> std::sync::mpsc::Receiver<controller::Snapshot> {
+        self.shared.tap()
+    }
+
     /// The safety input trips: the arm stops as in a protective stop.
     pub fn trip_protective_stop(&self, cause: &str) {
         let c = self.shared.controller();
         crate::world::lock(c.world()).trip_protective_stop(cause);
+    }
+
+    /// The controller's clock as of its last step, seconds.
+    pub fn controller_time_s(&self) -> f64 {
+        self.shared.snapshot().time_s
     }
 
     /// Blocks until the controller has stepped `steps` more times.
