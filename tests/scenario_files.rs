@@ -65,3 +65,21 @@ fn the_cell_table_overrides_only_what_it_gives() {
     let err = parse("[scenario]\n[cell.motion]\nspeed = 0.5\n").expect_err("unknown key");
     assert!(err.starts_with("line 3:"), "{err}");
 }
+
+#[test]
+fn the_checks_before_moving_refuse_settings_they_cannot_use() {
+    let err = parse(
+        "[scenario]\n\n[scenario.calibration]\nmethod = \"marker\"\n\
+         [scenario.calibration.marker]\nraise_step_m = 0.0\n",
+    )
+    .expect_err("no step");
+    assert!(
+        err.contains("scenario.calibration.marker.raise_step_m") && err.contains("above 0"),
+        "{err}"
+    );
+    let err = parse("[scenario]\n\n[cell.workspace]\nmargin_m = -0.01\n").expect_err("negative");
+    assert!(err.contains("cell.workspace.margin_m"), "{err}");
+    let err = parse("[scenario]\n\n[cell.camera_mount]\nposition = [0.7, 0.0, 1.3]\n")
+        .expect_err("a misspelt key");
+    assert!(err.contains("position"), "{err}");
+}

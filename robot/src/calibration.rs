@@ -161,6 +161,30 @@ struct PointsFile {
     pair: Vec<PointPair>,
 }
 
+/// A camera's optical frame (z forward along its axis, x to the image's right, y down) in the
+/// base frame, from where it is, a point it looks at, and which way its image's right points
+/// (made square to the axis): how a layout drawing or a scene places a camera.
+pub fn base_from_camera_looking_at(
+    position_m: [f64; 3],
+    look_at_m: [f64; 3],
+    right_m: [f64; 3],
+) -> Isometry3<f64> {
+    let p = Vector3::from(position_m);
+    let z = (Vector3::from(look_at_m) - p)
+        .try_normalize(1e-9)
+        .unwrap_or(-Vector3::z());
+    let hint = Vector3::from(right_m);
+    let x = (hint - z * hint.dot(&z))
+        .try_normalize(1e-9)
+        .unwrap_or_else(|| z.cross(&Vector3::x()).normalize());
+    let y = z.cross(&x);
+    let r = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z]));
+    Isometry3::from_parts(
+        Translation3::from(p),
+        UnitQuaternion::from_rotation_matrix(&r),
+    )
+}
+
 pub fn read_points(path: &Path) -> Result<Vec<PointPair>> {
     let text = twinpick_files::read_text(path, "read calibration points")?;
     let file: PointsFile = twinpick_files::parse_toml(path, &text).map_err(|e| {

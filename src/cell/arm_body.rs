@@ -103,15 +103,24 @@ impl ArmBody {
         })
     }
 
-    /// The first link within `margin_m` of a fixture at joints `q`, if any. The links of the
-    /// base and shoulder, which stand beside the belt by construction, are left out.
-    pub fn contact(
-        &self,
-        q: &[f64; 6],
-        fixtures: &[(Pose, Cuboid)],
-        margin_m: f64,
-    ) -> Option<String> {
-        let poses = self.chain.forward_all(q).ok()?;
+    /// The arm `config` names (the shipped UR10's when it names none).
+    pub fn for_cell(config: &super::CellConfig) -> Result<Self, super::CellError> {
+        let urdf = if config.arm_urdf.as_os_str().is_empty() {
+            crate::assets::dir().join("ur10/ur10.urdf")
+        } else {
+            config.arm_urdf.clone()
+        };
+        ArmBody::from_urdf(&urdf).map_err(|e| super::CellError::Setup(e.to_string()))
+    }
+
+    /// Every collision shape of the arm at joints `q`, with its link's name and its pose in the
+    /// base frame. The links of the base and shoulder, which stand beside the belt by
+    /// construction, are left out.
+    pub fn posed_shapes(&self, q: &[f64; 6]) -> Vec<(&str, Pose, &dyn Shape)> {
+        let Ok(poses) = self.chain.forward_all(q) else {
+            return Vec::new();
+        };
+        let mut out = Vec::new();
         for (link, root_from_link) in &poses {
             if link.starts_with("base") || link.starts_with("shoulder") {
                 continue;
@@ -122,16 +131,28 @@ impl ArmBody {
             let base_from_link = self.base_from_root * root_from_link;
             for (link_from_shape, shape) in &body.shapes {
                 let pose = to_pose(&(base_from_link * link_from_shape));
-                for (k, (fixture_pose, cuboid)) in fixtures.iter().enumerate() {
-                    let near =
-                        parry3d::query::distance(&pose, shape.as_ref(), fixture_pose, cuboid)
-                            .map_or(true, |d| f64::from(d.distance) < margin_m);
-                    if near {
-                        return Some(format!(
-                            "{link} would pass within {:.0} mm of fixture {k}",
-                            margin_m * 1e3
-                        ));
-                    }
+                out.push((body.name.as_str(), pose, shape.as_ref()));
+            }
+        }
+        out
+    }
+
+    /// The first link within `margin_m` of a fixture at joints `q`, if any.
+    pub fn contact(
+        &self,
+        q: &[f64; 6],
+        fixtures: &[(Pose, Cuboid)],
+        margin_m: f64,
+    ) -> Option<String> {
+        for (link, pose, shape) in self.posed_shapes(q) {
+            for (k, (fixture_pose, cuboid)) in fixtures.iter().enumerate() {
+                let near = parry3d::query::distance(&pose, shape, fixture_pose, cuboid)
+                    .map_or(true, |d| f64::from(d.distance) < margin_m);
+                if near {
+                    return Some(format!(
+                        "{link} would pass within {:.0} mm of fixture {k}",
+                        margin_m * 1e3
+                    ));
                 }
             }
         }

@@ -106,6 +106,45 @@ impl GripperGeometry {
     }
 }
 
+/// Where the layout drawing puts the camera, in the base frame: what the cell goes by before it
+/// has calibrated, to see whether anything stands where the marker routine will move. The
+/// calibration's fit never reads it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CameraMount {
+    /// The optical centre, metres.
+    pub position_m: [f64; 3],
+    /// A point on the optical axis, metres.
+    pub look_at_m: [f64; 3],
+    /// Which way the image's +u points, roughly.
+    pub right_m: [f64; 3],
+    /// How far the real mount may be off the drawing at the belt, metres: every object seen
+    /// before the calibration is kept this much further from the arm.
+    pub tolerance_m: f64,
+}
+
+impl Default for CameraMount {
+    fn default() -> Self {
+        CameraMount {
+            position_m: [0.7, 0.0, 1.3],
+            look_at_m: [0.7, 0.0, 0.0],
+            right_m: [0.0, -1.0, 0.0],
+            tolerance_m: 0.03,
+        }
+    }
+}
+
+impl CameraMount {
+    /// The camera's optical frame (z forward, x right, y down) in the base frame.
+    pub fn base_from_camera(&self) -> nalgebra::Isometry3<f64> {
+        twinpick_robot::calibration::base_from_camera_looking_at(
+            self.position_m,
+            self.look_at_m,
+            self.right_m,
+        )
+    }
+}
+
 /// How the cell grasps what it has classified.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -266,6 +305,15 @@ fn cell_perception() -> PipelineConfig {
     config
 }
 
+/// The UR10's home as the shipped scenes have it, tool down over the base, out of the camera's
+/// view of the belt.
+pub const HOME_JOINTS: [f64; 6] = {
+    use std::f64::consts::FRAC_PI_2;
+    [
+        FRAC_PI_2, -FRAC_PI_2, FRAC_PI_2, -FRAC_PI_2, -FRAC_PI_2, 0.0,
+    ]
+};
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CellConfig {
@@ -296,6 +344,10 @@ pub struct CellConfig {
     pub envelope: SafetyEnvelope,
     /// An object whose pick failed this many times at the same place is left alone after.
     pub max_failures_per_object: usize,
+    /// The camera's place as the layout drawing gives it, for the checks before calibration.
+    pub camera_mount: CameraMount,
+    /// How the cell's own motions keep clear of the objects it sees.
+    pub workspace: super::workspace::WorkspaceConfig,
     /// With nothing wanted in view, wait this long before the next capture, seconds (watching a
     /// running belt: `tracking.frame_interval_s`).
     pub idle_wait_s: f64,
@@ -303,7 +355,6 @@ pub struct CellConfig {
 
 impl Default for CellConfig {
     fn default() -> Self {
-        use std::f64::consts::FRAC_PI_2;
         CellConfig {
             wanted: Vec::new(),
             min_confidence: 0.5,
@@ -319,11 +370,11 @@ impl Default for CellConfig {
             motion: MotionConfig::default(),
             bin: BinConfig::default(),
             tracking: TrackingConfig::default(),
-            home_joints: [
-                FRAC_PI_2, -FRAC_PI_2, FRAC_PI_2, -FRAC_PI_2, -FRAC_PI_2, 0.0,
-            ],
+            home_joints: HOME_JOINTS,
             idle_wait_s: 1.0,
             max_failures_per_object: 2,
+            camera_mount: CameraMount::default(),
+            workspace: super::workspace::WorkspaceConfig::default(),
             arm_urdf: std::path::PathBuf::new(),
             link_clearance_m: 0.01,
             envelope: SafetyEnvelope {

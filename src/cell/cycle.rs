@@ -12,6 +12,7 @@ use super::grasp::{Grasp, plan_grasp_among};
 use super::plan::{PickPlan, Planner, Step, tool_down, tool_yaw};
 use super::sight::{Perceiver, Sight, Sighting};
 use super::track::{BeltVelocity, LineFit, TimedPositions, Tracker};
+use super::workspace::{Obstacle, Workspace};
 use nalgebra::{Isometry3, Point3, Translation3};
 use std::time::Instant;
 use twinpick_perception::{Camera, CameraError};
@@ -34,6 +35,10 @@ pub enum CellError {
     /// The cell's own configuration cannot be used (its arm's description, say).
     #[error("cell setup: {0}")]
     Setup(String),
+    /// A motion of the cell's own would pass through an object it sees, and no other way
+    /// clears it: the arm stays where it is.
+    #[error("refused to move {motion}: {reason}")]
+    Refused { motion: String, reason: String },
 }
 
 /// How one cycle ended.
@@ -113,6 +118,14 @@ pub struct Cell<'p, C, A, G, K> {
     rest_joints: [f64; 6],
     /// The first frame the cell decided on, and the grasp it chose there.
     pub first_decision: Option<(twinpick_perception::RgbdFrame, Sight, Option<Grasp>)>,
+    /// The arm, the open gripper and the margin its own motions are checked with.
+    workspace: Workspace,
+    /// The objects of the latest frame of a still belt, less the one being picked: what the
+    /// way home is checked against. `None` before the first frame.
+    seen: Option<Vec<Obstacle>>,
+    /// Where the TCP went down to the current pick (base x, y): the straight way up from
+    /// there retraces a descent the grasp's own check cleared with the fingers' real shapes.
+    descent_xy: Option<nalgebra::Point2<f64>>,
 }
 
 impl<C, A, G, K> std::fmt::Debug for Cell<'_, C, A, G, K> {
@@ -140,13 +153,14 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
         let mut planner = Planner::ur10(tool0_from_tcp);
         planner.envelope = config.envelope;
         planner.linear_acceleration_mps2 = config.motion.linear_acceleration_mps2;
-        let urdf = if config.arm_urdf.as_os_str().is_empty() {
-            crate::assets::dir().join("ur10/ur10.urdf")
-        } else {
-            config.arm_urdf.clone()
-        };
-        let body = ArmBody::from_urdf(&urdf).map_err(|e| CellError::Setup(e.to_string()))?;
-        planner.body = Some(std::sync::Arc::new(body));
+        let body = std::sync::Arc::new(ArmBody::for_cell(&config)?);
+        let workspace = Workspace::new(
+            body.clone(),
+            config.gripper,
+            tool0_from_tcp,
+            config.workspace,
+        );
+        planner.body = Some(body);
         planner.fixtures = config.fixtures.iter().map(fixture_shape).collect();
         planner.link_clearance_m = config.link_clearance_m;
         let rest_joints = match (config.tracking.enabled, config.tracking.watch_m) {
@@ -179,6 +193,9 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
             belt_velocity: BeltVelocity::default(),
             planning_s: 0.0,
             first_decision: None,
+            workspace,
+            seen: None,
+            descent_xy: None,
         })
     }
 
@@ -208,7 +225,10 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
         result.map_err(arm_failure(stage))
     }
 
-    /// Home with the gripper open, up to the clearance height first when below it.
+    /// Home with the gripper open, up to the clearance height first when below it; the way
+    /// checked first against what the camera last saw on a still belt (a look first, when the
+    /// cell has none yet and the arm is not home), raised when it would pass through an
+    /// object, refused when no height clears it.
     pub fn go_home(&mut self, observer: &mut dyn Observer) -> Result<(), CellError> {
         let m = self.config.motion;
         if let Err(e) = self.gripper.open(m.gripper_timeout_s) {
@@ -218,12 +238,16 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
                 reason: format!("open on the way home: {e}"),
             });
         }
+        let via_z = self.clear_way_home(observer)?;
         // Up first, then home; a protective stop on the way (fingers caught on a rail) is
         // unlocked and the way tried again, twice, before the cell gives up.
         let mut last = None;
         for _ in 0..3 {
-            match self.up_and_rest() {
-                Ok(()) => return Ok(()),
+            match self.up_and_rest(via_z) {
+                Ok(()) => {
+                    self.descent_xy = None;
+                    return Ok(());
+                }
                 Err(e) => {
                     self.unlock_if_stopped(&e, observer)?;
                     last = Some(e);
@@ -235,13 +259,84 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
         })))
     }
 
-    fn up_and_rest(&mut self) -> Result<(), ArmError> {
+    /// The way home from joints `q` over height `via_z`, as joint positions along it: the
+    /// straight line up (unless it retraces the pick's descent) and the joint move to rest.
+    fn way_home(&self, q: [f64; 6], via_z: f64) -> Vec<[f64; 6]> {
+        let tcp = self.planner.tcp_of(&q);
+        let mut path = vec![q];
+        let mut top = q;
+        if tcp.translation.z < via_z - 1e-3 {
+            let up = Isometry3::from_parts(
+                Translation3::new(tcp.translation.x, tcp.translation.y, via_z),
+                tcp.rotation,
+            );
+            if let Ok(line) = self
+                .planner
+                .line_path(q, &up, self.config.motion.linear_speed_mps)
+            {
+                top = line.last().map_or(q, |(_, q)| *q);
+                let retraces = self.descent_xy.is_some_and(|d| {
+                    (nalgebra::Point2::new(tcp.translation.x, tcp.translation.y) - d).norm() < 0.01
+                });
+                if !retraces {
+                    path.extend(line.into_iter().map(|(_, q)| q));
+                }
+            }
+        }
+        path.extend(self.workspace.joint_path(top, self.rest_joints));
+        path
+    }
+
+    /// The height the way home goes over: the clearance height, or higher where that passes
+    /// through an object seen; refused (an event, then [`CellError::Refused`]) when none
+    /// clears.
+    fn clear_way_home(&mut self, observer: &mut dyn Observer) -> Result<f64, CellError> {
+        let clearance = self.config.motion.clearance_z_m;
+        if self.config.tracking.enabled {
+            // On a running belt what the last frame saw has moved on; the way home stays at
+            // the clearance height, over everything the belt carries.
+            return Ok(clearance);
+        }
+        let q = self.arm.joint_positions()?;
+        let home = q
+            .iter()
+            .zip(&self.rest_joints)
+            .all(|(a, b)| (a - b).abs() < 1e-3);
+        if home {
+            return Ok(clearance);
+        }
+        if self.seen.is_none() {
+            self.capture(observer)?;
+        }
+        let seen = self.seen.clone().unwrap_or_default();
+        let mut first = None;
+        for via_z in [clearance, clearance + 0.15, clearance + 0.3] {
+            match self.workspace.check_path(&self.way_home(q, via_z), &seen) {
+                Ok(()) => return Ok(via_z),
+                Err(blocked) => {
+                    first.get_or_insert(blocked);
+                }
+            }
+        }
+        let reason = first.map_or_else(String::new, |b| b.to_string());
+        observer.event(&CellEvent::Refused {
+            time_s: self.clock.now_s(),
+            motion: "home".into(),
+            reason: reason.clone(),
+        });
+        Err(CellError::Refused {
+            motion: "home".into(),
+            reason,
+        })
+    }
+
+    fn up_and_rest(&mut self, via_z: f64) -> Result<(), ArmError> {
         let m = self.config.motion;
         let speed = self.speed(m.linear_speed_mps);
         let tcp = self.arm.tcp_pose()?;
-        if tcp.translation.z < m.clearance_z_m - 1e-3 {
+        if tcp.translation.z < via_z - 1e-3 {
             let up = Isometry3::from_parts(
-                Translation3::new(tcp.translation.x, tcp.translation.y, m.clearance_z_m),
+                Translation3::new(tcp.translation.x, tcp.translation.y, via_z),
                 tcp.rotation,
             );
             match self.arm.move_linear(up, speed, m.move_timeout_s) {
@@ -275,6 +370,7 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
     ) -> Result<(twinpick_perception::RgbdFrame, Sight), CellError> {
         let frame = self.camera.capture()?;
         let sight = self.perceiver.look(&frame, observer.wants_detail())?;
+        self.seen = Some(Obstacle::all(&sight.sightings));
         observer.frame(&frame, &sight, self.perceiver.base_from_camera());
         observer.event(&CellEvent::Perceived {
             time_s: sight.time_s,
@@ -348,12 +444,13 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
                 .map(|(_, s)| s)
                 .collect();
             let started = Instant::now();
+            let neighbours = Obstacle::all(others.iter().copied());
             let planned =
                 plan_grasp_among(target, &others, &self.config, yaw_now, None).and_then(|grasp| {
                     let release = self.release_z(&grasp, target);
-                    self.planner
-                        .pick(q, &grasp, release, &self.config)
-                        .map(|plan| (grasp, plan))
+                    let plan = self.planner.pick(q, &grasp, release, &self.config)?;
+                    self.transfer_clears(&plan, &neighbours)?;
+                    Ok((grasp, plan))
                 });
             self.planning_s += started.elapsed().as_secs_f64();
             match planned {
@@ -376,6 +473,23 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
             }
         }
         None
+    }
+
+    /// The transfer to the bin and the way home from it, held to the objects that stay on a
+    /// still belt: the pick's other moves are the grasp's, checked among its neighbours there.
+    fn transfer_clears(&self, plan: &PickPlan, neighbours: &[Obstacle]) -> Result<(), String> {
+        let moves = [
+            ("transfer", plan.transfer_from, &plan.to_bin),
+            ("home", plan.home_from, &plan.home),
+        ];
+        for (what, from, step) in moves {
+            if let Step::Joints { goal, .. } = step {
+                self.workspace
+                    .check_joint_move(from, *goal, neighbours)
+                    .map_err(|b| format!("{what}: {b}"))?;
+            }
+        }
+        Ok(())
     }
 
     /// On a running belt: frames until the wanted objects have tracks long enough to trust
@@ -577,6 +691,15 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
             yaw_rad: target.grasp.yaw_rad,
             intercept_s: target.intercept_s,
         });
+        // The target goes into the gripper, or is where the pick failed: the way home is
+        // checked against the others.
+        if let Some(seen) = self.seen.as_mut() {
+            seen.retain(|o| (o.centre_m - target.sighting.centre_m).xy().norm() > FAILED_HERE_M);
+        }
+        self.descent_xy = Some(nalgebra::Point2::new(
+            target.grasp.tcp_m.x,
+            target.grasp.tcp_m.y,
+        ));
         let outcome = match self.pick(&target, observer) {
             Ok(()) => Cycle::Picked,
             Err(failure) => {
@@ -804,5 +927,210 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
             }
         }
         Ok(cycles)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cell::events::EventLog;
+    use crate::cell::sight::can_at;
+    use twinpick_robot::ur::{JointLimits, inverse_on_branch};
+
+    /// An arm that is where it was last sent, and tells which moves it was sent.
+    struct Puppet {
+        q: [f64; 6],
+        tool0_from_tcp: Isometry3<f64>,
+        sent: Vec<String>,
+    }
+
+    impl Arm for Puppet {
+        fn move_joints(&mut self, goal: [f64; 6], _: MoveSpeed, _: f64) -> Result<(), ArmError> {
+            self.sent.push(format!("joints {goal:.2?}"));
+            self.q = goal;
+            Ok(())
+        }
+        fn move_linear(
+            &mut self,
+            tcp: Isometry3<f64>,
+            _: MoveSpeed,
+            _: f64,
+        ) -> Result<(), ArmError> {
+            self.sent
+                .push(format!("line to z {:.2}", tcp.translation.z));
+            let tool0 = tcp * self.tool0_from_tcp.inverse();
+            self.q = inverse_on_branch(&UrParameters::UR10, &JointLimits::UR10, &tool0, &self.q)
+                .map_err(|e| ArmError::Unreachable(e.to_string()))?;
+            Ok(())
+        }
+        fn stop(&mut self) -> Result<(), ArmError> {
+            Ok(())
+        }
+        fn unlock_protective_stop(&mut self) -> Result<(), ArmError> {
+            Ok(())
+        }
+        fn joint_positions(&self) -> Result<[f64; 6], ArmError> {
+            Ok(self.q)
+        }
+        fn tcp_pose(&self) -> Result<Isometry3<f64>, ArmError> {
+            Ok(forward(&UrParameters::UR10, &self.q) * self.tool0_from_tcp)
+        }
+    }
+
+    struct Hand;
+
+    impl Gripper for Hand {
+        fn open(&mut self, _: f64) -> Result<GripperState, GripperError> {
+            Ok(GripperState::Open)
+        }
+        fn close(&mut self, _: f64, _: f64) -> Result<GripperState, GripperError> {
+            Ok(GripperState::Closed)
+        }
+        fn state(&self) -> Result<GripperState, GripperError> {
+            Ok(GripperState::Open)
+        }
+    }
+
+    /// A camera that must not be needed: the cell is handed what it saw.
+    struct Blind;
+
+    impl Camera for Blind {
+        fn capture(&mut self) -> Result<twinpick_perception::RgbdFrame, CameraError> {
+            Err(CameraError::Device("no frame in this test".into()))
+        }
+    }
+
+    #[derive(Default)]
+    struct Ticks(f64);
+
+    impl Clock for Ticks {
+        fn now_s(&self) -> f64 {
+            self.0
+        }
+        fn wait(&mut self, seconds: f64) {
+            self.0 += seconds;
+        }
+    }
+
+    fn perceiver() -> Perceiver {
+        let classifier = twinpick_perception::classifier::Classifier::load(
+            &crate::assets::shipped_model_dir(),
+            &Default::default(),
+            &burn::tensor::Device::flex(),
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+        let config = CellConfig::default();
+        Perceiver::new(&config, classifier, config.camera_mount.base_from_camera())
+            .unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// A can-wide column whose top is `top_m` high, at `xy`.
+    fn column(xy: [f64; 2], top_m: f64) -> Obstacle {
+        let mut s = can_at(xy[0], xy[1]);
+        for p in &mut s.points_m {
+            p.z = top_m;
+        }
+        s.height_m = top_m;
+        Obstacle::of(&s).expect("a hull")
+    }
+
+    /// A cell whose arm stands tool down over the belt, 0.3 m up.
+    fn cell_over_the_belt(perceiver: &Perceiver) -> Cell<'_, Blind, Puppet, Hand, Ticks> {
+        let config = CellConfig::default();
+        let tool0_from_tcp = Isometry3::translation(0.0, 0.0, 0.16);
+        let over = tool_down(Point3::new(0.7, 0.1, 0.3), 0.0) * tool0_from_tcp.inverse();
+        let q = inverse_on_branch(
+            &UrParameters::UR10,
+            &JointLimits::UR10,
+            &over,
+            &config.home_joints,
+        )
+        .expect("reachable");
+        let arm = Puppet {
+            q,
+            tool0_from_tcp,
+            sent: Vec::new(),
+        };
+        Cell::new(Blind, arm, Hand, Ticks::default(), perceiver, config).expect("a cell")
+    }
+
+    /// Where the TCP is halfway along the way home over `via_z`.
+    fn halfway_home(cell: &Cell<'_, Blind, Puppet, Hand, Ticks>, via_z: f64) -> Point3<f64> {
+        let path = cell.way_home(cell.arm.q, via_z);
+        let mid = path[path.len() * 3 / 4];
+        Point3::from(cell.planner.tcp_of(&mid).translation.vector)
+    }
+
+    #[test]
+    fn the_way_home_goes_higher_over_what_stands_in_it() {
+        let p = perceiver();
+        let mut cell = cell_over_the_belt(&p);
+        let low = halfway_home(&cell, cell.config.motion.clearance_z_m);
+        let blocker = column([low.x, low.y], low.z + 0.03);
+        let higher = cell.config.motion.clearance_z_m + 0.15;
+        assert!(
+            cell.workspace
+                .check_path(
+                    &cell.way_home(cell.arm.q, higher),
+                    std::slice::from_ref(&blocker)
+                )
+                .is_ok(),
+            "the test's column should leave the higher way clear"
+        );
+        cell.seen = Some(vec![blocker]);
+        let mut log = EventLog::default();
+        cell.go_home(&mut log).expect("home by the higher way");
+        assert_eq!(
+            cell.arm.sent[0],
+            format!("line to z {higher:.2}"),
+            "{:?}",
+            cell.arm.sent
+        );
+        assert!(
+            cell.arm
+                .q
+                .iter()
+                .zip(&cell.rest_joints)
+                .all(|(a, b)| (a - b).abs() < 1e-9)
+        );
+        assert!(
+            log.0
+                .iter()
+                .all(|e| !matches!(e, CellEvent::Refused { .. }))
+        );
+    }
+
+    #[test]
+    fn a_way_home_no_height_clears_is_refused_before_anything_moves() {
+        let p = perceiver();
+        let mut cell = cell_over_the_belt(&p);
+        let low = halfway_home(&cell, cell.config.motion.clearance_z_m);
+        cell.seen = Some(vec![column([low.x, low.y], 2.0)]);
+        let mut log = EventLog::default();
+        match cell.go_home(&mut log) {
+            Err(CellError::Refused { motion, reason }) => {
+                assert_eq!(motion, "home");
+                assert!(reason.contains("soda_can"), "{reason}");
+            }
+            other => panic!("expected a refusal, got {other:?}"),
+        }
+        assert!(cell.arm.sent.is_empty(), "moved: {:?}", cell.arm.sent);
+        assert!(
+            log.0.iter().any(|e| matches!(e, CellEvent::Refused { .. })),
+            "{:?}",
+            log.0
+        );
+    }
+
+    #[test]
+    fn with_nothing_seen_in_the_way_the_way_home_is_the_usual_one() {
+        let p = perceiver();
+        let mut cell = cell_over_the_belt(&p);
+        cell.seen = Some(vec![column([0.7, -0.4], 0.2)]);
+        let mut log = EventLog::default();
+        cell.go_home(&mut log).expect("home");
+        let clearance = cell.config.motion.clearance_z_m;
+        assert_eq!(cell.arm.sent[0], format!("line to z {clearance:.2}"));
+        assert_eq!(cell.arm.sent.len(), 2, "{:?}", cell.arm.sent);
     }
 }

@@ -74,6 +74,13 @@ pub enum CellEvent {
     },
     /// A protective stop the cell unlocked before going on.
     Unlocked { time_s: f64, reason: String },
+    /// A motion of the cell's own (not a pick planned from a frame: going home, the marker
+    /// routine) that it would not send, because it would pass through an object it sees.
+    Refused {
+        time_s: f64,
+        motion: String,
+        reason: String,
+    },
     /// Back home after a pick, with how long it took.
     Home { time_s: f64, cycle_s: f64 },
 }
@@ -93,6 +100,7 @@ impl CellEvent {
             | CellEvent::Released { time_s }
             | CellEvent::Failed { time_s, .. }
             | CellEvent::Unlocked { time_s, .. }
+            | CellEvent::Refused { time_s, .. }
             | CellEvent::Home { time_s, .. } => *time_s,
         }
     }

@@ -7,6 +7,8 @@
 //! - `grasp.rs`: where and at which yaw to grasp, clear of neighbours and fixtures (parry3d);
 //! - `plan.rs`: the whole pick planned and held to the safety envelope before it moves, the
 //!   arm's links kept clear of the fixtures along it (`arm_body.rs`);
+//! - `workspace.rs`: the objects seen, which every motion of the cell's own (home, the marker
+//!   routine, the transfer) is checked against before it is sent;
 //! - `track.rs`: objects followed over frames on a running belt;
 //! - `cycle.rs`: the state machine;
 //! - `calibrate.rs`: camera-to-base calibration with the marker on the gripper;
@@ -22,6 +24,7 @@ pub mod grasp;
 pub mod plan;
 pub mod sight;
 pub mod track;
+pub mod workspace;
 
 pub use clock::{Clock, WallClock};
 pub use config::CellConfig;

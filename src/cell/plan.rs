@@ -63,6 +63,10 @@ pub struct PickPlan {
     pub lower: Step,
     pub retreat: Step,
     pub home: Step,
+    /// The joints the transfer to the bin starts from (over the object at the clearance
+    /// height) and the way home starts from (over the bin).
+    pub transfer_from: [f64; 6],
+    pub home_from: [f64; 6],
 }
 
 impl PickPlan {
@@ -198,14 +202,15 @@ impl Planner {
         self.joints(from, goal, scale)
     }
 
-    pub fn line(
+    /// A straight move's joint positions over time, unchecked.
+    pub fn line_path(
         &self,
         from: [f64; 6],
         tcp: &Isometry3<f64>,
         speed_mps: f64,
-    ) -> Result<(Step, [f64; 6]), String> {
+    ) -> Result<Vec<(f64, [f64; 6])>, String> {
         let motion = LinearMove::at(speed_mps, self.linear_acceleration_mps2);
-        let path = plan_linear_move(
+        plan_linear_move(
             &self.params,
             &self.limits,
             &self.dynamics,
@@ -213,7 +218,16 @@ impl Planner {
             &(tcp * self.tool0_from_tcp.inverse()),
             &motion,
         )
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| e.to_string())
+    }
+
+    pub fn line(
+        &self,
+        from: [f64; 6],
+        tcp: &Isometry3<f64>,
+        speed_mps: f64,
+    ) -> Result<(Step, [f64; 6]), String> {
+        let path = self.line_path(from, tcp, speed_mps)?;
         self.check(&path)?;
         let (duration_s, end) = path.last().copied().unwrap_or((0.0, from));
         Ok((
@@ -289,6 +303,8 @@ impl Planner {
             lower,
             retreat,
             home,
+            transfer_from: q_clear,
+            home_from: q_up,
         })
     }
 }

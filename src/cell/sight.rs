@@ -102,6 +102,20 @@ impl Perceiver {
         })
     }
 
+    /// The same perception with the camera at `base_from_camera`: the belt's region carried
+    /// into the camera frame again (once calibrated, after a look from the drawing's pose).
+    pub fn repose(
+        &mut self,
+        config: &CellConfig,
+        base_from_camera: Isometry3<f64>,
+    ) -> twinpick_perception::Result<()> {
+        let mut pipeline = config.perception;
+        pipeline.roi = Some(roi_in_camera(&config.roi, &base_from_camera));
+        self.pipeline = Pipeline::new(pipeline)?;
+        self.base_from_camera = base_from_camera;
+        Ok(())
+    }
+
     pub fn base_from_camera(&self) -> &Isometry3<f64> {
         &self.base_from_camera
     }

@@ -5,6 +5,7 @@
 use anyhow::Result;
 use clap::Args;
 use std::path::PathBuf;
+use twinpick::cell::sight::Perceiver;
 use twinpick::run::{Backend, CalibrationReport, calibrate_with_marker_in_twin};
 use twinpick::scenario::Scenario;
 
@@ -24,10 +25,18 @@ pub struct CalibrateTwinArgs {
 
 pub fn run(args: &CalibrateTwinArgs) -> Result<()> {
     let scenario = Scenario::from_file(&args.scenario)?;
+    // What the routine looks with before it moves: the camera where the drawing puts it.
+    let cell = &scenario.cell;
+    let perceiver = Perceiver::new(
+        cell,
+        super::classify::load_classifier(None)?,
+        cell.camera_mount.base_from_camera(),
+    )?;
     let (fit, truth) = calibrate_with_marker_in_twin(
         &scenario,
         args.seed.unwrap_or(scenario.seed),
         Backend::InProcess,
+        &perceiver,
     )?;
     fit.calibration.save(&args.out)?;
     let report = CalibrationReport::of_marker(&fit, &truth);

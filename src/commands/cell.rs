@@ -6,6 +6,7 @@ use super::classify::load_classifier;
 use anyhow::{Context, Result};
 use clap::Args;
 use std::path::PathBuf;
+use twinpick::cell::sight::Perceiver;
 use twinpick::cell::{CellEvent, Observer};
 use twinpick::hardware::session::{calibration_for, dry_run, run_session};
 use twinpick::hardware::{CameraChoice, ControllerClock, ur_config};
@@ -24,7 +25,8 @@ pub struct CellArgs {
     #[arg(long, default_value = "twin")]
     pub camera: CameraChoice,
     /// The camera-to-base calibration (TOML, from `twinpick calibrate`); without it the cell
-    /// runs the marker routine first, which needs the belt clear.
+    /// runs the marker routine first, after a look at the belt: its points are moved clear of
+    /// what stands there, or it refuses before moving.
     #[arg(long)]
     pub calibration: Option<PathBuf>,
     /// Where to save a calibration the marker routine made.
@@ -119,26 +121,30 @@ pub fn run(args: &CellArgs) -> Result<()> {
         arm.bring_up(30.0)?;
     }
     let mut clock = ControllerClock::new(robot.clone());
+    let classifier = load_classifier(args.model.as_deref())?;
+    // Before the calibration, the camera is where the cell's drawing puts it.
+    let cell = &scenario.cell;
+    let mut perceiver = Perceiver::new(cell, classifier, cell.camera_mount.base_from_camera())?;
     let calibration = calibration_for(
         args.calibration.as_deref(),
         &mut camera,
         &mut arm,
         &mut clock,
         &scenario.calibration.marker,
-        scenario.cell.motion.move_timeout_s,
+        cell,
+        &perceiver,
     )?;
     if let (None, Some(path)) = (&args.calibration, &args.save_calibration) {
         calibration.save(path)?;
     }
-    let classifier = load_classifier(args.model.as_deref())?;
+    perceiver.repose(cell, calibration.base_from_camera)?;
     let summary = run_session(
         camera,
         arm,
         robot.gripper(),
         clock,
-        &scenario.cell,
-        classifier,
-        &calibration,
+        cell,
+        &perceiver,
         args.run_for.unwrap_or(scenario.time_limit_s),
         &mut JsonLines,
     )?;

@@ -3,12 +3,11 @@
 //! a calibration), then runs the same cycle as the twin's runs until its time is up.
 
 use super::ControllerClock;
-use crate::cell::calibrate::{MarkerConfig, calibrate_with_marker};
+use crate::cell::calibrate::{MarkerConfig, MarkerGuard, calibrate_with_marker};
 use crate::cell::sight::Perceiver;
 use crate::cell::{Cell, CellConfig, Clock, Cycle, Observer};
 use serde::Serialize;
 use twinpick_perception::Camera;
-use twinpick_perception::classifier::Classifier;
 use twinpick_robot::dashboard::{RobotMode, SafetyMode};
 use twinpick_robot::ur_client::arm::pose_vector;
 use twinpick_robot::ur_client::{UrArm, UrGripper, UrRobot};
@@ -93,18 +92,26 @@ pub fn dry_run<C: Camera>(robot: &UrRobot, camera: Option<&mut C>) -> Result<Dry
     })
 }
 
-/// The calibration a session uses: a file's, or the marker routine run now (belt clear).
+/// The calibration a session uses: a file's, or the marker routine run now, which looks at
+/// the belt through `perceiver` (posed at the cell's drawn camera mount) before it moves and
+/// refuses when what it sees is in the way.
+#[allow(clippy::too_many_arguments)]
 pub fn calibration_for<C: Camera>(
     file: Option<&std::path::Path>,
     camera: &mut C,
     arm: &mut UrArm,
     clock: &mut ControllerClock,
     marker: &MarkerConfig,
-    move_timeout_s: f64,
+    config: &CellConfig,
+    perceiver: &Perceiver,
 ) -> Result<Calibration, crate::Error> {
     match file {
         Some(path) => Ok(Calibration::load(path)?),
-        None => Ok(calibrate_with_marker(camera, arm, clock, marker, move_timeout_s)?.calibration),
+        None => {
+            let guard = MarkerGuard::for_cell(perceiver, config)?;
+            let timeout = config.motion.move_timeout_s;
+            Ok(calibrate_with_marker(camera, arm, clock, marker, &guard, timeout)?.calibration)
+        }
     }
 }
 
@@ -118,7 +125,7 @@ pub struct SessionSummary {
 }
 
 /// Runs the cycle until `duration_s` of the controller's time has passed (or the cell stops
-/// with an error), telling `observer` of every event.
+/// with an error), telling `observer` of every event; `perceiver` holds the calibration.
 #[allow(clippy::too_many_arguments)]
 pub fn run_session<C: Camera>(
     camera: C,
@@ -126,13 +133,11 @@ pub fn run_session<C: Camera>(
     gripper: UrGripper,
     clock: ControllerClock,
     config: &CellConfig,
-    classifier: Classifier,
-    calibration: &Calibration,
+    perceiver: &Perceiver,
     duration_s: f64,
     observer: &mut dyn Observer,
 ) -> Result<SessionSummary, crate::Error> {
-    let perceiver = Perceiver::new(config, classifier, calibration.base_from_camera)?;
-    let mut cell = Cell::new(camera, arm, gripper, clock, &perceiver, config.clone())?;
+    let mut cell = Cell::new(camera, arm, gripper, clock, perceiver, config.clone())?;
     let start = cell.clock.now_s();
     let mut summary = SessionSummary::default();
     cell.go_home(observer)?;

@@ -260,6 +260,9 @@ fn describe(event: &CellEvent) -> Option<(&'static str, String)> {
             L::WARN,
             format!("protective stop, unlocked as an operator would: {reason}"),
         ),
+        CellEvent::Refused { motion, reason, .. } => {
+            (L::ERROR, format!("refused to move ({motion}): {reason}"))
+        }
         other => (
             L::INFO,
             serde_json::to_string(other).unwrap_or_else(|_| format!("{other:?}")),

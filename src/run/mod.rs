@@ -7,7 +7,7 @@ pub mod stats;
 pub mod watch;
 
 use crate::cell::Clock;
-use crate::cell::calibrate::{MarkerCalibration, calibrate_with_marker};
+use crate::cell::calibrate::{MarkerCalibration, MarkerGuard, calibrate_with_marker};
 use crate::cell::sight::Perceiver;
 use crate::cell::{Cell, Cycle};
 use crate::error::Result;
@@ -37,6 +37,9 @@ pub struct CalibrationReport {
     pub method: String,
     pub points: usize,
     pub missed: Vec<String>,
+    /// Points the marker routine moved aside or raised, clear of what stood on the belt.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub moved: Vec<String>,
     pub translation_error_mm: f64,
     pub rotation_error_deg: f64,
     pub residuals_mm: Vec<f64>,
@@ -51,7 +54,14 @@ impl CalibrationReport {
             .iter()
             .map(|(p, why)| format!("{p:?}: {why}"))
             .collect();
-        CalibrationReport::new("marker", &fit.calibration, missed, truth)
+        CalibrationReport {
+            moved: fit
+                .moved
+                .iter()
+                .map(|(asked, to)| format!("{asked:?} to {:.2?}", to))
+                .collect(),
+            ..CalibrationReport::new("marker", &fit.calibration, missed, truth)
+        }
     }
 
     pub fn new(
@@ -65,6 +75,7 @@ impl CalibrationReport {
             method: method.to_string(),
             points: calibration.residuals_m.len(),
             missed,
+            moved: Vec::new(),
             translation_error_mm: (calibration.base_from_camera.translation.vector
                 - truth.translation.vector)
                 .norm()
@@ -219,31 +230,47 @@ fn p95(v: &[f64]) -> Option<f64> {
 }
 
 /// The scenario's marker routine in a world with the belt clear, as on the real cell; with
-/// the camera's true pose to compare against.
+/// the camera's true pose to compare against. `perceiver` is posed at the cell's drawn camera
+/// mount: what the routine looks with before it moves.
 pub fn calibrate_with_marker_in_twin(
     scenario: &Scenario,
     seed: u64,
     backend: Backend,
+    perceiver: &Perceiver,
 ) -> Result<(MarkerCalibration, Isometry3<f64>)> {
     let world = share(World::new(scenario.clear_belt_scene(seed))?);
-    let (marker, timeout) = (
-        &scenario.calibration.marker,
-        scenario.cell.motion.move_timeout_s,
-    );
-    let fit = match backend {
+    let fit = calibrate_with_marker_in(&world, scenario, backend, perceiver)?;
+    let truth = lock(&world).scene().camera.base_from_camera();
+    Ok((fit, truth))
+}
+
+/// The scenario's marker routine in `world` as it is, objects and all.
+pub fn calibrate_with_marker_in(
+    world: &SharedWorld,
+    scenario: &Scenario,
+    backend: Backend,
+    perceiver: &Perceiver,
+) -> Result<MarkerCalibration> {
+    let guard = MarkerGuard::for_cell(perceiver, &scenario.cell)?;
+    let routine = |camera: &mut dyn Camera, arm: &mut dyn Arm, clock: &mut dyn Clock| {
+        let (marker, timeout) = (
+            &scenario.calibration.marker,
+            scenario.cell.motion.move_timeout_s,
+        );
+        calibrate_with_marker(camera, arm, clock, marker, &guard, timeout)
+    };
+    Ok(match backend {
         Backend::InProcess => {
-            let mut p = TwinParts::new(&world)?;
-            calibrate_with_marker(&mut p.camera, &mut p.arm, &mut p.clock, marker, timeout)?
+            let mut p = TwinParts::new(world)?;
+            routine(&mut p.camera, &mut p.arm, &mut p.clock)?
         }
         Backend::Served { speed, .. } => {
             let server = TwinServer::start(world.clone(), &served(speed))
                 .map_err(|e| crate::Error::Served(e.to_string()))?;
             let mut p = connect_to_twin(&server, &scenario.cell)?;
-            calibrate_with_marker(&mut p.camera, &mut p.arm, &mut p.clock, marker, timeout)?
+            routine(&mut p.camera, &mut p.arm, &mut p.clock)?
         }
-    };
-    let truth = lock(&world).scene().camera.base_from_camera();
-    Ok((fit, truth))
+    })
 }
 
 /// The calibration the cell will use, as the scenario says to get it, its report, and the
@@ -252,6 +279,7 @@ fn calibrate(
     scenario: &Scenario,
     seed: u64,
     backend: Backend,
+    perceiver: &Perceiver,
 ) -> Result<(Calibration, CalibrationReport, Isometry3<f64>)> {
     match scenario.calibration.method {
         CalibrationMethodName::File => {
@@ -262,7 +290,7 @@ fn calibrate(
             Ok((calibration, report, truth))
         }
         CalibrationMethodName::Marker => {
-            let (fit, truth) = calibrate_with_marker_in_twin(scenario, seed, backend)?;
+            let (fit, truth) = calibrate_with_marker_in_twin(scenario, seed, backend, perceiver)?;
             let report = CalibrationReport::of_marker(&fit, &truth);
             Ok((fit.calibration, report, truth))
         }
@@ -297,8 +325,13 @@ pub fn run_scenario_on(
     watcher: &mut dyn RunWatcher,
 ) -> Result<RunOutput> {
     let seed = seed.unwrap_or(scenario.seed);
-    let mut classifier = Some(classifier);
-    let mut perceiver: Option<Perceiver> = None;
+    // Before the calibration, the camera is where the cell's drawing puts it.
+    let mut perceiver = Perceiver::new(
+        &scenario.cell,
+        classifier,
+        scenario.cell.camera_mount.base_from_camera(),
+    )?;
+    let mut calibrated = false;
     let mut calibration_report = None;
     let mut objects = Vec::new();
     let mut attempts = Vec::new();
@@ -311,26 +344,16 @@ pub fn run_scenario_on(
     let mut wall = WallSplit::default();
     let at_close = scenario.cell.tracking.enabled;
     for trial in 0..scenario.trials {
-        if perceiver.is_none() {
-            let (calibration, report, truth) = calibrate(scenario, seed, backend)?;
+        if !calibrated {
+            let (calibration, report, truth) = calibrate(scenario, seed, backend, &perceiver)?;
             watcher.calibrated(&calibration.base_from_camera, &truth, &report);
             calibration_report = Some(report);
-            let classifier = classifier.take().ok_or(crate::Error::Setting {
-                what: "classifier",
-                expected: "one classifier per run",
-                got: "none".into(),
-            })?;
-            perceiver = Some(Perceiver::new(
-                &scenario.cell,
-                classifier,
-                calibration.base_from_camera,
-            )?);
+            perceiver.repose(&scenario.cell, calibration.base_from_camera)?;
+            calibrated = true;
         }
         let world = share(World::new(scenario.trial_scene(seed, trial))?);
         watcher.trial_started(trial, &world);
-        let Some(perceiver) = perceiver.as_ref() else {
-            unreachable!("set above")
-        };
+        let perceiver = &perceiver;
         let mut scorer = Scorer::new(world.clone(), trial, &scenario.cell.wanted, at_close);
         let mut hearing = Both {
             first: &mut scorer,

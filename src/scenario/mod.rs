@@ -316,15 +316,52 @@ impl Scenario {
                 )?;
             }
             CalibrationMethodName::Marker => {
+                let m = &calibration.marker;
                 check(
-                    calibration.marker.points_m.len() >= 4,
+                    m.points_m.len() >= 4,
                     "scenario.calibration.marker.points_m",
-                    format!(
-                        "expected at least 4 points, got {}",
-                        calibration.marker.points_m.len()
-                    ),
+                    format!("expected at least 4 points, got {}", m.points_m.len()),
+                )?;
+                for (field, value) in [
+                    ("raise_step_m", m.raise_step_m),
+                    ("shift_step_m", m.shift_step_m),
+                ] {
+                    check(
+                        value.is_finite() && value > 0.0,
+                        &format!("scenario.calibration.marker.{field}"),
+                        format!("expected a step above 0 metres, got {value}"),
+                    )?;
+                }
+                check(
+                    m.max_shift_m.is_finite() && m.max_shift_m >= 0.0,
+                    "scenario.calibration.marker.max_shift_m",
+                    format!("expected 0 metres or more, got {}", m.max_shift_m),
+                )?;
+                check(
+                    m.max_tcp_z_m.is_finite(),
+                    "scenario.calibration.marker.max_tcp_z_m",
+                    format!("expected a height in metres, got {}", m.max_tcp_z_m),
                 )?;
             }
+        }
+        for (field, value, least) in [
+            ("cell.workspace.margin_m", cell.workspace.margin_m, 0.0),
+            (
+                "cell.camera_mount.tolerance_m",
+                cell.camera_mount.tolerance_m,
+                0.0,
+            ),
+            (
+                "cell.workspace.joint_step_rad",
+                cell.workspace.joint_step_rad,
+                1e-4,
+            ),
+        ] {
+            check(
+                value.is_finite() && value >= least,
+                field,
+                format!("expected a finite value of at least {least}, got {value}"),
+            )?;
         }
         let calibration = CalibrationSource {
             file: calibration
@@ -489,5 +526,12 @@ pub fn cell_for_scene(scene: &Scene) -> CellConfig {
     cell.envelope.min_tcp_height_m = cell.bin.rim_z_m.min(0.0);
     cell.home_joints = scene.robot.home_joints;
     cell.arm_urdf = scene.robot.urdf.clone();
+    let camera = &scene.camera;
+    cell.camera_mount = crate::cell::config::CameraMount {
+        position_m: camera.position_m,
+        look_at_m: camera.look_at_m,
+        right_m: camera.right_m,
+        ..cell.camera_mount
+    };
     cell
 }

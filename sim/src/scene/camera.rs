@@ -1,7 +1,7 @@
 //! The scene's `[camera]` table: the synthetic Xtion's pose, intrinsics, light and sensor
 //! noise. It is part of the scene file, so it lives with the scene; the camera reads it.
 
-use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::Isometry3;
 use serde::{Deserialize, Serialize};
 use twinpick_perception::CameraIntrinsics;
 
@@ -62,19 +62,10 @@ impl Default for LightConfig {
 impl CameraConfig {
     /// The camera's pose in the base frame (optical frame: z forward, x right, y down).
     pub fn base_from_camera(&self) -> Isometry3<f64> {
-        let p = Vector3::from(self.position_m);
-        let z = (Vector3::from(self.look_at_m) - p)
-            .try_normalize(1e-9)
-            .unwrap_or(-Vector3::z());
-        let hint = Vector3::from(self.right_m);
-        let x = (hint - z * hint.dot(&z))
-            .try_normalize(1e-9)
-            .unwrap_or_else(|| z.cross(&Vector3::x()).normalize());
-        let y = z.cross(&x);
-        let r = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z]));
-        Isometry3::from_parts(
-            Translation3::from(p),
-            UnitQuaternion::from_rotation_matrix(&r),
+        twinpick_robot::calibration::base_from_camera_looking_at(
+            self.position_m,
+            self.look_at_m,
+            self.right_m,
         )
     }
 }
