@@ -4,6 +4,7 @@
 #   mesa-vulkan-drivers: Mesa's software Vulkan (lavapipe), so the synthetic camera renders on
 #     machines without a GPU; it brings the Vulkan loader (libvulkan1).
 #   libopenni2-dev: OpenNI2, which the `openni2` feature (an Xtion as the cell's camera) links.
+#   procps: pkill, with which the recording test stops the rerun viewer it started.
 # Idempotent and quiet when everything is there. Needs root (or sudo) only to install.
 set -euo pipefail
 
@@ -11,6 +12,7 @@ need=()
 command -v pcl_convert_pcd_ascii_binary >/dev/null 2>&1 || need+=(pcl-tools)
 ls /usr/share/vulkan/icd.d/lvp_icd.*.json >/dev/null 2>&1 || need+=(mesa-vulkan-drivers)
 [[ -e /usr/include/openni2/OniCAPI.h ]] || need+=(libopenni2-dev)
+command -v pkill >/dev/null 2>&1 || need+=(procps)
 
 if ((${#need[@]})); then
   sudo=""

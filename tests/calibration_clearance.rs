@@ -129,6 +129,7 @@ fn two_standing_bottles_are_calibrated_around_and_left_standing() {
 fn a_crowded_belt_is_calibrated_around_or_refused_before_moving() {
     if let Some(around) = calibrate_among_objects("mixed_static") {
         let clear = clear_belt_report("mixed_static");
+        eprintln!("around the objects: {around:?}\nclear belt: {clear:?}");
         assert!(
             around.translation_error_mm < clear.translation_error_mm + 1.0
                 && around.rotation_error_deg < clear.rotation_error_deg + 0.1,

@@ -48,11 +48,21 @@ fn a_run_streams_to_a_running_viewer() {
         .arg(format!("rerun+http://127.0.0.1:{port}/proxy"))
         .output()
         .unwrap_or_else(|e| panic!("{e}"));
-    // Stopped as with Ctrl-C, so that it closes the file.
-    let _ = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
+    // `rerun` is a Python wrapper that starts the viewer and waits for it. A Ctrl-C (SIGINT)
+    // reaches neither when the suite was started from a background job, which inherits SIGINT
+    // ignored (the test then hung for good): the viewer itself is sent SIGTERM, and a viewer
+    // that does not stop fails the test instead of hanging it.
+    let _ = Command::new("pkill")
+        .args(["-TERM", "-P", &child.id().to_string()])
         .status();
-    let _ = child.wait();
+    let stopping = Instant::now();
+    while child.try_wait().ok().flatten().is_none() {
+        if stopping.elapsed() > Duration::from_secs(60) {
+            let _ = child.kill();
+            panic!("the rerun server did not stop within 60 s of SIGTERM");
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
     assert!(
         run.status.success(),
         "{}",
