@@ -107,6 +107,11 @@ fn clear_belt_report(name: &str) -> CalibrationReport {
     CalibrationReport::of_marker(&fit, &truth)
 }
 
+// "As good as on a clear belt": within 1 mm and 0.1° of the clear belt's fit. A point raised
+// over an object narrows the points' spread in height, which the fit's rotation feels (on the
+// crowded belt 0.045° against 0.007°, 1.3 mm against 0.6 mm at the camera); a routine that
+// lost its geometry altogether, or fitted a marker half hidden behind an object, lands mm off.
+
 #[test]
 fn two_standing_bottles_are_calibrated_around_and_left_standing() {
     let around = calibrate_among_objects("static_two_bottles")
