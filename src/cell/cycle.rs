@@ -308,10 +308,10 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
         if self.seen.is_none() {
             self.capture(observer)?;
         }
-        let seen = self.seen.clone().unwrap_or_default();
+        let seen = self.seen.as_deref().unwrap_or_default();
         let mut first = None;
         for via_z in [clearance, clearance + 0.15, clearance + 0.3] {
-            match self.workspace.check_path(&self.way_home(q, via_z), &seen) {
+            match self.workspace.check_path(&self.way_home(q, via_z), seen) {
                 Ok(()) => return Ok(via_z),
                 Err(blocked) => {
                     first.get_or_insert(blocked);
@@ -370,7 +370,10 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
     ) -> Result<(twinpick_perception::RgbdFrame, Sight), CellError> {
         let frame = self.camera.capture()?;
         let sight = self.perceiver.look(&frame, observer.wants_detail())?;
-        self.seen = Some(Obstacle::all(&sight.sightings));
+        // On a running belt what a frame saw has moved on before the arm could meet it.
+        if !self.config.tracking.enabled {
+            self.seen = Some(Obstacle::all(&sight.sightings));
+        }
         observer.frame(&frame, &sight, self.perceiver.base_from_camera());
         observer.event(&CellEvent::Perceived {
             time_s: sight.time_s,
@@ -444,7 +447,14 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
                 .map(|(_, s)| s)
                 .collect();
             let started = Instant::now();
-            let neighbours = Obstacle::all(others.iter().copied());
+            // The frame's hulls, built once when it was captured, less the target's own.
+            let neighbours: Vec<Obstacle> = self
+                .seen
+                .iter()
+                .flatten()
+                .filter(|o| o.centre_m != target.centre_m)
+                .cloned()
+                .collect();
             let planned =
                 plan_grasp_among(target, &others, &self.config, yaw_now, None).and_then(|grasp| {
                     let release = self.release_z(&grasp, target);
