@@ -9,6 +9,7 @@ use super::clock::Clock;
 use super::config::CellConfig;
 use super::events::{CellEvent, Observer, PickStage, SeenObject};
 use super::grasp::{Grasp, plan_grasp_among};
+use super::intercept::{self, Belt, Meeting};
 use super::plan::{PickPlan, Planner, Step, tool_down, tool_yaw};
 use super::sight::{Perceiver, Sight, Sighting};
 use super::track::{BeltVelocity, LineFit, TimedPositions, Tracker};
@@ -530,7 +531,13 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
             last = Some((frame, sight));
         }
         let now = self.clock.now_s();
-        let along = nalgebra::Vector3::from(self.config.roi.x_axis());
+        let belt = Belt {
+            along: nalgebra::Vector3::from(self.config.roi.x_axis()),
+            still_below_mps: t.still_below_mps,
+            region: &self.config.roi,
+            margin_s: t.intercept_margin_s,
+            fingers: self.config.gripper.fingers,
+        };
         let mut candidates: Vec<_> = self
             .tracker
             .tracks
@@ -538,112 +545,47 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
             .filter(|tr| tr.seen.len() >= t.min_frames && self.wanted(&tr.last))
             .cloned()
             .collect();
-        // The one furthest downstream leaves first.
-        candidates.sort_by(|a, b| {
-            let ahead = |tr: &super::track::Track| {
-                let v = tr.velocity_along(&along);
-                if v.norm() < t.still_below_mps {
-                    f64::NEG_INFINITY
-                } else {
-                    tr.predict(now).coords.dot(&v.normalize())
-                }
-            };
-            ahead(b).total_cmp(&ahead(a))
-        });
+        intercept::leaving_first(&mut candidates, &belt, now);
         let yaw_now = tool_yaw(&self.planner.tcp_of(&q));
         for track in &candidates {
             if let Some(fit) = LineFit::of(&track.seen) {
-                self.belt_velocity.add(track.id, &fit.along(&along));
+                self.belt_velocity.add(track.id, &fit.along(&belt.along));
             }
         }
         for track in candidates {
-            let own = track.velocity_along(&along);
-            // An object moving with the belt takes the belt's velocity, known better.
-            let v = match self.belt_velocity.mean() {
-                Some(belt) if own.norm() >= t.still_below_mps => belt,
-                _ => own,
-            };
-            let moving = v.norm() >= t.still_below_mps;
-            let downstream = v.y.atan2(v.x);
-            let mut sighting = track.last.clone();
-            let mut intercept = now;
-            let mut result = Err(String::from("not planned"));
-            // Where it will be once the arm is there, refined twice with the plan's own times.
-            for _ in 0..3 {
-                let (t_last, p_last) = track
-                    .seen
-                    .last()
-                    .copied()
-                    .unwrap_or((now, track.last.centre_m));
-                let at = p_last + v * (intercept - t_last);
-                sighting.points_m = track
-                    .last
-                    .points_m
-                    .iter()
-                    .map(|p| p + (at - track.last.centre_m))
-                    .collect();
-                sighting.centre_m = at;
-                if moving && !self.config.roi.contains(at.coords.into()) {
-                    result = Err(format!(
-                        "it leaves the belt's region ({:.2}, {:.2}) before the arm can meet it",
-                        at.x, at.y
-                    ));
-                    break;
-                }
-                // Any finger may be the one downstream: the same placing, another wrist angle.
-                let period = std::f64::consts::TAU / self.config.gripper.fingers.max(1) as f64;
-                let yaws: Vec<Option<f64>> = if moving {
-                    (0..self.config.gripper.fingers)
-                        .map(|k| Some(downstream + period * k as f64))
-                        .collect()
-                } else {
-                    vec![None]
-                };
-                let mut reasons = Vec::new();
-                result = Err(String::new());
-                for fixed in yaws {
-                    let started = Instant::now();
-                    let planned = plan_grasp_among(&sighting, &[], &self.config, yaw_now, fixed)
-                        .and_then(|grasp| {
-                            let release = self.release_z(&grasp, &sighting);
-                            self.planner
-                                .pick(q, &grasp, release, &self.config)
-                                .map(|plan| (grasp, plan))
-                        });
-                    self.planning_s += started.elapsed().as_secs_f64();
-                    match planned {
-                        Ok(ok) => {
-                            result = Ok(ok);
-                            break;
-                        }
-                        Err(e) => reasons.push(e),
-                    }
-                }
-                if result.is_err() {
-                    result = Err(format!(
-                        "at ({:.2}, {:.2}): {}",
-                        at.x,
-                        at.y,
-                        reasons.join("; ")
-                    ));
-                }
-                match &result {
-                    Ok((_, plan)) if moving => {
-                        intercept = now + plan.time_to_grasp_s() + t.intercept_margin_s;
-                    }
-                    _ => break,
-                }
-            }
-            match result {
-                Ok((grasp, plan)) => {
+            let v = intercept::meeting_velocity(&track, self.belt_velocity.mean(), &belt);
+            let mut planning_s = 0.0;
+            let met = intercept::meet(&track, v, now, &belt, |sighting, fixed_yaw| {
+                let started = Instant::now();
+                let planned = plan_grasp_among(sighting, &[], &self.config, yaw_now, fixed_yaw)
+                    .and_then(|grasp| {
+                        let release = self.release_z(&grasp, sighting);
+                        self.planner
+                            .pick(q, &grasp, release, &self.config)
+                            .map(|plan| (grasp, plan))
+                    });
+                planning_s += started.elapsed().as_secs_f64();
+                planned.map(|(grasp, plan)| {
+                    let to_grasp_s = plan.time_to_grasp_s();
+                    ((grasp, plan), to_grasp_s)
+                })
+            });
+            self.planning_s += planning_s;
+            match met {
+                Ok(Meeting {
+                    sighting,
+                    planned: (grasp, plan),
+                    at_s,
+                    velocity,
+                }) => {
                     return Ok((
                         Some(Target {
                             sighting,
                             grasp,
                             plan,
-                            intercept_s: moving.then_some(intercept),
-                            velocity: moving.then_some(v),
-                            track: moving.then(|| (track.id, track.seen.clone())),
+                            intercept_s: at_s,
+                            velocity,
+                            track: at_s.map(|_| (track.id, track.seen.clone())),
                         }),
                         last,
                     ));

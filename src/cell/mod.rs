@@ -10,6 +10,7 @@
 //! - `workspace.rs`: the objects seen, which every motion of the cell's own (home, the marker
 //!   routine, the transfer) is checked against before it is sent;
 //! - `track.rs`: objects followed over frames on a running belt;
+//! - `intercept.rs`: where and when a tracked object is met, and with which wrist angle;
 //! - `cycle.rs`: the state machine;
 //! - `calibrate.rs`: camera-to-base calibration with the marker on the gripper;
 //! - `events.rs`, `clock.rs`: what it reports, and the time it runs on.
@@ -21,6 +22,7 @@ pub mod config;
 pub mod cycle;
 pub mod events;
 pub mod grasp;
+pub mod intercept;
 pub mod plan;
 pub mod sight;
 pub mod track;
