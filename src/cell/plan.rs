@@ -308,3 +308,133 @@ impl Planner {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn planner(config: &CellConfig) -> Planner {
+        let mut planner = Planner::ur10(Isometry3::translation(0.0, 0.0, 0.16));
+        planner.envelope = config.envelope;
+        planner
+    }
+
+    fn line_end(step: &Step) -> Isometry3<f64> {
+        match *step {
+            Step::Line { tcp, .. } => tcp,
+            Step::Joints { .. } => panic!("expected a straight move, got {step:?}"),
+        }
+    }
+
+    fn joints_goal(step: &Step) -> [f64; 6] {
+        match *step {
+            Step::Joints { goal, .. } => goal,
+            Step::Line { .. } => panic!("expected a joint move, got {step:?}"),
+        }
+    }
+
+    #[test]
+    fn a_pick_goes_straight_down_to_the_grasp_and_up_again_over_the_object() {
+        let config = CellConfig::default();
+        let planner = planner(&config);
+        let grasp = Grasp {
+            tcp_m: Point3::new(0.7, 0.1, 0.08),
+            yaw_rad: 0.3,
+        };
+        let plan = planner
+            .pick(config.home_joints, &grasp, 0.2, &config)
+            .expect("a plan");
+        let m = config.motion;
+        let pre = grasp.tcp_m + Vector3::z() * m.approach_height_m;
+        let at_grasp = line_end(&plan.descend);
+        assert!((at_grasp.translation.vector - grasp.tcp_m.coords).norm() < 1e-9);
+        assert!((tool_yaw(&at_grasp) - grasp.yaw_rad).abs() < 1e-9);
+        for step in [&plan.to_pre_grasp, &plan.lift] {
+            assert!((line_end(step).translation.vector - pre.coords).norm() < 1e-9);
+        }
+        let high = planner
+            .tcp_of(&joints_goal(&plan.to_high))
+            .translation
+            .vector;
+        assert!((high.xy() - pre.coords.xy()).norm() < 1e-6, "{high:?}");
+        assert!((high.z - m.clearance_z_m).abs() < 1e-6, "{high:?}");
+        assert!((line_end(&plan.clear).translation.vector - high).norm() < 1e-6);
+        assert_eq!(joints_goal(&plan.home), config.home_joints);
+        assert_eq!(plan.transfer_from, joints_goal(&plan.to_high));
+    }
+
+    #[test]
+    fn the_time_to_the_grasp_is_the_moves_before_the_fingers_close() {
+        let config = CellConfig::default();
+        let grasp = Grasp {
+            tcp_m: Point3::new(0.6, -0.2, 0.05),
+            yaw_rad: -1.0,
+        };
+        let plan = planner(&config)
+            .pick(config.home_joints, &grasp, 0.2, &config)
+            .expect("a plan");
+        let before = [&plan.to_high, &plan.to_pre_grasp, &plan.descend];
+        assert!(before.iter().all(|s| s.duration_s() > 0.0), "{before:?}");
+        let sum: f64 = before.iter().map(|s| s.duration_s()).sum();
+        assert!((plan.time_to_grasp_s() - sum).abs() < 1e-12);
+        let total: f64 = plan.steps().iter().map(|s| s.duration_s()).sum();
+        assert!(total > plan.time_to_grasp_s() + 1.0, "{total}");
+    }
+
+    #[test]
+    fn the_release_is_never_above_the_point_over_the_bin() {
+        let config = CellConfig::default();
+        let grasp = Grasp {
+            tcp_m: Point3::new(0.7, 0.0, 0.1),
+            yaw_rad: 0.0,
+        };
+        let plan = planner(&config)
+            .pick(config.home_joints, &grasp, 5.0, &config)
+            .expect("a plan");
+        let over = Point3::from(config.bin.over_m);
+        assert!((line_end(&plan.lower).translation.vector - over.coords).norm() < 1e-9);
+        assert!((line_end(&plan.retreat).translation.vector - over.coords).norm() < 1e-9);
+    }
+
+    #[test]
+    fn a_grasp_below_the_floor_is_refused_at_the_descent() {
+        let config = CellConfig::default();
+        let grasp = Grasp {
+            tcp_m: Point3::new(0.7, 0.0, config.envelope.min_tcp_height_m - 0.03),
+            yaw_rad: 0.0,
+        };
+        let reason = planner(&config)
+            .pick(config.home_joints, &grasp, 0.2, &config)
+            .expect_err("below the floor");
+        assert!(reason.starts_with("descend: "), "{reason}");
+    }
+
+    #[test]
+    fn a_grasp_out_of_reach_is_refused_before_the_first_move() {
+        let config = CellConfig::default();
+        let grasp = Grasp {
+            tcp_m: Point3::new(2.0, 0.0, 0.1),
+            yaw_rad: 0.0,
+        };
+        let reason = planner(&config)
+            .pick(config.home_joints, &grasp, 0.2, &config)
+            .expect_err("out of reach");
+        assert!(reason.starts_with("pre-grasp: "), "{reason}");
+    }
+
+    proptest! {
+        #[test]
+        fn the_tool_points_down_with_finger_zero_at_its_yaw(
+            x in -1.0f64..1.0,
+            y in -1.0f64..1.0,
+            z in 0.0f64..1.0,
+            yaw in -3.1f64..3.1,
+        ) {
+            let pose = tool_down(Point3::new(x, y, z), yaw);
+            prop_assert!((tool_yaw(&pose) - yaw).abs() < 1e-9);
+            prop_assert!((pose.rotation * Vector3::z() + Vector3::z()).norm() < 1e-9);
+            prop_assert!((pose.translation.vector - Vector3::new(x, y, z)).norm() < 1e-12);
+        }
+    }
+}
