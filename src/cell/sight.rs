@@ -139,16 +139,7 @@ impl Perceiver {
                     sightings: Vec::new(),
                     segmentation_ms: start.elapsed().as_secs_f64() * 1e3,
                     classification_ms: 0.0,
-                    perception: Perception {
-                        objects: Vec::new(),
-                        plane: twinpick_perception::geometry::Plane {
-                            normal: [0.0, 0.0, -1.0],
-                            offset: 0.0,
-                        },
-                        counts: Default::default(),
-                        times: Default::default(),
-                        object_points: Vec::new(),
-                    },
+                    perception: nothing_perceived(),
                     stages: None,
                 });
             }
@@ -328,6 +319,21 @@ fn convex_side(long_yaw: f64, points: &[Point3<f64>]) -> Option<(f64, f64)> {
         long_yaw - std::f64::consts::FRAC_PI_2
     };
     Some((yaw, offset))
+}
+
+/// Perception's output for a frame with nothing on the belt: no objects, the plane facing
+/// the camera at its origin.
+pub(crate) fn nothing_perceived() -> Perception {
+    Perception {
+        objects: Vec::new(),
+        plane: twinpick_perception::geometry::Plane {
+            normal: [0.0, 0.0, -1.0],
+            offset: 0.0,
+        },
+        counts: Default::default(),
+        times: Default::default(),
+        object_points: Vec::new(),
+    }
 }
 
 /// A standing soda can seen at `(x, y)` on the belt, its top rim's points in hand: the

@@ -1,0 +1,353 @@
+//! The pick cycle, written once for the twin and the real cell: home with the gripper open →
+//! capture → perceive and classify → choose the nearest wanted object → plan its grasp and
+//! the whole pick (checked before anything moves) → pre-grasp → descend → close → lift →
+//! check the grip → bin → release → home. A failed step is reported with its reason, the arm
+//! goes home by a safe path (up first), a protective stop is unlocked, and the cycle goes on.
+//!
+//! The cell's state and the cycle that joins its parts live here; the way home, the choice of
+//! target (still belt and running belt) and the pick's motions each have a file of their own.
+
+mod choose;
+#[cfg(test)]
+mod fakes;
+mod home;
+mod pick;
+
+use super::arm_body::{ArmBody, fixture_shape};
+use super::clock::Clock;
+use super::config::CellConfig;
+use super::events::{CellEvent, Observer, PickStage, SeenObject};
+use super::grasp::Grasp;
+use super::plan::{PickPlan, Planner, Step, tool_down, tool_yaw};
+use super::sight::{Perceiver, Sight, Sighting};
+use super::track::{BeltVelocity, TimedPositions, Tracker};
+use super::workspace::{Obstacle, Workspace};
+use nalgebra::Point3;
+use twinpick_perception::{Camera, CameraError};
+use twinpick_robot::ur::{UrParameters, forward};
+use twinpick_robot::{Arm, ArmError, Gripper, GripperError, MoveSpeed};
+
+/// What stops the cell altogether: the camera or perception failing, or the arm unable to get
+/// home.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum CellError {
+    #[error("camera: {0}")]
+    Camera(#[from] CameraError),
+    #[error("perception: {0}")]
+    Perception(#[from] twinpick_perception::Error),
+    #[error("arm: {0}")]
+    Arm(#[from] ArmError),
+    #[error("gripper: {0}")]
+    Gripper(#[from] GripperError),
+    /// The cell's own configuration cannot be used (its arm's description, say).
+    #[error("cell setup: {0}")]
+    Setup(String),
+    /// A motion of the cell's own would pass through an object it sees, and no other way
+    /// clears it: the arm stays where it is.
+    #[error("refused to move {motion}: {reason}")]
+    Refused { motion: String, reason: String },
+}
+
+/// How one cycle ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Cycle {
+    /// Nothing wanted in view (or nothing that could be grasped); waited at home.
+    Idle,
+    /// Released over the bin.
+    Picked,
+    Failed {
+        stage: PickStage,
+        reason: String,
+    },
+}
+
+/// A still object within this distance of a failed pick is the same object, metres.
+const FAILED_HERE_M: f64 = 0.03;
+
+/// The frame a decision was made on, and what perception found in it.
+type Decided = (twinpick_perception::RgbdFrame, Sight);
+
+/// A target: what the cell goes for, and when it will be at the grasp (a moving object).
+struct Target {
+    sighting: Sighting,
+    grasp: Grasp,
+    plan: PickPlan,
+    intercept_s: Option<f64>,
+    /// A moving object's velocity along the belt.
+    velocity: Option<nalgebra::Vector3<f64>>,
+    /// A moving object's track: its id and where it was seen while the arm watched.
+    track: Option<(usize, TimedPositions)>,
+}
+
+/// The cell over a camera, an arm, a gripper and a clock; it knows no more of them than
+/// their traits.
+pub struct Cell<'p, C, A, G, K> {
+    pub camera: C,
+    pub arm: A,
+    pub gripper: G,
+    pub clock: K,
+    perceiver: &'p Perceiver,
+    config: CellConfig,
+    planner: Planner,
+    tracker: Tracker,
+    /// The belt's velocity as every track so far has shown it: the sum of each track's
+    /// velocity weighted by its time span squared, and the sum of those weights. All objects on
+    /// a belt move with it, so seconds of tracks beat the half second one object gives.
+    belt_velocity: BeltVelocity,
+    /// Wall seconds spent planning grasps and moves, for the run's time split.
+    pub planning_s: f64,
+    /// Where picks failed (support centres, base frame), to stop retrying the same object.
+    failed_at: Vec<Point3<f64>>,
+    /// Where the arm waits between picks: home, or watching a running belt from over it.
+    rest_joints: [f64; 6],
+    /// The first frame the cell decided on, and the grasp it chose there.
+    pub first_decision: Option<(twinpick_perception::RgbdFrame, Sight, Option<Grasp>)>,
+    /// The arm, the open gripper and the margin its own motions are checked with.
+    workspace: Workspace,
+    /// The objects of the latest frame of a still belt, less the one being picked: what the
+    /// way home is checked against. `None` before the first frame.
+    seen: Option<Vec<Obstacle>>,
+    /// Where the TCP went down to the current pick (base x, y): the straight way up from
+    /// there retraces a descent the grasp's own check cleared with the fingers' real shapes.
+    descent_xy: Option<nalgebra::Point2<f64>>,
+}
+
+impl<C, A, G, K> std::fmt::Debug for Cell<'_, C, A, G, K> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Cell")
+            .field("config", &self.config)
+            .finish_non_exhaustive()
+    }
+}
+
+impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
+    /// A cell over these parts; the TCP's offset from the flange comes from what the arm
+    /// reports.
+    pub fn new(
+        camera: C,
+        arm: A,
+        gripper: G,
+        clock: K,
+        perceiver: &'p Perceiver,
+        config: CellConfig,
+    ) -> Result<Self, CellError> {
+        let q = arm.joint_positions()?;
+        let tcp = arm.tcp_pose()?;
+        let tool0_from_tcp = forward(&UrParameters::UR10, &q).inverse() * tcp;
+        let mut planner = Planner::ur10(tool0_from_tcp);
+        planner.envelope = config.envelope;
+        planner.linear_acceleration_mps2 = config.motion.linear_acceleration_mps2;
+        let body = std::sync::Arc::new(ArmBody::for_cell(&config)?);
+        let workspace = Workspace::new(
+            body.clone(),
+            config.gripper,
+            tool0_from_tcp,
+            config.workspace,
+        );
+        planner.body = Some(body);
+        planner.fixtures = config.fixtures.iter().map(fixture_shape).collect();
+        planner.link_clearance_m = config.link_clearance_m;
+        let rest_joints = match (config.tracking.enabled, config.tracking.watch_m) {
+            (true, Some(p)) => {
+                let home = config.home_joints;
+                let yaw = tool_yaw(&planner.tcp_of(&home));
+                match planner.joints_to_tcp(home, &tool_down(Point3::from(p), yaw), 1.0) {
+                    Ok(Step::Joints { goal, .. }) => goal,
+                    Ok(_) => home,
+                    Err(e) => {
+                        return Err(CellError::Arm(ArmError::Unreachable(format!(
+                            "tracking.watch_m {p:?}: {e}"
+                        ))));
+                    }
+                }
+            }
+            _ => config.home_joints,
+        };
+        Ok(Cell {
+            camera,
+            arm,
+            gripper,
+            clock,
+            perceiver,
+            planner,
+            rest_joints,
+            failed_at: Vec::new(),
+            config,
+            tracker: Tracker::default(),
+            belt_velocity: BeltVelocity::default(),
+            planning_s: 0.0,
+            first_decision: None,
+            workspace,
+            seen: None,
+            descent_xy: None,
+        })
+    }
+
+    pub fn config(&self) -> &CellConfig {
+        &self.config
+    }
+
+    fn speed(&self, linear_mps: f64) -> MoveSpeed {
+        MoveSpeed {
+            scale: self.config.motion.speed_scale,
+            max_tool_speed_mps: linear_mps,
+            tool_acceleration_mps2: self.config.motion.linear_acceleration_mps2,
+        }
+    }
+
+    fn capture(
+        &mut self,
+        observer: &mut dyn Observer,
+    ) -> Result<(twinpick_perception::RgbdFrame, Sight), CellError> {
+        let frame = self.camera.capture()?;
+        let sight = self.perceiver.look(&frame, observer.wants_detail())?;
+        // On a running belt what a frame saw has moved on before the arm could meet it.
+        if !self.config.tracking.enabled {
+            self.seen = Some(Obstacle::all(&sight.sightings));
+        }
+        observer.frame(&frame, &sight, self.perceiver.base_from_camera());
+        observer.event(&CellEvent::Perceived {
+            time_s: sight.time_s,
+            objects: sight
+                .sightings
+                .iter()
+                .map(|s| SeenObject {
+                    class: s.class.clone(),
+                    confidence: s.confidence,
+                    position_m: s.centre_m.coords.into(),
+                    at_image_edge: s.at_image_edge,
+                })
+                .collect(),
+            segmentation_ms: sight.segmentation_ms,
+            classification_ms: sight.classification_ms,
+        });
+        Ok((frame, sight))
+    }
+
+    fn wanted(&self, s: &Sighting) -> bool {
+        let c = &self.config;
+        s.confidence >= c.min_confidence
+            && s.class
+                .as_ref()
+                .is_some_and(|class| c.wanted.is_empty() || c.wanted.contains(class))
+    }
+
+    /// Where the TCP lets go over the bin: the held object's underside just above the rim.
+    fn release_z(&self, grasp: &Grasp, s: &Sighting) -> f64 {
+        let below_tcp = grasp.tcp_m.z - s.centre_m.z;
+        self.config.bin.rim_z_m + self.config.bin.release_above_rim_m + below_tcp.max(0.0)
+    }
+
+    /// One cycle from home: capture, decide, pick (or wait).
+    pub fn cycle(&mut self, observer: &mut dyn Observer) -> Result<Cycle, CellError> {
+        let started = self.clock.now_s();
+        let q = self.arm.joint_positions()?;
+        let (target, decided_on) = if self.config.tracking.enabled {
+            self.choose_moving(q, observer)?
+        } else {
+            let (frame, sight) = self.capture(observer)?;
+            let target = self.choose_still(&sight, q, observer);
+            (target, Some((frame, sight)))
+        };
+        if let Some((frame, sight)) = decided_on
+            && self.first_decision.is_none()
+            && !sight.sightings.is_empty()
+        {
+            self.first_decision = Some((frame, sight, target.as_ref().map(|t| t.grasp)));
+        }
+        let Some(target) = target else {
+            observer.event(&CellEvent::Idle {
+                time_s: self.clock.now_s(),
+            });
+            // Watching a running belt, the next look comes as soon as the next frame.
+            let wait = if self.config.tracking.enabled {
+                self.config.tracking.frame_interval_s
+            } else {
+                self.config.idle_wait_s
+            };
+            self.clock.wait(wait);
+            return Ok(Cycle::Idle);
+        };
+        if observer.wants_detail() {
+            observer.planned(&self.planner.tcp_path(q, target.plan.steps()));
+        }
+        observer.event(&CellEvent::Chosen {
+            time_s: self.clock.now_s(),
+            class: target.sighting.class.clone().unwrap_or_default(),
+            confidence: target.sighting.confidence,
+            object_m: target.sighting.centre_m.coords.into(),
+            grasp_m: target.grasp.tcp_m.coords.into(),
+            yaw_rad: target.grasp.yaw_rad,
+            intercept_s: target.intercept_s,
+        });
+        // The target goes into the gripper, or is where the pick failed: the way home is
+        // checked against the others.
+        if let Some(seen) = self.seen.as_mut() {
+            seen.retain(|o| (o.centre_m - target.sighting.centre_m).xy().norm() > FAILED_HERE_M);
+        }
+        self.descent_xy = Some(nalgebra::Point2::new(
+            target.grasp.tcp_m.x,
+            target.grasp.tcp_m.y,
+        ));
+        let outcome = match self.pick(&target, observer) {
+            Ok(()) => Cycle::Picked,
+            Err(failure) => {
+                if target.intercept_s.is_none() {
+                    self.failed_at.push(target.sighting.centre_m);
+                }
+                observer.event(&CellEvent::Failed {
+                    time_s: self.clock.now_s(),
+                    stage: failure.stage,
+                    reason: failure.reason.clone(),
+                });
+                if failure.protective_stop {
+                    self.arm.unlock_protective_stop()?;
+                    observer.event(&CellEvent::Unlocked {
+                        time_s: self.clock.now_s(),
+                        reason: failure.reason.clone(),
+                    });
+                }
+                Cycle::Failed {
+                    stage: failure.stage,
+                    reason: failure.reason,
+                }
+            }
+        };
+        self.go_home(observer)?;
+        observer.event(&CellEvent::Home {
+            time_s: self.clock.now_s(),
+            cycle_s: self.clock.now_s() - started,
+        });
+        Ok(outcome)
+    }
+
+    /// Cycles until the clock passes `end_s`, or `max_picks` picks, or `max_idle` idle cycles in
+    /// a row (the belt is empty); returns every cycle's outcome.
+    pub fn run(
+        &mut self,
+        end_s: f64,
+        max_picks: Option<usize>,
+        max_idle: Option<usize>,
+        observer: &mut dyn Observer,
+    ) -> Result<Vec<Cycle>, CellError> {
+        self.go_home(observer)?;
+        let mut cycles = Vec::new();
+        let mut idle_in_a_row = 0;
+        while self.clock.now_s() < end_s {
+            let cycle = self.cycle(observer)?;
+            idle_in_a_row = if cycle == Cycle::Idle {
+                idle_in_a_row + 1
+            } else {
+                0
+            };
+            cycles.push(cycle);
+            let picks = cycles.iter().filter(|c| **c == Cycle::Picked).count();
+            if max_picks.is_some_and(|n| picks >= n) || max_idle.is_some_and(|n| idle_in_a_row >= n)
+            {
+                break;
+            }
+        }
+        Ok(cycles)
+    }
+}

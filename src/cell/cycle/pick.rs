@@ -1,0 +1,223 @@
+//! The pick's motions once a target is chosen: pre-grasp, descend (a last look first on a
+//! running belt), close, lift, the grip checked, to the bin, release, retreat. A failed step
+//! says where and why, and whether the arm stopped itself.
+
+use super::{Cell, Target};
+use crate::cell::clock::Clock;
+use crate::cell::events::{CellEvent, Observer, PickStage};
+use crate::cell::plan::{Step, tool_down};
+use crate::cell::track::LineFit;
+use std::time::Instant;
+use twinpick_perception::Camera;
+use twinpick_robot::{Arm, ArmError, Gripper, GripperError, GripperState};
+
+/// A failed step: where, why, and whether the arm stopped itself.
+pub(super) struct StepFailure {
+    pub(super) stage: PickStage,
+    pub(super) reason: String,
+    pub(super) protective_stop: bool,
+}
+
+fn arm_failure(stage: PickStage) -> impl Fn(ArmError) -> StepFailure {
+    move |e| StepFailure {
+        stage,
+        protective_stop: matches!(e, ArmError::ProtectiveStop(_)),
+        reason: e.to_string(),
+    }
+}
+
+fn gripper_failure(stage: PickStage) -> impl Fn(GripperError) -> StepFailure {
+    move |e| StepFailure {
+        stage,
+        protective_stop: false,
+        reason: e.to_string(),
+    }
+}
+
+impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
+    fn make(&mut self, step: &Step, stage: PickStage) -> Result<(), StepFailure> {
+        let timeout = self.config.motion.move_timeout_s;
+        let result = match *step {
+            Step::Joints { goal, .. } => {
+                let speed = self.speed(self.config.motion.linear_speed_mps);
+                self.arm.move_joints(goal, speed, timeout)
+            }
+            Step::Line { tcp, speed_mps, .. } => {
+                self.arm.move_linear(tcp, self.speed(speed_mps), timeout)
+            }
+        };
+        result.map_err(arm_failure(stage))
+    }
+
+    pub(super) fn pick(
+        &mut self,
+        target: &Target,
+        observer: &mut dyn Observer,
+    ) -> Result<(), StepFailure> {
+        let m = self.config.motion;
+        let plan = &target.plan;
+        self.gripper
+            .open(m.gripper_timeout_s)
+            .map_err(gripper_failure(PickStage::PreGrasp))?;
+        self.make(&plan.to_high, PickStage::PreGrasp)?;
+        self.make(&plan.to_pre_grasp, PickStage::PreGrasp)?;
+        observer.event(&CellEvent::AtPreGrasp {
+            time_s: self.clock.now_s(),
+        });
+        match (target.intercept_s, target.velocity) {
+            (Some(at), Some(v)) => self.descend_to_meet(target, at, v, observer)?,
+            _ => self.make(&plan.descend, PickStage::Descend)?,
+        }
+        if let Some(at) = target.intercept_s {
+            let meet = self.config.gripper.time_to_meet_s(
+                target
+                    .sighting
+                    .half_across_m
+                    .min(target.sighting.half_long_m),
+            );
+            let lead = meet + self.config.tracking.close_lead_s;
+            let wait = at - lead - self.clock.now_s();
+            if wait < -0.5 {
+                return Err(StepFailure {
+                    stage: PickStage::Descend,
+                    reason: format!("arrived {:.2} s after the object passed", -wait),
+                    protective_stop: false,
+                });
+            }
+            self.clock.wait(wait.max(0.0));
+        }
+        observer.event(&CellEvent::AtGrasp {
+            time_s: self.clock.now_s(),
+        });
+        let state = self
+            .gripper
+            .close(self.config.grasp.force_n, m.gripper_timeout_s)
+            .map_err(gripper_failure(PickStage::Close))?;
+        if state != GripperState::Holding {
+            return Err(StepFailure {
+                stage: PickStage::Close,
+                reason: "empty grip: the fingers closed on nothing".into(),
+                protective_stop: false,
+            });
+        }
+        self.make(&plan.lift, PickStage::Lift)?;
+        self.check_grip(PickStage::Lift)?;
+        observer.event(&CellEvent::Lifted {
+            time_s: self.clock.now_s(),
+        });
+        self.make(&plan.clear, PickStage::Transfer)?;
+        self.make(&plan.to_bin, PickStage::Transfer)?;
+        self.make(&plan.lower, PickStage::Transfer)?;
+        self.check_grip(PickStage::Transfer)?;
+        self.gripper
+            .open(m.gripper_timeout_s)
+            .map_err(gripper_failure(PickStage::Release))?;
+        observer.event(&CellEvent::Released {
+            time_s: self.clock.now_s(),
+        });
+        self.clock.wait(self.config.bin.settle_s);
+        self.make(&plan.retreat, PickStage::Release)?;
+        Ok(())
+    }
+
+    /// Over the intercept, a last look: the object, now near the image's middle and still
+    /// upstream of the arm, is located again in a few frames, and the grasp moved by as much as
+    /// its predicted place at the intercept moved; then down.
+    fn descend_to_meet(
+        &mut self,
+        target: &Target,
+        at: f64,
+        v: nalgebra::Vector3<f64>,
+        observer: &mut dyn Observer,
+    ) -> Result<(), StepFailure> {
+        let t = self.config.tracking;
+        let m = self.config.motion;
+        let failed = |reason: String| StepFailure {
+            stage: PickStage::Descend,
+            reason,
+            protective_stop: false,
+        };
+        let planned = target.sighting.centre_m;
+        let (track_id, mut seen) = target.track.clone().unwrap_or_default();
+        let watched = seen.len();
+        for k in 0..t.refine_frames {
+            if k > 0 {
+                self.clock.wait(t.refine_interval_s);
+            }
+            let (_, sight) = self
+                .capture(observer)
+                .map_err(|e| failed(format!("last look: {e}")))?;
+            let expected = planned - v * (at - sight.time_s);
+            let nearest = sight
+                .sightings
+                .iter()
+                .filter(|s| !s.at_image_edge)
+                .map(|s| (s.centre_m, (s.centre_m - expected).xy().norm()))
+                .filter(|(_, d)| *d <= t.gate_m)
+                .min_by(|a, b| a.1.total_cmp(&b.1));
+            if let Some((centre, _)) = nearest {
+                seen.push((sight.time_s, centre));
+            }
+        }
+        // The watch and the last look together span seconds, where either alone spans a
+        // fraction of one: the line through both carries a few millimetres of noise over the
+        // last second, where the watch's velocity alone carries several percent.
+        let along = v
+            .try_normalize(1e-9)
+            .unwrap_or_else(nalgebra::Vector3::zeros);
+        let found = seen.len() - watched;
+        let mut grasp = target.grasp;
+        let mut moved = [0.0; 2];
+        let fit = match found {
+            0 => None,
+            _ => LineFit::of(&seen).map(|f| f.along(&along)),
+        };
+        if let Some(fit) = fit {
+            self.belt_velocity.add(track_id, &fit);
+            let mut shift = fit.at(at) - planned;
+            shift.z = 0.0;
+            grasp.tcp_m += shift;
+            moved = [shift.x, shift.y];
+        }
+        observer.event(&CellEvent::Refined {
+            time_s: self.clock.now_s(),
+            found,
+            shift_m: moved,
+        });
+        let q = self
+            .arm
+            .joint_positions()
+            .map_err(arm_failure(PickStage::Descend))?;
+        let pre = grasp.tcp_m + nalgebra::Vector3::z() * m.approach_height_m;
+        let started = Instant::now();
+        let (over, q_over) = self
+            .planner
+            .line(q, &tool_down(pre, grasp.yaw_rad), m.fast_linear_speed_mps)
+            .map_err(|e| failed(format!("correction: {e}")))?;
+        let (down, _) = self
+            .planner
+            .line(
+                q_over,
+                &tool_down(grasp.tcp_m, grasp.yaw_rad),
+                m.linear_speed_mps,
+            )
+            .map_err(|e| failed(format!("descend: {e}")))?;
+        self.planning_s += started.elapsed().as_secs_f64();
+        if observer.wants_detail() {
+            observer.planned(&self.planner.tcp_path(q, [&over, &down]));
+        }
+        self.make(&over, PickStage::Descend)?;
+        self.make(&down, PickStage::Descend)
+    }
+
+    fn check_grip(&mut self, stage: PickStage) -> Result<(), StepFailure> {
+        match self.gripper.state().map_err(gripper_failure(stage))? {
+            GripperState::Holding => Ok(()),
+            other => Err(StepFailure {
+                stage,
+                reason: format!("slip: the gripper reports {other:?} instead of holding"),
+                protective_stop: false,
+            }),
+        }
+    }
+}
