@@ -1,9 +1,8 @@
 //! UR10 kinematics speed: forward kinematics of the full chain, and the closed-form inverse
-//! (all eight branches, and the nearest solution within the joint limits), and a planned pick.
+//! (all eight branches, and the nearest solution within the joint limits).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
-use twinpick_robot::pick::{PickConfig, PickPlanner};
 use twinpick_robot::ur::{
     JointLimits, UrParameters, forward, forward_matrix, inverse, inverse_nearest,
 };
@@ -21,13 +20,6 @@ fn benches(c: &mut Criterion) {
     });
     c.bench_function("ik/nearest_within_limits", |b| {
         b.iter(|| inverse_nearest(&p, &JointLimits::UR10, black_box(&target), &q))
-    });
-    // A whole top-down pick: pre-grasp, descend, lift, transfer, retreat, home, sampled at
-    // 100 Hz with IK every 5 mm on the lines, and every sample checked against the envelope.
-    let planner = PickPlanner::ur10(PickConfig::default());
-    let home = PickConfig::default().home_joints;
-    c.bench_function("pick/plan_and_check", |b| {
-        b.iter(|| planner.plan(home, black_box([0.6, -0.2, 0.08])))
     });
 }
 

@@ -9,7 +9,6 @@
 //!   geometric Jacobian, damped least-squares IK;
 //! - [`motion`]: synchronised trapezoidal joint moves within velocity and acceleration limits;
 //! - [`cartesian`]: straight-line TCP moves, refused where the IK branch would flip;
-//! - [`pick`]: the top-down pick primitives, planned and checked end to end;
 //! - [`section`]: an object's cross-section at the grasp height, and where the gripper's axis
 //!   goes so that every finger meets it at once;
 //! - [`safety`]: the envelope every plan is checked against (joints, workspace box, floor,
@@ -36,7 +35,6 @@ pub mod description;
 pub mod error;
 pub mod mesh;
 pub mod motion;
-pub mod pick;
 pub mod rtde;
 pub mod safety;
 pub mod secondary;

@@ -18,6 +18,12 @@ use nalgebra::{Isometry3, Matrix4, Rotation3, Translation3, UnitQuaternion, Vect
 use serde::{Deserialize, Serialize};
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
+/// The UR10's home in the shipped scenes and the cell's default: upper arm up, forearm out
+/// towards -y beside the belt, tool down, out of the camera's view of the belt; radians.
+pub const HOME_JOINTS: [f64; 6] = [
+    FRAC_PI_2, -FRAC_PI_2, FRAC_PI_2, -FRAC_PI_2, -FRAC_PI_2, 0.0,
+];
+
 /// DH lengths of a UR arm, metres (the alphas are the same for every UR).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct UrParameters {

@@ -584,7 +584,7 @@ mod tests {
         (w, tool0_from_tcp)
     }
 
-    const HOME: [f64; 6] = crate::cell::config::HOME_JOINTS;
+    const HOME: [f64; 6] = twinpick_robot::ur::HOME_JOINTS;
 
     #[test]
     fn on_a_clear_belt_every_point_is_visited_where_asked() {

@@ -305,15 +305,6 @@ fn cell_perception() -> PipelineConfig {
     config
 }
 
-/// The UR10's home as the shipped scenes have it, tool down over the base, out of the camera's
-/// view of the belt.
-pub const HOME_JOINTS: [f64; 6] = {
-    use std::f64::consts::FRAC_PI_2;
-    [
-        FRAC_PI_2, -FRAC_PI_2, FRAC_PI_2, -FRAC_PI_2, -FRAC_PI_2, 0.0,
-    ]
-};
-
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CellConfig {
@@ -370,7 +361,7 @@ impl Default for CellConfig {
             motion: MotionConfig::default(),
             bin: BinConfig::default(),
             tracking: TrackingConfig::default(),
-            home_joints: HOME_JOINTS,
+            home_joints: twinpick_robot::ur::HOME_JOINTS,
             idle_wait_s: 1.0,
             max_failures_per_object: 2,
             camera_mount: CameraMount::default(),

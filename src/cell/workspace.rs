@@ -265,7 +265,7 @@ mod tests {
     use super::*;
     use crate::cell::sight::can_at;
 
-    const HOME: [f64; 6] = crate::cell::config::HOME_JOINTS;
+    const HOME: [f64; 6] = twinpick_robot::ur::HOME_JOINTS;
 
     fn workspace() -> Workspace {
         let urdf = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/ur10/ur10.urdf");

@@ -8,7 +8,6 @@ use crate::error::{Result, bad_field};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use twinpick_files::{parse_toml, read_text};
-use twinpick_robot::pick::PickConfig;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -109,7 +108,7 @@ impl Default for RobotConfig {
             gripper_urdf: PathBuf::new(),
             mount_link: "tool0".into(),
             tcp_link: "gripper_tcp".into(),
-            home_joints: PickConfig::default().home_joints,
+            home_joints: twinpick_robot::ur::HOME_JOINTS,
             protective_stop_force_n: 150.0,
         }
     }
