@@ -26,6 +26,28 @@ impl Default for MoveSpeed {
     }
 }
 
+impl MoveSpeed {
+    /// Refuses a speed no arm can take: a scale outside (0, 1], a tool speed or acceleration
+    /// that is not a finite positive number. Every `Arm` checks with this before it moves, so
+    /// that the twin and the real controller refuse the same moves with the same words.
+    pub fn check(&self) -> Result<(), ArmError> {
+        if !(self.scale > 0.0 && self.scale <= 1.0) {
+            return Err(ArmError::LimitViolation(format!(
+                "speed scale {} outside (0, 1]",
+                self.scale
+            )));
+        }
+        let positive = |v: f64| v > 0.0 && v.is_finite();
+        if !(positive(self.max_tool_speed_mps) && positive(self.tool_acceleration_mps2)) {
+            return Err(ArmError::LimitViolation(format!(
+                "tool speed {} m/s and acceleration {} m/s²: expected both finite and above 0",
+                self.max_tool_speed_mps, self.tool_acceleration_mps2
+            )));
+        }
+        Ok(())
+    }
+}
+
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum ArmError {
@@ -111,4 +133,63 @@ pub trait Gripper: Send {
     /// Closes with at most `force_n` newtons; returns `Holding` when it stopped on an object.
     fn close(&mut self, force_n: f64, timeout_secs: f64) -> Result<GripperState, GripperError>;
     fn state(&self) -> Result<GripperState, GripperError>;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_default_speed_is_one_every_arm_takes() {
+        assert!(MoveSpeed::default().check().is_ok());
+    }
+
+    #[test]
+    fn a_speed_no_arm_can_take_is_refused_naming_what_is_wrong() {
+        let bad = [
+            (
+                MoveSpeed {
+                    scale: 0.0,
+                    ..MoveSpeed::default()
+                },
+                "speed scale 0",
+            ),
+            (
+                MoveSpeed {
+                    scale: 1.5,
+                    ..MoveSpeed::default()
+                },
+                "speed scale 1.5",
+            ),
+            (
+                MoveSpeed {
+                    max_tool_speed_mps: f64::INFINITY,
+                    ..MoveSpeed::default()
+                },
+                "tool speed inf m/s",
+            ),
+            (
+                MoveSpeed {
+                    tool_acceleration_mps2: -1.0,
+                    ..MoveSpeed::default()
+                },
+                "acceleration -1 m/s²",
+            ),
+            (
+                MoveSpeed {
+                    tool_acceleration_mps2: f64::NAN,
+                    ..MoveSpeed::default()
+                },
+                "acceleration NaN m/s²",
+            ),
+        ];
+        for (speed, says) in bad {
+            match speed.check() {
+                Err(ArmError::LimitViolation(reason)) => {
+                    assert!(reason.contains(says), "{reason} should say {says}")
+                }
+                other => panic!("{speed:?}: expected a limit violation, got {other:?}"),
+            }
+        }
+    }
 }

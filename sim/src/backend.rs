@@ -62,22 +62,6 @@ impl SimArm {
             world.step();
         }
     }
-
-    fn check_speed(speed: &MoveSpeed) -> Result<(), ArmError> {
-        if !(speed.scale > 0.0 && speed.scale <= 1.0) {
-            return Err(ArmError::LimitViolation(format!(
-                "speed scale {} outside (0, 1]",
-                speed.scale
-            )));
-        }
-        if !(speed.tool_acceleration_mps2 > 0.0 && speed.tool_acceleration_mps2.is_finite()) {
-            return Err(ArmError::LimitViolation(format!(
-                "tool acceleration {} m/s²: expected > 0",
-                speed.tool_acceleration_mps2
-            )));
-        }
-        Ok(())
-    }
 }
 
 impl Arm for SimArm {
@@ -87,7 +71,7 @@ impl Arm for SimArm {
         speed: MoveSpeed,
         timeout_secs: f64,
     ) -> Result<(), ArmError> {
-        Self::check_speed(&speed)?;
+        speed.check()?;
         for (j, &q) in goal.iter().enumerate() {
             let (lo, hi) = (self.limits.lower[j], self.limits.upper[j]);
             if !(lo..=hi).contains(&q) {
@@ -114,7 +98,7 @@ impl Arm for SimArm {
         speed: MoveSpeed,
         timeout_secs: f64,
     ) -> Result<(), ArmError> {
-        Self::check_speed(&speed)?;
+        speed.check()?;
         let world = self.world.clone();
         let mut w = lock(&world);
         if let Some(stop) = w.protective_stop() {

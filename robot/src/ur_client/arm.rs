@@ -175,22 +175,6 @@ impl UrArm {
         }
     }
 
-    fn check_speed(speed: &MoveSpeed) -> Result<(), ArmError> {
-        if !(speed.scale > 0.0 && speed.scale <= 1.0) {
-            return Err(ArmError::LimitViolation(format!(
-                "speed scale {} outside (0, 1]",
-                speed.scale
-            )));
-        }
-        if !(speed.tool_acceleration_mps2 > 0.0 && speed.max_tool_speed_mps > 0.0) {
-            return Err(ArmError::LimitViolation(format!(
-                "tool speed {} m/s and acceleration {} m/s²: expected both above 0",
-                speed.max_tool_speed_mps, speed.tool_acceleration_mps2
-            )));
-        }
-        Ok(())
-    }
-
     /// The state to plan from: connected, in normal mode.
     fn ready_state(&self) -> Result<RobotState, ArmError> {
         let state = self.link.state().map_err(lost)?;
@@ -243,7 +227,7 @@ impl Arm for UrArm {
         speed: MoveSpeed,
         timeout_secs: f64,
     ) -> Result<(), ArmError> {
-        Self::check_speed(&speed)?;
+        speed.check()?;
         let state = self.ready_state()?;
         let scale = speed.scale * self.link.config.speed_scale;
         let (a, v) = movej_arguments(state.q, goal, &self.dynamics, scale);
@@ -266,7 +250,7 @@ impl Arm for UrArm {
         speed: MoveSpeed,
         timeout_secs: f64,
     ) -> Result<(), ArmError> {
-        Self::check_speed(&speed)?;
+        speed.check()?;
         let state = self.ready_state()?;
         let goal_tool0 = base_from_tcp * self.tool0_from_tcp(&state).inverse();
         let motion = LinearMove::at(speed.max_tool_speed_mps, speed.tool_acceleration_mps2);
