@@ -21,6 +21,11 @@ pub enum Error {
     /// A stage that cannot produce a result from valid input (e.g. no plane in the cloud).
     #[error("{stage}: {reason}")]
     Stage { stage: &'static str, reason: String },
+    /// Too few points for the stage to work on: a frame that sees nothing in the region of
+    /// interest (an empty view, the camera covered), which a caller may take as nothing
+    /// there, where [`Error::Stage`] is a cloud the stage should have handled and did not.
+    #[error("{stage}: {reason}")]
+    TooFewPoints { stage: &'static str, reason: String },
 }
 
 pub type Result<T, E = Error> = std::result::Result<T, E>;

@@ -195,7 +195,7 @@ impl Pipeline {
             } else {
                 format!("the cloud has {roi_count} points; a plane needs at least 3")
             };
-            return Err(Error::Stage {
+            return Err(Error::TooFewPoints {
                 stage: "roi",
                 reason,
             });
@@ -334,6 +334,28 @@ mod tests {
         assert!(
             err.to_string().contains("0 of the 10 input points"),
             "{err}"
+        );
+        assert!(
+            matches!(err, Error::TooFewPoints { stage: "roi", .. }),
+            "{err:?}"
+        );
+    }
+
+    #[test]
+    fn a_cloud_with_points_but_no_plane_at_the_expected_normal_is_a_stage_failure() {
+        // A wall, seen edge on by a camera that expects a floor facing it.
+        let wall: Vec<[f32; 3]> = (0..400)
+            .map(|i| [(i % 20) as f32 * 0.01, 0.0, 1.0 + (i / 20) as f32 * 0.01])
+            .collect();
+        let mut config = PipelineConfig::default();
+        config.plane.expected_normal = Some([0.0, 0.0, -1.0]);
+        let err = Pipeline::new(config)
+            .expect("valid")
+            .run_cloud(&PointCloud::from_points(wall))
+            .unwrap_err();
+        assert!(
+            matches!(err, Error::Stage { stage: "plane", .. }),
+            "{err:?}"
         );
     }
 

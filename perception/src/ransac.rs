@@ -115,7 +115,7 @@ pub fn fit_plane(cloud: &PointCloud, config: &PlaneConfig) -> Result<PlaneFit> {
     config.validate()?;
     let n = cloud.len();
     if n < 3 {
-        return Err(Error::Stage {
+        return Err(Error::TooFewPoints {
             stage: "plane",
             reason: format!("needs at least 3 points, the cloud has {n}"),
         });

@@ -132,8 +132,9 @@ impl Perceiver {
         };
         let (perception, stages) = match run {
             Ok(p) => p,
-            // An empty belt leaves too few points for a plane: nothing in view.
-            Err(twinpick_perception::Error::Stage { .. }) => {
+            // An empty view leaves too few points for a plane: nothing there. Any other
+            // failure of a stage is perception's, and stops the cell.
+            Err(twinpick_perception::Error::TooFewPoints { .. }) => {
                 return Ok(Sight {
                     time_s: frame.timestamp_secs,
                     sightings: Vec::new(),
