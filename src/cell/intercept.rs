@@ -319,14 +319,11 @@ mod tests {
     fn a_moving_object_takes_the_belts_velocity_and_a_still_one_its_own() {
         let region = region();
         let belt = belt(&region);
-        let measured = Some(Vector3::new(0.0, 0.21, 0.0));
+        let measured = Vector3::new(0.0, 0.21, 0.0);
         let moving = track(0, 0.7, -0.4, 0.2);
-        assert_eq!(
-            meeting_velocity(&moving, measured, &belt),
-            measured.unwrap()
-        );
+        assert_eq!(meeting_velocity(&moving, Some(measured), &belt), measured);
         let still = track(1, 0.7, 0.0, 0.0);
-        assert!(meeting_velocity(&still, measured, &belt).norm() < 1e-9);
+        assert!(meeting_velocity(&still, Some(measured), &belt).norm() < 1e-9);
         let own = meeting_velocity(&moving, None, &belt);
         assert!((own.y - 0.2).abs() < 1e-9, "{own:?}");
     }
