@@ -1,8 +1,8 @@
-//! An OpenNI2 sensor as the cell's camera: the kernels crate's binding gives registered depth
+//! An OpenNI2 sensor as the cell's camera: the binding (`twinpick-openni2`) gives registered depth
 //! and colour at 640x480; the intrinsics come from the depth stream's fields of view, as
 //! OpenNI2 reports them for the device.
 
-use twinpick_kernels::openni2::Device;
+use twinpick_openni2::Device;
 use twinpick_perception::{Camera, CameraError, CameraIntrinsics, DepthImage, RgbImage, RgbdFrame};
 
 #[derive(Debug)]

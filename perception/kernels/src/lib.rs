@@ -1,6 +1,6 @@
 //! The hand-written CPU kernels the classifier runs, on plain `f32` slices: no tensors, no
-//! burn, no images. This is the only crate of the workspace allowed `unsafe`: every block of it
-//! says, in a `SAFETY` comment, why it holds.
+//! burn, no images. With the OpenNI2 binding (`twinpick-openni2`) it is the only crate of the
+//! workspace allowed `unsafe`: every block of it says, in a `SAFETY` comment, why it holds.
 //!
 //! Inference (batch norm already folded into the weights), channels-last maps:
 //! - [`conv`]: a convolution with its shift, ReLU and 2x2 pooling, one `gemm` product per tile
@@ -17,8 +17,7 @@
 //!   pass forward and two back;
 //! - [`train_dense`]: the FC with its ReLU and its gradients.
 //!
-//! Beside them: `openni2` (with the feature of that name), the one binding to a C library,
-//! an OpenNI2 depth sensor's streams; [`rng`], the seeded generator every randomised stage of the project draws
+//! Beside them: [`rng`], the seeded generator every randomised stage of the project draws
 //! from, and [`reuse_freed_buffers`], the allocator policy a binary that runs these kernels
 //! sets once at start.
 
@@ -29,8 +28,6 @@ mod direct;
 mod matmul;
 mod memory;
 pub mod moments;
-#[cfg(feature = "openni2")]
-pub mod openni2;
 pub mod rng;
 pub mod train_conv;
 pub mod train_dense;
