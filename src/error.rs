@@ -22,6 +22,8 @@ pub enum Error {
     Record(#[from] crate::record::RecordError),
     #[error(transparent)]
     Sweep(#[from] crate::sweep::SweepError),
+    #[error(transparent)]
+    Synth(#[from] crate::synth::SynthError),
     /// The twin could not be served as a controller (a port taken, no renderer).
     #[error("twin server: {0}")]
     Served(String),

@@ -14,6 +14,7 @@
 //! - [`sweep`]: scenarios × seeds in parallel, in slices for a batch engine, summed;
 //! - [`scene_run`]: a scene run in the twin for a while, or with every object picked from
 //!   ground truth over several seeds, scored per family;
+//! - [`synth`]: the classifier's training sets, rendered in the twin and cut by perception;
 //! - [`segmentation_score`]: the twin's labelled clutter sets, and segmentation scored on
 //!   them and on labelled real scans (recall and precision at 3 and 5 cm);
 //! - [`perception_report`]: what perception found in a frame or cloud, for people and as
@@ -34,6 +35,7 @@ pub mod scenario;
 pub mod scene_run;
 pub mod segmentation_score;
 pub mod sweep;
+pub mod synth;
 pub mod twin;
 
 pub use error::{Error, Result};

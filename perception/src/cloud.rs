@@ -7,17 +7,7 @@
 use serde::{Deserialize, Serialize};
 
 /// Width and height of the image a cloud was taken from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub struct ImageSize {
-    pub width: u32,
-    pub height: u32,
-}
-
-impl ImageSize {
-    pub fn pixel_count(self) -> usize {
-        self.width as usize * self.height as usize
-    }
-}
+pub use twinpick_frame::ImageSize;
 
 /// Storage type of a per-point field, as the file declared it (kept so a write reproduces it).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

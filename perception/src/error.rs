@@ -12,6 +12,9 @@ pub enum Error {
     /// A file whose content does not follow its format.
     #[error(transparent)]
     Format(#[from] FormatError),
+    /// A frame whose images and intrinsics do not hold together.
+    #[error(transparent)]
+    Frame(#[from] twinpick_frame::FrameError),
     /// A configuration value outside what the stage accepts.
     #[error("invalid config: `{field}` {reason}")]
     Config { field: String, reason: String },

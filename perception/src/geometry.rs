@@ -202,7 +202,7 @@ mod tests {
 
     #[test]
     fn the_closed_form_smallest_axis_is_the_decomposition_s() {
-        let mut rng = twinpick_kernels::rng::SplitMix64::new(3);
+        let mut rng = twinpick_rng::SplitMix64::new(3);
         for _ in 0..200 {
             let m = Matrix3::from_fn(|_, _| rng.unit() - 0.5);
             let cov = m * m.transpose() + Matrix3::from_diagonal(&Vector3::new(0.0, 1e-3, 0.0));

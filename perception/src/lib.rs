@@ -28,7 +28,7 @@ pub mod io;
 pub mod kdtree;
 pub mod ransac;
 pub mod rims;
-pub use twinpick_kernels::rng;
+pub use twinpick_rng as rng;
 pub mod roi;
 pub mod score;
 pub mod voxel;

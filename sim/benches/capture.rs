@@ -4,7 +4,7 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::path::Path;
 use std::time::Instant;
-use twinpick_perception::Camera;
+use twinpick_frame::Camera;
 use twinpick_sim::world::share;
 use twinpick_sim::{Scene, World, XtionSim};
 

@@ -13,8 +13,8 @@ use crate::{ObjectState, Result};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write;
 use std::path::Path;
-use twinpick_perception::RgbdFrame;
-use twinpick_perception::rng::SplitMix64;
+use twinpick_frame::RgbdFrame;
+use twinpick_rng::SplitMix64;
 
 /// The id image's value of object `i` (0 background, 1 cell, 2 robot).
 pub const OBJECT_ID_BASE: u32 = 100;

@@ -21,12 +21,9 @@ pub enum Error {
     Reference(String),
     #[error("physics: {0}")]
     Physics(String),
-    /// Perception on a rendered frame, or a data set file, failed.
+    /// A rendered or received frame whose images and intrinsics do not hold together.
     #[error(transparent)]
-    Perception(#[from] twinpick_perception::Error),
-    /// A training set could not be generated as configured.
-    #[error("data set generation: {0}")]
-    Generation(String),
+    Frame(#[from] twinpick_frame::FrameError),
     /// The synthetic camera's renderer could not start or read a frame back.
     #[error(transparent)]
     Render(#[from] RenderError),

@@ -6,8 +6,12 @@
 //! - [`world`]: the simulation and its clock, the commands the backends give it, ground truth;
 //! - [`backend`]: `SimArm` and `SimGripper`, the robot crate's `Arm` and `Gripper` over the world;
 //! - [`visual`]: the robot's looks, part by part, for the camera and for recordings;
-//! - [`camera`]: `XtionSim`, the synthetic Asus Xtion rendered with wgpu, the perception crate's
-//!   `Camera`.
+//! - [`camera`]: `XtionSim`, the synthetic Asus Xtion rendered with wgpu, a `Camera` of
+//!   `twinpick-frame` as a real device is.
+//!
+//! The twin stands on the robot crate, the frame types and the file readers alone: it knows
+//! nothing of perception, and the training sets cut from its renders are the root's
+//! (`twinpick::synth`).
 
 #![forbid(unsafe_code)]
 
@@ -24,7 +28,6 @@ pub mod robot_model;
 pub mod scene;
 pub mod scripted;
 pub mod server;
-pub mod synth;
 pub mod truth;
 pub mod visual;
 pub mod world;

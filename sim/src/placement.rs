@@ -4,7 +4,7 @@
 use crate::error::{Result, bad_field};
 use crate::objects::{Catalog, ObjectModel, Shape};
 use crate::scene::Scene;
-use twinpick_perception::rng::SplitMix64;
+use twinpick_rng::SplitMix64;
 
 #[derive(Debug, Clone)]
 pub struct Spawn {

@@ -6,10 +6,9 @@ mod support;
 
 use nalgebra::{Point3, Vector3};
 use support::{object, world};
-use twinpick_perception::{DepthImage, Pipeline, PipelineConfig};
+use twinpick_frame::DepthImage;
 use twinpick_sim::XtionSim;
 use twinpick_sim::camera::{AxialModel, ID_CELL, ID_FIRST_OBJECT, noise};
-use twinpick_sim::objects::Shape;
 use twinpick_sim::world::share;
 
 /// A camera `height_m` over a wide still belt, looking straight down, with the given noise
@@ -25,7 +24,7 @@ fn scene(height_m: f64, noise: &str, objects: &str) -> String {
 const ALL_OFF: &str =
     "shadows = false\naxial = false\nlateral = false\nquantise = false\ngrazing_dropout = false\n";
 
-fn depth_mm(frame: &twinpick_perception::RgbdFrame) -> &[u16] {
+fn depth_mm(frame: &twinpick_frame::RgbdFrame) -> &[u16] {
     match &frame.depth {
         DepthImage::Millimetres(d) => d,
         DepthImage::Metres(_) => panic!("the Xtion gives millimetres"),
@@ -168,80 +167,6 @@ fn projector_shadows_fall_beside_edges_on_the_side_away_from_the_projector() {
     }
     assert!(left > 200, "a shadow on the far side: {left} holes");
     assert_eq!(right, 0, "none on the projector's side");
-}
-
-fn locate_within_5_mm(placed: &[(&str, &str, [f64; 2])]) {
-    let mut objects = String::new();
-    for (k, (f, i, xy)) in placed.iter().enumerate() {
-        objects += &object(f, i, *xy, 25.0 * k as f64);
-    }
-    let shared = share(world(&scene(1.2, "seed = 3\n", &objects)));
-    shared.lock().expect("world").run_for(0.3);
-    let truth: Vec<[f64; 2]> = {
-        let w = shared.lock().expect("world");
-        (0..placed.len())
-            .map(|i| {
-                let model = w.object_model(i).expect("model");
-                let pose = w.object_pose(i).expect("pose");
-                // The footprint's centre: the middle of the mesh's extent (a banana's lies
-                // inside its curve), but a mug's is its cup's axis, handle aside.
-                let (lo, hi) = model.mesh().bounds();
-                let centre = match model.spec.shape {
-                    Shape::Mug { .. } => [0.0, 0.0],
-                    _ => [
-                        f64::from(lo[0] + hi[0]) / 2.0,
-                        f64::from(lo[1] + hi[1]) / 2.0,
-                    ],
-                };
-                let h = model.spec.shape.height_m();
-                let p = pose * Point3::new(centre[0], centre[1], h / 2.0);
-                [p.x, p.y]
-            })
-            .collect()
-    };
-    let mut camera = XtionSim::new(shared).expect("camera");
-    let base_from_camera = camera.config.base_from_camera();
-    let (frame, _) = camera.capture_with_ids().expect("frame");
-    let perception = Pipeline::new(PipelineConfig::default())
-        .expect("pipeline")
-        .run_frame(&frame)
-        .expect("perceives");
-    for (k, t) in truth.iter().enumerate() {
-        let nearest = perception
-            .objects
-            .iter()
-            .filter_map(|o| {
-                let c = o.support.as_ref()?.center_on_plane_m;
-                let p = base_from_camera * Point3::new(c[0], c[1], c[2]);
-                Some((p.x - t[0]).hypot(p.y - t[1]))
-            })
-            .fold(f64::INFINITY, f64::min);
-        assert!(
-            nearest < 0.005,
-            "{}: nearest detection {:.1} mm away",
-            placed[k].1,
-            nearest * 1e3
-        );
-    }
-}
-
-#[test]
-fn perception_locates_every_rendered_object_within_5_mm() {
-    locate_within_5_mm(&[
-        ("soda_can", "soda_can_1", [0.6, -0.25]),
-        ("food_can", "food_can_3", [0.85, -0.2]),
-        ("cereal_box", "cereal_box_2", [0.65, 0.1]),
-        ("ball", "ball_2", [0.85, 0.2]),
-        ("bowl", "bowl_1", [0.6, 0.35]),
-        ("water_bottle", "water_bottle_1", [0.85, 0.4]),
-    ]);
-    locate_within_5_mm(&[
-        ("coffee_mug", "coffee_mug_1", [0.6, -0.3]),
-        ("apple", "apple_1", [0.85, -0.25]),
-        ("orange", "orange_2", [0.6, 0.0]),
-        ("lemon", "lemon_1", [0.85, 0.05]),
-        ("banana", "banana_1", [0.6, 0.3]),
-    ]);
 }
 
 #[test]

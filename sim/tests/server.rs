@@ -10,7 +10,7 @@ use std::net::{SocketAddr, TcpStream};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 use support::world;
-use twinpick_perception::Camera;
+use twinpick_frame::Camera;
 use twinpick_robot::secondary::{Message, split_message};
 use twinpick_robot::ur_client::{UrConfig, UrRobot};
 use twinpick_robot::{Arm, ArmError, Gripper, GripperState, MoveSpeed};

@@ -1,13 +1,13 @@
 //! `twinpick dataset synth OUT/`: a classifier training set rendered in the twin, in the
-//! Washington RGB-D layout (the generator is `twinpick_sim::synth`).
+//! Washington RGB-D layout (the generator is `twinpick::synth`).
 
 use super::progress;
 use anyhow::Result;
 use clap::{Args, Subcommand};
 use std::path::{Path, PathBuf};
 use twinpick::segmentation_score::write_clutter_set;
+use twinpick::synth::{SynthConfig, generate};
 use twinpick_sim::clutter::ClutterConfig;
-use twinpick_sim::synth::{SynthConfig, generate};
 
 #[derive(Debug, Subcommand)]
 pub enum DatasetCommand {

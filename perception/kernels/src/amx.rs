@@ -410,7 +410,7 @@ mod tests {
             eprintln!("skipped: this CPU or kernel offers no AMX tiles");
             return;
         }
-        let mut rng = crate::rng::SplitMix64::new(5);
+        let mut rng = twinpick_rng::SplitMix64::new(5);
         // The classifier's second and third layers, and maps that end inside a block.
         for (channels_in, channels_out, height, width, pool) in [
             (32, 64, 30, 30, true),

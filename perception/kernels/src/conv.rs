@@ -315,7 +315,7 @@ mod tests {
 
     #[test]
     fn matches_the_direct_definition_pooled_or_not_in_one_tile_or_many() {
-        let mut rng = crate::rng::SplitMix64::new(9);
+        let mut rng = twinpick_rng::SplitMix64::new(9);
         // The second shape's patches span several tiles, and its odd map loses a row to pooling.
         for (channels_in, channels_out, height, width, kernel) in
             [(3, 4, 11, 9, 3), (64, 3, 31, 30, 5)]

@@ -217,7 +217,7 @@ mod tests {
             eprintln!("skipped: this CPU has no AVX-512");
             return;
         }
-        let mut rng = crate::rng::SplitMix64::new(3);
+        let mut rng = twinpick_rng::SplitMix64::new(3);
         let (inputs, outputs) = (200, 64);
         // Weights that f16 holds exactly, as a model stored in half precision has.
         let w: Vec<f32> = (0..inputs * outputs)

@@ -175,7 +175,7 @@ mod tests {
             eprintln!("skipped: this CPU has no AVX-512");
             return;
         }
-        let mut rng = crate::rng::SplitMix64::new(8);
+        let mut rng = twinpick_rng::SplitMix64::new(8);
         // The classifier's two first layers, then a map whose pooled rows are odd (a block of
         // one pooled pixel ends each) and whose last convolved row and column pooling drops.
         for (channels_in, height, width) in [(3, 64, 64), (1, 64, 64), (2, 12, 11)] {

@@ -17,9 +17,8 @@
 //!   pass forward and two back;
 //! - [`train_dense`]: the FC with its ReLU and its gradients.
 //!
-//! Beside them: [`rng`], the seeded generator every randomised stage of the project draws
-//! from, and [`reuse_freed_buffers`], the allocator policy a binary that runs these kernels
-//! sets once at start.
+//! Beside them: [`reuse_freed_buffers`], the allocator policy a binary that runs these kernels
+//! sets once at start. Dropout draws from `twinpick-rng`, the project's seeded generator.
 
 pub mod amx;
 pub mod conv;
@@ -28,7 +27,6 @@ mod direct;
 mod matmul;
 mod memory;
 pub mod moments;
-pub mod rng;
 pub mod train_conv;
 pub mod train_dense;
 pub mod train_norm;

@@ -154,7 +154,7 @@ fn deviation_sums(pixels: &[f32], centre: &[f32]) -> (Vec<f64>, Vec<f64>) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::rng::SplitMix64;
+    use twinpick_rng::SplitMix64;
 
     /// Mean and biased variance in f64, two passes.
     fn reference(values: &[f32], channels: usize) -> (Vec<f64>, Vec<f64>) {

@@ -317,7 +317,7 @@ mod tests {
     /// on the matrix tiles where the CPU has them.
     #[test]
     fn forward_matches_the_definition_and_gradients_are_its_adjoints() {
-        let mut rng = crate::rng::SplitMix64::new(4);
+        let mut rng = twinpick_rng::SplitMix64::new(4);
         let mut random =
             |n: usize| -> Vec<f32> { (0..n).map(|_| rng.between(-1.0, 1.0) as f32).collect() };
         for (channels_in, channels_out, height, width, kernel) in [

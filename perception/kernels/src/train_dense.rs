@@ -106,7 +106,7 @@ pub fn linear_relu_backward(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::rng::SplitMix64;
+    use twinpick_rng::SplitMix64;
 
     fn random(rng: &mut SplitMix64, n: usize) -> Vec<f32> {
         (0..n).map(|_| rng.between(-1.0, 1.0) as f32).collect()

@@ -7,8 +7,8 @@
 
 use crate::memory::par_written;
 use crate::moments::Moments;
-use crate::rng::SplitMix64;
 use rayon::prelude::*;
+use twinpick_rng::SplitMix64;
 
 /// Shape of a map going through batch norm, ReLU and optional 2x2 pooling.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -1,6 +1,6 @@
 //! The synthetic Asus Xtion: the twin's current state rendered with wgpu into colour, metric
 //! depth and instance ids from the camera pose in the scene, through the sensor's geometry and
-//! noise model ([`noise`]), as an [`RgbdFrame`] the perception crate reads like a real one.
+//! noise model ([`noise`]), as an [`RgbdFrame`] that perception reads like a real one.
 
 pub mod gpu;
 pub mod noise;
@@ -14,7 +14,7 @@ use gpu::{Frame, Item, Renderer, View};
 use nalgebra::{Isometry3, Matrix4, Translation3, UnitQuaternion, Vector3};
 use rayon::prelude::*;
 use std::collections::BTreeMap;
-use twinpick_perception::{Camera, CameraError, DepthImage, RgbImage, RgbdFrame};
+use twinpick_frame::{Camera, CameraError, DepthImage, RgbImage, RgbdFrame};
 
 pub use crate::scene::camera::{AxialModel, CameraConfig, LightConfig, NoiseConfig};
 pub use gpu::RenderError;

@@ -6,7 +6,7 @@
 
 use rayon::prelude::*;
 use std::f64::consts::FRAC_PI_2;
-use twinpick_perception::rng::SplitMix64;
+use twinpick_rng::SplitMix64;
 
 use crate::scene::camera::{AxialModel, NoiseConfig};
 

@@ -3,7 +3,7 @@
 
 use nalgebra::Isometry3;
 use serde::{Deserialize, Serialize};
-use twinpick_perception::CameraIntrinsics;
+use twinpick_frame::CameraIntrinsics;
 
 /// The scene's `[camera]` table.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -11,7 +11,7 @@ use std::io::{BufRead, BufReader, Read, Write};
 use std::net::{SocketAddr, TcpStream};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
-use twinpick_perception::{Camera, CameraError, CameraIntrinsics, DepthImage, RgbImage, RgbdFrame};
+use twinpick_frame::{Camera, CameraError, CameraIntrinsics, DepthImage, RgbImage, RgbdFrame};
 
 const FRAME: &[u8; 4] = b"TPF1";
 const ERROR: &[u8; 4] = b"TPE1";

@@ -9,20 +9,45 @@ pub mod crops;
 
 pub use config::SynthConfig;
 
-use crate::camera::XtionSim;
-use crate::error::{Error, Result};
-use crate::objects::Catalog;
-use crate::placement::{keeps_clear, uniform_point};
-use crate::scene::{ObjectPlacement, Scene};
-use crate::world::{World, lock, share};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::Instant;
+use twinpick_files::{FormatError, IoError};
 use twinpick_perception::dataset::manifest::Manifest;
 use twinpick_perception::dataset::washington;
 use twinpick_perception::rng::SplitMix64;
 use twinpick_perception::{Pipeline, PipelineConfig};
+use twinpick_sim::camera::XtionSim;
+use twinpick_sim::objects::Catalog;
+use twinpick_sim::placement::{keeps_clear, uniform_point};
+use twinpick_sim::scene::{ObjectPlacement, Scene};
+use twinpick_sim::world::{World, lock, share};
+
+/// Why a training set could not be generated.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SynthError {
+    #[error(transparent)]
+    Io(#[from] IoError),
+    /// A settings file that did not parse, or says something impossible.
+    #[error(transparent)]
+    Format(#[from] FormatError),
+    /// The twin could not build a frame's scene or render it.
+    #[error(transparent)]
+    Sim(#[from] twinpick_sim::Error),
+    /// Perception on a rendered frame, or a data set file, failed.
+    #[error(transparent)]
+    Perception(#[from] twinpick_perception::Error),
+    /// A family or instance the catalog does not hold.
+    #[error("{0}")]
+    Reference(String),
+    /// The settings cannot give a set (no instance can be placed, say).
+    #[error("data set generation: {0}")]
+    Generation(String),
+}
+
+pub type Result<T, E = SynthError> = std::result::Result<T, E>;
 
 /// What the generator records of its run in the set's manifest, beside the counts.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -149,7 +174,7 @@ pub fn generate(
     for f in &catalog.families {
         for i in &f.spec.instances {
             if washington::instance_number(&i.name).is_none() {
-                return Err(Error::Reference(format!(
+                return Err(SynthError::Reference(format!(
                     "instance `{}` is not named <family>_<n>, as the data set layout needs",
                     i.name
                 )));
@@ -182,7 +207,7 @@ pub fn generate(
             break;
         }
         if frames >= frame_limit {
-            return Err(Error::Generation(format!(
+            return Err(SynthError::Generation(format!(
                 "{frames} frames rendered and {} instances still lack crops: the objects are not being segmented",
                 wanted.len()
             )));
@@ -200,7 +225,9 @@ pub fn generate(
             *world = World::new(scene)?;
             world.run_for(config.settle_s);
         }
-        let (frame, ids) = camera.capture_with_ids()?;
+        let (frame, ids) = camera
+            .capture_with_ids()
+            .map_err(twinpick_sim::Error::from)?;
         let Some(rgb) = &frame.rgb else {
             unreachable!("the synthetic Xtion renders colour");
         };

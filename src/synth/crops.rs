@@ -3,11 +3,11 @@
 //! the perfect render's instance ids.
 
 use super::config::SynthConfig;
-use crate::camera::ID_FIRST_OBJECT;
 use std::collections::BTreeMap;
 use twinpick_perception::dataset::washington::CropImages;
 use twinpick_perception::objects::ImageRegion;
 use twinpick_perception::{DepthImage, RgbImage, RgbdFrame};
+use twinpick_sim::camera::ID_FIRST_OBJECT;
 
 /// The cut-out of one cluster's box: colour, depth and the cluster's mask.
 pub fn cut(frame: &RgbdFrame, rgb: &RgbImage, region: &ImageRegion) -> Option<CropImages> {

@@ -1,6 +1,12 @@
 //! The generator's settings: how many crops, and how widely each frame is randomised.
 
-use crate::error::{Error, Result, bad_field};
+use super::{Result, SynthError};
+use twinpick_files::{FormatError, Location};
+
+/// `path`'s value at `field` is not what it must be.
+fn bad_field(path: &Path, field: impl Into<String>, reason: impl Into<String>) -> SynthError {
+    FormatError::new(path, Location::Field(field.into()), reason).into()
+}
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -64,7 +70,8 @@ impl Default for SynthConfig {
 impl SynthConfig {
     /// A TOML file of these fields; missing ones keep their defaults.
     pub fn from_file(path: &Path) -> Result<Self> {
-        let config: SynthConfig = twinpick_files::read_toml::<_, Error>(path, "read synth config")?;
+        let config: SynthConfig =
+            twinpick_files::read_toml::<_, SynthError>(path, "read synth config")?;
         config.validate(path)?;
         Ok(config)
     }

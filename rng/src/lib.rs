@@ -1,5 +1,8 @@
 //! A small seeded generator (SplitMix64) so every randomised stage is reproducible from its
-//! config's seed, on any platform and thread count.
+//! config's seed, on any platform and thread count: the kernels' dropout and tests, perception's
+//! RANSAC and data set shuffles, the twin's placements, noise and clutter all draw from it.
+
+#![forbid(unsafe_code)]
 
 #[derive(Debug, Clone)]
 pub struct SplitMix64(u64);
