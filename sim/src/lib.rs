@@ -5,7 +5,8 @@
 //!   multibody;
 //! - [`world`]: the simulation and its clock, the commands the backends give it, ground truth;
 //! - [`backend`]: `SimArm` and `SimGripper`, the robot crate's `Arm` and `Gripper` over the world;
-//! - [`visual`]: the robot's looks, part by part, for the camera and for recordings;
+//! - [`visual`]: the robot's looks, part by part, for the camera and for recordings, its meshes
+//!   read by [`obj`];
 //! - [`camera`]: `XtionSim`, the synthetic Asus Xtion rendered with wgpu, a `Camera` of
 //!   `twinpick-frame` as a real device is.
 //!
@@ -21,6 +22,7 @@ pub mod clutter;
 pub mod convert;
 pub mod error;
 pub mod fixtures;
+pub mod obj;
 pub mod objects;
 pub mod placement;
 pub mod rig;

@@ -1,9 +1,8 @@
 //! What the robot looks like, part by part: each URDF visual as a triangle mesh on the rigid
 //! body that carries it. The synthetic camera draws these; a recording of a run shows them.
 
-use crate::camera::MARKER_COLOUR;
-use crate::camera::obj::read_obj;
 use crate::error::Result;
+use crate::obj::read_obj;
 use crate::objects::{Mesh, mesh as shapes};
 use crate::world::World;
 use nalgebra::Isometry3;
@@ -31,6 +30,9 @@ impl RobotVisual {
             .link_pose(world.bodies(), self.body, &self.body_from_mesh)
     }
 }
+
+/// The calibration marker's colour (links named `marker*`): a magenta no object family wears.
+pub const MARKER_COLOUR: [f32; 3] = [0.95, 0.05, 0.9];
 
 /// Every visual of the arm and the gripper, meshes read from their files and primitives
 /// tessellated, coloured as the synthetic camera draws them.

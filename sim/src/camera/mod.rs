@@ -4,7 +4,6 @@
 
 pub mod gpu;
 pub mod noise;
-pub mod obj;
 
 use crate::fixtures::{Role, cell_boxes};
 use crate::objects::{InstanceSpec, LidKind, Mesh, Pattern, Shape, mesh as shapes};
@@ -104,9 +103,6 @@ impl std::fmt::Debug for XtionSim {
             .finish_non_exhaustive()
     }
 }
-
-/// The calibration marker's colour (links named `marker*`): a magenta no object family wears.
-pub const MARKER_COLOUR: [f32; 3] = [0.95, 0.05, 0.9];
 
 pub const ID_CELL: u32 = 1;
 pub const ID_ROBOT: u32 = 2;
