@@ -8,6 +8,7 @@
 //! channels-last map gives. The folded network is built from a trained [`TwoStream`] and
 //! computes what its inference forward computes.
 
+use super::flex::{f32_slice, into_f32};
 use super::model::{ConvBlock, FILTERS, Fusion, Stream, TwoStream, final_map_side};
 use burn::backend::TensorMetadata;
 use burn::backend::flex::{Flex, FlexTensor};
@@ -56,20 +57,6 @@ pub trait FusedConvBackend: burn::backend::Backend {
         weight: FloatTensor<Self>,
         bias: FloatTensor<Self>,
     ) -> FloatTensor<Self>;
-}
-
-/// `t` as contiguous f32 storage, copied or converted only when it is not so already.
-pub(super) fn into_f32(t: FlexTensor) -> FlexTensor {
-    let t = t.to_contiguous();
-    if t.as_slice::<f32>().is_some() {
-        t
-    } else {
-        FlexTensor::from_data(t.into_data().convert::<f32>())
-    }
-}
-
-pub(super) fn f32_slice(t: &FlexTensor) -> &[f32] {
-    t.as_slice::<f32>().unwrap_or_default()
 }
 
 /// The shape of a fused layer taking the channels-last `x`, with `channels_out` filters.

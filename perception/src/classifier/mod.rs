@@ -5,6 +5,7 @@ pub mod batch;
 pub mod classify;
 pub mod device;
 pub mod eval;
+mod flex;
 pub mod fused;
 pub mod model;
 pub mod sgd;

@@ -7,7 +7,7 @@
 //! the names burn's `Sgd` uses (`momentum.velocity`), so checkpoints of either resume in the
 //! other.
 
-use super::fused::f32_slice;
+use super::flex::f32_slice;
 use burn::backend::flex::{Flex, FlexTensor};
 use burn::backend::tensor::FloatTensor;
 use burn::backend::{Dispatch, backend_extension};

@@ -5,7 +5,7 @@
 //! burn's own layers, whose batch norm and pooling are composed of many small passes over the
 //! largest activations.
 
-use super::fused::{f32_slice, into_f32};
+use super::flex::{f32_slice, into_f32};
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
 use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
 use burn::backend::autodiff::grads::Gradients;
