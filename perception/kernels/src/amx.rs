@@ -14,9 +14,10 @@
 //! runs lie one pixel apart, a fixed stride, which is what a tile load reads. The pixels of the
 //! last `kernel - 1` columns of each row wrap into the next row: they are computed and dropped.
 
-use crate::conv::{ConvShape, epilogue};
+use crate::conv::epilogue;
 use crate::memory::{Sink, par_written};
 use crate::moments::Moments;
+use crate::shape::ConvShape;
 use half::bf16;
 use rayon::prelude::*;
 use std::cell::RefCell;

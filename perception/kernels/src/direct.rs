@@ -6,7 +6,7 @@
 //! tap's 32 weights per pixel and tap. Shift, ReLU and 2x2 pooling follow in registers.
 //! Weights are `[(ky, kx, in), 32]`, as [`crate::conv`] takes them.
 
-use crate::conv::ConvShape;
+use crate::shape::ConvShape;
 use rayon::prelude::*;
 
 /// Output channels: two 16-lane vectors.

@@ -8,7 +8,8 @@
 //!   kernel;
 //! - [`amx`]: the same layer on Intel AMX tiles, in split bf16 with f32 sums, where the CPU
 //!   has them (asked at run time) and the layer's shape suits them;
-//! - [`dense`]: the fully connected layers as streams over blocked f32 or f16 weights.
+//! - [`dense`]: the fully connected layers as streams over blocked f32 or f16 weights;
+//! - [`shape`]: a layer's shape and its cut into tiles and bands, which all of them size by.
 //!
 //! Training (the ops behind the classifier's burn autodiff extension):
 //! - [`train_conv`]: the valid convolution and its weight and input gradients, with the
@@ -27,6 +28,7 @@ mod direct;
 mod matmul;
 mod memory;
 pub mod moments;
+pub mod shape;
 pub mod train_conv;
 pub mod train_dense;
 pub mod train_norm;

@@ -7,10 +7,11 @@
 //! Where the CPU has AMX, the forward pass of the layers that suit the tiles runs there.
 
 use crate::amx;
-use crate::conv::{ConvShape, patches};
+use crate::conv::patches;
 use crate::matmul::{View, matmul, matmul_into};
 use crate::memory::{filled, par_written};
 use crate::moments::Moments;
+use crate::shape::ConvShape;
 use rayon::prelude::*;
 use std::cell::{Cell, RefCell};
 
