@@ -6,8 +6,9 @@
 //! throughout, as the controller's own protocols.
 
 use super::controller::Shared;
+use super::incoming::{Line, read_line};
 use crate::camera::XtionSim;
-use std::io::{BufRead, BufReader, Read, Write};
+use std::io::{BufReader, Read, Write};
 use std::net::{SocketAddr, TcpStream};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
@@ -121,28 +122,12 @@ pub fn serve(shared: Arc<Shared>, camera: Arc<Mutex<XtionSim>>, stream: TcpStrea
         return;
     };
     let mut reader = BufReader::new(stream);
-    let mut line = Vec::new();
-    while !shared.stopping() {
-        match reader.read_until(b'\n', &mut line) {
-            Ok(0) => return,
-            Ok(_) if line.ends_with(b"\n") => {}
-            Ok(_) => continue,
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
-                ) && line.len() <= MAX_REQUEST =>
-            {
-                continue;
-            }
-            Err(_) => return,
-        }
-        if line.len() > MAX_REQUEST {
+    while let Some(line) = read_line(&shared.stopping, &mut reader, MAX_REQUEST) {
+        let Line::Text(line) = line else {
             let _ = writer.write_all(&package(ERROR, b"request longer than any request"));
             return;
-        }
-        let request = String::from_utf8_lossy(&line).trim().to_string();
-        line.clear();
+        };
+        let request = line.trim().to_string();
         let reply = if request == CAPTURE {
             let frame = camera
                 .lock()

@@ -3,7 +3,8 @@
 //! stays; one longer than any command is refused and the connection closed.
 
 use super::controller::Shared;
-use std::io::{BufRead, BufReader, Write};
+use super::incoming::{Line, read_line};
+use std::io::{BufReader, Write};
 use std::net::TcpStream;
 use std::sync::Arc;
 use std::time::Duration;
@@ -21,38 +22,14 @@ pub fn serve(shared: Arc<Shared>, stream: TcpStream) {
         return;
     }
     let mut reader = BufReader::new(stream);
-    let mut line = Vec::new();
-    while !shared.stopping() {
-        match reader.read_until(b'\n', &mut line) {
-            Ok(0) => return,
-            Ok(_) if line.ends_with(b"\n") => {}
-            Ok(_) => continue,
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
-                ) =>
-            {
-                if line.len() > MAX_LINE {
-                    let _ = writeln!(
-                        writer,
-                        "could not understand: line longer than {MAX_LINE} bytes"
-                    );
-                    return;
-                }
-                continue;
-            }
-            Err(_) => return,
-        }
-        if line.len() > MAX_LINE {
+    while let Some(line) = read_line(&shared.stopping, &mut reader, MAX_LINE) {
+        let Line::Text(text) = line else {
             let _ = writeln!(
                 writer,
                 "could not understand: line longer than {MAX_LINE} bytes"
             );
             return;
-        }
-        let text = String::from_utf8_lossy(&line).into_owned();
-        line.clear();
+        };
         let answer = match Command::parse(&text) {
             Ok(command) => {
                 let mut c = shared.controller();

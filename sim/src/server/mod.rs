@@ -7,6 +7,7 @@
 pub mod camera;
 pub mod controller;
 pub mod dashboard;
+mod incoming;
 pub mod rtde;
 pub mod secondary;
 

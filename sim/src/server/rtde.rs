@@ -5,7 +5,8 @@
 //! connection only.
 
 use super::controller::{Shared, Snapshot};
-use std::io::{Read, Write};
+use super::incoming::read_some;
+use std::io::Write;
 use std::net::TcpStream;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
@@ -114,18 +115,10 @@ fn answer(
     let mut chunk = [0u8; 4096];
     let mut outputs: Option<(Recipe, f64)> = None;
     let mut inputs = 0u8;
-    while !shared.stopping() {
-        match stream.read(&mut chunk) {
-            Ok(0) => return Ok(()),
-            Ok(n) => buf.extend_from_slice(&chunk[..n]),
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
-                ) =>
-            {
-                continue;
-            }
+    loop {
+        match read_some(&shared.stopping, &mut stream, &mut chunk) {
+            Ok(Some(n)) => buf.extend_from_slice(&chunk[..n]),
+            Ok(None) => return Ok(()),
             Err(e) => return Err(e.to_string()),
         }
         loop {
@@ -222,7 +215,6 @@ fn answer(
             }
         }
     }
-    Ok(())
 }
 
 fn command_of(reply: &Reply, asked: Command) -> Command {

@@ -4,7 +4,8 @@
 //! make. The program a connection sent stops when that connection closes.
 
 use super::controller::Shared;
-use std::io::{Read, Write};
+use super::incoming::read_some;
+use std::io::Write;
 use std::net::TcpStream;
 use std::sync::Arc;
 use std::sync::mpsc::{Receiver, channel};
@@ -67,20 +68,7 @@ fn read_scripts(
             .encode((time * 1e6) as u64),
         );
     };
-    while !shared.stopping() {
-        let n = match stream.read(&mut chunk) {
-            Ok(0) => return,
-            Ok(n) => n,
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
-                ) =>
-            {
-                continue;
-            }
-            Err(_) => return,
-        };
+    while let Ok(Some(n)) = read_some(&shared.stopping, &mut stream, &mut chunk) {
         let scripts = match assembler.push(&chunk[..n]) {
             Ok(s) => s,
             Err(why) => {
