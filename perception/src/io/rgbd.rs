@@ -107,7 +107,12 @@ pub fn read_rgbd_pair(
         }
         None => None,
     };
-    Ok(RgbdFrame::new(intrinsics, DepthImage::Millimetres(depth), rgb, 0.0)?)
+    Ok(RgbdFrame::new(
+        intrinsics,
+        DepthImage::Millimetres(depth),
+        rgb,
+        0.0,
+    )?)
 }
 
 pub fn write_depth_png(path: &Path, width: u32, height: u32, depth_mm: &[u16]) -> Result<()> {
