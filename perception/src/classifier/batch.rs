@@ -114,7 +114,8 @@ pub fn labels(classes: &[usize], device: &Device) -> Tensor<1, Int> {
     Tensor::from_data(TensorData::new(values, [classes.len()]), device)
 }
 
-/// A tensor's values as f32, in row-major order.
+/// A tensor's values as f32, in row-major order. Converted to f32 first, the data always
+/// reads back as f32, so the empty default is never what a caller gets.
 pub fn values<const D: usize>(t: Tensor<D>) -> Vec<f32> {
     t.into_data()
         .convert::<f32>()

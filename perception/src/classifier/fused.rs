@@ -8,6 +8,7 @@
 //! channels-last map gives. The folded network is built from a trained [`TwoStream`] and
 //! computes what its inference forward computes.
 
+use super::batch::values;
 use super::flex::{f32_slice, into_f32};
 use super::model::{ConvBlock, FILTERS, Fusion, Stream, TwoStream, final_map_side};
 use burn::backend::TensorMetadata;
@@ -193,11 +194,7 @@ impl FoldedConv {
             .reshape([k * k * input, out]);
         let weights = if units == MatrixUnits::Tiles && amx::fits(k, input, out) {
             let device = weight.device();
-            let values: Vec<f32> = weight
-                .into_data()
-                .convert::<f32>()
-                .try_to_vec()
-                .unwrap_or_default();
+            let values = values(weight);
             let packed = amx::pack_weights(&values, k, input, out);
             let len = packed.len();
             ConvWeights::Tiles(Tensor::from_data(
@@ -273,11 +270,7 @@ impl FoldedDense {
         let [_, outputs] = weight.dims();
         let device = weight.device();
         let weight = if dense::fits(outputs) {
-            let values: Vec<f32> = weight
-                .into_data()
-                .convert::<f32>()
-                .try_to_vec()
-                .unwrap_or_default();
+            let values = values(weight);
             let len = values.len();
             let data = if dense::exact_in_f16(&values) {
                 (

@@ -197,12 +197,7 @@ mod tests {
     use burn::optim::momentum::MomentumConfig;
     use burn::tensor::TensorData;
 
-    fn values<const D: usize>(t: Tensor<D>) -> Vec<f32> {
-        t.into_data()
-            .convert::<f32>()
-            .try_to_vec()
-            .unwrap_or_default()
-    }
+    use crate::classifier::batch::values;
 
     /// Three steps of the fused update against burn's `Sgd` on the same parameter and
     /// gradients, with and without momentum, with weight decay and dampening.

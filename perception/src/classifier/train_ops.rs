@@ -5,6 +5,7 @@
 //! burn's own layers, whose batch norm and pooling are composed of many small passes over the
 //! largest activations.
 
+use super::batch::values;
 use super::flex::{f32_slice, into_f32};
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
 use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
@@ -410,12 +411,7 @@ pub fn norm_relu_pool_train(
     // Four 16-bit draws, each exact in f32.
     let seed = if drop_probability > 0.0 {
         let draw = Tensor::<1>::random([4], Distribution::Uniform(0.0, 65536.0), &z.device());
-        let words: Vec<f32> = draw
-            .into_data()
-            .convert::<f32>()
-            .try_to_vec()
-            .unwrap_or_default();
-        words
+        values(draw)
             .iter()
             .fold(0u64, |acc, &w| acc << 16 | (w as u64).min(0xFFFF))
     } else {
