@@ -67,7 +67,12 @@ pub fn write_clutter_set(
             got: e.to_string(),
         })?;
         twinpick_files::write(&out.join("intrinsics.toml"), "write intrinsics", intrinsics)?;
-        let labels = serde_json::to_string_pretty(&labelled.objects).unwrap_or_default();
+        let labels =
+            serde_json::to_string_pretty(&labelled.objects).map_err(|e| crate::Error::Setting {
+                what: "labels",
+                expected: "values JSON can hold",
+                got: e.to_string(),
+            })?;
         twinpick_files::write(&out.join(LABELS), "write the frame's labels", labels)?;
         progress(k + 1);
     }
@@ -76,7 +81,11 @@ pub fn write_clutter_set(
         frames,
         held_out_from: ((frames as f64) * (1.0 - held_out)).round() as usize,
     };
-    let text = serde_json::to_string_pretty(&manifest).unwrap_or_default();
+    let text = serde_json::to_string_pretty(&manifest).map_err(|e| crate::Error::Setting {
+        what: "manifest",
+        expected: "values JSON can hold",
+        got: e.to_string(),
+    })?;
     twinpick_files::write(&dir.join(MANIFEST), "write the set's manifest", text)?;
     Ok(manifest)
 }
@@ -201,6 +210,7 @@ pub fn score_paths(paths: &[PathBuf], config: &PipelineConfig) -> Result<Vec<Par
             let name = path.display().to_string();
             let m = score_frame(&truth, &result);
             add(&mut clouds, &name, &m, &truth, &result);
+            // The label field is there (mosd_objects found it), so the segments are too.
             let apart = mosd_segments(&cloud).unwrap_or_default();
             let m = score_frame(&apart, &result);
             add(&mut segments, &name, &m, &apart, &result);

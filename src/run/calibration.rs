@@ -72,6 +72,7 @@ pub(super) fn calibrate(
     match scenario.calibration.method {
         CalibrationMethodName::File => {
             let truth = scenario.clear_belt_scene(seed).camera.base_from_camera();
+            // A scenario with method = "file" and no file is refused when it is read.
             let path = scenario.calibration.file.clone().unwrap_or_default();
             let calibration = Calibration::load(&path)?;
             let report = CalibrationReport::new("file", &calibration, Vec::new(), &truth);
