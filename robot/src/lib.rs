@@ -9,6 +9,8 @@
 //!   geometric Jacobian, damped least-squares IK;
 //! - [`motion`]: synchronised trapezoidal joint moves within velocity and acceleration limits;
 //! - [`cartesian`]: straight-line TCP moves, refused where the IK branch would flip;
+//! - [`planner`]: the arm's kinematics and limits together, planning joint moves and straight
+//!   lines for every arm (the cell's plans, the twin, its controller, the UR client);
 //! - [`section`]: an object's cross-section at the grasp height, and where the gripper's axis
 //!   goes so that every finger meets it at once;
 //! - [`safety`]: the envelope every plan is checked against (joints, workspace box, floor,
@@ -35,6 +37,7 @@ pub mod description;
 pub mod error;
 pub mod mesh;
 pub mod motion;
+pub mod planner;
 pub mod rtde;
 pub mod safety;
 pub mod secondary;

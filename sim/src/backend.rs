@@ -4,9 +4,9 @@
 
 use crate::world::{ArmPath, GripperCommand, SharedWorld, World, lock};
 use nalgebra::Isometry3;
-use twinpick_robot::cartesian::{LinearMove, plan_linear_move};
-use twinpick_robot::motion::{DynamicLimits, plan_joint_move};
-use twinpick_robot::ur::{JointLimits, UrParameters, forward};
+use twinpick_robot::cartesian::LinearMove;
+use twinpick_robot::planner::MotionModel;
+use twinpick_robot::ur::forward;
 use twinpick_robot::{Arm, ArmError, Gripper, GripperError, GripperState, MoveSpeed};
 
 /// A move has arrived when every joint is this close to its goal and this slow.
@@ -16,9 +16,7 @@ pub(crate) const ARRIVED_RAD_PER_S: f64 = 0.02;
 #[derive(Debug, Clone)]
 pub struct SimArm {
     world: SharedWorld,
-    pub params: UrParameters,
-    pub limits: JointLimits,
-    pub dynamics: DynamicLimits,
+    pub model: MotionModel,
     /// From the URDF: where the TCP link is relative to `tool0`.
     pub tool0_from_tcp: Isometry3<f64>,
 }
@@ -28,9 +26,7 @@ impl SimArm {
         let tool0_from_tcp = tool0_from_tcp(&lock(&world));
         SimArm {
             world,
-            params: UrParameters::UR10,
-            limits: JointLimits::UR10,
-            dynamics: DynamicLimits::UR10,
+            model: MotionModel::UR10,
             tool0_from_tcp,
         }
     }
@@ -73,7 +69,7 @@ impl Arm for SimArm {
     ) -> Result<(), ArmError> {
         speed.check()?;
         for (j, &q) in goal.iter().enumerate() {
-            let (lo, hi) = (self.limits.lower[j], self.limits.upper[j]);
+            let (lo, hi) = (self.model.limits.lower[j], self.model.limits.upper[j]);
             if !(lo..=hi).contains(&q) {
                 return Err(ArmError::LimitViolation(format!(
                     "joint {} goal {q:.4} rad outside [{lo:.4}, {hi:.4}]",
@@ -87,7 +83,9 @@ impl Arm for SimArm {
             return Err(ArmError::ProtectiveStop(stop.to_string()));
         }
         let start = w.joint_positions();
-        let traj = plan_joint_move(start, goal, &self.dynamics, speed.scale)
+        let traj = self
+            .model
+            .joint_move(start, goal, speed.scale)
             .map_err(ArmError::from_planning)?;
         self.run(&mut w, ArmPath::Joint(Box::new(traj)), timeout_secs)
     }
@@ -107,15 +105,10 @@ impl Arm for SimArm {
         let start = w.joint_positions();
         let goal = base_from_tcp * self.tool0_from_tcp.inverse();
         let motion = LinearMove::at(speed.max_tool_speed_mps, speed.tool_acceleration_mps2);
-        let path = plan_linear_move(
-            &self.params,
-            &self.limits,
-            &self.dynamics,
-            start,
-            &goal,
-            &motion,
-        )
-        .map_err(ArmError::from_planning)?;
+        let path = self
+            .model
+            .straight_line(start, &goal, &motion)
+            .map_err(ArmError::from_planning)?;
         self.run(&mut w, ArmPath::Samples(path), timeout_secs)
     }
 
@@ -136,7 +129,7 @@ impl Arm for SimArm {
     fn tcp_pose(&self) -> Result<Isometry3<f64>, ArmError> {
         let q = lock(&self.world).joint_positions();
         // The controller reports the TCP from its encoders through its own kinematics.
-        Ok(forward(&self.params, &q) * self.tool0_from_tcp)
+        Ok(forward(&self.model.params, &q) * self.tool0_from_tcp)
     }
 }
 

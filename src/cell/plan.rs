@@ -7,10 +7,10 @@ use super::config::CellConfig;
 use super::grasp::Grasp;
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use std::f64::consts::PI;
-use twinpick_robot::cartesian::{LinearMove, plan_linear_move};
-use twinpick_robot::motion::{DynamicLimits, plan_joint_move};
+use twinpick_robot::cartesian::LinearMove;
+use twinpick_robot::planner::MotionModel;
 use twinpick_robot::safety::SafetyEnvelope;
-use twinpick_robot::ur::{JointLimits, UrParameters, forward, inverse_on_branch};
+use twinpick_robot::ur::{forward, inverse_on_branch};
 
 /// The tool pose with the TCP at `p`, pointing down, finger 0 at `yaw`.
 pub fn tool_down(p: Point3<f64>, yaw: f64) -> Isometry3<f64> {
@@ -93,9 +93,7 @@ impl PickPlan {
 
 #[derive(Debug, Clone)]
 pub struct Planner {
-    pub params: UrParameters,
-    pub limits: JointLimits,
-    pub dynamics: DynamicLimits,
+    pub model: MotionModel,
     pub envelope: SafetyEnvelope,
     pub tool0_from_tcp: Isometry3<f64>,
     /// The straight moves' acceleration, m/s².
@@ -109,9 +107,7 @@ pub struct Planner {
 impl Planner {
     pub fn ur10(tool0_from_tcp: Isometry3<f64>) -> Self {
         Planner {
-            params: UrParameters::UR10,
-            limits: JointLimits::UR10,
-            dynamics: DynamicLimits::UR10,
+            model: MotionModel::UR10,
             envelope: SafetyEnvelope::default(),
             tool0_from_tcp,
             linear_acceleration_mps2: LinearMove::default().max_acceleration_mps2,
@@ -122,7 +118,7 @@ impl Planner {
     }
 
     pub fn tcp_of(&self, q: &[f64; 6]) -> Isometry3<f64> {
-        forward(&self.params, q) * self.tool0_from_tcp
+        forward(&self.model.params, q) * self.tool0_from_tcp
     }
 
     /// Where the TCP goes along `steps` from joints `from`, base frame: a joint move's path
@@ -148,8 +144,8 @@ impl Planner {
                 Step::Line { tcp, .. } => {
                     path.push(Point3::from(tcp.translation.vector));
                     if let Ok(next) = inverse_on_branch(
-                        &self.params,
-                        &self.limits,
+                        &self.model.params,
+                        &self.model.limits,
                         &(tcp * self.tool0_from_tcp.inverse()),
                         &q,
                     ) {
@@ -163,7 +159,7 @@ impl Planner {
 
     fn check(&self, path: &[(f64, [f64; 6])]) -> Result<(), String> {
         self.envelope
-            .check(&self.params, &self.tool0_from_tcp, path)
+            .check(&self.model.params, &self.tool0_from_tcp, path)
             .map_err(|e| e.to_string())?;
         if let Some(body) = &self.body {
             // Every few centimetres of a move is close enough for links a few centimetres thick.
@@ -178,7 +174,10 @@ impl Planner {
     }
 
     pub fn joints(&self, from: [f64; 6], goal: [f64; 6], scale: f64) -> Result<Step, String> {
-        let traj = plan_joint_move(from, goal, &self.dynamics, scale).map_err(|e| e.to_string())?;
+        let traj = self
+            .model
+            .joint_move(from, goal, scale)
+            .map_err(|e| e.to_string())?;
         self.check(&traj.samples(0.02))?;
         Ok(Step::Joints {
             goal,
@@ -193,8 +192,8 @@ impl Planner {
         scale: f64,
     ) -> Result<Step, String> {
         let goal = inverse_on_branch(
-            &self.params,
-            &self.limits,
+            &self.model.params,
+            &self.model.limits,
             &(tcp * self.tool0_from_tcp.inverse()),
             &from,
         )
@@ -210,15 +209,9 @@ impl Planner {
         speed_mps: f64,
     ) -> Result<Vec<(f64, [f64; 6])>, String> {
         let motion = LinearMove::at(speed_mps, self.linear_acceleration_mps2);
-        plan_linear_move(
-            &self.params,
-            &self.limits,
-            &self.dynamics,
-            from,
-            &(tcp * self.tool0_from_tcp.inverse()),
-            &motion,
-        )
-        .map_err(|e| e.to_string())
+        self.model
+            .straight_line(from, &(tcp * self.tool0_from_tcp.inverse()), &motion)
+            .map_err(|e| e.to_string())
     }
 
     pub fn line(

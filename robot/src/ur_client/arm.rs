@@ -5,10 +5,11 @@
 
 use super::link::{LinkError, PLAYING, RobotState, UrLink};
 use crate::arm::{Arm, ArmError, MoveSpeed};
-use crate::cartesian::{LinearMove, plan_linear_move};
+use crate::cartesian::LinearMove;
 use crate::dashboard::{Command as DashboardCommand, RobotMode, SafetyMode};
-use crate::motion::{DynamicLimits, movej_arguments, plan_movej};
-use crate::ur::{JointLimits, UrParameters, forward};
+use crate::motion::{movej_arguments, plan_movej};
+use crate::planner::MotionModel;
+use crate::ur::forward;
 use crate::urscript::{Instruction, Program, Target};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use std::sync::Arc;
@@ -72,31 +73,27 @@ enum Goal {
 #[derive(Debug, Clone)]
 pub struct UrArm {
     link: Arc<UrLink>,
-    pub params: UrParameters,
-    pub limits: JointLimits,
-    pub dynamics: DynamicLimits,
+    pub model: MotionModel,
 }
 
 impl UrArm {
     pub fn new(link: Arc<UrLink>) -> Self {
         UrArm {
             link,
-            params: UrParameters::UR10,
-            limits: JointLimits::UR10,
-            dynamics: DynamicLimits::UR10,
+            model: MotionModel::UR10,
         }
     }
 
     /// The TCP offset the controller is set up with, from what it reports.
     fn tool0_from_tcp(&self, state: &RobotState) -> Isometry3<f64> {
-        forward(&self.params, &state.q).inverse() * pose_of(&state.tcp)
+        forward(&self.model.params, &state.q).inverse() * pose_of(&state.tcp)
     }
 
     fn check_envelope(&self, state: &RobotState, path: &[(f64, [f64; 6])]) -> Result<(), ArmError> {
         self.link
             .config
             .envelope
-            .check(&self.params, &self.tool0_from_tcp(state), path)
+            .check(&self.model.params, &self.tool0_from_tcp(state), path)
             .map_err(|e| ArmError::LimitViolation(e.to_string()))
     }
 
@@ -230,7 +227,7 @@ impl Arm for UrArm {
         speed.check()?;
         let state = self.ready_state()?;
         let scale = speed.scale * self.link.config.speed_scale;
-        let (a, v) = movej_arguments(state.q, goal, &self.dynamics, scale);
+        let (a, v) = movej_arguments(state.q, goal, &self.model.dynamics, scale);
         let plan =
             plan_movej(state.q, goal, a, v).map_err(|e| ArmError::LimitViolation(e.to_string()))?;
         self.check_envelope(&state, &plan.samples(0.01))?;
@@ -254,15 +251,10 @@ impl Arm for UrArm {
         let state = self.ready_state()?;
         let goal_tool0 = base_from_tcp * self.tool0_from_tcp(&state).inverse();
         let motion = LinearMove::at(speed.max_tool_speed_mps, speed.tool_acceleration_mps2);
-        let path = plan_linear_move(
-            &self.params,
-            &self.limits,
-            &self.dynamics,
-            state.q,
-            &goal_tool0,
-            &motion,
-        )
-        .map_err(ArmError::from_planning)?;
+        let path = self
+            .model
+            .straight_line(state.q, &goal_tool0, &motion)
+            .map_err(ArmError::from_planning)?;
         self.check_envelope(&state, &path)?;
         let instruction = Instruction::MoveL {
             target: Target::Pose(pose_vector(&base_from_tcp)),

@@ -9,11 +9,12 @@ use std::collections::VecDeque;
 use std::sync::mpsc::Sender;
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
-use twinpick_robot::cartesian::{LinearMove, plan_linear_move};
+use twinpick_robot::cartesian::LinearMove;
 use twinpick_robot::dashboard::{RobotMode, SafetyMode};
-use twinpick_robot::motion::{DynamicLimits, plan_movej};
+use twinpick_robot::motion::plan_movej;
+use twinpick_robot::planner::MotionModel;
 use twinpick_robot::secondary::Message;
-use twinpick_robot::ur::{JointLimits, UrParameters, forward, inverse_nearest};
+use twinpick_robot::ur::{forward, inverse_nearest};
 use twinpick_robot::ur_client::GripperIo;
 use twinpick_robot::ur_client::arm::{pose_of, pose_vector};
 use twinpick_robot::urscript::{Instruction, Program, Target};
@@ -64,9 +65,7 @@ struct Running {
 /// The controller's own state, behind the server's one lock.
 pub struct Controller {
     world: SharedWorld,
-    params: UrParameters,
-    limits: JointLimits,
-    dynamics: DynamicLimits,
+    model: MotionModel,
     tool0_from_tcp: Isometry3<f64>,
     finger_length_m: f64,
     io: GripperIo,
@@ -108,9 +107,7 @@ impl Controller {
         };
         let mut c = Controller {
             world,
-            params: UrParameters::UR10,
-            limits: JointLimits::UR10,
-            dynamics: DynamicLimits::UR10,
+            model: MotionModel::UR10,
             tool0_from_tcp,
             finger_length_m,
             io,
@@ -258,14 +255,14 @@ impl Controller {
                 Target::Joints(q) => Ok(*q),
                 Target::Pose(p) => {
                     let tool0 = pose_of(p) * self.tool0_from_tcp.inverse();
-                    inverse_nearest(&self.params, &self.limits, &tool0, &start)
+                    inverse_nearest(&self.model.params, &self.model.limits, &tool0, &start)
                         .map_err(|e| format!("no joint solution for {p:?}: {e}"))
                 }
             }
         };
         let within_limits = |q: &[f64; 6]| -> Result<(), String> {
             for (j, v) in q.iter().enumerate() {
-                let (lo, hi) = (self.limits.lower[j], self.limits.upper[j]);
+                let (lo, hi) = (self.model.limits.lower[j], self.model.limits.upper[j]);
                 if !(lo..=hi).contains(v) {
                     return Err(format!(
                         "joint {} target {v:.4} rad outside its limits [{lo:.4}, {hi:.4}]",
@@ -292,19 +289,13 @@ impl Controller {
             Instruction::MoveL { target, a, v, .. } => {
                 let goal = match target {
                     Target::Pose(p) => pose_of(p) * self.tool0_from_tcp.inverse(),
-                    Target::Joints(q) => forward(&self.params, q),
+                    Target::Joints(q) => forward(&self.model.params, q),
                 };
                 let motion = LinearMove::at(*v, *a);
-                plan_linear_move(
-                    &self.params,
-                    &self.limits,
-                    &self.dynamics,
-                    start,
-                    &goal,
-                    &motion,
-                )
-                .map(ArmPath::Samples)
-                .map_err(|e| e.to_string())
+                self.model
+                    .straight_line(start, &goal, &motion)
+                    .map(ArmPath::Samples)
+                    .map_err(|e| e.to_string())
             }
             other => Err(format!("{other:?} is not a move")),
         }
@@ -475,7 +466,7 @@ impl Controller {
             qd: w.joint_velocities(),
             target_q: w.arm_goal(),
             // The controller reports the TCP from its encoders through its own kinematics.
-            tcp: pose_vector(&(forward(&self.params, &q) * self.tool0_from_tcp)),
+            tcp: pose_vector(&(forward(&self.model.params, &q) * self.tool0_from_tcp)),
             robot_mode: self.robot_mode,
             safety_mode: self.safety_mode,
             runtime_state: if self.program.is_some() {
