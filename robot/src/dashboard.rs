@@ -111,15 +111,20 @@ impl Command {
 
     /// A line as the server reads it: case and surrounding blanks do not matter; a line it
     /// does not know gives the reply a controller gives (`could not understand: '…'`).
-    pub fn parse(line: &str) -> Result<Command, String> {
+    pub fn parse(line: &str) -> Result<Command, NotUnderstood> {
         let words = line.trim().to_ascii_lowercase();
         Self::ALL
             .iter()
             .find(|c| c.1 == words)
             .map(|c| c.0)
-            .ok_or_else(|| format!("could not understand: '{}'", line.trim()))
+            .ok_or_else(|| NotUnderstood(line.trim().to_string()))
     }
 }
+
+/// A dashboard line no command matches; its words are the reply a controller gives.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("could not understand: '{0}'")]
+pub struct NotUnderstood(pub String);
 
 /// The server's reply line to `command` on a robot in `robot` and `safety` modes (no newline).
 pub fn reply(command: Command, robot: RobotMode, safety: SafetyMode) -> String {
@@ -168,10 +173,8 @@ mod tests {
             assert_eq!(Command::parse(&c.line()), Ok(c));
         }
         assert_eq!(Command::parse("  Power On \r"), Ok(Command::PowerOn));
-        assert_eq!(
-            Command::parse("fly away"),
-            Err("could not understand: 'fly away'".into())
-        );
+        let refused = Command::parse("fly away").expect_err("no such command");
+        assert_eq!(refused.to_string(), "could not understand: 'fly away'");
         let mode = reply(Command::RobotMode, RobotMode::Running, SafetyMode::Normal);
         assert_eq!(mode, "Robotmode: RUNNING");
         assert_eq!(robot_mode_of(&mode), Some(RobotMode::Running));

@@ -197,6 +197,17 @@ pub fn split_message(buf: &[u8]) -> Result<Option<(Message, usize)>, SecondaryEr
     Ok(Some((message, size)))
 }
 
+/// Why the script a client streams cannot be run: the connection's script is lost.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum ScriptError {
+    #[error("script text is not UTF-8")]
+    NotUtf8,
+    #[error("a program longer than {MAX_SCRIPT} bytes")]
+    ProgramTooLong,
+    #[error("a line longer than {MAX_SCRIPT} bytes")]
+    LineTooLong,
+}
+
 /// Cuts the script text a client streams into what the controller runs: a `def` or `sec`
 /// program once its `end` line (in column 1) has come, or one bare statement per line.
 #[derive(Debug, Default)]
@@ -208,13 +219,12 @@ pub struct ScriptAssembler {
 impl ScriptAssembler {
     /// Takes more bytes; returns every script they complete, in order. Text that is not UTF-8,
     /// or a program longer than [`MAX_SCRIPT`], is an error (the connection's script is lost).
-    pub fn push(&mut self, bytes: &[u8]) -> Result<Vec<String>, String> {
+    pub fn push(&mut self, bytes: &[u8]) -> Result<Vec<String>, ScriptError> {
         self.pending.extend_from_slice(bytes);
         let mut scripts = Vec::new();
         while let Some(end) = self.pending.iter().position(|&b| b == b'\n') {
             let line: Vec<u8> = self.pending.drain(..=end).collect();
-            let line =
-                String::from_utf8(line).map_err(|_| "script text is not UTF-8".to_string())?;
+            let line = String::from_utf8(line).map_err(|_| ScriptError::NotUtf8)?;
             let line = line.trim_end_matches(['\n', '\r']);
             match &mut self.program {
                 Some(program) => {
@@ -222,7 +232,7 @@ impl ScriptAssembler {
                     program.push('\n');
                     if program.len() > MAX_SCRIPT {
                         self.program = None;
-                        return Err(format!("a program longer than {MAX_SCRIPT} bytes"));
+                        return Err(ScriptError::ProgramTooLong);
                     }
                     if line.trim_end() == "end" && !line.starts_with([' ', '\t']) {
                         scripts.extend(self.program.take());
@@ -237,7 +247,7 @@ impl ScriptAssembler {
         }
         if self.pending.len() > MAX_SCRIPT {
             self.pending.clear();
-            return Err(format!("a line longer than {MAX_SCRIPT} bytes"));
+            return Err(ScriptError::LineTooLong);
         }
         Ok(scripts)
     }

@@ -55,7 +55,7 @@ pub fn serve(shared: Arc<Shared>, stream: TcpStream) {
                 }
                 answer
             }
-            Err(not_understood) => not_understood,
+            Err(not_understood) => not_understood.to_string(),
         };
         if writeln!(writer, "{answer}").is_err() {
             return;
