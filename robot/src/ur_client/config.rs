@@ -93,9 +93,23 @@ impl Default for GripperIo {
     }
 }
 
+/// A connection setting out of range: which, what it must be, what it was.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{field}: expected {expected}, got {got}")]
+pub struct SettingError {
+    pub field: &'static str,
+    pub expected: &'static str,
+    pub got: String,
+}
+
 impl UrConfig {
     /// Checks every field, naming the first bad one.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), SettingError> {
+        let bad = |field: &'static str, expected: &'static str, got: String| SettingError {
+            field,
+            expected,
+            got,
+        };
         let positive = [
             ("connect_timeout_s", self.connect_timeout_s),
             ("state_silence_s", self.state_silence_s),
@@ -109,28 +123,31 @@ impl UrConfig {
             ("gripper.max_force_n", self.gripper.max_force_n),
         ];
         if let Some((name, v)) = positive.iter().find(|(_, v)| !(v.is_finite() && *v > 0.0)) {
-            return Err(format!("{name}: expected a number above 0, got {v}"));
+            return Err(bad(name, "a number above 0", v.to_string()));
         }
         if !(self.speed_scale > 0.0 && self.speed_scale <= 1.0) {
-            return Err(format!(
-                "speed_scale: expected a fraction in (0, 1], got {}",
-                self.speed_scale
+            return Err(bad(
+                "speed_scale",
+                "a fraction in (0, 1]",
+                self.speed_scale.to_string(),
             ));
         }
         if self.host.trim().is_empty() {
-            return Err("host: expected a host name or address, got nothing".into());
+            return Err(bad("host", "a host name or address", "nothing".into()));
         }
         let g = &self.gripper;
         if g.close_tool_output > 1 {
-            return Err(format!(
-                "gripper.close_tool_output: expected tool output 0 or 1, got {}",
-                g.close_tool_output
+            return Err(bad(
+                "gripper.close_tool_output",
+                "tool output 0 or 1",
+                g.close_tool_output.to_string(),
             ));
         }
         if g.force_analog_output > 1 {
-            return Err(format!(
-                "gripper.force_analog_output: expected analog output 0 or 1, got {}",
-                g.force_analog_output
+            return Err(bad(
+                "gripper.force_analog_output",
+                "analog output 0 or 1",
+                g.force_analog_output.to_string(),
             ));
         }
         for (name, bit) in [
@@ -138,11 +155,45 @@ impl UrConfig {
             ("gripper.settled_input_bit", g.settled_input_bit),
         ] {
             if bit > 17 {
-                return Err(format!(
-                    "{name}: expected an input bit 0..17 (16 and 17 are the tool's), got {bit}"
+                return Err(bad(
+                    name,
+                    "an input bit 0..17 (16 and 17 are the tool's)",
+                    bit.to_string(),
                 ));
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_defaults_validate() {
+        assert_eq!(UrConfig::default().validate(), Ok(()));
+    }
+
+    #[test]
+    fn a_setting_out_of_range_is_named_with_what_it_must_be() {
+        let slow = UrConfig {
+            connect_timeout_s: 0.0,
+            ..UrConfig::default()
+        };
+        let err = slow.validate().expect_err("zero timeout");
+        assert_eq!(err.field, "connect_timeout_s");
+        assert_eq!(
+            err.to_string(),
+            "connect_timeout_s: expected a number above 0, got 0"
+        );
+        let nowhere = UrConfig {
+            host: " ".into(),
+            ..UrConfig::default()
+        };
+        assert_eq!(
+            nowhere.validate().expect_err("no host").to_string(),
+            "host: expected a host name or address, got nothing"
+        );
     }
 }

@@ -56,13 +56,35 @@ fn package(magic: &[u8; 4], body: &[u8]) -> Vec<u8> {
     out
 }
 
+/// What is wrong with a frame package's body.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum PackageError {
+    #[error("frame of {0} bytes: expected at least the {HEADER}-byte header")]
+    Short(usize),
+    #[error("frame of {width}x{height} pixels")]
+    TooManyPixels { width: u32, height: u32 },
+    #[error("frame of {width}x{height}{with_colour}: expected {want} bytes, got {got}")]
+    Length {
+        width: u32,
+        height: u32,
+        /// `" with colour"` or nothing.
+        with_colour: &'static str,
+        want: usize,
+        got: usize,
+    },
+    #[error("intrinsics: {0}")]
+    Intrinsics(twinpick_frame::FrameError),
+    #[error("timestamp {0}: expected a finite time")]
+    Timestamp(f64),
+    #[error(transparent)]
+    Frame(#[from] twinpick_frame::FrameError),
+}
+
 /// A frame package's body back as a frame; what is wrong with it otherwise.
-pub fn decode(body: &[u8]) -> Result<RgbdFrame, String> {
+pub fn decode(body: &[u8]) -> Result<RgbdFrame, PackageError> {
     if body.len() < HEADER {
-        return Err(format!(
-            "frame of {} bytes: expected at least the {HEADER}-byte header",
-            body.len()
-        ));
+        return Err(PackageError::Short(body.len()));
     }
     let u32_at = |k: usize| u32::from_be_bytes([body[k], body[k + 1], body[k + 2], body[k + 3]]);
     let f64_at = |k: usize| {
@@ -75,14 +97,16 @@ pub fn decode(body: &[u8]) -> Result<RgbdFrame, String> {
     let has_rgb = body[48] != 0;
     let n = (width as usize)
         .checked_mul(height as usize)
-        .ok_or_else(|| format!("frame of {width}x{height} pixels"))?;
+        .ok_or(PackageError::TooManyPixels { width, height })?;
     let want = HEADER + n * if has_rgb { 5 } else { 2 };
     if body.len() != want {
-        return Err(format!(
-            "frame of {width}x{height}{}: expected {want} bytes, got {}",
-            if has_rgb { " with colour" } else { "" },
-            body.len()
-        ));
+        return Err(PackageError::Length {
+            width,
+            height,
+            with_colour: if has_rgb { " with colour" } else { "" },
+            want,
+            got: body.len(),
+        });
     }
     let intrinsics = CameraIntrinsics {
         fx,
@@ -92,9 +116,7 @@ pub fn decode(body: &[u8]) -> Result<RgbdFrame, String> {
         width,
         height,
     };
-    intrinsics
-        .validate()
-        .map_err(|e| format!("intrinsics: {e}"))?;
+    intrinsics.validate().map_err(PackageError::Intrinsics)?;
     let depth: Vec<u16> = body[HEADER..HEADER + 2 * n]
         .chunks_exact(2)
         .map(|c| u16::from_be_bytes([c[0], c[1]]))
@@ -108,10 +130,14 @@ pub fn decode(body: &[u8]) -> Result<RgbdFrame, String> {
             .collect(),
     });
     if !timestamp.is_finite() {
-        return Err(format!("timestamp {timestamp}: expected a finite time"));
+        return Err(PackageError::Timestamp(timestamp));
     }
-    RgbdFrame::new(intrinsics, DepthImage::Millimetres(depth), rgb, timestamp)
-        .map_err(|e| e.to_string())
+    Ok(RgbdFrame::new(
+        intrinsics,
+        DepthImage::Millimetres(depth),
+        rgb,
+        timestamp,
+    )?)
 }
 
 /// Serves one client: a frame per request line until it leaves.
@@ -264,7 +290,7 @@ mod tests {
         let bytes = encode(&frame);
         assert_eq!(&bytes[..4], FRAME);
         assert_eq!(decode(&bytes[8..]).unwrap(), frame);
-        let e = decode(&bytes[8..bytes.len() - 1]).unwrap_err();
+        let e = decode(&bytes[8..bytes.len() - 1]).unwrap_err().to_string();
         assert!(e.contains("expected 89 bytes"), "{e}");
         assert!(decode(&bytes[8..20]).is_err());
     }
