@@ -381,8 +381,30 @@ fn fit_sphere_of_radius(points: &[Point3<f64>], radius: f64) -> Option<Point3<f6
     Some(c)
 }
 
+/// Why the marker was not found in a frame.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum MarkerMiss {
+    #[error(
+        "{with_depth} marker pixels with depth (of {by_colour} by colour), expected at least {needed}"
+    )]
+    TooFewPixels {
+        with_depth: usize,
+        by_colour: usize,
+        needed: usize,
+    },
+    #[error("sphere fit failed")]
+    NoSphere,
+    /// The second fit, without the rim's worst pixels, found no sphere.
+    #[error("sphere refit failed")]
+    NoRefit,
+    /// The fitted centre lies further from the pixels than the marker is wide.
+    #[error("the sphere fit left its pixels ({away_mm:.0} mm from their mean)")]
+    FitLeftPixels { away_mm: f64 },
+}
+
 /// The marker's centre in the camera frame, or why it was not found.
-pub fn detect_marker(frame: &RgbdFrame, config: &MarkerConfig) -> Result<Point3<f64>, String> {
+pub fn detect_marker(frame: &RgbdFrame, config: &MarkerConfig) -> Result<Point3<f64>, MarkerMiss> {
     let blob = largest_blob(frame);
     let k = &frame.intrinsics;
     let w = k.width as usize;
@@ -402,21 +424,19 @@ pub fn detect_marker(frame: &RgbdFrame, config: &MarkerConfig) -> Result<Point3<
         })
         .collect();
     if points.len() < config.min_pixels {
-        return Err(format!(
-            "{} marker pixels with depth (of {} by colour), expected at least {}",
-            points.len(),
-            blob.len(),
-            config.min_pixels
-        ));
+        return Err(MarkerMiss::TooFewPixels {
+            with_depth: points.len(),
+            by_colour: blob.len(),
+            needed: config.min_pixels,
+        });
     }
-    let first = fit_sphere_of_radius(&points, config.radius_m).ok_or("sphere fit failed")?;
+    let first = fit_sphere_of_radius(&points, config.radius_m).ok_or(MarkerMiss::NoSphere)?;
     let n = points.len() as f64;
     let mean = points.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / n;
     if (first.coords - mean).norm() > 2.0 * config.radius_m {
-        return Err(format!(
-            "the sphere fit left its pixels ({:.0} mm from their mean)",
-            (first.coords - mean).norm() * 1e3
-        ));
+        return Err(MarkerMiss::FitLeftPixels {
+            away_mm: (first.coords - mean).norm() * 1e3,
+        });
     }
     // Depth at the marker's rim mixes in the background: fit again without the worst points.
     let residual = |p: &Point3<f64>| ((p - first).norm() - config.radius_m).abs();
@@ -430,7 +450,7 @@ pub fn detect_marker(frame: &RgbdFrame, config: &MarkerConfig) -> Result<Point3<
     if kept.len() < config.min_pixels {
         return Ok(first);
     }
-    fit_sphere_of_radius(&kept, config.radius_m).ok_or_else(|| "sphere refit failed".into())
+    fit_sphere_of_radius(&kept, config.radius_m).ok_or(MarkerMiss::NoRefit)
 }
 
 /// The routine's points as it will visit them, checked against what the camera sees now;
@@ -508,7 +528,7 @@ pub fn calibrate_with_marker<C: Camera + ?Sized, A: Arm + ?Sized, K: Clock + ?Si
             let frame = camera.capture()?;
             match detect_marker(&frame, config) {
                 Ok(p) => seen_in.push(p.coords),
-                Err(reason) => why = reason,
+                Err(miss) => why = miss.to_string(),
             }
         }
         let found = if seen_in.is_empty() {
