@@ -43,6 +43,13 @@ impl Sighting {
     pub fn top_z_m(&self) -> f64 {
         self.centre_m.z + self.height_m
     }
+
+    /// The class as the cell's events name it; empty for an object with none. The cell
+    /// chooses, skips and reports only wanted objects, which always have a class, so the
+    /// empty name does not reach an event.
+    pub fn class_name(&self) -> String {
+        self.class.clone().unwrap_or_default()
+    }
 }
 
 /// One frame's objects and how long perceiving it took.

@@ -42,7 +42,7 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
             if failures >= self.config.max_failures_per_object {
                 observer.event(&CellEvent::Skipped {
                     time_s: sight.time_s,
-                    class: target.class.clone().unwrap_or_default(),
+                    class: target.class_name(),
                     position_m: target.centre_m.coords.into(),
                     reason: format!("{failures} picks failed here already"),
                 });
@@ -85,7 +85,7 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
                 }
                 Err(reason) => observer.event(&CellEvent::Skipped {
                     time_s: sight.time_s,
-                    class: target.class.clone().unwrap_or_default(),
+                    class: target.class_name(),
                     position_m: target.centre_m.coords.into(),
                     reason,
                 }),
@@ -200,7 +200,7 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
                 }
                 Err(reason) => observer.event(&CellEvent::Skipped {
                     time_s: now,
-                    class: track.last.class.clone().unwrap_or_default(),
+                    class: track.last.class_name(),
                     position_m: track.last.centre_m.coords.into(),
                     reason,
                 }),

@@ -274,7 +274,7 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
         }
         observer.event(&CellEvent::Chosen {
             time_s: self.clock.now_s(),
-            class: target.sighting.class.clone().unwrap_or_default(),
+            class: target.sighting.class_name(),
             confidence: target.sighting.confidence,
             object_m: target.sighting.centre_m.coords.into(),
             grasp_m: target.grasp.tcp_m.coords.into(),
