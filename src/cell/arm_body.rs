@@ -2,6 +2,7 @@
 //! collision shapes from its URDF, posed by forward kinematics at samples of every move.
 
 use super::config::BaseBox;
+use super::refusal::LinkContact;
 use nalgebra::{Isometry3, UnitQuaternion};
 use parry3d::math::{Pose, Rot3, Vec3};
 use parry3d::shape::{Ball, Capsule, Cuboid, Cylinder, Shape};
@@ -143,16 +144,17 @@ impl ArmBody {
         q: &[f64; 6],
         fixtures: &[(Pose, Cuboid)],
         margin_m: f64,
-    ) -> Option<String> {
+    ) -> Option<LinkContact> {
         for (link, pose, shape) in self.posed_shapes(q) {
             for (k, (fixture_pose, cuboid)) in fixtures.iter().enumerate() {
                 let near = parry3d::query::distance(&pose, shape, fixture_pose, cuboid)
                     .map_or(true, |d| f64::from(d.distance) < margin_m);
                 if near {
-                    return Some(format!(
-                        "{link} would pass within {:.0} mm of fixture {k}",
-                        margin_m * 1e3
-                    ));
+                    return Some(LinkContact {
+                        link: link.to_string(),
+                        fixture: k,
+                        margin_m,
+                    });
                 }
             }
         }
@@ -210,7 +212,7 @@ mod tests {
         };
         let hit = body.contact(&home, &[fixture_shape(&at_wrist)], 0.01);
         assert!(
-            hit.is_some_and(|r| r.contains("wrist")),
+            hit.is_some_and(|r| r.link.contains("wrist") && r.fixture == 0),
             "the wrist is there"
         );
         assert_eq!(body.contact(&home, &[fixture_shape(&far)], 0.01), None);

@@ -6,6 +6,7 @@
 
 use super::arm_body::fixture_shape;
 use super::config::{CellConfig, GripperGeometry};
+use super::refusal::{GripperPart, NoClearYaw, Touched, YawBlocked};
 use super::sight::Sighting;
 use nalgebra::{Point3, Vector3};
 use parry3d::math::{Pose, Rot3, Vec3};
@@ -174,25 +175,24 @@ fn first_contact(
     yaw: f64,
     neighbours: &[(usize, ConvexPolyhedron)],
     fixtures: &[(Pose, Cuboid)],
-) -> Option<String> {
+) -> Option<(GripperPart, Touched)> {
     let margin = config.grasp.clearance_m as f32;
     let near = |p1: &Pose, g1: &dyn Shape, p2: &Pose, g2: &dyn Shape| {
         parry3d::query::distance(p1, g1, p2, g2).map_or(true, |d| d.distance < margin)
     };
     for (part, (pose, shape)) in gripper_shapes(&config.gripper, tcp, yaw).iter().enumerate() {
-        let name = if part == 0 {
-            "the palm".to_string()
-        } else {
-            format!("finger {}", part - 1)
+        let part = match part {
+            0 => GripperPart::Palm,
+            k => GripperPart::Finger(k - 1),
         };
         for (i, hull) in neighbours {
             if near(pose, shape.as_ref(), &Pose::IDENTITY, hull) {
-                return Some(format!("{name} would touch object {i}"));
+                return Some((part, Touched::Object(*i)));
             }
         }
         for (k, (fpose, cuboid)) in fixtures.iter().enumerate() {
             if near(pose, shape.as_ref(), fpose, cuboid) {
-                return Some(format!("{name} would touch fixture {k}"));
+                return Some((part, Touched::Fixture(k)));
             }
         }
     }
@@ -207,7 +207,7 @@ pub fn plan_grasp(
     others: &[&Sighting],
     config: &CellConfig,
     current_yaw: f64,
-) -> Result<Grasp, String> {
+) -> Result<Grasp, NoClearYaw> {
     plan_grasp_among(target, others, config, current_yaw, None)
 }
 
@@ -219,7 +219,7 @@ pub fn plan_grasp_among(
     config: &CellConfig,
     current_yaw: f64,
     fixed_yaw: Option<f64>,
-) -> Result<Grasp, String> {
+) -> Result<Grasp, NoClearYaw> {
     let depth = depth_below_top(target, config);
     let rise = config.gripper.tip_rise_m(half_width_at(target, depth));
     let floor = target.centre_m.z + config.grasp.floor_clearance_m;
@@ -234,7 +234,7 @@ pub fn plan_grasp_among(
     if let Some(yaw) = fixed_yaw {
         choices = vec![yaw];
     }
-    let mut reasons = Vec::new();
+    let mut tried = Vec::new();
     for yaw in choices {
         // The fingers' directions in the long axis's frame, to centre them on the section.
         let [dx, dy] = section.map_or([0.0, 0.0], |sec| {
@@ -267,10 +267,14 @@ pub fn plan_grasp_among(
                     yaw_rad: yaw,
                 });
             }
-            Some(reason) => reasons.push(format!("yaw {:.0}°: {reason}", yaw.to_degrees())),
+            Some((part, touched)) => tried.push(YawBlocked {
+                yaw_rad: yaw,
+                part,
+                touched,
+            }),
         }
     }
-    Err(format!("no yaw clears: {}", reasons.join("; ")))
+    Err(NoClearYaw { tried })
 }
 
 #[cfg(test)]
@@ -321,8 +325,11 @@ mod tests {
             .collect();
         let refs: Vec<&Sighting> = ring.iter().collect();
         let err = plan_grasp(&can, &refs, &config, 0.0).expect_err("boxed in");
+        assert!(!err.tried.is_empty(), "{err}");
         assert!(
-            err.contains("no yaw clears") && err.contains("would touch"),
+            err.tried
+                .iter()
+                .any(|b| matches!(b.touched, Touched::Object(_))),
             "{err}"
         );
     }

@@ -4,6 +4,7 @@
 //! on made-up tracks without a camera, an arm or physics.
 
 use super::config::BaseBox;
+use super::refusal::NoMeeting;
 use super::sight::Sighting;
 use super::track::Track;
 use nalgebra::{Point3, Vector3};
@@ -86,66 +87,66 @@ pub fn moved_to(track: &Track, at: Point3<f64>) -> Sighting {
     sighting
 }
 
+/// A meeting is planned where the object stands now, then twice more where the last plan's
+/// time puts it: the plan's time changes little with a few centimetres of belt.
+const PLANS_PER_MEETING: usize = 3;
+
 /// Plans the meeting with one track moving at `velocity`: where the object will be once the
 /// arm is there, found from the plan's own time to the grasp and refined twice. `plan` takes
 /// the moved sighting and a fixed wrist angle (or none) and returns what it planned with the
 /// seconds from now to the grasp, or why it cannot. The error says why no meeting works.
-pub fn meet<P>(
+pub fn meet<P, E: std::fmt::Display + std::fmt::Debug>(
     track: &Track,
     velocity: Vector3<f64>,
     now_s: f64,
     belt: &Belt<'_>,
-    mut plan: impl FnMut(&Sighting, Option<f64>) -> Result<(P, f64), String>,
-) -> Result<Meeting<P>, String> {
+    mut plan: impl FnMut(&Sighting, Option<f64>) -> Result<(P, f64), E>,
+) -> Result<Meeting<P>, NoMeeting<E>> {
     let moving = velocity.norm() >= belt.still_below_mps;
     let (seen_s, seen_at) = track
         .seen
         .last()
         .copied()
         .unwrap_or((now_s, track.last.centre_m));
-    let mut sighting = track.last.clone();
     let mut intercept_s = now_s;
-    let mut result = Err(String::from("not planned"));
-    for _ in 0..3 {
+    let mut plans = 0;
+    loop {
         let at = seen_at + velocity * (intercept_s - seen_s);
-        sighting = moved_to(track, at);
+        let sighting = moved_to(track, at);
         if moving && !belt.region.contains(at.coords.into()) {
-            result = Err(format!(
-                "it leaves the belt's region ({:.2}, {:.2}) before the arm can meet it",
-                at.x, at.y
-            ));
-            break;
+            return Err(NoMeeting::LeavesRegion { x: at.x, y: at.y });
         }
         let mut reasons = Vec::new();
-        result = Err(String::new());
+        let mut planned = None;
         for fixed in wrist_yaws(&velocity, moving, belt.fingers) {
             match plan(&sighting, fixed) {
-                Ok(planned) => {
-                    result = Ok(planned);
+                Ok(p) => {
+                    planned = Some(p);
                     break;
                 }
                 Err(e) => reasons.push(e),
             }
         }
-        if result.is_err() {
-            result = Err(format!(
-                "at ({:.2}, {:.2}): {}",
-                at.x,
-                at.y,
-                reasons.join("; ")
-            ));
+        let Some((planned, to_grasp_s)) = planned else {
+            return Err(NoMeeting::Refused {
+                x: at.x,
+                y: at.y,
+                reasons,
+            });
+        };
+        if moving {
+            intercept_s = now_s + to_grasp_s + belt.margin_s;
         }
-        match &result {
-            Ok((_, to_grasp_s)) if moving => intercept_s = now_s + to_grasp_s + belt.margin_s,
-            _ => break,
+        plans += 1;
+        if !moving || plans == PLANS_PER_MEETING {
+            return Ok(Meeting {
+                sighting,
+                planned,
+                at_s: moving.then_some(intercept_s),
+                velocity: moving.then_some(velocity),
+            });
         }
     }
-    result.map(|(planned, _)| Meeting {
-        sighting,
-        planned,
-        at_s: moving.then_some(intercept_s),
-        velocity: moving.then_some(velocity),
-    })
 }
 
 #[cfg(test)]
@@ -195,7 +196,7 @@ mod tests {
         let now = 0.6;
         let to_grasp = 2.0;
         let meeting = meet(&track, Vector3::new(0.0, 0.2, 0.0), now, &belt, |s, _| {
-            Ok((s.centre_m, to_grasp))
+            Ok::<_, String>((s.centre_m, to_grasp))
         })
         .expect("met");
         let at = meeting.at_s.expect("moving");
@@ -218,7 +219,7 @@ mod tests {
         let met_at = |speed: f64, to_grasp: f64| {
             let track = track(0, 0.7, -0.4, speed);
             meet(&track, Vector3::new(0.0, speed, 0.0), 0.6, &belt, |s, _| {
-                Ok(((), to_grasp + 0.1 * s.centre_m.y))
+                Ok::<_, String>(((), to_grasp + 0.1 * s.centre_m.y))
             })
             .expect("met")
             .sighting
@@ -237,10 +238,17 @@ mod tests {
         let mut planned = 0;
         let refused = meet(&track, Vector3::new(0.0, 0.3, 0.0), 0.6, &belt, |_, _| {
             planned += 1;
-            Ok(((), 2.0))
+            Ok::<_, String>(((), 2.0))
         })
         .expect_err("gone before the arm");
-        assert!(refused.contains("leaves the belt's region"), "{refused}");
+        assert!(
+            matches!(refused, NoMeeting::LeavesRegion { .. }),
+            "{refused}"
+        );
+        assert!(
+            refused.to_string().contains("leaves the belt's region"),
+            "{refused}"
+        );
         assert_eq!(planned, 1, "the first plan's time already carries it out");
     }
 
@@ -256,8 +264,14 @@ mod tests {
         })
         .expect_err("nothing reaches");
         assert_eq!(yaws.len(), 3);
-        assert!(refused.starts_with("at (0.70, -0.24)"), "{refused}");
-        assert_eq!(refused.matches("wrist").count(), 3, "{refused}");
+        assert!(
+            refused.to_string().starts_with("at (0.70, -0.24)"),
+            "{refused}"
+        );
+        let NoMeeting::Refused { reasons, .. } = &refused else {
+            panic!("refused at the meeting point, not before: {refused}");
+        };
+        assert_eq!(reasons.len(), 3, "{refused}");
         let downstream = std::f64::consts::FRAC_PI_2;
         for (k, yaw) in yaws.iter().enumerate() {
             let expected = downstream + std::f64::consts::TAU / 3.0 * k as f64;
@@ -292,7 +306,7 @@ mod tests {
         let meeting = meet(&track, Vector3::zeros(), 3.0, &belt, |_, yaw| {
             calls += 1;
             assert_eq!(yaw, None);
-            Ok(((), 4.0))
+            Ok::<_, String>(((), 4.0))
         })
         .expect("met");
         assert_eq!(calls, 1, "a still object needs no refinement");

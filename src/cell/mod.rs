@@ -24,6 +24,7 @@ pub mod events;
 pub mod grasp;
 pub mod intercept;
 pub mod plan;
+pub mod refusal;
 pub mod sight;
 pub mod track;
 pub mod workspace;

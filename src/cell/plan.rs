@@ -5,6 +5,7 @@
 use super::arm_body::ArmBody;
 use super::config::CellConfig;
 use super::grasp::Grasp;
+use super::refusal::{MoveRefusal, PickRefusal, PlanStage};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use std::f64::consts::PI;
 use twinpick_robot::cartesian::LinearMove;
@@ -157,27 +158,23 @@ impl Planner {
         path
     }
 
-    fn check(&self, path: &[(f64, [f64; 6])]) -> Result<(), String> {
+    fn check(&self, path: &[(f64, [f64; 6])]) -> Result<(), MoveRefusal> {
         self.envelope
-            .check(&self.model.params, &self.tool0_from_tcp, path)
-            .map_err(|e| e.to_string())?;
+            .check(&self.model.params, &self.tool0_from_tcp, path)?;
         if let Some(body) = &self.body {
             // Every few centimetres of a move is close enough for links a few centimetres thick.
             let step = (path.len() / 40).max(1);
-            for (t, q) in path.iter().step_by(step).chain(path.last()) {
-                if let Some(reason) = body.contact(q, &self.fixtures, self.link_clearance_m) {
-                    return Err(format!("at t = {t:.2} s: {reason}"));
+            for &(at_s, q) in path.iter().step_by(step).chain(path.last()) {
+                if let Some(contact) = body.contact(&q, &self.fixtures, self.link_clearance_m) {
+                    return Err(MoveRefusal::Contact { at_s, contact });
                 }
             }
         }
         Ok(())
     }
 
-    pub fn joints(&self, from: [f64; 6], goal: [f64; 6], scale: f64) -> Result<Step, String> {
-        let traj = self
-            .model
-            .joint_move(from, goal, scale)
-            .map_err(|e| e.to_string())?;
+    pub fn joints(&self, from: [f64; 6], goal: [f64; 6], scale: f64) -> Result<Step, MoveRefusal> {
+        let traj = self.model.joint_move(from, goal, scale)?;
         self.check(&traj.samples(0.02))?;
         Ok(Step::Joints {
             goal,
@@ -190,14 +187,13 @@ impl Planner {
         from: [f64; 6],
         tcp: &Isometry3<f64>,
         scale: f64,
-    ) -> Result<Step, String> {
+    ) -> Result<Step, MoveRefusal> {
         let goal = inverse_on_branch(
             &self.model.params,
             &self.model.limits,
             &(tcp * self.tool0_from_tcp.inverse()),
             &from,
-        )
-        .map_err(|e| e.to_string())?;
+        )?;
         self.joints(from, goal, scale)
     }
 
@@ -207,11 +203,11 @@ impl Planner {
         from: [f64; 6],
         tcp: &Isometry3<f64>,
         speed_mps: f64,
-    ) -> Result<Vec<(f64, [f64; 6])>, String> {
+    ) -> Result<Vec<(f64, [f64; 6])>, MoveRefusal> {
         let motion = LinearMove::at(speed_mps, self.linear_acceleration_mps2);
-        self.model
-            .straight_line(from, &(tcp * self.tool0_from_tcp.inverse()), &motion)
-            .map_err(|e| e.to_string())
+        Ok(self
+            .model
+            .straight_line(from, &(tcp * self.tool0_from_tcp.inverse()), &motion)?)
     }
 
     pub fn line(
@@ -219,7 +215,7 @@ impl Planner {
         from: [f64; 6],
         tcp: &Isometry3<f64>,
         speed_mps: f64,
-    ) -> Result<(Step, [f64; 6]), String> {
+    ) -> Result<(Step, [f64; 6]), MoveRefusal> {
         let path = self.line_path(from, tcp, speed_mps)?;
         self.check(&path)?;
         let (duration_s, end) = path.last().copied().unwrap_or((0.0, from));
@@ -241,11 +237,11 @@ impl Planner {
         grasp: &Grasp,
         release_z: f64,
         config: &CellConfig,
-    ) -> Result<PickPlan, String> {
+    ) -> Result<PickPlan, PickRefusal> {
         let m = &config.motion;
         let at = |p: Point3<f64>| tool_down(p, grasp.yaw_rad);
         let pre = grasp.tcp_m + Vector3::z() * m.approach_height_m;
-        let stage = |what: &str, r: Result<Step, String>| r.map_err(|e| format!("{what}: {e}"));
+        let at_stage = |stage| move |refusal| PickRefusal { stage, refusal };
         // Over the object at the clearance height, or as high as the arm reaches there: at the
         // far end of the belt the clearance height is out of reach, the pre-grasp is not.
         let mut high = Point3::new(pre.x, pre.y, pre.z.max(m.clearance_z_m));
@@ -254,38 +250,39 @@ impl Planner {
             high.z = (high.z - 0.05).max(pre.z);
             to_high = self.joints_to_tcp(q0, &at(high), m.speed_scale);
         }
-        let to_high = stage("pre-grasp", to_high)?;
+        let to_high = to_high.map_err(at_stage(PlanStage::PreGrasp))?;
         let Step::Joints { goal: q_high, .. } = to_high else {
             unreachable!("joints_to_tcp plans a joint move")
         };
         let (to_pre_grasp, q_pre) = self
             .line(q_high, &at(pre), m.fast_linear_speed_mps)
-            .map_err(|e| format!("approach: {e}"))?;
+            .map_err(at_stage(PlanStage::Approach))?;
         let (descend, q_grasp) = self
             .line(q_pre, &at(grasp.tcp_m), m.linear_speed_mps)
-            .map_err(|e| format!("descend: {e}"))?;
+            .map_err(at_stage(PlanStage::Descend))?;
         let (lift, q_lift) = self
             .line(q_grasp, &at(pre), m.linear_speed_mps)
-            .map_err(|e| format!("lift: {e}"))?;
+            .map_err(at_stage(PlanStage::Lift))?;
         let (clear, q_clear) = self
             .line(q_lift, &at(high), m.fast_linear_speed_mps)
-            .map_err(|e| format!("clear: {e}"))?;
+            .map_err(at_stage(PlanStage::Clear))?;
         let over = Point3::from(config.bin.over_m);
-        let to_bin = stage(
-            "transfer",
-            self.joints_to_tcp(q_clear, &at(over), m.speed_scale),
-        )?;
+        let to_bin = self
+            .joints_to_tcp(q_clear, &at(over), m.speed_scale)
+            .map_err(at_stage(PlanStage::Transfer))?;
         let Step::Joints { goal: q_bin, .. } = to_bin else {
             unreachable!("joints_to_tcp plans a joint move")
         };
         let release = Point3::new(over.x, over.y, release_z.min(over.z));
         let (lower, q_release) = self
             .line(q_bin, &at(release), m.fast_linear_speed_mps)
-            .map_err(|e| format!("lower into the bin: {e}"))?;
+            .map_err(at_stage(PlanStage::Lower))?;
         let (retreat, q_up) = self
             .line(q_release, &at(over), m.fast_linear_speed_mps)
-            .map_err(|e| format!("retreat: {e}"))?;
-        let home = stage("home", self.joints(q_up, config.home_joints, m.speed_scale))?;
+            .map_err(at_stage(PlanStage::Retreat))?;
+        let home = self
+            .joints(q_up, config.home_joints, m.speed_scale)
+            .map_err(at_stage(PlanStage::Home))?;
         Ok(PickPlan {
             to_high,
             to_pre_grasp,
@@ -400,7 +397,8 @@ mod tests {
         let reason = planner(&config)
             .pick(config.home_joints, &grasp, 0.2, &config)
             .expect_err("below the floor");
-        assert!(reason.starts_with("descend: "), "{reason}");
+        assert_eq!(reason.stage, PlanStage::Descend, "{reason}");
+        assert!(reason.to_string().starts_with("descend: "), "{reason}");
     }
 
     #[test]
@@ -413,7 +411,8 @@ mod tests {
         let reason = planner(&config)
             .pick(config.home_joints, &grasp, 0.2, &config)
             .expect_err("out of reach");
-        assert!(reason.starts_with("pre-grasp: "), "{reason}");
+        assert_eq!(reason.stage, PlanStage::PreGrasp, "{reason}");
+        assert!(reason.to_string().starts_with("pre-grasp: "), "{reason}");
     }
 
     proptest! {

@@ -8,6 +8,7 @@ use crate::cell::events::{CellEvent, Observer};
 use crate::cell::grasp::plan_grasp_among;
 use crate::cell::intercept::{self, Belt, Meeting};
 use crate::cell::plan::{PickPlan, Step, tool_yaw};
+use crate::cell::refusal::{PlanStage, Unpickable};
 use crate::cell::sight::{Sight, Sighting};
 use crate::cell::track::LineFit;
 use crate::cell::workspace::Obstacle;
@@ -64,13 +65,13 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
                 .filter(|o| o.centre_m != target.centre_m)
                 .cloned()
                 .collect();
-            let planned =
-                plan_grasp_among(target, &others, &self.config, yaw_now, None).and_then(|grasp| {
-                    let release = self.release_z(&grasp, target);
-                    let plan = self.planner.pick(q, &grasp, release, &self.config)?;
-                    self.transfer_clears(&plan, &neighbours)?;
-                    Ok((grasp, plan))
-                });
+            let planned = (|| {
+                let grasp = plan_grasp_among(target, &others, &self.config, yaw_now, None)?;
+                let release = self.release_z(&grasp, target);
+                let plan = self.planner.pick(q, &grasp, release, &self.config)?;
+                self.transfer_clears(&plan, &neighbours)?;
+                Ok::<_, Unpickable>((grasp, plan))
+            })();
             self.planning_s += started.elapsed().as_secs_f64();
             match planned {
                 Ok((grasp, plan)) => {
@@ -87,7 +88,7 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
                     time_s: sight.time_s,
                     class: target.class_name(),
                     position_m: target.centre_m.coords.into(),
-                    reason,
+                    reason: reason.to_string(),
                 }),
             }
         }
@@ -96,16 +97,16 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
 
     /// The transfer to the bin and the way home from it, held to the objects that stay on a
     /// still belt: the pick's other moves are the grasp's, checked among its neighbours there.
-    fn transfer_clears(&self, plan: &PickPlan, neighbours: &[Obstacle]) -> Result<(), String> {
+    fn transfer_clears(&self, plan: &PickPlan, neighbours: &[Obstacle]) -> Result<(), Unpickable> {
         let moves = [
-            ("transfer", plan.transfer_from, &plan.to_bin),
-            ("home", plan.home_from, &plan.home),
+            (PlanStage::Transfer, plan.transfer_from, &plan.to_bin),
+            (PlanStage::Home, plan.home_from, &plan.home),
         ];
-        for (what, from, step) in moves {
+        for (stage, from, step) in moves {
             if let Step::Joints { goal, .. } = step {
                 self.workspace
                     .check_joint_move(from, *goal, neighbours)
-                    .map_err(|b| format!("{what}: {b}"))?;
+                    .map_err(|blocked| Unpickable::Passes { stage, blocked })?;
             }
         }
         Ok(())
@@ -165,13 +166,12 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
             let mut planning_s = 0.0;
             let met = intercept::meet(&track, v, now, &belt, |sighting, fixed_yaw| {
                 let started = Instant::now();
-                let planned = plan_grasp_among(sighting, &[], &self.config, yaw_now, fixed_yaw)
-                    .and_then(|grasp| {
-                        let release = self.release_z(&grasp, sighting);
-                        self.planner
-                            .pick(q, &grasp, release, &self.config)
-                            .map(|plan| (grasp, plan))
-                    });
+                let planned = (|| {
+                    let grasp = plan_grasp_among(sighting, &[], &self.config, yaw_now, fixed_yaw)?;
+                    let release = self.release_z(&grasp, sighting);
+                    let plan = self.planner.pick(q, &grasp, release, &self.config)?;
+                    Ok::<_, Unpickable>((grasp, plan))
+                })();
                 planning_s += started.elapsed().as_secs_f64();
                 planned.map(|(grasp, plan)| {
                     let to_grasp_s = plan.time_to_grasp_s();
@@ -202,7 +202,7 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
                     time_s: now,
                     class: track.last.class_name(),
                     position_m: track.last.centre_m.coords.into(),
-                    reason,
+                    reason: reason.to_string(),
                 }),
             }
         }
