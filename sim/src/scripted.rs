@@ -9,7 +9,7 @@ use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::{FRAC_PI_3, PI, TAU};
 use twinpick_robot::ur::{JointLimits, UrParameters, forward, inverse_on_branch};
-use twinpick_robot::{Arm, Gripper, GripperState, MoveSpeed};
+use twinpick_robot::{Arm, ArmError, Gripper, GripperError, GripperState, MoveSpeed};
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -211,6 +211,7 @@ pub fn pick_object(
     let (family, instance, started, events_before) = {
         let w = lock(world);
         let model = w.object_model(id);
+        // An id with no object gets empty names; its pick fails at once with `NoObject`.
         (
             model.map(|m| m.family.clone()).unwrap_or_default(),
             model.map(|m| m.instance.clone()).unwrap_or_default(),
@@ -232,8 +233,8 @@ pub fn pick_object(
         error: None,
     };
     let result = run_pick(world, arm, gripper, id, config, &mut outcome);
-    if let Err(message) = result {
-        outcome.error = Some(message);
+    if let Err(failure) = result {
+        outcome.error = Some(failure.to_string());
     }
     // Whatever happened, back to a known state for the next pick.
     {
@@ -272,6 +273,44 @@ fn speed(config: &ScriptedPickConfig) -> MoveSpeed {
     }
 }
 
+/// Why a scripted pick stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum PickFailure {
+    #[error("object {0} does not exist")]
+    NoObject(usize),
+    /// The arm or the gripper failed before the first move.
+    #[error(transparent)]
+    Arm(#[from] ArmError),
+    #[error(transparent)]
+    Gripper(#[from] GripperError),
+    /// A step of the pick failed: the step as the scripted pick names it, and why.
+    #[error("{step}: {cause}")]
+    At {
+        step: &'static str,
+        cause: StepFailure,
+    },
+    #[error("not lifted")]
+    NotLifted,
+}
+
+/// Why one step failed: the arm or gripper refused, or no joint solution reaches its pose.
+#[derive(Debug, thiserror::Error)]
+pub enum StepFailure {
+    #[error(transparent)]
+    Arm(#[from] ArmError),
+    #[error(transparent)]
+    Gripper(#[from] GripperError),
+    #[error(transparent)]
+    Kinematics(#[from] twinpick_robot::Error),
+}
+
+fn at<E: Into<StepFailure>>(step: &'static str) -> impl Fn(E) -> PickFailure {
+    move |e| PickFailure::At {
+        step,
+        cause: e.into(),
+    }
+}
+
 fn run_pick(
     world: &SharedWorld,
     arm: &mut dyn Arm,
@@ -279,36 +318,33 @@ fn run_pick(
     id: usize,
     config: &ScriptedPickConfig,
     outcome: &mut PickOutcome,
-) -> Result<(), String> {
+) -> Result<(), PickFailure> {
     let params = UrParameters::UR10;
     let limits = JointLimits::UR10;
     let speed = speed(config);
     let timeout = config.move_timeout_s;
-    gripper
-        .open(config.gripper_timeout_s)
-        .map_err(|e| e.to_string())?;
-    let tcp_now = arm.tcp_pose().map_err(|e| e.to_string())?;
-    let q_now = arm.joint_positions().map_err(|e| e.to_string())?;
+    gripper.open(config.gripper_timeout_s)?;
+    let tcp_now = arm.tcp_pose()?;
+    let q_now = arm.joint_positions()?;
     let tool0_from_tcp = forward(&params, &q_now).inverse() * tcp_now;
-    let plan = plan(&lock(world), id, config, &tcp_now)
-        .ok_or_else(|| format!("object {id} does not exist"))?;
+    let plan = plan(&lock(world), id, config, &tcp_now).ok_or(PickFailure::NoObject(id))?;
     let q_high = inverse_on_branch(
         &params,
         &limits,
         &(plan.high * tool0_from_tcp.inverse()),
         &q_now,
     )
-    .map_err(|e| format!("pre-grasp: {e}"))?;
+    .map_err(at("pre-grasp"))?;
     let fast = MoveSpeed {
         max_tool_speed_mps: config.fast_linear_speed_mps,
         ..speed
     };
     arm.move_joints(q_high, speed, timeout)
-        .map_err(|e| format!("pre-grasp: {e}"))?;
+        .map_err(at("pre-grasp"))?;
     arm.move_linear(plan.above, fast, timeout)
-        .map_err(|e| format!("approach: {e}"))?;
+        .map_err(at("approach"))?;
     arm.move_linear(plan.grasp, speed, timeout)
-        .map_err(|e| format!("descend: {e}"))?;
+        .map_err(at("descend"))?;
     let tcp = lock(world).tcp_pose();
     let error = (tcp.translation.vector - plan.grasp.translation.vector)
         .xy()
@@ -317,11 +353,11 @@ fn run_pick(
     outcome.reached = error <= config.reach_tolerance_m;
     let state = gripper
         .close(config.grip_force_n, config.gripper_timeout_s)
-        .map_err(|e| format!("close: {e}"))?;
+        .map_err(at("close"))?;
     outcome.grasped = state == GripperState::Holding;
     let z_before = lock(world).object_pose(id).map_or(0.0, |p| p.translation.z);
     arm.move_linear(plan.above, speed, timeout)
-        .map_err(|e| format!("lift: {e}"))?;
+        .map_err(at("lift"))?;
     {
         let mut w = lock(world);
         // The state needs a moment off the belt to count as held.
@@ -331,21 +367,21 @@ fn run_pick(
             && z_after - z_before > config.approach_height_m / 2.0;
     }
     if !outcome.lifted {
-        return Err("not lifted".into());
+        return Err(PickFailure::NotLifted);
     }
     arm.move_linear(plan.high, fast, timeout)
-        .map_err(|e| format!("clear: {e}"))?;
+        .map_err(at("clear"))?;
     let over_bin = tool_down(Point3::from(config.place_m), tool_yaw(&plan.above));
-    let q_now = arm.joint_positions().map_err(|e| e.to_string())?;
+    let q_now = arm.joint_positions()?;
     let q_bin = inverse_on_branch(
         &params,
         &limits,
         &(over_bin * tool0_from_tcp.inverse()),
         &q_now,
     )
-    .map_err(|e| format!("transfer: {e}"))?;
+    .map_err(at("transfer"))?;
     arm.move_joints(q_bin, speed, timeout)
-        .map_err(|e| format!("transfer: {e}"))?;
+        .map_err(at("transfer"))?;
     let release = {
         let w = lock(world);
         let bin = &w.scene().bin;
@@ -363,10 +399,10 @@ fn run_pick(
         )
     };
     arm.move_linear(release, fast, timeout)
-        .map_err(|e| format!("lower into the bin: {e}"))?;
+        .map_err(at("lower into the bin"))?;
     gripper
         .open(config.gripper_timeout_s)
-        .map_err(|e| format!("release: {e}"))?;
+        .map_err(at("release"))?;
     lock(world).run_for(config.settle_s);
     Ok(())
 }

@@ -33,6 +33,29 @@ use crate::backend::{
 const POWER_STEP_S: f64 = 0.3;
 
 /// What the interfaces read: the controller as of its last step.
+/// Why the twin's controller will not make a move its program asks for; the words are the
+/// runtime exception's text.
+#[derive(Debug, thiserror::Error)]
+enum MoveRefused {
+    #[error("no joint solution for {pose:?}: {source}")]
+    NoSolution {
+        pose: [f64; 6],
+        source: Box<twinpick_robot::Error>,
+    },
+    #[error("joint {joint} target {value:.4} rad outside its limits [{lo:.4}, {hi:.4}]")]
+    OutsideLimits {
+        joint: usize,
+        value: f64,
+        lo: f64,
+        hi: f64,
+    },
+    #[error(transparent)]
+    Planning(#[from] twinpick_robot::Error),
+    /// An instruction given to the planner that is not a motion (a bug in the caller).
+    #[error("{0} is not a move")]
+    NotAMove(String),
+}
+
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Snapshot {
     pub time_s: f64,
@@ -248,26 +271,32 @@ impl Controller {
     }
 
     /// Plans one move from where the arm is.
-    fn plan(&self, w: &World, instruction: &Instruction) -> Result<ArmPath, String> {
+    fn plan(&self, w: &World, instruction: &Instruction) -> Result<ArmPath, MoveRefused> {
         let start = w.joint_positions();
-        let goal_joints = |target: &Target| -> Result<[f64; 6], String> {
+        let goal_joints = |target: &Target| -> Result<[f64; 6], MoveRefused> {
             match target {
                 Target::Joints(q) => Ok(*q),
                 Target::Pose(p) => {
                     let tool0 = pose_of(p) * self.tool0_from_tcp.inverse();
-                    inverse_nearest(&self.model.params, &self.model.limits, &tool0, &start)
-                        .map_err(|e| format!("no joint solution for {p:?}: {e}"))
+                    inverse_nearest(&self.model.params, &self.model.limits, &tool0, &start).map_err(
+                        |source| MoveRefused::NoSolution {
+                            pose: *p,
+                            source: Box::new(source),
+                        },
+                    )
                 }
             }
         };
-        let within_limits = |q: &[f64; 6]| -> Result<(), String> {
-            for (j, v) in q.iter().enumerate() {
+        let within_limits = |q: &[f64; 6]| -> Result<(), MoveRefused> {
+            for (j, &value) in q.iter().enumerate() {
                 let (lo, hi) = (self.model.limits.lower[j], self.model.limits.upper[j]);
-                if !(lo..=hi).contains(v) {
-                    return Err(format!(
-                        "joint {} target {v:.4} rad outside its limits [{lo:.4}, {hi:.4}]",
-                        j + 1
-                    ));
+                if !(lo..=hi).contains(&value) {
+                    return Err(MoveRefused::OutsideLimits {
+                        joint: j + 1,
+                        value,
+                        lo,
+                        hi,
+                    });
                 }
             }
             Ok(())
@@ -278,11 +307,11 @@ impl Controller {
             } => {
                 let goal = goal_joints(target)?;
                 within_limits(&goal)?;
-                let mut plan = plan_movej(start, goal, *a, *v).map_err(|e| e.to_string())?;
+                let mut plan = plan_movej(start, goal, *a, *v)?;
                 if *t > 0.0 && plan.duration_secs > 0.0 {
                     // A time given overrides a and v: the same profile, stretched to it.
                     let s = plan.duration_secs / t;
-                    plan = plan_movej(start, goal, a * s * s, v * s).map_err(|e| e.to_string())?;
+                    plan = plan_movej(start, goal, a * s * s, v * s)?;
                 }
                 Ok(ArmPath::Joint(Box::new(plan)))
             }
@@ -292,12 +321,11 @@ impl Controller {
                     Target::Joints(q) => forward(&self.model.params, q),
                 };
                 let motion = LinearMove::at(*v, *a);
-                self.model
-                    .straight_line(start, &goal, &motion)
-                    .map(ArmPath::Samples)
-                    .map_err(|e| e.to_string())
+                Ok(ArmPath::Samples(
+                    self.model.straight_line(start, &goal, &motion)?,
+                ))
             }
-            other => Err(format!("{other:?} is not a move")),
+            other => Err(MoveRefused::NotAMove(format!("{other:?}"))),
         }
     }
 
@@ -321,7 +349,7 @@ impl Controller {
                         }
                     }
                     Err(why) => {
-                        self.runtime_error(w, line, why);
+                        self.runtime_error(w, line, why.to_string());
                         return false;
                     }
                 }

@@ -104,13 +104,23 @@ fn send(writer: &Mutex<TcpStream>, bytes: &[u8]) -> std::io::Result<()> {
     w.write_all(bytes)
 }
 
+/// Why the twin closed a client's connection: the socket failed, or the client sent what
+/// is not RTDE (told to it in a text message first).
+#[derive(Debug, thiserror::Error)]
+enum Closed {
+    #[error(transparent)]
+    Io(#[from] std::io::Error),
+    #[error(transparent)]
+    Protocol(#[from] twinpick_robot::rtde::RtdeError),
+}
+
 /// The request-reply half: reads packets, answers each.
 fn answer(
     shared: &Shared,
     mut stream: TcpStream,
     writer: &Mutex<TcpStream>,
     streaming: &Mutex<Option<Stream>>,
-) -> Result<(), String> {
+) -> Result<(), Closed> {
     let mut buf = Vec::new();
     let mut chunk = [0u8; 4096];
     let mut outputs: Option<(Recipe, f64)> = None;
@@ -119,7 +129,7 @@ fn answer(
         match read_some(&shared.stopping, &mut stream, &mut chunk) {
             Ok(Some(n)) => buf.extend_from_slice(&chunk[..n]),
             Ok(None) => return Ok(()),
-            Err(e) => return Err(e.to_string()),
+            Err(e) => return Err(e.into()),
         }
         loop {
             let (command, payload, length) = match split_packet(&buf) {
@@ -134,7 +144,7 @@ fn answer(
                     if let Ok(bytes) = text.encode() {
                         let _ = send(writer, &bytes);
                     }
-                    return Err(e.to_string());
+                    return Err(e.into());
                 }
             };
             buf.drain(..length);
@@ -147,7 +157,7 @@ fn answer(
                         level: 1,
                     };
                     let _ = text.encode().map(|b| send(writer, &b));
-                    return Err(e.to_string());
+                    return Err(e.into());
                 }
             };
             let reply = match request {
@@ -208,10 +218,8 @@ fn answer(
                 Request::Data { .. } => None,
             };
             if let Some(reply) = reply {
-                let bytes = reply
-                    .encode_as(command_of(&reply, command))
-                    .map_err(|e| e.to_string())?;
-                send(writer, &bytes).map_err(|e| e.to_string())?;
+                let bytes = reply.encode_as(command_of(&reply, command))?;
+                send(writer, &bytes)?;
             }
         }
     }
