@@ -34,15 +34,18 @@ pub enum CalibrationMethod {
     LeastSquares,
 }
 
+/// A calibration method's name that is neither of the two.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown method `{0}`: expected four-point or least-squares")]
+pub struct UnknownMethod(pub String);
+
 impl std::str::FromStr for CalibrationMethod {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
+    type Err = UnknownMethod;
+    fn from_str(s: &str) -> std::result::Result<Self, UnknownMethod> {
         match s {
             "four-point" | "four_point" => Ok(CalibrationMethod::FourPoint),
             "least-squares" | "least_squares" => Ok(CalibrationMethod::LeastSquares),
-            other => Err(format!(
-                "unknown method `{other}`: expected four-point or least-squares"
-            )),
+            other => Err(UnknownMethod(other.to_string())),
         }
     }
 }

@@ -19,18 +19,21 @@ pub enum CameraChoice {
     OpenNi2,
 }
 
-impl std::str::FromStr for CameraChoice {
-    type Err = String;
+/// A camera's name that is none of those hardware mode reads.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("camera {0:?}: expected twin, recorded:DIR or openni2")]
+pub struct UnknownCamera(pub String);
 
-    fn from_str(s: &str) -> Result<Self, String> {
+impl std::str::FromStr for CameraChoice {
+    type Err = UnknownCamera;
+
+    fn from_str(s: &str) -> Result<Self, UnknownCamera> {
         match s {
             "twin" => Ok(CameraChoice::Twin { port_offset: 0 }),
             "openni2" => Ok(CameraChoice::OpenNi2),
             other => match other.strip_prefix("recorded:") {
                 Some(dir) if !dir.is_empty() => Ok(CameraChoice::Recorded(PathBuf::from(dir))),
-                _ => Err(format!(
-                    "camera {other:?}: expected twin, recorded:DIR or openni2"
-                )),
+                _ => Err(UnknownCamera(other.to_string())),
             },
         }
     }

@@ -13,7 +13,7 @@ pub struct OpenNi2Camera {
 
 impl OpenNi2Camera {
     pub fn open() -> Result<OpenNi2Camera, CameraError> {
-        let device = Device::open_first().map_err(CameraError::Device)?;
+        let device = Device::open_first().map_err(|e| CameraError::Device(e.to_string()))?;
         let (w, h) = (f64::from(device.width), f64::from(device.height));
         let focal = |half_extent: f64, fov: f32| half_extent / (f64::from(fov) / 2.0).tan();
         let intrinsics = CameraIntrinsics {
@@ -33,7 +33,10 @@ impl OpenNi2Camera {
 
 impl Camera for OpenNi2Camera {
     fn capture(&mut self) -> Result<RgbdFrame, CameraError> {
-        let f = self.device.frames().map_err(CameraError::Device)?;
+        let f = self
+            .device
+            .frames()
+            .map_err(|e| CameraError::Device(e.to_string()))?;
         let k = CameraIntrinsics {
             width: f.width,
             height: f.height,

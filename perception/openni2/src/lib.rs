@@ -91,9 +91,43 @@ unsafe extern "C" {
     fn oniFrameRelease(frame: *mut OniFrame);
 }
 
-/// OpenNI2's own account of its last failure.
+/// What went wrong with the sensor.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum Openni2Error {
+    /// A call into OpenNI2 failed at `step`, with the library's own account (empty when it
+    /// gave none).
+    #[error("OpenNI2: {step} failed{}", account(.detail))]
+    Call { step: &'static str, detail: String },
+    /// No device could be opened.
+    #[error(
+        "OpenNI2: opening a device failed{} (is an Xtion or another OpenNI2 sensor plugged in, and readable by this user?)",
+        account(.detail)
+    )]
+    NoDevice { detail: String },
+    #[error("OpenNI2: a {width}x{height} frame of {size} bytes, too few for its rows")]
+    ShortFrame {
+        width: usize,
+        height: usize,
+        size: usize,
+    },
+    #[error(
+        "OpenNI2: depth is {}x{} but colour {}x{}; registration needs them equal",
+        .depth[0], .depth[1], .colour[0], .colour[1]
+    )]
+    SizesDiffer { depth: [u32; 2], colour: [u32; 2] },
+}
+
+fn account(detail: &str) -> String {
+    if detail.is_empty() {
+        String::new()
+    } else {
+        format!(": {detail}")
+    }
+}
+
+/// OpenNI2's own account of its last failure, trimmed (empty when it gives none).
 #[allow(unsafe_code)]
-fn last_error(what: &str) -> String {
+fn last_error_text() -> String {
     // SAFETY: oniGetExtendedError returns a NUL-terminated string owned by the library, valid
     // until the next OpenNI2 call; it is copied out at once.
     let text = unsafe {
@@ -104,10 +138,13 @@ fn last_error(what: &str) -> String {
             CStr::from_ptr(p).to_string_lossy().into_owned()
         }
     };
-    if text.trim().is_empty() {
-        format!("OpenNI2: {what} failed")
-    } else {
-        format!("OpenNI2: {what} failed: {}", text.trim())
+    text.trim().to_string()
+}
+
+fn last_error(step: &'static str) -> Openni2Error {
+    Openni2Error::Call {
+        step,
+        detail: last_error_text(),
     }
 }
 
@@ -145,7 +182,7 @@ unsafe impl Send for Device {}
 impl Device {
     /// Opens the first device OpenNI2 finds; an error that says so when there is none.
     #[allow(unsafe_code)]
-    pub fn open_first() -> Result<Device, String> {
+    pub fn open_first() -> Result<Device, Openni2Error> {
         // SAFETY: plain calls into the C API with out-pointers to locals; every handle made
         // is owned by the `Device` returned, or released on the error paths by its `Drop`.
         unsafe {
@@ -154,11 +191,9 @@ impl Device {
             }
             let mut device = std::ptr::null_mut();
             if oniDeviceOpen(std::ptr::null(), &mut device) != ONI_STATUS_OK || device.is_null() {
-                let why = last_error("opening a device");
+                let detail = last_error_text();
                 oniShutdown();
-                return Err(format!(
-                    "{why} (is an Xtion or another OpenNI2 sensor plugged in, and readable by this user?)"
-                ));
+                return Err(Openni2Error::NoDevice { detail });
             }
             let mut d = Device {
                 device,
@@ -232,7 +267,7 @@ impl Device {
     fn read(
         stream: *mut c_void,
         bytes_per_pixel: usize,
-    ) -> Result<(Vec<u8>, u32, u32, u64), String> {
+    ) -> Result<(Vec<u8>, u32, u32, u64), Openni2Error> {
         // SAFETY: `stream` is a started stream of this device; the frame the library hands
         // out is read within its `dataSize` and released before returning.
         unsafe {
@@ -254,9 +289,11 @@ impl Device {
             let result = if f.data.is_null()
                 || size < stride * h.saturating_sub(1) + w * bytes_per_pixel
             {
-                Err(format!(
-                    "OpenNI2: a {w}x{h} frame of {size} bytes, too few for its rows"
-                ))
+                Err(Openni2Error::ShortFrame {
+                    width: w,
+                    height: h,
+                    size,
+                })
             } else {
                 let data = std::slice::from_raw_parts(f.data.cast::<u8>(), size);
                 let mut out = Vec::with_capacity(w * h * bytes_per_pixel);
@@ -271,13 +308,14 @@ impl Device {
     }
 
     /// The next depth frame and the colour frame after it.
-    pub fn frames(&mut self) -> Result<Frames, String> {
+    pub fn frames(&mut self) -> Result<Frames, Openni2Error> {
         let (depth, w, h, timestamp_us) = Self::read(self.depth, 2)?;
         let (rgb, cw, ch, _) = Self::read(self.colour, 3)?;
         if (w, h) != (cw, ch) {
-            return Err(format!(
-                "OpenNI2: depth is {w}x{h} but colour {cw}x{ch}; registration needs them equal"
-            ));
+            return Err(Openni2Error::SizesDiffer {
+                depth: [w, h],
+                colour: [cw, ch],
+            });
         }
         let depth_mm = depth
             .chunks_exact(2)
@@ -309,5 +347,37 @@ impl Drop for Device {
             }
             oniShutdown();
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_failed_call_names_its_step_and_the_library_account_when_there_is_one() {
+        let bare = Openni2Error::Call {
+            step: "starting a stream",
+            detail: String::new(),
+        };
+        assert_eq!(bare.to_string(), "OpenNI2: starting a stream failed");
+        let told = Openni2Error::Call {
+            step: "starting a stream",
+            detail: "device busy".into(),
+        };
+        assert_eq!(
+            told.to_string(),
+            "OpenNI2: starting a stream failed: device busy"
+        );
+    }
+
+    #[test]
+    fn no_device_says_what_to_check() {
+        let none = Openni2Error::NoDevice {
+            detail: "DeviceOpen using default: no devices found".into(),
+        };
+        let text = none.to_string();
+        assert!(text.starts_with("OpenNI2: opening a device failed: DeviceOpen"));
+        assert!(text.ends_with("readable by this user?)"), "{text}");
     }
 }

@@ -24,15 +24,18 @@ pub enum ClusteringMode {
     Separate,
 }
 
+/// A clustering mode's name that is neither of the two.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown clustering mode `{0}`: expected euclidean or separate")]
+pub struct UnknownMode(pub String);
+
 impl std::str::FromStr for ClusteringMode {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
+    type Err = UnknownMode;
+    fn from_str(s: &str) -> std::result::Result<Self, UnknownMode> {
         match s {
             "euclidean" => Ok(ClusteringMode::Euclidean),
             "separate" => Ok(ClusteringMode::Separate),
-            other => Err(format!(
-                "unknown clustering mode `{other}`: expected euclidean or separate"
-            )),
+            other => Err(UnknownMode(other.to_string())),
         }
     }
 }
