@@ -175,6 +175,8 @@ impl SceneReport {
         )?;
         for o in &self.truth.objects {
             let [x, y, z] = o.pose.xyz_m;
+            // The state's name as the JSON report spells it; every state is a unit variant,
+            // so it always serialises to a string.
             let state = serde_json::to_value(o.state)
                 .ok()
                 .and_then(|v| v.as_str().map(str::to_string))

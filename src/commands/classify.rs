@@ -21,6 +21,8 @@ pub struct ClassifyArgs {
 }
 
 fn depth_beside(crop: &Path) -> Result<PathBuf> {
+    // A name that is not text cannot end in `_crop.png`: the empty one is refused below,
+    // with the path in the message.
     let name = crop
         .file_name()
         .and_then(|n| n.to_str())

@@ -273,6 +273,8 @@ impl Observer for Scorer {
                 let ahead = intercept_s.map_or(0.0, |t| t - time_s);
                 let object = Self::nearest(&w, Vector2::new(grasp_m[0], grasp_m[1]), ahead);
                 let model = object.and_then(|id| w.object_model(id));
+                // A grasp where no object stands has no family and no instance: the empty
+                // names, with `wanted` false, are how the report shows a pick at nothing.
                 let family = model.map(|m| m.family.clone()).unwrap_or_default();
                 let attempt = Attempt {
                     trial: self.trial,

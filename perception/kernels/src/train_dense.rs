@@ -167,6 +167,7 @@ mod tests {
                 );
             }
         };
+        // A missing gradient is empty, and the check fails at its first index.
         check("x", &x, grads.x.as_deref().unwrap_or_default(), &|v| {
             loss(v, &w, &b)
         });

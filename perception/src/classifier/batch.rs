@@ -94,6 +94,7 @@ pub fn stack(
         let (r0, d0) = (rgb.len(), depth.len());
         rgb.extend_from_slice(&input.rgb);
         depth.extend_from_slice(&input.depth);
+        // Fewer augmentations than inputs (none, at inference): the rest go in as they are.
         let a = augment.get(k).copied().unwrap_or_default();
         if let Some(shift) = &a.colour {
             shift_colour(&mut rgb[r0..], crop, shift);

@@ -106,6 +106,8 @@ impl FusedConvBackend for Flex {
         let s = conv_shape(&x, shift.shape()[0], kernel, pool);
         let batch = x.shape()[0];
         let (x, shift, tiles) = (into_f32(x), into_f32(shift), tiles.to_contiguous());
+        // The tiles are packed in bf16 when the model is loaded; the kernel asserts their
+        // length, so any other storage would stop there rather than be read wrong.
         let out = amx::conv_shift_relu(
             f32_slice(&x),
             batch,

@@ -93,6 +93,8 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
         if self.seen.is_none() {
             self.capture(observer)?;
         }
+        // The capture above fills it; were it still empty, the way home is checked against
+        // nothing seen, as on a clear belt.
         let seen = self.seen.as_deref().unwrap_or_default();
         let mut first = None;
         for via_z in [clearance, clearance + 0.15, clearance + 0.3] {

@@ -77,7 +77,9 @@ pub(super) fn parse(bytes: &[u8], path: &Path) -> Result<Header> {
             continue;
         }
         let mut tokens = line.split_whitespace();
-        let key = tokens.next().unwrap_or_default().to_ascii_uppercase();
+        let Some(key) = tokens.next().map(str::to_ascii_uppercase) else {
+            continue;
+        };
         let rest: Vec<&str> = tokens.collect();
         if key == "DATA" {
             let body = body_of(rest.first().copied(), path, line_no)?;

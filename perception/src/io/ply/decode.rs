@@ -194,6 +194,8 @@ pub(super) fn assemble(rows: &Rows, vertex: &Element, path: &Path) -> Result<Poi
             _ => None,
         },
     };
+    // With no colour properties no column is read as colour: every other one is kept as an
+    // extra field.
     let colour_cols: Vec<usize> = rgb.map(|c| c.to_vec()).unwrap_or_default();
     let mut points = Vec::with_capacity(rows.len());
     let mut keep = Vec::with_capacity(rows.len());
