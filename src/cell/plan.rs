@@ -2,7 +2,7 @@
 //! joint move and straight line planned with the robot crate and held to the safety envelope.
 //! The plan's durations are what a moving object's intercept is timed with.
 
-use super::arm_body::ArmBody;
+use super::arm_body::{ArmBody, fixture_shape};
 use super::config::CellConfig;
 use super::grasp::Grasp;
 use super::refusal::{MoveRefusal, PickRefusal, PlanStage};
@@ -115,6 +115,23 @@ impl Planner {
             body: None,
             fixtures: Vec::new(),
             link_clearance_m: 0.01,
+        }
+    }
+
+    /// The planner the cell plans its picks with: the UR10 with this TCP offset, held to the
+    /// cell's envelope, the arm's links (`body`) kept clear of its fixtures.
+    pub fn for_cell(
+        config: &CellConfig,
+        tool0_from_tcp: Isometry3<f64>,
+        body: std::sync::Arc<ArmBody>,
+    ) -> Self {
+        Planner {
+            envelope: config.envelope,
+            linear_acceleration_mps2: config.motion.linear_acceleration_mps2,
+            body: Some(body),
+            fixtures: config.fixtures.iter().map(fixture_shape).collect(),
+            link_clearance_m: config.link_clearance_m,
+            ..Planner::ur10(tool0_from_tcp)
         }
     }
 

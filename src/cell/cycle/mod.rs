@@ -13,7 +13,7 @@ mod fakes;
 mod home;
 mod pick;
 
-use super::arm_body::{ArmBody, fixture_shape};
+use super::arm_body::ArmBody;
 use super::clock::Clock;
 use super::config::CellConfig;
 use super::events::{CellEvent, Observer, PickStage, SeenObject};
@@ -135,19 +135,9 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
         let q = arm.joint_positions()?;
         let tcp = arm.tcp_pose()?;
         let tool0_from_tcp = forward(&UrParameters::UR10, &q).inverse() * tcp;
-        let mut planner = Planner::ur10(tool0_from_tcp);
-        planner.envelope = config.envelope;
-        planner.linear_acceleration_mps2 = config.motion.linear_acceleration_mps2;
         let body = std::sync::Arc::new(ArmBody::for_cell(&config)?);
-        let workspace = Workspace::new(
-            body.clone(),
-            config.gripper,
-            tool0_from_tcp,
-            config.workspace,
-        );
-        planner.body = Some(body);
-        planner.fixtures = config.fixtures.iter().map(fixture_shape).collect();
-        planner.link_clearance_m = config.link_clearance_m;
+        let planner = Planner::for_cell(&config, tool0_from_tcp, body.clone());
+        let workspace = Workspace::new(body, config.gripper, tool0_from_tcp, config.workspace);
         let rest_joints = match (config.tracking.enabled, config.tracking.watch_m) {
             (true, Some(p)) => {
                 let home = config.home_joints;
