@@ -24,6 +24,9 @@ fn a_rendered_frame_goes_straight_into_perception() {
         "0.3",
     ]);
     assert_eq!(code, 0, "{stderr}");
+    // A render without errors prints none: nor the software driver's display probing
+    // (.cargo/config.toml turns Mesa's device-select layer off for what cargo runs).
+    assert!(!stderr.contains("error"), "{stderr}");
     assert!(stdout.contains("t = 0.300 s"), "{stdout}");
     for file in ["rgb.png", "depth.png", "ids.png", "intrinsics.toml"] {
         assert!(out.join(file).is_file(), "{file}");

@@ -33,6 +33,10 @@ fn the_main_job_passes_and_writes_its_report() {
         stdout.contains("mixed_static") && stdout.contains("PASSED"),
         "{stdout}"
     );
+    // A run without errors prints none (.cargo/config.toml keeps the Vulkan device-select
+    // layer from probing for a display that a headless machine does not have).
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(!stderr.contains("error"), "{stderr}");
     let json: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(report.join("report.json")).unwrap_or_default(),
     )

@@ -11,4 +11,6 @@
 #SBATCH --time=04:00:00
 #SBATCH --output=results/slurm-%A_%a.out
 set -euo pipefail
+# Headless: no display for Mesa's device-select layer to probe (see .cargo/config.toml).
+export NODEVICE_SELECT=1
 srun twinpick sweep scenarios/trials_50.toml scenarios/moving_belt.toml --seeds 100 --jobs "$SLURM_CPUS_PER_TASK" --shard auto --out "results/shard-$SLURM_ARRAY_TASK_ID"
