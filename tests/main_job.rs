@@ -43,6 +43,16 @@ fn the_main_job_passes_and_writes_its_report() {
     .unwrap_or_default();
     assert_eq!(json["passed"], true, "{json}");
     assert_eq!(json["totals"]["wrong_picks"], 0);
+    // Two of its objects are the same bottle (two random blocks drew it): each has its name.
+    let names: Vec<&str> = json["objects"]
+        .as_array()
+        .map(|objects| objects.iter().filter_map(|o| o["name"].as_str()).collect())
+        .unwrap_or_default();
+    let unique: std::collections::BTreeSet<&str> = names.iter().copied().collect();
+    assert!(
+        names.len() > 1 && unique.len() == names.len(),
+        "object names {names:?}"
+    );
     for file in ["report.md", "first_frame.png", "positioning.png"] {
         assert!(report.join(file).is_file(), "{file} missing");
     }

@@ -175,11 +175,7 @@ pub fn markdown(output: &RunOutput, pictures: &[PathBuf]) -> String {
             s,
             "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             a.trial,
-            if a.instance.is_empty() {
-                "(none)"
-            } else {
-                &a.instance
-            },
+            if a.name.is_empty() { "(none)" } else { &a.name },
             a.class_seen,
             a.wanted,
             a.position_error_m
@@ -212,7 +208,7 @@ pub fn markdown(output: &RunOutput, pictures: &[PathBuf]) -> String {
             s,
             "| {} | {} | {} | {} | {} | {} | {} | {} |",
             o.trial,
-            o.instance,
+            o.name,
             o.wanted,
             o.frames_seen,
             o.frames_right,

@@ -19,6 +19,10 @@ pub struct Attempt {
     pub object: Option<usize>,
     pub family: String,
     pub instance: String,
+    /// The object's name in the world, unique in it (`World::object_name`); empty when no
+    /// object was there.
+    #[serde(default)]
+    pub name: String,
     /// The class the cell acted on.
     pub class_seen: String,
     pub wanted: bool,
@@ -57,6 +61,9 @@ pub struct ObjectOutcome {
     pub object: usize,
     pub family: String,
     pub instance: String,
+    /// Unique in the world, as [`Attempt::name`].
+    #[serde(default)]
+    pub name: String,
     pub wanted: bool,
     /// Seen in at least one frame.
     pub detected: bool,
@@ -211,6 +218,7 @@ impl Scorer {
                     object: id,
                     family: model.family.clone(),
                     instance: model.instance.clone(),
+                    name: w.object_name(id).unwrap_or_else(|| model.instance.clone()),
                     wanted,
                     detected: frames_seen > 0,
                     frames_seen,
@@ -280,6 +288,7 @@ impl Observer for Scorer {
                     trial: self.trial,
                     object,
                     instance: model.map(|m| m.instance.clone()).unwrap_or_default(),
+                    name: object.and_then(|id| w.object_name(id)).unwrap_or_default(),
                     wanted: object.is_some() && self.is_wanted(&family),
                     family,
                     class_seen: class.clone(),

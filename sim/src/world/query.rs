@@ -18,6 +18,21 @@ impl World {
         self.objects.get(id).map(|o| &o.model)
     }
 
+    /// The object's name in reports, unique in the world: its instance, and for a second or
+    /// later object of the same instance (two random blocks can draw the same bottle) `#2`,
+    /// `#3` ... in the order they appeared.
+    pub fn object_name(&self, id: usize) -> Option<String> {
+        let instance = &self.objects.get(id)?.model.instance;
+        let earlier = self.objects[..id]
+            .iter()
+            .filter(|o| &o.model.instance == instance)
+            .count();
+        Some(match earlier {
+            0 => instance.clone(),
+            k => format!("{instance}#{}", k + 1),
+        })
+    }
+
     pub fn object_pose(&self, id: usize) -> Option<Isometry3<f64>> {
         let obj = self.objects.get(id)?;
         self.physics
