@@ -5,7 +5,7 @@
 use super::{Cell, CellError, Decided, FAILED_HERE_M, Target};
 use crate::cell::clock::Clock;
 use crate::cell::events::{CellEvent, Observer};
-use crate::cell::grasp::plan_grasp_among;
+use crate::cell::grasp::{Grasp, plan_grasp_among};
 use crate::cell::intercept::{self, Belt, Meeting};
 use crate::cell::plan::{PickPlan, Step, tool_yaw};
 use crate::cell::refusal::{PlanStage, Unpickable};
@@ -65,13 +65,12 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
                 .filter(|o| o.centre_m != target.centre_m)
                 .cloned()
                 .collect();
-            let planned = (|| {
-                let grasp = plan_grasp_among(target, &others, &self.config, yaw_now, None)?;
-                let release = self.release_z(&grasp, target);
-                let plan = self.planner.pick(q, &grasp, release, &self.config)?;
-                self.transfer_clears(&plan, &neighbours)?;
-                Ok::<_, Unpickable>((grasp, plan))
-            })();
+            let planned =
+                self.plan_pick(q, target, &others, yaw_now, None)
+                    .and_then(|(grasp, plan)| {
+                        self.transfer_clears(&plan, &neighbours)?;
+                        Ok((grasp, plan))
+                    });
             self.planning_s += started.elapsed().as_secs_f64();
             match planned {
                 Ok((grasp, plan)) => {
@@ -93,6 +92,22 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
             }
         }
         None
+    }
+
+    /// The grasp of `target` among `others` (the wrist at `fixed_yaw`, or the first angle that
+    /// clears) and every move of its pick from joints `q`.
+    fn plan_pick(
+        &self,
+        q: [f64; 6],
+        target: &Sighting,
+        others: &[&Sighting],
+        yaw_now: f64,
+        fixed_yaw: Option<f64>,
+    ) -> Result<(Grasp, PickPlan), Unpickable> {
+        let grasp = plan_grasp_among(target, others, &self.config, yaw_now, fixed_yaw)?;
+        let release = self.release_z(&grasp, target);
+        let plan = self.planner.pick(q, &grasp, release, &self.config)?;
+        Ok((grasp, plan))
     }
 
     /// The transfer to the bin and the way home from it, held to the objects that stay on a
@@ -166,12 +181,7 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
             let mut planning_s = 0.0;
             let met = intercept::meet(&track, v, now, &belt, |sighting, fixed_yaw| {
                 let started = Instant::now();
-                let planned = (|| {
-                    let grasp = plan_grasp_among(sighting, &[], &self.config, yaw_now, fixed_yaw)?;
-                    let release = self.release_z(&grasp, sighting);
-                    let plan = self.planner.pick(q, &grasp, release, &self.config)?;
-                    Ok::<_, Unpickable>((grasp, plan))
-                })();
+                let planned = self.plan_pick(q, sighting, &[], yaw_now, fixed_yaw);
                 planning_s += started.elapsed().as_secs_f64();
                 planned.map(|(grasp, plan)| {
                     let to_grasp_s = plan.time_to_grasp_s();

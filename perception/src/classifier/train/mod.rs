@@ -25,7 +25,7 @@ use crate::dataset::Dataset;
 use crate::error::{Error, FormatError, IoError, Location, Result};
 use crate::rng::SplitMix64;
 use burn::module::Module;
-use burn::nn::loss::CrossEntropyLossConfig;
+use burn::nn::loss::{CrossEntropyLoss, CrossEntropyLossConfig};
 use burn::optim::{GradientsParams, ModuleOptimizer};
 use burn::tensor::{Device, Int, Tensor, TensorData};
 use run_dir::{Checkpoint, load_module, save_module};
@@ -126,6 +126,25 @@ impl Context<'_> {
         Ok((module, optim, c.epochs_done + 1))
     }
 
+    /// One SGD step on a batch: the cross-entropy of `logits` against `truth`, its gradients
+    /// applied to `module` at rate `lr`; returns the module, the batch's mean loss and how many
+    /// of its samples the logits got right.
+    fn learn<M: Module>(
+        &self,
+        module: M,
+        optim: &mut ModuleOptimizer,
+        lr: f64,
+        loss_fn: &CrossEntropyLoss,
+        logits: Tensor<2>,
+        truth: &[usize],
+    ) -> (M, f64, usize) {
+        let loss = loss_fn.forward(logits.clone(), labels(truth, &self.autodiff));
+        let batch_loss = scalar(loss.clone());
+        let batch_hits = correct(logits, truth);
+        let grads = GradientsParams::from_grads(loss.backward(), &module);
+        (optim.step(lr, module, grads), batch_loss, batch_hits)
+    }
+
     /// Checkpoints the stage after an epoch, then records and reports its metrics.
     fn end_epoch<M: Module>(
         &self,
@@ -195,11 +214,9 @@ impl Context<'_> {
                 let aug: Vec<Augment> = chunk.iter().map(|&k| augments[k]).collect();
                 let truth = self.truth(&idx);
                 let logits = model.forward(self.stream_input(stage, &idx, &aug, &self.autodiff));
-                let loss = loss_fn.forward(logits.clone(), labels(&truth, &self.autodiff));
-                let batch_loss = scalar(loss.clone());
-                let batch_hits = correct(logits, &truth);
-                let grads = GradientsParams::from_grads(loss.backward(), &model);
-                model = optim.step(lr, model, grads);
+                let (learnt, batch_loss, batch_hits) =
+                    self.learn(model, &mut optim, lr, &loss_fn, logits, &truth);
+                model = learnt;
                 loss_sum += batch_loss * idx.len() as f64;
                 hits += batch_hits;
                 progress.batch_done(
@@ -328,11 +345,9 @@ impl Context<'_> {
                     .collect();
                 let x = cache.clone().select(0, rows);
                 let logits = fusion.forward(x);
-                let loss = loss_fn.forward(logits.clone(), labels(&truth, &self.autodiff));
-                let batch_loss = scalar(loss.clone());
-                let batch_hits = correct(logits, &truth);
-                let grads = GradientsParams::from_grads(loss.backward(), &fusion);
-                fusion = optim.step(lr, fusion, grads);
+                let (learnt, batch_loss, batch_hits) =
+                    self.learn(fusion, &mut optim, lr, &loss_fn, logits, &truth);
+                fusion = learnt;
                 loss_sum += batch_loss * truth.len() as f64;
                 hits += batch_hits;
                 progress.batch_done(
