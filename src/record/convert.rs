@@ -1,5 +1,6 @@
 //! Poses, points and colours as rerun takes them (single precision).
 
+use super::rerun;
 use nalgebra::{Isometry3, Point3};
 
 /// A pose as a parent-from-child transform.

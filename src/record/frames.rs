@@ -3,10 +3,10 @@
 //! and confidence (base frame).
 
 use super::convert::{cluster_colour, colour, transform};
+use super::rerun::{self, RecordingStream};
 use super::{Clock, log};
 use crate::cell::sight::Sight;
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
-use rerun::RecordingStream;
 use twinpick_perception::{DepthImage, RgbdFrame};
 
 /// Where the cell believes the camera is: its images and clouds hang from here.

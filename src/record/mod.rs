@@ -12,10 +12,12 @@
 //! - `mod.rs`: the recorder, and what it hears from the cell;
 //! - `world.rs`: the world sampled as it steps (the robot, the objects, the gripper);
 //! - `frames.rs`: a camera frame and what the cell saw in it;
-//! - `convert.rs`: poses, points and colours as rerun takes them.
+//! - `convert.rs`: poses, points and colours as rerun takes them;
+//! - `rerun.rs`: the names taken from rerun's SDK crates.
 
 mod convert;
 mod frames;
+mod rerun;
 mod world;
 
 use crate::cell::sight::Sight;

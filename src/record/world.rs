@@ -3,8 +3,8 @@
 //! way. The cell's fixtures and the robot's meshes are logged once.
 
 use super::convert::{bytes, colour, transform};
+use super::rerun::{self, RecordingStream};
 use super::{Clock, RecordConfig, SharedClock, at, clock, log};
-use rerun::RecordingStream;
 use twinpick_sim::World;
 use twinpick_sim::fixtures::{Role, cell_boxes};
 use twinpick_sim::objects::{Mesh, shape_mesh};
