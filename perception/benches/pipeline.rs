@@ -19,6 +19,7 @@ use twinpick_perception::cluster::{
 };
 use twinpick_perception::frame::{BackProjectConfig, back_project};
 use twinpick_perception::io::{read_cloud, rgbd};
+use twinpick_perception::plane_choice::PlaneChoice;
 use twinpick_perception::ransac::{PlaneConfig, fit_plane};
 use twinpick_perception::roi::{RoiConfig, inside_indices};
 use twinpick_perception::search::NeighbourIndex;
@@ -198,10 +199,12 @@ fn benches(c: &mut Criterion) {
     let mut group = c.benchmark_group("pipeline");
     for (threads, pool) in &pools {
         for input in &inputs {
-            let config = PipelineConfig {
+            // PCL's plane rule, as the harness beside it runs.
+            let mut config = PipelineConfig {
                 roi: Some(input.roi),
                 ..Default::default()
             };
+            config.plane.choice = PlaneChoice::Largest;
             let pipeline = Pipeline::new(config).expect("valid");
             group.bench_function(BenchmarkId::new(format!("t{threads}"), &input.name), |b| {
                 pool.install(|| b.iter(|| pipeline.run_cloud(&input.cloud).expect("runs")))

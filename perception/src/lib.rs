@@ -26,6 +26,7 @@ pub mod frame;
 pub mod geometry;
 pub mod io;
 pub mod kdtree;
+pub mod plane_choice;
 pub mod ransac;
 pub mod rims;
 pub use twinpick_rng as rng;

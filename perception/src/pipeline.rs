@@ -10,7 +10,8 @@ use crate::floor::recover_floors;
 use crate::frame::{BackProjectConfig, RgbdFrame, back_project};
 use crate::geometry::Plane;
 use crate::objects::{ClusterShape, ImageRegion, describe};
-use crate::ransac::{PlaneConfig, fit_plane};
+use crate::plane_choice::fit_support_plane;
+use crate::ransac::PlaneConfig;
 use crate::roi::{RoiConfig, inside_indices};
 use crate::search::NeighbourIndex;
 use crate::support::{SupportConfig, SupportEstimate, estimate_support};
@@ -202,7 +203,7 @@ impl Pipeline {
         }
         let voxels = downsample_subset(input, inside.as_deref(), &c.voxel)?;
         t = times.record("voxel", t);
-        let fit = fit_plane(&voxels.cloud, &c.plane)?;
+        let fit = fit_support_plane(&voxels.cloud, &c.plane, &c.clustering.euclidean)?;
         t = times.record("plane", t);
         if let Some(stages) = keep {
             stages.roi = match &inside {

@@ -5,6 +5,7 @@
 use crate::cloud::PointCloud;
 use crate::error::{Error, Result};
 use crate::geometry::{Plane, mean_and_covariance, principal_axes};
+use crate::plane_choice::{CandidateConfig, PlaneChoice};
 use crate::rng::SplitMix64;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -28,6 +29,11 @@ pub struct PlaneConfig {
     pub expected_normal: Option<[f64; 3]>,
     /// Angle tolerance for `expected_normal`, degrees (default: `15`).
     pub max_normal_angle_deg: f64,
+    /// Which plane is the support: the one objects stand on (`"support"`, the default) or the
+    /// one with the most inliers (`"largest"`, PCL's); see [`crate::plane_choice`].
+    pub choice: PlaneChoice,
+    /// The planes `"support"` chooses among.
+    pub candidates: CandidateConfig,
 }
 
 impl Default for PlaneConfig {
@@ -40,6 +46,8 @@ impl Default for PlaneConfig {
             refine: true,
             expected_normal: None,
             max_normal_angle_deg: 15.0,
+            choice: PlaneChoice::default(),
+            candidates: CandidateConfig::default(),
         }
     }
 }
@@ -82,7 +90,7 @@ impl PlaneConfig {
                 ),
             ));
         }
-        Ok(())
+        self.candidates.validate()
     }
 }
 
@@ -92,7 +100,11 @@ pub struct PlaneFit {
     /// Normal turned toward the camera origin, so objects on the plane have positive distance.
     pub plane: Plane,
     pub inliers: Vec<u32>,
+    /// The points off the plane that go on to clustering.
     pub outliers: Vec<u32>,
+    /// The points beneath a chosen support plane, set aside (the floor under a belt); always
+    /// empty for the largest plane, as PCL keeps them.
+    pub beneath: Vec<u32>,
     /// Hypotheses drawn before stopping.
     pub iterations: usize,
 }
@@ -183,6 +195,7 @@ pub fn fit_plane(cloud: &PointCloud, config: &PlaneConfig) -> Result<PlaneFit> {
         plane,
         inliers,
         outliers,
+        beneath: Vec::new(),
         iterations: drawn,
     })
 }
@@ -225,20 +238,26 @@ fn plane_through(a: [f32; 3], b: [f32; 3], c: [f32; 3]) -> Option<Plane> {
     })
 }
 
-fn count_inliers(pts: &[[f32; 3]], plane: &Plane, threshold: f32) -> usize {
+/// The signed distance to `plane` in single precision, as every inlier test computes it, so
+/// that a point is an inlier or not the same way wherever it is asked.
+pub(crate) fn distance_to(plane: &Plane) -> impl Fn(&[f32; 3]) -> f32 + use<> {
     let n = plane.normal.map(|v| v as f32);
     let d = plane.offset as f32;
+    move |p| n[0] * p[0] + n[1] * p[1] + n[2] * p[2] + d
+}
+
+fn count_inliers(pts: &[[f32; 3]], plane: &Plane, threshold: f32) -> usize {
+    let distance = distance_to(plane);
     pts.iter()
-        .filter(|p| (n[0] * p[0] + n[1] * p[1] + n[2] * p[2] + d).abs() <= threshold)
+        .filter(|p| distance(p).abs() <= threshold)
         .count()
 }
 
 fn inlier_indices(pts: &[[f32; 3]], plane: &Plane, threshold: f32) -> Vec<u32> {
-    let n = plane.normal.map(|v| v as f32);
-    let d = plane.offset as f32;
+    let distance = distance_to(plane);
     pts.iter()
         .enumerate()
-        .filter(|(_, p)| (n[0] * p[0] + n[1] * p[1] + n[2] * p[2] + d).abs() <= threshold)
+        .filter(|(_, p)| distance(p).abs() <= threshold)
         .map(|(i, _)| i as u32)
         .collect()
 }
