@@ -2,14 +2,20 @@
 //! frame with its instance labels) and real scans with a label field (mOSD's). Each labelled
 //! object counts as found when a cluster's centroid lies within the match radius of its
 //! visible centroid, one cluster per object; recall and precision are summed over frames, at
-//! 3 cm (what a grasp needs) and 5 cm (the reference harness's radius).
+//! 3 cm (what a grasp needs) and 5 cm (the reference harness's radius). Beside them, the
+//! measures unseen-object instance segmentation is published with (overlap and boundary
+//! precision, recall and F per frame, masks paired by the Hungarian method; see
+//! `twinpick_perception::instance_metrics`), from each object's pixels.
 
 use crate::error::Result;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
+use twinpick_perception::instance_metrics::{
+    LabelImage, MeanMeasures, boundary_tolerance_px, measure, mosd_labels, predicted_labels,
+};
 use twinpick_perception::io::read_cloud;
 use twinpick_perception::io::rgbd::{
-    read_intrinsics, read_rgbd_pair, write_depth_png, write_rgb_png,
+    read_depth_png, read_intrinsics, read_rgbd_pair, write_depth_png, write_rgb_png,
 };
 use twinpick_perception::score::{Matching, Score, match_centroids, mosd_objects, mosd_segments};
 use twinpick_perception::{Pipeline, PipelineConfig};
@@ -99,6 +105,9 @@ pub struct PartScore {
     pub misses: Vec<String>,
     /// The clusters matched to no labelled object at 3 cm: where, and how many points.
     pub extras: Vec<String>,
+    /// The instance-segmentation measures, the frames' means.
+    #[serde(default)]
+    pub uois: MeanMeasures,
 }
 
 fn score_frame(truth: &[[f64; 3]], result: &twinpick_perception::Perception) -> Vec<Matching> {
@@ -115,7 +124,41 @@ fn part(name: &str) -> PartScore {
         at: RADII_M.iter().map(|&r| (r, Score::default())).collect(),
         misses: Vec::new(),
         extras: Vec::new(),
+        uois: MeanMeasures::default(),
     }
+}
+
+/// Adds one frame's instance-segmentation measures to `part`, when both the truth and the
+/// result have pixels.
+fn add_masks(
+    part: &mut PartScore,
+    truth: Option<LabelImage>,
+    result: &twinpick_perception::Perception,
+) {
+    let Some(truth) = truth else {
+        return;
+    };
+    let size = twinpick_perception::ImageSize {
+        width: truth.width,
+        height: truth.height,
+    };
+    if let Some(predicted) = predicted_labels(result, size) {
+        part.uois
+            .add(&measure(&truth, &predicted, boundary_tolerance_px(size)));
+    }
+}
+
+/// A clutter frame's instance ids (`ids.png`: 100 + i for object i) as instance masks.
+fn clutter_labels(path: &Path) -> Result<LabelImage> {
+    let (width, height, ids) = read_depth_png(path)?;
+    Ok(LabelImage {
+        width,
+        height,
+        labels: ids
+            .iter()
+            .map(|&id| if id >= 100 { u32::from(id) - 99 } else { 0 })
+            .collect(),
+    })
 }
 
 fn add(
@@ -194,6 +237,7 @@ pub fn score_paths(paths: &[PathBuf], config: &PipelineConfig) -> Result<Vec<Par
                     &mut held
                 };
                 add(target, &format!("frame {k}"), &m, &truth, &result);
+                add_masks(target, Some(clutter_labels(&dir.join("ids.png"))?), &result);
             }
             parts.push(tune);
             parts.push(held);
@@ -210,6 +254,7 @@ pub fn score_paths(paths: &[PathBuf], config: &PipelineConfig) -> Result<Vec<Par
             let name = path.display().to_string();
             let m = score_frame(&truth, &result);
             add(&mut clouds, &name, &m, &truth, &result);
+            add_masks(&mut clouds, mosd_labels(&cloud), &result);
             // The label field is there (mosd_objects found it), so the segments are too.
             let apart = mosd_segments(&cloud).unwrap_or_default();
             let m = score_frame(&apart, &result);
@@ -242,6 +287,22 @@ pub fn table(parts: &[PartScore]) -> String {
                 s.precision()
             );
         }
+    }
+    out += "\nUnseen-object instance segmentation's measures (frames' means; boundaries within 0.3 % of the image diagonal):\n\n| part | frames | overlap P | R | F | boundary P | R | F | objects with F ≥ 0.75 |\n|---|---|---|---|---|---|---|---|---|\n";
+    for p in parts.iter().filter(|p| p.uois.frames > 0) {
+        let (o, b) = (p.uois.overlap, p.uois.boundary);
+        out += &format!(
+            "| {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.1} % |\n",
+            p.part,
+            p.uois.frames,
+            o.precision,
+            o.recall,
+            o.f_measure,
+            b.precision,
+            b.recall,
+            b.f_measure,
+            100.0 * p.uois.objects_f75
+        );
     }
     out
 }

@@ -24,6 +24,7 @@ pub mod floor;
 pub mod fragments;
 pub mod frame;
 pub mod geometry;
+pub mod instance_metrics;
 pub mod io;
 pub mod kdtree;
 pub mod plane_choice;
