@@ -29,6 +29,12 @@ pub enum Error {
     Served(String),
     #[error(transparent)]
     Recording(#[from] crate::hardware::recorded::RecordingError),
+    /// A report's plot that could not be drawn.
+    #[error("{}: {source}", path.display())]
+    Plot {
+        path: std::path::PathBuf,
+        source: crate::report::PlotError,
+    },
     /// A setting of a run that cannot be used: `what` names it, `expected` says what would do.
     #[error("{what}: expected {expected}, got {got}")]
     Setting {

@@ -53,9 +53,26 @@ fn the_main_job_passes_and_writes_its_report() {
         names.len() > 1 && unique.len() == names.len(),
         "object names {names:?}"
     );
-    for file in ["report.md", "first_frame.png", "positioning.png"] {
+    let pictures = [
+        "first_frame.png",
+        "positioning.png",
+        "misses.png",
+        "cycles.png",
+        "frame_times.png",
+    ];
+    let markdown = std::fs::read_to_string(report.join("report.md")).unwrap_or_default();
+    for file in pictures {
         assert!(report.join(file).is_file(), "{file} missing");
+        assert!(
+            markdown.contains(&format!("]({file})")),
+            "report.md shows no {file}"
+        );
     }
+    // The verdict first, then the table and the pictures, before the attempts one by one.
+    assert!(markdown.starts_with("# mixed_static: passed"), "{markdown}");
+    let at = |heading: &str| markdown.find(heading).unwrap_or(usize::MAX);
+    assert!(at("| measure | value |") < at("## Pictures"));
+    assert!(at("## Pictures") < at("## Attempts"));
     check_recording(&report.join("run.rrd"));
 }
 

@@ -60,6 +60,13 @@ fn merged_slices_equal_the_whole_sweep() {
         "{table}"
     );
     assert_eq!(merged.without_timings(), whole.without_timings());
+    for sweep in ["whole", "merged"] {
+        for picture in ["rates.png", "wall.png"] {
+            let path = dir.join(sweep).join(picture);
+            let size = image::image_dimensions(&path).unwrap_or_else(|e| panic!("{e}"));
+            assert!(size.0 >= 600 && size.1 == 460, "{path:?}: {size:?}");
+        }
+    }
     let slice = read_sweep(&dir.join("s1")).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(slice.jobs.len(), 1, "job 1 of 4 only");
     // The tables differ only in their timings' line.

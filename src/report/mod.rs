@@ -1,12 +1,15 @@
 //! A run's report: `report.json` for machines, `report.md` for people, and its pictures (the
-//! first frame the cell decided on with its detections and chosen grasp, and the positioning
-//! error of every attempt), plus the short table the terminal shows.
+//! first frame the cell decided on with its detections and chosen grasp, and plots of the
+//! positioning errors, the cycles and the frame times), plus the short table the terminal shows.
 
+pub(crate) mod chart;
 mod pictures;
+pub mod plots;
 mod text;
 
 use crate::error::Result;
-use crate::run::RunOutput;
+use crate::run::{RunOutput, RunReport};
+pub use chart::PlotError;
 use std::path::{Path, PathBuf};
 use twinpick_files::{create_dir, write};
 
@@ -38,11 +41,43 @@ pub fn write_report(dir: &Path, output: &RunOutput) -> Result<Written> {
             .map_err(|e| image_error(&path, e))?;
         pictures.push(path);
     }
-    let path = dir.join("positioning.png");
-    pictures::positioning(&output.report)
-        .save(&path)
-        .map_err(|e| image_error(&path, e))?;
-    pictures.push(path);
+    let r = &output.report;
+    let plots: [(
+        &str,
+        bool,
+        fn(&RunReport) -> std::result::Result<image::RgbImage, PlotError>,
+    ); 4] = [
+        (
+            "positioning.png",
+            !r.attempts.is_empty(),
+            plots::positioning,
+        ),
+        (
+            "misses.png",
+            r.attempts.iter().any(|a| a.tcp_xy_m.is_some()),
+            plots::misses_on_belt,
+        ),
+        (
+            "cycles.png",
+            !plots::cycles(r).is_empty(),
+            plots::cycle_timeline,
+        ),
+        ("frame_times.png", !r.frames.is_empty(), plots::frame_times),
+    ];
+    for (name, has_data, plot) in plots {
+        if !has_data {
+            continue;
+        }
+        let path = dir.join(name);
+        plot(r)
+            .map_err(|source| crate::Error::Plot {
+                path: path.clone(),
+                source,
+            })?
+            .save(&path)
+            .map_err(|e| image_error(&path, e))?;
+        pictures.push(path);
+    }
     let markdown_path = dir.join("report.md");
     write(&markdown_path, "write report", markdown(output, &pictures))?;
     Ok(Written {

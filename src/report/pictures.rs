@@ -1,7 +1,8 @@
-//! The report's pictures, drawn into `image` buffers and written as PNG by the `image` crate.
+//! The first frame the cell decided on, annotated in an `image` buffer (the plots are in
+//! `plots.rs`).
 
 use crate::perception_report::annotate;
-use crate::run::{FirstFrame, RunReport};
+use crate::run::FirstFrame;
 use image::{Rgb, RgbImage};
 use nalgebra::Point3;
 
@@ -53,54 +54,5 @@ pub fn first_frame(first: &FirstFrame) -> RgbImage {
             }
         }
     }
-    img
-}
-
-/// Positioning error of every attempt, in order, as bars (green within the tolerance, red
-/// beyond it, grey where no error was measured), with the tolerance as a line; 1 px = 0.1 mm,
-/// bars clipped at 30 mm.
-pub fn positioning(report: &RunReport) -> RgbImage {
-    let (w, h) = (640u32, 320u32);
-    let mut img = RgbImage::from_pixel(w, h, Rgb([250, 250, 250]));
-    let base = i64::from(h) - 10;
-    let scale = f64::from(h - 20) / 30.0; // pixels per mm
-    let n = report.attempts.len().max(1);
-    let bar = (f64::from(w - 20) / n as f64).clamp(1.0, 40.0);
-    let tolerance_mm = report.tolerance_m * 1e3;
-    for (i, a) in report.attempts.iter().enumerate() {
-        let x0 = 10.0 + bar * i as f64;
-        let (height, colour) = match a.position_error_m {
-            Some(e) => {
-                let mm = e * 1e3;
-                let colour = if mm <= tolerance_mm {
-                    [60, 170, 80]
-                } else {
-                    [210, 60, 50]
-                };
-                ((mm.min(30.0) * scale).max(1.0), colour)
-            }
-            None => (3.0, [160, 160, 160]),
-        };
-        for x in x0.round() as i64..(x0 + bar * 0.8).round().max(x0.round() + 1.0) as i64 {
-            for y in (base - height.round() as i64)..base {
-                put(&mut img, x, y, colour);
-            }
-        }
-    }
-    let ty = base - (tolerance_mm * scale).round() as i64;
-    line(
-        &mut img,
-        [0.0, ty as f64],
-        [f64::from(w), ty as f64],
-        [40, 40, 200],
-        1,
-    );
-    line(
-        &mut img,
-        [0.0, base as f64],
-        [f64::from(w), base as f64],
-        [0, 0, 0],
-        1,
-    );
     img
 }

@@ -56,6 +56,28 @@ pub fn table(r: &RunReport) -> String {
     s
 }
 
+/// What each picture shows, by its file name.
+fn caption(name: &str) -> &'static str {
+    match name {
+        "first_frame.png" => {
+            "The first frame the cell decided on: each detection's box and number, the chosen grasp (white cross: TCP; red: finger 0; yellow: the others)."
+        }
+        "positioning.png" => {
+            "The positioning error of each attempt in order, against the scenario's tolerance; a cross where no object was there to measure against."
+        }
+        "misses.png" => {
+            "Where each grasp landed, relative to where the cell meant it to (base frame x and y): a bias shows as points off the centre."
+        }
+        "cycles.png" => {
+            "Every cycle that went home, as its phases in sim time from the capture: the approach, the descent, the grasp and lift, the carry to the bin, the way home."
+        }
+        "frame_times.png" => {
+            "The wall time from a frame to the cell's decision (segmentation and classification), frame by frame."
+        }
+        _ => "",
+    }
+}
+
 /// The Markdown page beside `report.json`.
 pub fn markdown(output: &RunOutput, pictures: &[PathBuf]) -> String {
     let r = &output.report;
@@ -118,35 +140,12 @@ pub fn markdown(output: &RunOutput, pictures: &[PathBuf]) -> String {
         opt(t.mean_segmentation_ms, "ms"),
         opt(t.mean_classification_ms, "ms")
     );
-    if let Some(c) = &r.calibration {
-        let _ = writeln!(
-            s,
-            "\n## Calibration\n\n{} with {} points: {:.2} mm and {:.3}° from the camera's true pose; residuals {} mm (rms {:.2} mm).",
-            c.method,
-            c.points,
-            c.translation_error_mm,
-            c.rotation_error_deg,
-            c.residuals_mm
-                .iter()
-                .map(|r| format!("{r:.2}"))
-                .collect::<Vec<_>>()
-                .join(", "),
-            c.rms_mm
-        );
-        for m in &c.missed {
-            let _ = writeln!(s, "- marker not used at {m}");
-        }
-    }
     let _ = writeln!(s, "\n## Pictures\n");
     for p in pictures {
         let name = p
             .file_name()
             .map_or(String::new(), |n| n.to_string_lossy().into_owned());
-        let caption = if name.starts_with("first") {
-            "The first frame the cell decided on: each detection's box and number, the chosen grasp (white cross: TCP; red: finger 0; yellow: the others)."
-        } else {
-            "Positioning error of each attempt in order (1 px = 0.1 mm, clipped at 30 mm; green within the tolerance, blue line; red beyond; grey: not measured)."
-        };
+        let caption = caption(&name);
         let _ = writeln!(s, "![{name}]({name})\n\n{caption}\n");
     }
     if let Some(first) = &output.first_frame {
@@ -164,6 +163,25 @@ pub fn markdown(output: &RunOutput, pictures: &[PathBuf]) -> String {
                 seen.centre_m.y,
                 seen.height_m
             );
+        }
+    }
+    if let Some(c) = &r.calibration {
+        let _ = writeln!(
+            s,
+            "\n## Calibration\n\n{} with {} points: {:.2} mm and {:.3}° from the camera's true pose; residuals {} mm (rms {:.2} mm).",
+            c.method,
+            c.points,
+            c.translation_error_mm,
+            c.rotation_error_deg,
+            c.residuals_mm
+                .iter()
+                .map(|r| format!("{r:.2}"))
+                .collect::<Vec<_>>()
+                .join(", "),
+            c.rms_mm
+        );
+        for m in &c.missed {
+            let _ = writeln!(s, "- marker not used at {m}");
         }
     }
     let _ = writeln!(

@@ -17,6 +17,8 @@ mod trials;
 pub mod watch;
 
 pub use calibration::{calibrate_with_marker_in, calibrate_with_marker_in_twin};
+#[cfg(test)]
+pub(crate) use summary::summarise;
 pub use summary::{CalibrationReport, Check, FirstFrame, RunOutput, RunReport, Totals, WallSplit};
 pub use trials::{Backend, Faults, Progress, run_scenario, run_scenario_on};
 pub use watch::RunWatcher;

@@ -200,7 +200,7 @@ fn p95(v: &[f64]) -> Option<f64> {
 }
 
 #[allow(clippy::too_many_arguments)]
-pub(super) fn summarise(
+pub(crate) fn summarise(
     scenario: &Scenario,
     seed: u64,
     calibration: Option<CalibrationReport>,

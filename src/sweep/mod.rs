@@ -5,9 +5,11 @@
 //!
 //! - `mod.rs`: jobs, slices, results and their summary;
 //! - `exec.rs`: the jobs run as `twinpick run` processes;
-//! - `table.rs`: the summary as Markdown, and the files a sweep writes and reads back.
+//! - `table.rs`: the summary as Markdown, and the files a sweep writes and reads back;
+//! - `plots.rs`: its rates and wall time as pictures.
 
 mod exec;
+pub mod plots;
 mod table;
 
 pub use exec::run_jobs;

@@ -1,7 +1,9 @@
 //! A sweep's summary as Markdown, and its files: `sweep.json` (everything) and `sweep.md`.
 
-use super::{JobStatus, SweepReport};
+use super::{JobStatus, SweepReport, plots};
 use crate::error::Result;
+use crate::report::PlotError;
+use image::RgbImage;
 use std::fmt::Write;
 use std::path::Path;
 use twinpick_files::{create_dir, read_text, write};
@@ -100,6 +102,12 @@ pub fn markdown(report: &SweepReport) -> String {
     if !crashed.is_empty() {
         let _ = writeln!(md, "\n## Crashed\n\n{}", crashed.join("\n"));
     }
+    if !report.scenarios.is_empty() {
+        let _ = writeln!(
+            md,
+            "\n## Pictures\n\n![rates](rates.png)\n\nEach scenario's rates, the points, with their 95 % intervals, the bars.\n\n![wall](wall.png)\n\nWhere each scenario's wall time went, summed over its runs' trials."
+        );
+    }
     md
 }
 
@@ -111,6 +119,24 @@ pub fn write_sweep(dir: &Path, report: &SweepReport) -> Result<()> {
         got: e.to_string(),
     })?;
     write(&dir.join("sweep.json"), "write the sweep", json + "\n")?;
+    if !report.scenarios.is_empty() {
+        let pictures: [(&str, fn(&SweepReport) -> std::result::Result<_, PlotError>); 2] =
+            [("rates.png", plots::rates), ("wall.png", plots::wall)];
+        for (name, plot) in pictures {
+            let path = dir.join(name);
+            let picture: RgbImage = plot(report).map_err(|source| crate::Error::Plot {
+                path: path.clone(),
+                source,
+            })?;
+            picture.save(&path).map_err(|e| {
+                twinpick_files::IoError::new(
+                    "write the sweep's picture",
+                    &path,
+                    std::io::Error::other(e.to_string()),
+                )
+            })?;
+        }
+    }
     write(&dir.join("sweep.md"), "write the sweep", markdown(report))?;
     Ok(())
 }
