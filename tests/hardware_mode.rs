@@ -1,6 +1,7 @@
 //! Hardware mode against the twin: the cell on the UR client over TCP and the twin served as
-//! a controller on loopback scores the static scenarios as the in-process cell does, and
-//! carries on through a cut connection and a protective stop with every wanted object binned.
+//! a controller on loopback carries on through a cut connection and a protective stop with
+//! every wanted object binned (that it scores the static scenarios as the in-process cell does
+//! is in `scenarios.rs`, beside the in-process runs it compares with).
 //! The commands a real cell's bring-up uses (`twin`, `cell --dry-run`, `record`) run end to
 //! end.
 
@@ -22,56 +23,6 @@ fn over_tcp(faults: Faults) -> Backend {
     Backend::Served {
         speed: None,
         faults,
-    }
-}
-
-#[test]
-fn the_static_scenarios_score_over_tcp_as_in_process() {
-    for name in [
-        "static_two_bottles",
-        "mixed_static",
-        "clutter",
-        "sensor_stress",
-        "full_speed",
-        "empty_belt",
-    ] {
-        let s = scenario(name);
-        let here = run(&s, Backend::InProcess);
-        let there = run(&s, over_tcp(Faults::default()));
-        eprintln!(
-            "{name}\n in process: {}\n over TCP: {}",
-            table(&here),
-            table(&there)
-        );
-        let (a, b) = (&here.totals, &there.totals);
-        for (what, x, y) in [
-            (
-                "positioned",
-                a.positioning.successes,
-                b.positioning.successes,
-            ),
-            ("binned", a.grasp.successes, b.grasp.successes),
-        ] {
-            assert!(
-                x.abs_diff(y) <= 1,
-                "{name}: {what} {x} in process, {y} over TCP"
-            );
-        }
-        assert_eq!(a.positioning.trials, b.positioning.trials, "{name}");
-        assert!(
-            there.trial_errors.is_empty(),
-            "{name}: {:?}",
-            there.trial_errors
-        );
-        assert_eq!(b.wrong_picks, 0, "{name}");
-        let (c_here, c_there) = (
-            here.calibration.as_ref().expect("calibrated"),
-            there.calibration.as_ref().expect("calibrated over TCP"),
-        );
-        assert!(
-            (c_here.translation_error_mm - c_there.translation_error_mm).abs() < 0.5,
-            "{name}: calibration {c_here:?} in process, {c_there:?} over TCP"
-        );
     }
 }
 

@@ -1,22 +1,46 @@
 //! Every shipped scenario, run in the twin and held to its own thresholds. Each builds the
 //! cell from the twin's camera, arm, gripper and clock and scores it against ground truth.
+//! The static scenarios run once more in hardware mode (the cell on the UR client over TCP,
+//! the twin served as a controller on loopback) and must score as they do in process; each
+//! in-process run is made once for every test here that reads it.
 
 mod common;
 
 use common::{classifier, scenario};
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex, OnceLock, PoisonError};
 use twinpick::cell::Silent;
 use twinpick::report::table;
-use twinpick::run::{RunReport, run_scenario};
+use twinpick::run::{Backend, Faults, RunReport, run_scenario_on};
 use twinpick::scenario::Scenario;
 
-fn run(scenario: &Scenario) -> RunReport {
-    run_scenario(scenario, None, classifier(), &mut (), &mut Silent)
-        .unwrap_or_else(|e| panic!("{e}"))
+fn run_on(backend: Backend, scenario: &Scenario) -> RunReport {
+    run_scenario_on(backend, scenario, None, classifier(), &mut (), &mut Silent)
+        .unwrap_or_else(|e| panic!("{}: {e}", scenario.name))
         .report
 }
 
-fn passes(name: &str) -> RunReport {
-    let report = run(&scenario(name));
+fn run(scenario: &Scenario) -> RunReport {
+    run_on(Backend::InProcess, scenario)
+}
+
+/// `scenarios/NAME.toml` run in process, once per test binary: a second test asking for it
+/// waits for the first's run instead of making its own.
+fn in_process(name: &str) -> Arc<RunReport> {
+    type Runs = Mutex<HashMap<String, Arc<OnceLock<Arc<RunReport>>>>>;
+    static RUNS: OnceLock<Runs> = OnceLock::new();
+    let slot = RUNS
+        .get_or_init(Runs::default)
+        .lock()
+        .unwrap_or_else(PoisonError::into_inner)
+        .entry(name.to_string())
+        .or_default()
+        .clone();
+    slot.get_or_init(|| Arc::new(run(&scenario(name)))).clone()
+}
+
+fn passes(name: &str) -> Arc<RunReport> {
+    let report = in_process(name);
     assert!(report.passed, "{}", table(&report));
     report
 }
@@ -82,9 +106,8 @@ fn full_speed_cycles_under_eight_seconds() {
 
 #[test]
 fn the_same_file_and_seed_give_the_same_report() {
-    let s = scenario("static_two_bottles");
-    let a = run(&s).without_timings();
-    let b = run(&s).without_timings();
+    let a = in_process("static_two_bottles").without_timings();
+    let b = run(&scenario("static_two_bottles")).without_timings();
     assert_eq!(
         serde_json::to_value(&a).unwrap_or_default(),
         serde_json::to_value(&b).unwrap_or_default()
@@ -93,10 +116,66 @@ fn the_same_file_and_seed_give_the_same_report() {
 
 #[test]
 fn the_calibration_is_found_from_the_marker_within_3_mm_and_a_third_of_a_degree() {
-    let r = run(&scenario("empty_belt"));
-    let c = r.calibration.expect("marker calibration");
+    let r = in_process("empty_belt");
+    let c = r.calibration.as_ref().expect("marker calibration");
     assert!(
         c.translation_error_mm < 3.0 && c.rotation_error_deg < 0.3,
         "{c:?}"
     );
+}
+
+#[test]
+fn the_static_scenarios_score_over_tcp_as_in_process() {
+    for name in [
+        "static_two_bottles",
+        "mixed_static",
+        "clutter",
+        "sensor_stress",
+        "full_speed",
+        "empty_belt",
+    ] {
+        let s = scenario(name);
+        let there = run_on(
+            Backend::Served {
+                speed: None,
+                faults: Faults::default(),
+            },
+            &s,
+        );
+        let here = in_process(name);
+        eprintln!(
+            "{name}\n in process: {}\n over TCP: {}",
+            table(&here),
+            table(&there)
+        );
+        let (a, b) = (&here.totals, &there.totals);
+        for (what, x, y) in [
+            (
+                "positioned",
+                a.positioning.successes,
+                b.positioning.successes,
+            ),
+            ("binned", a.grasp.successes, b.grasp.successes),
+        ] {
+            assert!(
+                x.abs_diff(y) <= 1,
+                "{name}: {what} {x} in process, {y} over TCP"
+            );
+        }
+        assert_eq!(a.positioning.trials, b.positioning.trials, "{name}");
+        assert!(
+            there.trial_errors.is_empty(),
+            "{name}: {:?}",
+            there.trial_errors
+        );
+        assert_eq!(b.wrong_picks, 0, "{name}");
+        let (c_here, c_there) = (
+            here.calibration.as_ref().expect("calibrated"),
+            there.calibration.as_ref().expect("calibrated over TCP"),
+        );
+        assert!(
+            (c_here.translation_error_mm - c_there.translation_error_mm).abs() < 0.5,
+            "{name}: calibration {c_here:?} in process, {c_there:?} over TCP"
+        );
+    }
 }
