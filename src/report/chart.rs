@@ -22,6 +22,9 @@ pub fn grey() -> RGBColor {
     RGBColor(130, 130, 130)
 }
 
+/// A plot of a report of type `R`.
+pub type Plot<R> = fn(&R) -> Result<RgbImage, PlotError>;
+
 /// A plot that could not be drawn.
 #[derive(Debug, thiserror::Error)]
 pub enum PlotError {
@@ -73,6 +76,20 @@ impl Canvas {
         RgbImage::from_raw(w, h, pixels)
             .ok_or_else(|| PlotError::Draw(format!("a {w}x{h} buffer of the wrong length")))
     }
+}
+
+/// A chart on `area` with `title` over it and room for the axes' labels.
+pub fn titled<'a, 'b, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    title: impl AsRef<str>,
+) -> ChartBuilder<'a, 'b, DB> {
+    let mut builder = ChartBuilder::on(area);
+    builder
+        .caption(title.as_ref(), ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(44)
+        .y_label_area_size(56);
+    builder
 }
 
 /// The series' labels, in the upper right corner over a light box.

@@ -9,7 +9,7 @@ mod text;
 
 use crate::error::Result;
 use crate::run::{RunOutput, RunReport};
-pub use chart::PlotError;
+pub use chart::{Plot, PlotError};
 use std::path::{Path, PathBuf};
 use twinpick_files::{create_dir, write};
 
@@ -42,11 +42,7 @@ pub fn write_report(dir: &Path, output: &RunOutput) -> Result<Written> {
         pictures.push(path);
     }
     let r = &output.report;
-    let plots: [(
-        &str,
-        bool,
-        fn(&RunReport) -> std::result::Result<image::RgbImage, PlotError>,
-    ); 4] = [
+    let plots: [(&str, bool, Plot<RunReport>); 4] = [
         (
             "positioning.png",
             !r.attempts.is_empty(),

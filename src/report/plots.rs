@@ -3,7 +3,7 @@
 //! points on the belt's x-y plane (which way the cell misses), every cycle's phases on a
 //! timeline, and the frame-to-decision times as a histogram.
 
-use super::chart::{Canvas, PlotError, RED, TOLERANCE, WITHIN, grey, legend};
+use super::chart::{Canvas, PlotError, RED, TOLERANCE, WITHIN, grey, legend, titled};
 use crate::cell::CellEvent;
 use crate::run::RunReport;
 use image::RgbImage;
@@ -27,11 +27,7 @@ pub fn positioning(report: &RunReport) -> Result<RgbImage, PlotError> {
         * 1.6;
     let n = errors.len().max(1);
     Canvas::new(SIZE).draw(|area| {
-        let mut chart = ChartBuilder::on(area)
-            .caption("Positioning error per attempt", ("sans-serif", 22))
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(56)
+        let mut chart = titled(area, "Positioning error per attempt")
             .build_cartesian_2d(0.5f64..n as f64 + 0.5, 0f64..top)?;
         chart
             .configure_mesh()
@@ -105,11 +101,7 @@ pub fn misses_on_belt(report: &RunReport) -> Result<RgbImage, PlotError> {
         .fold(tolerance_mm, f64::max)
         * 1.2;
     Canvas::new((560, 560)).draw(|area| {
-        let mut chart = ChartBuilder::on(area)
-            .caption("Where the grasps landed", ("sans-serif", 22))
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(56)
+        let mut chart = titled(area, "Where the grasps landed")
             .build_cartesian_2d(-reach..reach, -reach..reach)?;
         chart
             .configure_mesh()
@@ -204,11 +196,7 @@ pub fn cycle_timeline(report: &RunReport) -> Result<RgbImage, PlotError> {
         .fold(1.0, f64::max);
     let n = rows.len().max(1);
     Canvas::new((720, (140 + 34 * n as u32).min(900))).draw(|area| {
-        let mut chart = ChartBuilder::on(area)
-            .caption("Each cycle's phases (sim time)", ("sans-serif", 22))
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(56)
+        let mut chart = titled(area, "Each cycle's phases (sim time)")
             // Room on the right for the legend.
             .build_cartesian_2d(0f64..longest * 1.45, 0.5f64..n as f64 + 0.5)?;
         chart
@@ -255,19 +243,15 @@ pub fn frame_times(report: &RunReport) -> Result<RgbImage, PlotError> {
     }
     let most = counts.iter().copied().max().unwrap_or(0).max(1) as u32;
     Canvas::new(SIZE).draw(|area| {
-        let mut chart = ChartBuilder::on(area)
-            .caption(
-                format!(
-                    "Frame to decision, {} frames ({} build)",
-                    times.len(),
-                    report.build
-                ),
-                ("sans-serif", 22),
-            )
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(56)
-            .build_cartesian_2d(0f64..width * bins as f64, 0u32..most + most.div_ceil(4))?;
+        let mut chart = titled(
+            area,
+            format!(
+                "Frame to decision, {} frames ({} build)",
+                times.len(),
+                report.build
+            ),
+        )
+        .build_cartesian_2d(0f64..width * bins as f64, 0u32..most + most.div_ceil(4))?;
         chart
             .configure_mesh()
             .disable_x_mesh()

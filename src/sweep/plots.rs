@@ -2,7 +2,7 @@
 //! time went.
 
 use super::{JobStatus, SweepReport};
-use crate::report::chart::{Canvas, PlotError, legend};
+use crate::report::chart::{Canvas, PlotError, legend, titled};
 use crate::run::stats::Rate;
 use image::RgbImage;
 use plotters::prelude::*;
@@ -32,14 +32,7 @@ pub fn rates(report: &SweepReport) -> Result<RgbImage, PlotError> {
     let n = names.len().max(1);
     let width = (220 + 110 * n as u32).clamp(600, 1400);
     Canvas::new((width, 460)).draw(|area| {
-        let mut chart = ChartBuilder::on(area)
-            .caption(
-                "Rates per scenario, with 95 % Wilson intervals",
-                ("sans-serif", 22),
-            )
-            .margin(12)
-            .x_label_area_size(44)
-            .y_label_area_size(56)
+        let mut chart = titled(area, "Rates per scenario, with 95 % Wilson intervals")
             .build_cartesian_2d(-0.5f64..n as f64 - 0.5, 0f64..105.0)?;
         chart
             .configure_mesh()
@@ -127,11 +120,7 @@ pub fn wall(report: &SweepReport) -> Result<RgbImage, PlotError> {
         * 1.3;
     let width = (220 + 110 * n as u32).clamp(600, 1400);
     Canvas::new((width, 460)).draw(|area| {
-        let mut chart = ChartBuilder::on(area)
-            .caption("Where each scenario's wall time went", ("sans-serif", 22))
-            .margin(12)
-            .x_label_area_size(44)
-            .y_label_area_size(56)
+        let mut chart = titled(area, "Where each scenario's wall time went")
             .build_cartesian_2d(-0.5f64..n as f64 - 0.5, 0f64..top)?;
         chart
             .configure_mesh()

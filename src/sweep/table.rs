@@ -2,7 +2,7 @@
 
 use super::{JobStatus, SweepReport, plots};
 use crate::error::Result;
-use crate::report::PlotError;
+use crate::report::Plot;
 use image::RgbImage;
 use std::fmt::Write;
 use std::path::Path;
@@ -120,7 +120,7 @@ pub fn write_sweep(dir: &Path, report: &SweepReport) -> Result<()> {
     })?;
     write(&dir.join("sweep.json"), "write the sweep", json + "\n")?;
     if !report.scenarios.is_empty() {
-        let pictures: [(&str, fn(&SweepReport) -> std::result::Result<_, PlotError>); 2] =
+        let pictures: [(&str, Plot<SweepReport>); 2] =
             [("rates.png", plots::rates), ("wall.png", plots::wall)];
         for (name, plot) in pictures {
             let path = dir.join(name);
