@@ -1,9 +1,13 @@
 //! Turns a scene's placements (explicit and random) into the list of objects to spawn, each
 //! with its time, pose and model; random ones drawn from their block's seed.
 
+use crate::convert::pose_from_iso;
 use crate::error::{Result, bad_field};
 use crate::objects::{Catalog, ObjectModel, Shape};
 use crate::scene::Scene;
+use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+use rapier3d::parry::bounding_volume::BoundingVolume;
+use rapier3d::parry::query::intersection_test;
 use twinpick_rng::SplitMix64;
 
 #[derive(Debug, Clone)]
@@ -12,7 +16,76 @@ pub struct Spawn {
     pub model: ObjectModel,
     pub xy_m: [f64; 2],
     pub yaw_rad: f64,
+    /// Tipped from the vertical toward the yaw's heading, after a spin about its own axis.
+    pub tilt_rad: f64,
+    pub spin_rad: f64,
     pub drop_m: f64,
+}
+
+impl Spawn {
+    /// A circle on the belt that holds the object's footprint as it appears, as (centre,
+    /// radius). A tipped object's is its bounding sphere's shadow: centred over the middle of
+    /// its axis, which leans out along the yaw's heading.
+    fn footprint(&self) -> ([f64; 2], f64) {
+        let shape = &self.model.spec.shape;
+        let radius = shape.footprint_radius_m();
+        if self.tilt_rad == 0.0 {
+            return (self.xy_m, radius);
+        }
+        let half = shape.height_m() / 2.0;
+        let out = half * self.tilt_rad.sin();
+        let centre = [
+            self.xy_m[0] + out * self.yaw_rad.cos(),
+            self.xy_m[1] + out * self.yaw_rad.sin(),
+        ];
+        (centre, radius.hypot(half))
+    }
+
+    /// The pose the object appears in over a belt whose surface is at `belt_z`: yawed, then
+    /// tipped toward the yaw's heading after a spin about its own axis. A standing object's
+    /// base is its origin; a tipped one's rim dips below it, and its lowest point is what
+    /// starts `drop_m` over the belt.
+    pub fn pose(&self, belt_z: f64) -> Isometry3<f64> {
+        let rotation = UnitQuaternion::from_euler_angles(0.0, 0.0, self.yaw_rad)
+            * UnitQuaternion::from_euler_angles(0.0, self.tilt_rad, 0.0)
+            * UnitQuaternion::from_euler_angles(0.0, 0.0, self.spin_rad);
+        let lowest = if self.tilt_rad == 0.0 {
+            0.0
+        } else {
+            let turned = pose_from_iso(&Isometry3::from_parts(Translation3::identity(), rotation));
+            self.model
+                .parts
+                .iter()
+                .map(|(part_pose, part)| part.compute_aabb(&(turned * *part_pose)).mins.z)
+                .fold(0.0f32, f32::min)
+        };
+        let z = belt_z + self.drop_m - f64::from(lowest);
+        Isometry3::from_parts(Translation3::new(self.xy_m[0], self.xy_m[1], z), rotation)
+    }
+
+    /// Whether this object's shapes and `other`'s meet where they appear. Footprint circles
+    /// first; where those overlap, the parts themselves (a bottle leaning on a box starts a few
+    /// millimetres clear of it, well inside both circles).
+    fn meets(&self, other: &Spawn) -> bool {
+        let ((a, ra), (b, rb)) = (self.footprint(), other.footprint());
+        if keeps_clear([(a, ra)], b, rb, 0.0) {
+            return false;
+        }
+        let (pa, pb) = (
+            pose_from_iso(&self.pose(0.0)),
+            pose_from_iso(&other.pose(0.0)),
+        );
+        self.model.parts.iter().any(|(qa, sa)| {
+            other.model.parts.iter().any(|(qb, sb)| {
+                let (wa, wb) = (pa * *qa, pb * *qb);
+                match intersection_test(&wa, sa.as_ref(), &wb, sb.as_ref()) {
+                    Ok(hit) => hit.intersecting,
+                    // A pair parry cannot test exactly is judged by its boxes.
+                    Err(_) => sa.compute_aabb(&wa).intersects(&sb.compute_aabb(&wb)),
+                }
+            })
+        })
+    }
 }
 
 impl Shape {
@@ -57,7 +130,7 @@ fn footprints_at(spawns: &[Spawn], at_s: f64) -> impl Iterator<Item = ([f64; 2],
     spawns
         .iter()
         .filter(move |s| s.at_s == at_s)
-        .map(|s| (s.xy_m, s.model.spec.shape.footprint_radius_m()))
+        .map(Spawn::footprint)
 }
 
 pub fn expand(scene: &Scene, catalog: &Catalog) -> Result<Vec<Spawn>> {
@@ -72,18 +145,14 @@ pub fn expand(scene: &Scene, catalog: &Catalog) -> Result<Vec<Spawn>> {
             model,
             xy_m: o.xy_m,
             yaw_rad: o.yaw_deg.to_radians(),
+            tilt_rad: o.tilt_deg.to_radians(),
+            spin_rad: o.spin_deg.to_radians(),
             drop_m: o.drop_m,
         };
-        let radius = spawn.model.spec.shape.footprint_radius_m();
-        if let Some(j) = spawns.iter().position(|s| {
-            s.at_s == spawn.at_s
-                && !keeps_clear(
-                    [(s.xy_m, s.model.spec.shape.footprint_radius_m())],
-                    spawn.xy_m,
-                    radius,
-                    0.0,
-                )
-        }) {
+        if let Some(j) = spawns
+            .iter()
+            .position(|s| s.at_s == spawn.at_s && spawn.meets(s))
+        {
             return Err(bad_field(
                 path,
                 format!("object[{i}].xy_m"),
@@ -121,6 +190,8 @@ pub fn expand(scene: &Scene, catalog: &Catalog) -> Result<Vec<Spawn>> {
                 model,
                 xy_m,
                 yaw_rad,
+                tilt_rad: 0.0,
+                spin_rad: 0.0,
                 drop_m: 0.002,
             });
             let spawn = spawn.ok_or_else(|| {

@@ -29,6 +29,19 @@ pub struct PoseRecord {
     pub yaw_deg: f64,
 }
 
+impl PoseRecord {
+    /// How far the object's own vertical axis is tipped from the world's, degrees: 0 standing
+    /// as modelled, 90 on its side.
+    pub fn tilt_deg(&self) -> f64 {
+        let [x, y, _, _] = self.quat_xyzw;
+        // The z component of the rotated z axis, from the unit quaternion.
+        (1.0 - 2.0 * (x * x + y * y))
+            .clamp(-1.0, 1.0)
+            .acos()
+            .to_degrees()
+    }
+}
+
 impl From<&Isometry3<f64>> for PoseRecord {
     fn from(iso: &Isometry3<f64>) -> Self {
         let t = iso.translation.vector;

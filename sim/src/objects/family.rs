@@ -488,6 +488,20 @@ impl Shape {
         }
     }
 
+    /// Whether the shape has a base it stands on and sides it can lie on (a can, a box), so
+    /// that how it rests changes what the camera sees; round fruit, balls and bananas rest any
+    /// way up.
+    pub fn has_upright(&self) -> bool {
+        match self {
+            Shape::Cylinder { .. }
+            | Shape::Bottle { .. }
+            | Shape::Mug { .. }
+            | Shape::Bowl { .. }
+            | Shape::Cuboid { .. } => true,
+            Shape::Sphere { .. } | Shape::Ellipsoid { .. } | Shape::Banana { .. } => false,
+        }
+    }
+
     /// Height of the resting shape, metres.
     pub fn height_m(&self) -> f64 {
         match *self {

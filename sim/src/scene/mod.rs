@@ -124,7 +124,16 @@ pub struct ObjectPlacement {
     pub xy_m: [f64; 2],
     #[serde(default)]
     pub yaw_deg: f64,
-    /// Height of the object's base above the belt when it appears, metres.
+    /// The object's axis tipped this far from the vertical, toward the yaw's heading: 0 stands
+    /// it on its base, 90 lays it on its side, between leans it (it then falls or rests
+    /// against what it meets).
+    #[serde(default)]
+    pub tilt_deg: f64,
+    /// Turned this far about its own axis before it is tipped (which side of a mug's handle
+    /// or a box's faces meets the belt).
+    #[serde(default)]
+    pub spin_deg: f64,
+    /// Height of the object's lowest point above the belt when it appears, metres.
     #[serde(default = "default_drop")]
     pub drop_m: f64,
     /// When it appears, seconds of sim time.
@@ -369,6 +378,14 @@ impl Scene {
             let at = |f: &str| format!("object[{i}].{f}");
             finite(path, &at("xy_m"), &o.xy_m)?;
             finite(path, &at("yaw_deg"), &[o.yaw_deg])?;
+            finite(path, &at("spin_deg"), &[o.spin_deg])?;
+            if !(0.0..=180.0).contains(&o.tilt_deg) {
+                return Err(bad_field(
+                    path,
+                    at("tilt_deg"),
+                    format!("expected an angle in [0, 180] degrees, got {}", o.tilt_deg),
+                ));
+            }
             if !(o.drop_m.is_finite() && o.drop_m >= 0.0) {
                 return Err(bad_field(path, at("drop_m"), "expected a height >= 0"));
             }

@@ -29,7 +29,7 @@ use crate::robot_model::RobotModel;
 use crate::scene::Scene;
 use crate::truth::{EventKind, WorldEvent};
 use drive::ArmCommand;
-use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::Vector3;
 use observe::Settling;
 use rapier3d::prelude::*;
 use std::collections::VecDeque;
@@ -203,11 +203,7 @@ impl World {
 
     fn spawn(&mut self, spawn: Spawn) {
         let id = self.objects.len();
-        let z = self.fixtures.belt_height() + spawn.drop_m;
-        let pose = Isometry3::from_parts(
-            Translation3::new(spawn.xy_m[0], spawn.xy_m[1], z),
-            UnitQuaternion::from_euler_angles(0.0, 0.0, spawn.yaw_rad),
-        );
+        let pose = spawn.pose(self.fixtures.belt_height());
         let model = spawn.model;
         let body = self.physics.bodies.insert(
             RigidBodyBuilder::dynamic()
