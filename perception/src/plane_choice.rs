@@ -5,8 +5,9 @@
 //! twin's depth noise, refitted to the real Xtion's, made the floor's 5 mm voxels flat enough to
 //! outnumber the belt's, and the belt with everything on it came out as one cluster. Here the
 //! large planes in view are found one after the other, and the one chosen is the nearest to the
-//! camera of those that face it and have object-sized clusters standing on them; what lies
-//! beneath it (the floor under a belt or a table) is no object and is set aside. Counting
+//! camera of those that face it and have object-sized clusters standing on them, leaving out
+//! the tops of what stands on a larger plane; what lies beneath it (the floor under a belt or a
+//! table) is no object and is set aside. Counting
 //! objects alone is not enough: the floor has the bin and the robot's pedestal standing on it,
 //! and from a slanted view they outnumbered what stood on the belt; nearness alone is not
 //! either, as the belt's side face is nearer still, seen edge on.
@@ -123,7 +124,7 @@ pub fn fit_support_plane(
         largest.plane
     } else {
         let scored = score(cloud, &candidates, config, clusters);
-        best(&scored, config.candidates.max_tilt_deg).map_or(largest.plane, |c| c.plane)
+        best(&scored, &config.candidates).map_or(largest.plane, |c| c.plane)
     };
     Ok(split_at(
         cloud,
@@ -166,8 +167,7 @@ fn candidates(cloud: &PointCloud, largest: &PlaneFit, config: &PlaneConfig) -> (
 
 /// Whether two planes facing the camera are parallel within 10 degrees and `slab_m` apart.
 fn same_surface(a: &Plane, b: &Plane, slab_m: f64) -> bool {
-    let cos = a.normal[0] * b.normal[0] + a.normal[1] * b.normal[1] + a.normal[2] * b.normal[2];
-    cos > 10f64.to_radians().cos() && (a.offset - b.offset).abs() <= slab_m
+    parallel(a, b) && (a.offset - b.offset).abs() <= slab_m
 }
 
 /// Each candidate with the object-sized clusters standing on it: the points between the plane
@@ -222,18 +222,38 @@ fn score(
         .collect()
 }
 
-/// Of the candidates facing the camera (normal within `max_tilt_deg` of the optical axis), the
-/// nearest with objects on it, else the nearest; `None` when none faces the camera.
-pub fn best(scored: &[Candidate], max_tilt_deg: f64) -> Option<&Candidate> {
-    let min_cos = max_tilt_deg.to_radians().cos();
+/// Of the candidates facing the camera (normal within `max_tilt_deg` of the optical axis) that
+/// are not the tops of what stands on another, the nearest with objects on it, else the
+/// nearest; `None` when none faces the camera. A plane a little above a larger parallel one is
+/// made of what stands on that one (a belt's side rails and a box lying flat are one plane 5 cm
+/// over the belt, and the bottles lying beside them stick out above it), not a support.
+pub fn best<'a>(scored: &'a [Candidate], config: &CandidateConfig) -> Option<&'a Candidate> {
+    let min_cos = config.max_tilt_deg.to_radians().cos();
     // Every candidate's normal is turned toward the camera at the origin, so one facing it
     // points back along the axis: -z.
-    let facing = || scored.iter().filter(|c| -c.plane.normal[2] >= min_cos);
+    let faces = |c: &Candidate| -c.plane.normal[2] >= min_cos;
+    let is_tops = |c: &Candidate| {
+        scored.iter().any(|under| {
+            let drop = under.plane.offset - c.plane.offset;
+            faces(under)
+                && under.inliers > c.inliers
+                && drop > 0.0
+                && drop <= config.object_max_height_m
+                && parallel(&under.plane, &c.plane)
+        })
+    };
+    let facing = || scored.iter().filter(|c| faces(c) && !is_tops(c));
     let nearest = |a: &&Candidate, b: &&Candidate| a.plane.offset.total_cmp(&b.plane.offset);
     facing()
         .filter(|c| c.objects > 0)
         .min_by(nearest)
         .or_else(|| facing().min_by(nearest))
+}
+
+/// Whether two planes' normals are within 10 degrees.
+fn parallel(a: &Plane, b: &Plane) -> bool {
+    let cos = a.normal[0] * b.normal[0] + a.normal[1] * b.normal[1] + a.normal[2] * b.normal[2];
+    cos > 10f64.to_radians().cos()
 }
 
 /// `cloud` split at `plane` (facing the camera): its inliers (as RANSAC counts them), the
@@ -369,6 +389,36 @@ mod tests {
         }
     }
 
+    fn tilt(max_tilt_deg: f64) -> CandidateConfig {
+        CandidateConfig {
+            max_tilt_deg,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn the_tops_of_what_stands_on_the_belt_are_no_support() {
+        let down = [0.0, 0.0, -1.0];
+        let belt = Candidate {
+            inliers: 20_000,
+            ..candidate(down, 1.25, 3)
+        };
+        // Rails and a box lying flat, 5 cm up, with the tops of lying bottles above them.
+        let tops = Candidate {
+            inliers: 6_000,
+            ..candidate(down, 1.2, 2)
+        };
+        let floor = Candidate {
+            inliers: 30_000,
+            ..candidate(down, 2.0, 5)
+        };
+        let all = [belt, tops, floor];
+        assert_eq!(best(&all, &tilt(45.0)).map(|c| c.plane.offset), Some(1.25));
+        // Without the belt under it, the same plane is a table, and the nearest.
+        let alone = [tops, floor];
+        assert_eq!(best(&alone, &tilt(45.0)).map(|c| c.plane.offset), Some(1.2));
+    }
+
     #[test]
     fn the_nearest_facing_plane_with_objects_wins_over_busier_floor_and_edge_on_faces() {
         let down = [0.0, 0.0, -1.0];
@@ -378,14 +428,14 @@ mod tests {
         // The belt's side face, seen edge on, nearer still.
         let side = candidate([0.0, -0.93, -0.37], 1.29, 1);
         let all = [floor, belt, side];
-        let chosen = best(&all, 45.0).expect("one faces the camera");
+        let chosen = best(&all, &tilt(45.0)).expect("one faces the camera");
         assert_eq!(chosen.plane.offset, 1.40);
         // Nothing stands anywhere: the nearest facing plane.
         let empty = [candidate(down, 2.05, 0), candidate(down, 1.3, 0)];
-        assert_eq!(best(&empty, 45.0).map(|c| c.plane.offset), Some(1.3));
+        assert_eq!(best(&empty, &tilt(45.0)).map(|c| c.plane.offset), Some(1.3));
         // Nothing faces the camera: no choice, the caller keeps the largest.
         let edge_on = [side];
-        assert!(best(&edge_on, 45.0).is_none());
+        assert!(best(&edge_on, &tilt(45.0)).is_none());
     }
 
     #[test]
