@@ -44,9 +44,22 @@ fn a_synthetic_set_trains_evaluates_and_refuses_a_mismatched_model() {
     .expect("json");
     assert_eq!(manifest["crops"], 110);
     assert_eq!(manifest["crops_per_class"]["banana"], 10);
+    // Video 4 holds the crops of shapes with no upright; the others one resting pose each.
     assert!(
-        data.join("banana/banana_3/banana_3_1_2_depthcrop.png")
+        data.join("banana/banana_3/banana_3_4_2_depthcrop.png")
             .is_file()
+    );
+    assert_eq!(manifest["videos"]["3"], "lying");
+    let per_pose = &manifest["crops_per_pose"];
+    let pose_total: u64 = ["standing", "leaning", "lying", "any (no upright)"]
+        .iter()
+        .map(|p| per_pose[p].as_u64().unwrap_or(0))
+        .sum();
+    assert_eq!(pose_total, 110, "{per_pose}");
+    assert_eq!(per_pose["any (no upright)"], 50, "{per_pose}");
+    assert!(
+        per_pose["lying"].as_u64().unwrap_or(0) >= 5,
+        "a set with objects on their side: {per_pose}"
     );
     assert!(
         std::fs::read_to_string(data.join("testinstance_ids.txt"))
@@ -127,6 +140,17 @@ fn a_synthetic_set_trains_evaluates_and_refuses_a_mismatched_model() {
     assert!(model.join("eval/confusion_fused.png").is_file());
     let confusion = std::fs::read_to_string(model.join("eval/confusion_fused.csv")).expect("csv");
     assert_eq!(confusion.lines().count(), 12);
+    assert!(out.contains("by video (the twin's sets"), "{out}");
+    let by_video = std::fs::read_to_string(model.join("eval/by_video.csv")).expect("csv");
+    assert!(
+        by_video.starts_with("video,holds,samples,rgb,depth,fused\n")
+            && by_video.contains("\n4,any (no upright),"),
+        "{by_video}"
+    );
+    assert_eq!(
+        report["by_video"].as_array().map(Vec::len),
+        Some(by_video.lines().count() - 1)
+    );
 
     // A model file that says it takes other crops is refused by name.
     let meta_path = model.join("model.json");
@@ -140,7 +164,7 @@ fn a_synthetic_set_trains_evaluates_and_refuses_a_mismatched_model() {
         "classify",
         "--model",
         model_s,
-        data.join("apple/apple_1/apple_1_1_1_crop.png")
+        data.join("apple/apple_1/apple_1_4_1_crop.png")
             .to_str()
             .expect("utf-8"),
     ]);

@@ -80,11 +80,10 @@ fn a_tipped_object_may_start_close_to_another_but_not_inside_it() {
     // inside both footprint circles, clear of the box itself.
     assert!(scene_with(&pair(27.0)).and_then(World::new).is_ok());
     // Tipped 60 degrees, its top would appear inside the box.
-    let e = scene_with(&pair(60.0))
-        .and_then(World::new)
-        .err()
-        .expect("refused")
-        .to_string();
+    let Err(e) = scene_with(&pair(60.0)).and_then(World::new) else {
+        panic!("a bottle appearing inside a box was accepted");
+    };
+    let e = e.to_string();
     assert!(
         e.contains("object[1].xy_m") && e.contains("overlaps object[0]"),
         "{e}"

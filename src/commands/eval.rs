@@ -71,8 +71,24 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         let shown = recall.map_or("-".into(), |r| format!("{:.1} %", r * 100.0));
         println!("  {name:<14} {shown}");
     }
+    if report.by_video.len() > 1 || report.by_video.iter().any(|v| v.name.is_some()) {
+        println!("by video (the twin's sets: by the pose the objects rest in):");
+        for v in &report.by_video {
+            let holds = v
+                .name
+                .clone()
+                .unwrap_or_else(|| format!("video {}", v.video));
+            println!(
+                "  {holds:<18} {:>5} crops  rgb {:.1} %, depth {:.1} %, fused {:.1} %",
+                v.samples,
+                v.rgb * 100.0,
+                v.depth * 100.0,
+                v.fused * 100.0
+            );
+        }
+    }
     println!(
-        "wrote eval.json, confusion_{{rgb,depth,fused}}.csv, confusion_fused.png, recall.csv to {}",
+        "wrote eval.json, confusion_{{rgb,depth,fused}}.csv, confusion_fused.png, recall.csv, by_video.csv to {}",
         out.display()
     );
     Ok(())

@@ -1,5 +1,6 @@
 //! The generator's settings: how many crops, and how widely each frame is randomised.
 
+use super::pose::PoseMix;
 use super::{Result, SynthError};
 use twinpick_files::{FormatError, Location};
 
@@ -40,8 +41,12 @@ pub struct SynthConfig {
     pub min_purity: f64,
     /// Clusters smaller than this many pixels are skipped (default: `150`).
     pub min_pixels: usize,
-    /// Sim time the objects get to settle before the frame, seconds (default: `0.3`).
+    /// Sim time the objects get to settle before the frame, seconds (default: `0.6`: a
+    /// leaning object falls onto its neighbour in about half a second).
     pub settle_s: f64,
+    /// How the objects that have an upright are put down (default: weights 0.4 standing, 0.3
+    /// on their side, 0.3 tipped toward a standing neighbour).
+    pub poses: PoseMix,
 }
 
 impl Default for SynthConfig {
@@ -62,7 +67,8 @@ impl Default for SynthConfig {
             axial_scale: [0.8, 1.6],
             min_purity: 0.8,
             min_pixels: 150,
-            settle_s: 0.3,
+            settle_s: 0.6,
+            poses: PoseMix::default(),
         }
     }
 }
@@ -97,6 +103,13 @@ impl SynthConfig {
                 source,
                 "min_purity",
                 format!("expected a share in [0.5, 1], got {}", self.min_purity),
+            ));
+        }
+        if !self.poses.is_valid() {
+            return Err(bad_field(
+                source,
+                "poses",
+                "expected weights standing, lying, leaning: finite, none below 0, not all 0",
             ));
         }
         let ordered = |lo: f64, hi: f64| lo.is_finite() && hi.is_finite() && lo <= hi;

@@ -1,27 +1,33 @@
 //! A classifier training set rendered in the twin, in the Washington RGB-D layout. Each frame
-//! puts a few objects on the still belt at random places and yaws, under a randomised camera
-//! pose, light and sensor noise; the perception pipeline segments the frame and each cluster's
-//! box is cut out exactly as the cell cuts inference crops ([`crops`]). The instance-id image
-//! only names the object a cluster belongs to.
+//! puts a few objects on the still belt at random places and yaws, standing, on their side or
+//! leaning on a neighbour ([`pose`]), under a randomised camera pose, light and sensor noise;
+//! the perception pipeline segments the frame and each cluster's box is cut out exactly as the
+//! cell cuts inference crops ([`crops`]). The instance-id image only names the object a
+//! cluster belongs to.
 
 mod config;
 pub mod crops;
+mod placement;
+pub mod pose;
 
 pub use config::SynthConfig;
+pub use pose::{PoseMix, RestingPose};
+
+use placement::{Candidate, place};
 
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::Instant;
 use twinpick_files::{FormatError, IoError};
+use twinpick_perception::cluster::ClusteringMode;
 use twinpick_perception::dataset::manifest::Manifest;
 use twinpick_perception::dataset::washington;
 use twinpick_perception::rng::SplitMix64;
 use twinpick_perception::{Pipeline, PipelineConfig};
 use twinpick_sim::camera::XtionSim;
 use twinpick_sim::objects::Catalog;
-use twinpick_sim::placement::{keeps_clear, uniform_point};
-use twinpick_sim::scene::{ObjectPlacement, Scene};
+use twinpick_sim::scene::Scene;
 use twinpick_sim::world::{World, lock, share};
 
 /// Why a training set could not be generated.
@@ -55,55 +61,13 @@ pub struct SynthRun {
     pub settings: SynthConfig,
     pub frames_rendered: usize,
     pub clusters_skipped: usize,
+    /// Crops by the pose their object settled in, by [`RestingPose::name`].
+    pub crops_per_pose: BTreeMap<String, usize>,
     pub seconds: f64,
 }
 
 /// The manifest `generate` writes.
 pub type SynthManifest = Manifest<SynthRun>;
-
-/// An instance of the catalog, with its footprint radius for spacing placements.
-#[derive(Debug, Clone)]
-struct Candidate {
-    family: String,
-    instance: String,
-    radius_m: f64,
-}
-
-/// Up to `n` of the instances that still need crops, placed apart at random: each try draws
-/// one of them and a spot, and keeps the pair when the spot is clear.
-fn place(
-    wanted: &[&Candidate],
-    n: usize,
-    config: &SynthConfig,
-    rng: &mut SplitMix64,
-) -> Vec<ObjectPlacement> {
-    let mut placed: Vec<(ObjectPlacement, f64)> = Vec::new();
-    let mut pool = wanted.to_vec();
-    for _ in 0..200 {
-        if placed.len() == n || pool.is_empty() {
-            break;
-        }
-        let k = rng.below(pool.len());
-        let candidate = pool[k];
-        let xy = uniform_point(rng, config.region_min_m, config.region_max_m);
-        let others = placed.iter().map(|(p, r)| (p.xy_m, *r));
-        if keeps_clear(others, xy, candidate.radius_m, config.gap_m) {
-            pool.swap_remove(k);
-            placed.push((
-                ObjectPlacement {
-                    family: candidate.family.clone(),
-                    instance: candidate.instance.clone(),
-                    xy_m: xy,
-                    yaw_deg: rng.between(0.0, 360.0),
-                    drop_m: 0.002,
-                    at_s: 0.0,
-                },
-                candidate.radius_m,
-            ));
-        }
-    }
-    placed.into_iter().map(|(p, _)| p).collect()
-}
 
 fn between(rng: &mut SplitMix64, range: [f64; 2]) -> f64 {
     rng.between(range[0], range[1])
@@ -183,6 +147,8 @@ pub fn generate(
                 family: f.name().to_string(),
                 instance: i.name.clone(),
                 radius_m: i.shape.footprint_radius_m(),
+                height_m: i.shape.height_m(),
+                has_upright: i.shape.has_upright(),
             });
         }
     }
@@ -194,9 +160,17 @@ pub fn generate(
     let mut done = 0;
     let mut rng = SplitMix64::new(config.seed);
     let pipeline = Pipeline::new(PipelineConfig::default())?;
+    // An object leaning on another touches it, and the Euclidean clusters join the two: frames
+    // with one in them are cut apart as the cell cuts touching objects, with the separating mode.
+    let mut separating = PipelineConfig::default();
+    separating.clustering.mode = ClusteringMode::Separate;
+    let separating = Pipeline::new(separating)?;
     let shared = share(World::new(Scene::default())?);
     let mut camera = XtionSim::new(shared.clone())?;
     let (mut frames, mut skipped) = (0usize, 0usize);
+    // Each instance's crops are numbered within their pose's video.
+    let mut numbers: BTreeMap<(String, RestingPose), u32> = BTreeMap::new();
+    let mut per_pose: BTreeMap<RestingPose, usize> = BTreeMap::new();
     let frame_limit = 20 * total / config.objects_per_frame + 100;
     loop {
         let wanted: Vec<&Candidate> = instances
@@ -220,26 +194,46 @@ pub fn generate(
         randomise_camera(&mut scene, config, frames as u64, &mut rng);
         camera.config = scene.camera.clone();
         let names: Vec<String> = scene.objects.iter().map(|o| o.instance.clone()).collect();
-        {
+        let poses: Vec<RestingPose> = {
             let mut world = lock(&shared);
             *world = World::new(scene)?;
             world.run_for(config.settle_s);
-        }
+            let truth = world.truth();
+            names
+                .iter()
+                .enumerate()
+                .map(|(k, name)| {
+                    let upright = instances
+                        .iter()
+                        .find(|c| &c.instance == name)
+                        .is_some_and(|c| c.has_upright);
+                    let tilt = truth.objects.get(k).map_or(0.0, |o| o.pose.tilt_deg());
+                    RestingPose::of(upright, tilt)
+                })
+                .collect()
+        };
         let (frame, ids) = camera
             .capture_with_ids()
             .map_err(twinpick_sim::Error::from)?;
         let Some(rgb) = &frame.rgb else {
             unreachable!("the synthetic Xtion renders colour");
         };
-        let Ok(perception) = pipeline.run_frame(&frame) else {
+        let segmentation = if poses.contains(&RestingPose::Leaning) {
+            &separating
+        } else {
+            &pipeline
+        };
+        let Ok(perception) = segmentation.run_frame(&frame) else {
             continue;
         };
         for object in &perception.objects {
             let Some(region) = &object.image_region else {
                 continue;
             };
-            let named = crops::label(&ids, rgb.width, region, config).and_then(|k| names.get(k));
-            let Some(n) = named.and_then(|instance| counts.get_mut(instance)) else {
+            let object = crops::label(&ids, rgb.width, region, config);
+            let named = object.and_then(|k| names.get(k));
+            let pose = object.and_then(|k| poses.get(k)).copied();
+            let (Some(n), Some(pose)) = (named.and_then(|i| counts.get_mut(i)), pose) else {
                 skipped += 1;
                 continue;
             };
@@ -251,7 +245,10 @@ pub fn generate(
             };
             *n += 1;
             let instance = named.map_or("", String::as_str);
-            washington::write_frame(out, instance, 1, *n as u32, &images)?;
+            let number = numbers.entry((instance.to_string(), pose)).or_default();
+            *number += 1;
+            *per_pose.entry(pose).or_default() += 1;
+            washington::write_frame(out, instance, pose.video(), *number, &images)?;
             done += 1;
             progress(done, total);
         }
@@ -272,10 +269,15 @@ pub fn generate(
         crops_per_class: per_class,
         crops_per_instance: counts,
         trials_file: washington::TRIALS_FILE.into(),
+        videos: RestingPose::videos(),
         run: SynthRun {
             settings: config.clone(),
             frames_rendered: frames,
             clusters_skipped: skipped,
+            crops_per_pose: per_pose
+                .iter()
+                .map(|(p, n)| (p.name().to_string(), *n))
+                .collect(),
             seconds: started.elapsed().as_secs_f64(),
         },
     };

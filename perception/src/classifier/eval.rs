@@ -10,6 +10,7 @@ use crate::dataset::Dataset;
 use crate::error::{Error, IoError, Result};
 use burn::tensor::Device;
 use serde::Serialize;
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -174,6 +175,52 @@ impl Spread {
     }
 }
 
+/// Held-out accuracy over the crops of one video, pooled over the trials: in the twin's sets a
+/// video is the pose the objects rest in, so a pose the training misses shows here.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct VideoScore {
+    pub video: u32,
+    /// What the set's manifest says the video holds.
+    pub name: Option<String>,
+    pub samples: usize,
+    pub rgb: f64,
+    pub depth: f64,
+    pub fused: f64,
+}
+
+/// Right answers per video: samples, then colour, depth and fused correct.
+#[derive(Debug, Default)]
+struct VideoTally(BTreeMap<u32, [usize; 4]>);
+
+impl VideoTally {
+    fn add(&mut self, data: &Dataset, idx: &[usize], p: &Predictions) {
+        for (j, &i) in idx.iter().enumerate() {
+            let t = self.0.entry(data.samples[i].video).or_default();
+            t[0] += 1;
+            for (slot, predicted) in [&p.rgb, &p.depth, &p.fused].into_iter().enumerate() {
+                t[slot + 1] += usize::from(predicted[j] == p.truth[j]);
+            }
+        }
+    }
+
+    fn scores(&self, names: &BTreeMap<u32, String>) -> Vec<VideoScore> {
+        self.0
+            .iter()
+            .map(|(&video, t)| {
+                let share = |k: usize| t[k] as f64 / t[0].max(1) as f64;
+                VideoScore {
+                    video,
+                    name: names.get(&video).cloned(),
+                    samples: t[0],
+                    rgb: share(1),
+                    depth: share(2),
+                    fused: share(3),
+                }
+            })
+            .collect()
+    }
+}
+
 /// What a whole evaluation found; `eval.json` is this.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Evaluation {
@@ -188,6 +235,8 @@ pub struct Evaluation {
     pub recall_rgb: Vec<Option<f64>>,
     pub recall_depth: Vec<Option<f64>>,
     pub recall_fused: Vec<Option<f64>>,
+    /// By video of the crops' names (the twin's sets: by resting pose).
+    pub by_video: Vec<VideoScore>,
     /// Summed over the trials: colour, depth, fused.
     #[serde(skip)]
     pub confusion: [Confusion; 3],
@@ -241,6 +290,7 @@ pub fn leave_one_instance_out(
     let n = data.classes.len();
     let mut total = [Confusion::new(n), Confusion::new(n), Confusion::new(n)];
     let mut scores = Vec::new();
+    let mut by_video = VideoTally::default();
     for k in 1..=count {
         progress.trial_started(k, count);
         let started = Instant::now();
@@ -265,6 +315,7 @@ pub fn leave_one_instance_out(
             progress,
         )?;
         let p = predict(&trained, data, &test_idx, job.config.batch_size, job.device);
+        by_video.add(data, &test_idx, &p);
         let trial = [&p.rgb, &p.depth, &p.fused]
             .map(|predicted| Confusion::from_predictions(n, &p.truth, predicted));
         for (name, c) in ["rgb", "depth", "fused"].iter().zip(&trial) {
@@ -300,14 +351,15 @@ pub fn leave_one_instance_out(
         recall_rgb: recall(&total[0]),
         recall_depth: recall(&total[1]),
         recall_fused: recall(&total[2]),
+        by_video: by_video.scores(&data.videos),
         trials: scores,
         confusion: total,
     })
 }
 
 impl Evaluation {
-    /// `eval.json`, `confusion_{rgb,depth,fused}.csv`, `confusion_fused.png` and `recall.csv`
-    /// in `out`.
+    /// `eval.json`, `confusion_{rgb,depth,fused}.csv`, `confusion_fused.png`, `recall.csv` and
+    /// `by_video.csv` in `out`.
     pub fn write(&self, out: &Path) -> Result<()> {
         let json = serde_json::to_string_pretty(self)
             .unwrap_or_else(|e| unreachable!("an evaluation of plain values serialises: {e}"));
@@ -330,13 +382,27 @@ impl Evaluation {
                 cell(self.recall_fused[i])
             );
         }
-        write_text(&out.join("recall.csv"), "write recall table", recall)
+        write_text(&out.join("recall.csv"), "write recall table", recall)?;
+        let mut videos = String::from("video,holds,samples,rgb,depth,fused\n");
+        for v in &self.by_video {
+            videos += &format!(
+                "{},{},{},{:.4},{:.4},{:.4}\n",
+                v.video,
+                v.name.as_deref().unwrap_or(""),
+                v.samples,
+                v.rgb,
+                v.depth,
+                v.fused
+            );
+        }
+        write_text(&out.join("by_video.csv"), "write accuracy by video", videos)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::dataset::Sample;
 
     #[test]
     fn accuracy_recall_and_the_table_from_counts() {
@@ -350,6 +416,54 @@ mod tests {
             "truth\\predicted,a,b,c\na,1,1,0\nb,0,2,0\nc,1,0,1\n"
         );
         assert_eq!(Confusion::new(2).recall(1), None);
+    }
+
+    #[test]
+    fn accuracy_by_video_pools_the_trials_and_names_what_each_video_holds() {
+        let sample = |video| Sample {
+            class: 0,
+            instance: "a_1".into(),
+            video,
+            input: crate::crop::ClassifierInput {
+                size: 0,
+                rgb: Vec::new(),
+                depth: Vec::new(),
+            },
+            source: PathBuf::new(),
+        };
+        let data = Dataset {
+            samples: vec![sample(1), sample(3), sample(3), sample(1)],
+            videos: BTreeMap::from([(3, "lying".to_string())]),
+            ..Dataset::default()
+        };
+        let mut tally = VideoTally::default();
+        let first = Predictions {
+            truth: vec![0, 0],
+            rgb: vec![0, 1],
+            depth: vec![1, 1],
+            fused: vec![0, 0],
+        };
+        tally.add(&data, &[0, 1], &first);
+        let second = Predictions {
+            truth: vec![0, 0],
+            rgb: vec![1, 0],
+            depth: vec![0, 1],
+            fused: vec![1, 0],
+        };
+        tally.add(&data, &[2, 3], &second);
+        let scores = tally.scores(&data.videos);
+        assert_eq!(scores.len(), 2);
+        let lying = &scores[1];
+        assert_eq!(
+            (lying.video, lying.name.as_deref(), lying.samples),
+            (3, Some("lying"), 2)
+        );
+        assert_eq!((lying.rgb, lying.depth, lying.fused), (0.0, 0.5, 0.5));
+        let one = &scores[0];
+        assert_eq!(
+            (one.name.as_deref(), one.rgb, one.depth, one.fused),
+            (None, 1.0, 0.0, 1.0)
+        );
     }
 
     #[test]

@@ -22,6 +22,10 @@ pub struct Manifest<R> {
     pub crops_per_instance: BTreeMap<String, usize>,
     /// The leave-one-instance-out trials, in the set's folder.
     pub trials_file: String,
+    /// What each video number of the crops' names holds, when the generator says (the twin's
+    /// sets: the pose the objects rest in); the Washington set's videos are camera heights.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub videos: BTreeMap<u32, String>,
     #[serde(flatten)]
     pub run: R,
 }
@@ -70,12 +74,14 @@ mod tests {
             crops_per_class: BTreeMap::from([("apple".to_string(), 2)]),
             crops_per_instance: BTreeMap::from([("apple_1".to_string(), 2)]),
             trials_file: "testinstance_ids.txt".into(),
+            videos: BTreeMap::from([(3, "lying".to_string())]),
             run: Run { frames_rendered: 7 },
         };
         manifest.write(dir.path())?;
         let back = Manifest::read(dir.path())?.expect("written");
         assert_eq!((back.every, back.crops), (1, 2));
         assert_eq!(back.run["frames_rendered"], 7);
+        assert_eq!(back.videos[&3], "lying");
         assert_eq!(Manifest::read(&dir.path().join("none"))?, None);
         std::fs::write(dir.path().join(MANIFEST_FILE), "{\"every\": \"all\"}")
             .map_err(|e| crate::error::IoError::new("write", "tmp", e))?;

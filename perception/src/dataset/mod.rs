@@ -6,6 +6,7 @@ pub mod washington;
 
 use crate::crop::{ClassifierInput, CropConfig};
 use crate::error::{Error, Result};
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 /// One crop pair, pre-processed exactly as inference crops are.
@@ -14,6 +15,9 @@ pub struct Sample {
     pub class: usize,
     /// Instance id, `<category>_<n>` (`apple_2`).
     pub instance: String,
+    /// The video of the instance its frame came from (in the twin's sets, the pose it rests
+    /// in: [`Dataset::videos`]).
+    pub video: u32,
     pub input: ClassifierInput,
     /// The colour crop's file, for messages.
     pub source: PathBuf,
@@ -28,6 +32,8 @@ pub struct Dataset {
     pub trials: Vec<Vec<String>>,
     /// The pre-processing the samples went through.
     pub crop: CropConfig,
+    /// What each video holds, as the set's manifest names them; empty when it does not.
+    pub videos: BTreeMap<u32, String>,
 }
 
 impl Dataset {

@@ -197,6 +197,7 @@ pub fn load_frame(files: &FrameFiles, crop: &CropConfig) -> Result<Sample> {
     Ok(Sample {
         class: files.class,
         instance: files.instance.clone(),
+        video: files.video,
         input: load_crop_pair(&files.crop, &files.depth, crop)?,
         source: files.crop.clone(),
     })
@@ -272,11 +273,13 @@ pub fn load(root: &Path, config: &LoadConfig) -> Result<Dataset> {
     } else {
         Vec::new()
     };
+    let videos = super::manifest::Manifest::read(root)?.map_or_else(BTreeMap::new, |m| m.videos);
     Ok(Dataset {
         classes,
         samples,
         trials,
         crop: config.crop,
+        videos,
     })
 }
 
