@@ -22,7 +22,11 @@ def main(set_dir: str) -> None:
     if not videos:
         sys.exit(f"{set_dir}/manifest.json: no `videos` (a set from before poses were rendered)")
     tally = collections.defaultdict(lambda: [0, 0])
-    for result in json.load(sys.stdin):
+    try:
+        results = json.load(sys.stdin)
+    except json.JSONDecodeError as e:
+        sys.exit(f"stdin: expected the JSON array `twinpick classify --json` prints ({e})")
+    for result in results:
         name = result["crop"].rsplit("/", 1)[-1]
         m = CROP.match(name)
         if m is None:
