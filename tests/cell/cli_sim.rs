@@ -1,9 +1,7 @@
 //! `twinpick sim` end to end: a scene runs and reports its objects; scripted picks report each
 //! pick and the rate per family; a bad scene is named with its key.
 
-mod common;
-
-use common::twinpick;
+use crate::common::twinpick;
 
 #[test]
 fn a_scene_runs_and_reports_where_everything_is() {

@@ -5,9 +5,7 @@
 //! The commands a real cell's bring-up uses (`twin`, `cell --dry-run`, `record`) run end to
 //! end.
 
-mod common;
-
-use common::{classifier, scenario, twinpick};
+use crate::common::{classifier, scenario, twinpick};
 use twinpick::cell::{CellEvent, Silent};
 use twinpick::report::table;
 use twinpick::run::{Backend, Faults, RunReport, run_scenario_on};

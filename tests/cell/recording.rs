@@ -1,9 +1,7 @@
 //! A run streamed to a viewer that is already running (`--rerun-connect`), as a developer
 //! watches one live: a rerun server saving what it receives gets the whole run.
 
-mod rerun_check;
-
-use rerun_check::rerun_cli;
+use crate::rerun_check::rerun_cli;
 use std::net::{TcpListener, TcpStream};
 use std::path::Path;
 use std::process::{Command, Stdio};

@@ -1,8 +1,6 @@
 //! `twinpick calibrate` end to end: a known transform comes back, and bad files are named.
 
-mod common;
-
-use common::twinpick;
+use crate::common::twinpick;
 
 #[test]
 fn recovers_a_translation_and_writes_the_file() {

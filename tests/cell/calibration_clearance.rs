@@ -3,9 +3,7 @@
 //! (each object is where it stood afterwards, and the fit is as good as on a clear belt) or
 //! refuses before the arm moves at all. The truth of where the objects are is read only here.
 
-mod common;
-
-use common::{classifier, scenario};
+use crate::common::{classifier, scenario};
 use nalgebra::Isometry3;
 use twinpick::cell::calibrate::CalibrationError;
 use twinpick::cell::sight::Perceiver;

@@ -2,9 +2,7 @@
 //! --rerun FILE` passes its thresholds, writes its report, with its pictures, where it says,
 //! and a recording that rerun's own `rrd verify` accepts with every entity in it.
 
-mod rerun_check;
-
-use rerun_check::check_recording;
+use crate::rerun_check::check_recording;
 use std::path::Path;
 use std::process::Command;
 

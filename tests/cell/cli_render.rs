@@ -1,8 +1,6 @@
 //! `twinpick render` end to end: a rendered frame is the RGB-D pair `twinpick perceive` reads.
 
-mod common;
-
-use common::twinpick;
+use crate::common::twinpick;
 
 #[test]
 fn a_rendered_frame_goes_straight_into_perception() {

@@ -4,9 +4,7 @@
 //! the twin served as a controller on loopback) and must score as they do in process; each
 //! in-process run is made once for every test here that reads it.
 
-mod common;
-
-use common::{classifier, scenario};
+use crate::common::{classifier, scenario};
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex, OnceLock, PoisonError};
 use twinpick::cell::Silent;

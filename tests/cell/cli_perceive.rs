@@ -2,9 +2,8 @@
 //! RGB-D pairs, configs, and errors that name the file and what was wrong.
 
 use std::path::PathBuf;
-mod common;
 
-use common::twinpick;
+use crate::common::twinpick;
 
 fn data(rel: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))

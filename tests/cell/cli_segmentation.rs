@@ -1,8 +1,6 @@
 //! `twinpick dataset clutter` and `twinpick score-segmentation` end to end.
 
-mod common;
-
-use common::twinpick;
+use crate::common::twinpick;
 
 #[test]
 fn a_clutter_set_is_written_and_scored_in_its_two_parts() {

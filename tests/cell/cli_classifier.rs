@@ -1,8 +1,6 @@
 //! `twinpick model summary`, `dataset synth`, `train` and `eval` end to end on a tiny set.
 
-mod common;
-
-use common::twinpick;
+use crate::common::twinpick;
 
 #[test]
 fn the_summary_prints_the_papers_parameter_count() {
