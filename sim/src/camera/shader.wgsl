@@ -40,14 +40,31 @@ struct VertexIn {
     @location(2) uv: vec2<f32>,
 }
 
+// What the fragment shader needs of an item. It comes to the fragments as flat inputs, set
+// once per triangle, rather than from the storage buffer: software rasterisers such as
+// lavapipe gather a storage read per pixel, which made it most of a frame's shading.
+struct Look {
+    colour: vec4<f32>,
+    accent: vec4<f32>,
+    params: vec4<f32>,
+    lid: vec4<f32>,
+    stem: vec4<f32>,
+    cap: vec4<f32>,
+}
+
 struct VertexOut {
     @builtin(position) clip: vec4<f32>,
     @location(0) normal_world: vec3<f32>,
     @location(1) uv: vec2<f32>,
     @location(2) p_camera: vec3<f32>,
-    @location(3) @interpolate(flat) item: u32,
-    @location(4) local: vec3<f32>,
-    @location(5) normal_model: vec3<f32>,
+    @location(3) local: vec3<f32>,
+    @location(4) normal_model: vec3<f32>,
+    @location(5) @interpolate(flat) colour: vec4<f32>,
+    @location(6) @interpolate(flat) accent: vec4<f32>,
+    @location(7) @interpolate(flat) params: vec4<f32>,
+    @location(8) @interpolate(flat) lid: vec4<f32>,
+    @location(9) @interpolate(flat) stem: vec4<f32>,
+    @location(10) @interpolate(flat) cap: vec4<f32>,
 }
 
 @vertex
@@ -74,7 +91,12 @@ fn vs_main(v: VertexIn, @builtin(instance_index) item: u32) -> VertexOut {
     out.normal_world = normalize((it.model * vec4<f32>(v.normal, 0.0)).xyz);
     out.uv = v.uv;
     out.p_camera = p;
-    out.item = item;
+    out.colour = it.colour;
+    out.accent = it.accent;
+    out.params = it.params;
+    out.lid = it.lid;
+    out.stem = it.stem;
+    out.cap = it.cap;
     out.local = v.position;
     out.normal_model = v.normal;
     return out;
@@ -91,7 +113,7 @@ fn hash(p: vec2<f32>) -> f32 {
     return fract(sin(dot(p, vec2<f32>(127.1, 311.7))) * 43758.5453);
 }
 
-fn pattern_mix(it: Item, uv: vec2<f32>, local: vec3<f32>) -> f32 {
+fn pattern_mix(it: Look, uv: vec2<f32>, local: vec3<f32>) -> f32 {
     let kind = u32(it.accent.w + 0.5);
     let scale = max(it.params.x, 1e-4);
     if kind == 1u {
@@ -118,7 +140,7 @@ fn pattern_mix(it: Item, uv: vec2<f32>, local: vec3<f32>) -> f32 {
 }
 
 // A can's ends, as a shade of the lid colour at a point (model xy) of the top or bottom face.
-fn lid_colour(it: Item, xy: vec2<f32>, top: bool) -> vec3<f32> {
+fn lid_colour(it: Look, xy: vec2<f32>, top: bool) -> vec3<f32> {
     let q = xy / max(it.params.w, 1e-4);
     let r = length(q);
     let drink_can = u32(it.lid.w + 0.5) == 1u;
@@ -159,7 +181,7 @@ fn lid_colour(it: Item, xy: vec2<f32>, top: bool) -> vec3<f32> {
 
 @fragment
 fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> FragmentOut {
-    let it = items[in.item];
+    let it = Look(in.colour, in.accent, in.params, in.lid, in.stem, in.cap);
     var n = normalize(in.normal_world);
     if !front {
         n = -n;
