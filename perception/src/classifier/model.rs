@@ -10,7 +10,9 @@
 use burn::module::Module;
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::pool::{MaxPool2d, MaxPool2dConfig};
-use burn::nn::{BatchNorm, BatchNormConfig, Dropout, DropoutConfig, Linear, LinearConfig};
+use burn::nn::{
+    BatchNorm, BatchNormConfig, Dropout, DropoutConfig, Initializer, Linear, LinearConfig,
+};
 use burn::tensor::activation::relu;
 use burn::tensor::{Device, Tensor};
 
@@ -23,6 +25,33 @@ pub const FILTERS: [usize; 3] = [32, 64, 128];
 /// Width of a stream's feature vector and of the fusion's hidden layer.
 pub const FEATURES: usize = 512;
 const KERNEL: usize = 5;
+
+/// How a new network's weights start.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Weights {
+    /// Drawn at random, burn's default for each layer: a network to train.
+    Random,
+    /// Zeros: a network whose weights are read from a file next. Loading with a cast to the
+    /// network's dtype reads every parameter's current value first, and drawing ten million
+    /// random numbers for it took about 0.3 s a load.
+    ToLoad,
+}
+
+impl Weights {
+    fn linear(self, config: LinearConfig, device: &Device) -> Linear {
+        match self {
+            Weights::Random => config.init(device),
+            Weights::ToLoad => config.with_initializer(Initializer::Zeros).init(device),
+        }
+    }
+
+    fn conv(self, config: Conv2dConfig, device: &Device) -> Conv2d {
+        match self {
+            Weights::Random => config.init(device),
+            Weights::ToLoad => config.with_initializer(Initializer::Zeros).init(device),
+        }
+    }
+}
 
 /// A layer's name, output shape (batch first) and parameter count, as the summary lists them.
 pub type LayerTrace<'a> = &'a mut dyn FnMut(&str, &[usize], usize);
@@ -57,11 +86,12 @@ pub struct ConvBlock {
 }
 
 impl ConvBlock {
-    fn new(channels_in: usize, channels_out: usize, device: &Device) -> Self {
+    fn new(channels_in: usize, channels_out: usize, weights: Weights, device: &Device) -> Self {
         ConvBlock {
-            conv: Conv2dConfig::new([channels_in, channels_out], [KERNEL, KERNEL])
-                .with_bias(false)
-                .init(device),
+            conv: weights.conv(
+                Conv2dConfig::new([channels_in, channels_out], [KERNEL, KERNEL]).with_bias(false),
+                device,
+            ),
             norm: BatchNormConfig::new(channels_out).init(device),
         }
     }
@@ -142,14 +172,18 @@ pub struct Stream {
 
 impl Stream {
     pub fn new(channels: usize, device: &Device) -> Self {
+        Self::starting(channels, Weights::Random, device)
+    }
+
+    pub fn starting(channels: usize, weights: Weights, device: &Device) -> Self {
         Stream {
-            block1: ConvBlock::new(channels, FILTERS[0], device),
-            block2: ConvBlock::new(FILTERS[0], FILTERS[1], device),
-            block3: ConvBlock::new(FILTERS[1], FILTERS[2], device),
+            block1: ConvBlock::new(channels, FILTERS[0], weights, device),
+            block2: ConvBlock::new(FILTERS[0], FILTERS[1], weights, device),
+            block3: ConvBlock::new(FILTERS[1], FILTERS[2], weights, device),
             pool: MaxPool2dConfig::new([2, 2]).init(),
             dropout_pool: DropoutConfig::new(0.2).init(),
             dropout_conv: DropoutConfig::new(0.4).init(),
-            fc: LinearConfig::new(FLATTENED, FEATURES).init(device),
+            fc: weights.linear(LinearConfig::new(FLATTENED, FEATURES), device),
         }
     }
 
@@ -237,11 +271,15 @@ pub struct Fusion {
 
 impl Fusion {
     pub fn new(classes: usize, device: &Device) -> Self {
+        Self::starting(classes, Weights::Random, device)
+    }
+
+    pub fn starting(classes: usize, weights: Weights, device: &Device) -> Self {
         Fusion {
-            fc1: LinearConfig::new(2 * FEATURES, FEATURES).init(device),
+            fc1: weights.linear(LinearConfig::new(2 * FEATURES, FEATURES), device),
             norm: BatchNormConfig::new(FEATURES).init(device),
             dropout: DropoutConfig::new(0.5).init(),
-            fc2: LinearConfig::new(FEATURES, classes).init(device),
+            fc2: weights.linear(LinearConfig::new(FEATURES, classes), device),
         }
     }
 
@@ -278,10 +316,14 @@ pub struct TwoStream {
 
 impl TwoStream {
     pub fn new(classes: usize, device: &Device) -> Self {
+        Self::starting(classes, Weights::Random, device)
+    }
+
+    pub fn starting(classes: usize, weights: Weights, device: &Device) -> Self {
         TwoStream {
-            rgb: Stream::new(3, device),
-            depth: Stream::new(1, device),
-            fusion: Fusion::new(classes, device),
+            rgb: Stream::starting(3, weights, device),
+            depth: Stream::starting(1, weights, device),
+            fusion: Fusion::starting(classes, weights, device),
         }
     }
 

@@ -2,7 +2,7 @@
 //! inputs are made), `model.bpk` (burn's burnpack weights, f32 or f16) and `train.json` (the
 //! recipe it was trained with, which evaluation retrains by).
 
-use super::model::{INPUT_SIZE, TwoStream};
+use super::model::{INPUT_SIZE, TwoStream, Weights};
 use super::train::TrainConfig;
 use crate::crop::CropConfig;
 use crate::error::{Error, FormatError, IoError, Location, Result};
@@ -167,7 +167,7 @@ pub fn load(dir: &Path, device: &Device) -> Result<(TwoStream, ModelMeta)> {
     let record = burn::store::ModuleRecord::load(&weights)
         .map_err(|e| record_error(&weights, e))?
         .cast_to_module_dtype();
-    let model = TwoStream::new(meta.classes.len(), device)
+    let model = TwoStream::starting(meta.classes.len(), Weights::ToLoad, device)
         .try_load_record(record)
         .map_err(|e| {
             record_error(
