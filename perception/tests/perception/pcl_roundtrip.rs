@@ -3,11 +3,9 @@
 //! binary_compressed; we read PCL's files and must get our cloud back, every channel equal.
 //! `scripts/setup.sh` installs the tool.
 
-mod support;
-
+use crate::support::data_dir;
 use std::path::Path;
 use std::process::Command;
-use support::data_dir;
 use twinpick_perception::io::pcd::{self, PcdEncoding};
 use twinpick_perception::io::read_cloud;
 

@@ -1,9 +1,7 @@
 //! The real scans in ../shared/data: each loads, the table plane is found, and the labelled
 //! mOSD objects come out of both clustering modes as the targets say.
 
-mod support;
-
-use support::data_dir;
+use crate::support::data_dir;
 use twinpick_perception::cluster::ClusteringMode;
 use twinpick_perception::io::read_cloud;
 use twinpick_perception::score::{match_centroids, mosd_objects, mosd_segments};

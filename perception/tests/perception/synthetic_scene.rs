@@ -1,9 +1,7 @@
 //! A ray-cast tabletop: every object is found once, the visible-surface centroid is within
 //! 3 mm of the truth, and the support-plane centre within 5 mm of the true footprint centre.
 
-mod support;
-
-use support::raycast::{Scene, Shape};
+use crate::support::raycast::{Scene, Shape};
 use twinpick_perception::cluster::ClusteringMode;
 use twinpick_perception::rng::SplitMix64;
 use twinpick_perception::{

@@ -17,7 +17,7 @@ fn committed_meshes_are_the_generators_output() {
     }
     for (name, text) in twinpick_robot::mesh::ur10_meshes() {
         let committed = std::fs::read_to_string(dir.join(&name)).unwrap_or_else(|e| {
-            panic!("{name}: {e} (regenerate with TWINPICK_WRITE_MESHES=1 cargo test --test assets)")
+            panic!("{name}: {e} (regenerate with TWINPICK_WRITE_MESHES=1 cargo test -p twinpick-robot --test robot assets)")
         });
         assert!(
             committed == text,

@@ -1,11 +1,9 @@
 //! The simulated UR10 follows the robot crate's plans, as the controller does: within a
 //! millimetre at the TCP, and it stops itself when it hits the cell.
 
-mod support;
-
+use crate::support::world;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use std::f64::consts::PI;
-use support::world;
 use twinpick_robot::motion::{DynamicLimits, plan_joint_move};
 use twinpick_robot::ur::{JointLimits, UrParameters, forward, inverse_on_branch};
 use twinpick_robot::{Arm, ArmError, MoveSpeed};

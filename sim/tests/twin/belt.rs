@@ -1,9 +1,7 @@
 //! The conveyor: what lies on it rides at its speed, never sinks into it or falls through it,
 //! and lies still when it stands still.
 
-mod support;
-
-use support::{object, world};
+use crate::support::{object, world};
 
 const CARRIED: [(&str, &str); 4] = [
     ("soda_can", "soda_can_1"),

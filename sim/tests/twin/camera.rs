@@ -2,10 +2,8 @@
 //! surfaces), the noise model's published figures, projector shadows on the right side, and
 //! rendered frames that the perception crate locates objects in.
 
-mod support;
-
+use crate::support::{object, world};
 use nalgebra::{Point3, Vector3};
-use support::{object, world};
 use twinpick_frame::DepthImage;
 use twinpick_sim::XtionSim;
 use twinpick_sim::camera::{AxialModel, ID_CELL, ID_FIRST_OBJECT, noise};

@@ -1,9 +1,7 @@
 //! The same scene and seed give bit-identical trajectories: every body's pose and velocity,
 //! every joint, every event.
 
-mod support;
-
-use support::{object, world};
+use crate::support::{object, world};
 use twinpick_sim::scripted::{ScriptedPickConfig, pick_all};
 use twinpick_sim::world::share;
 

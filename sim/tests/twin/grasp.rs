@@ -2,9 +2,7 @@
 //! (ground-truth pose, the robot crate's moves, a force-limited close), held by friction alone
 //! through lift and transfer, and released into the bin.
 
-mod support;
-
-use support::{object, world};
+use crate::support::{object, world};
 use twinpick_sim::objects::Catalog;
 use twinpick_sim::scripted::{ScriptedPickConfig, pick_all};
 use twinpick_sim::world::share;

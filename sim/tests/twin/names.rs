@@ -1,9 +1,7 @@
 //! Every object in a world has a name of its own in reports, also when two are of the same
 //! instance.
 
-mod support;
-
-use support::{object, world};
+use crate::support::{object, world};
 
 #[test]
 fn a_repeated_instance_is_numbered_in_the_order_the_objects_appeared() {

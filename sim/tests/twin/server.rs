@@ -3,13 +3,11 @@
 //! and the faults a real cell meets (a protective stop, a cut connection, garbage on any port)
 //! are reported as such while the server keeps serving.
 
-mod support;
-
+use crate::support::world;
 use std::io::{Read, Write};
 use std::net::{SocketAddr, TcpStream};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
-use support::world;
 use twinpick_frame::Camera;
 use twinpick_robot::secondary::{Message, split_message};
 use twinpick_robot::ur_client::{UrConfig, UrRobot};

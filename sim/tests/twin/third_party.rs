@@ -3,10 +3,8 @@
 //! handshake (its trailing comma, its version-dependent output list). Runs when the package
 //! is installed; CI installs it and sets `TWINPICK_REQUIRE_UR_RTDE`, so there it must run.
 
-mod support;
-
+use crate::support::world;
 use std::process::Command;
-use support::world;
 use twinpick_sim::server::{ServerConfig, TwinServer};
 use twinpick_sim::world::{lock, share};
 

@@ -1,9 +1,7 @@
 //! The robot's looks as the camera and recordings take them: every URDF visual a whole mesh
 //! (a normal per vertex, every index in range), on the body its link rides, where the arm is.
 
-mod support;
-
-use support::world;
+use crate::support::world;
 use twinpick_sim::visual::robot_visuals;
 
 #[test]

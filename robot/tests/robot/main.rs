@@ -1,0 +1,8 @@
+//! The robot crate's integration tests, one binary (a module per file), as the cell's are (tests/cell/main.rs): the harness
+//! keeps both cores busy across every file's tests, and the tests' build links the crate once
+//! instead of once per file.
+
+mod assets;
+mod calibration_noise;
+mod kinematics;
+mod urdf_chain;
