@@ -15,8 +15,10 @@ struct Camera {
     light_colour: vec4<f32>,
 }
 
-struct Item {
-    model: mat4x4<f32>,
+// What the fragment shader needs of an item. It comes to the fragments as flat inputs, set
+// once per triangle, rather than from the storage buffer: software rasterisers such as
+// lavapipe gather a storage read per pixel, which made it most of a frame's shading.
+struct Look {
     // colour rgb, gloss
     colour: vec4<f32>,
     // accent rgb, pattern (0 plain, 1 band, 2 stripes, 3 checker, 4 speckle, 5 seams)
@@ -31,6 +33,11 @@ struct Item {
     cap: vec4<f32>,
 }
 
+struct Item {
+    model: mat4x4<f32>,
+    look: Look,
+}
+
 @group(0) @binding(0) var<uniform> camera: Camera;
 @group(0) @binding(1) var<storage, read> items: array<Item>;
 
@@ -38,18 +45,6 @@ struct VertexIn {
     @location(0) position: vec3<f32>,
     @location(1) normal: vec3<f32>,
     @location(2) uv: vec2<f32>,
-}
-
-// What the fragment shader needs of an item. It comes to the fragments as flat inputs, set
-// once per triangle, rather than from the storage buffer: software rasterisers such as
-// lavapipe gather a storage read per pixel, which made it most of a frame's shading.
-struct Look {
-    colour: vec4<f32>,
-    accent: vec4<f32>,
-    params: vec4<f32>,
-    lid: vec4<f32>,
-    stem: vec4<f32>,
-    cap: vec4<f32>,
 }
 
 struct VertexOut {
@@ -91,12 +86,12 @@ fn vs_main(v: VertexIn, @builtin(instance_index) item: u32) -> VertexOut {
     out.normal_world = normalize((it.model * vec4<f32>(v.normal, 0.0)).xyz);
     out.uv = v.uv;
     out.p_camera = p;
-    out.colour = it.colour;
-    out.accent = it.accent;
-    out.params = it.params;
-    out.lid = it.lid;
-    out.stem = it.stem;
-    out.cap = it.cap;
+    out.colour = it.look.colour;
+    out.accent = it.look.accent;
+    out.params = it.look.params;
+    out.lid = it.look.lid;
+    out.stem = it.look.stem;
+    out.cap = it.look.cap;
     out.local = v.position;
     out.normal_model = v.normal;
     return out;
