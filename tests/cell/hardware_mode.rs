@@ -72,7 +72,7 @@ fn a_protective_stop_mid_move_is_unlocked_and_the_cycle_resumes() {
 /// so that parallel runs of the suite try different ones first. Every port stays below the
 /// kernel's ephemeral range (from 32768), where any outgoing connection on the machine could
 /// already hold it, and above the stock ports another test serves on.
-fn offset() -> u16 {
+pub(crate) fn offset() -> u16 {
     const FIRST: u16 = 200;
     const COUNT: u16 = 2400;
     let free = |off: u16| {

@@ -25,3 +25,4 @@ mod scripted_picks;
 mod sweep;
 mod twin_perception;
 mod twin_poses;
+mod twin_soak;

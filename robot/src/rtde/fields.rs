@@ -171,13 +171,15 @@ pub fn output_type(name: &str) -> Option<FieldType> {
     if indexed("output_double_register_", 47) || indexed("input_double_register_", 47) {
         return Some(Double);
     }
-    if indexed("input_bit_register_", 127)
-        && name
-            .strip_prefix("input_bit_register_")
-            .and_then(|n| n.parse::<u32>().ok())
-            .is_some_and(|n| n >= 64)
-    {
-        return Some(Bool);
+    for prefix in ["input_bit_register_", "output_bit_register_"] {
+        if indexed(prefix, 127)
+            && name
+                .strip_prefix(prefix)
+                .and_then(|n| n.parse::<u32>().ok())
+                .is_some_and(|n| n >= 64)
+        {
+            return Some(Bool);
+        }
     }
     Some(match name {
         "timestamp"
@@ -222,7 +224,9 @@ pub fn output_type(name: &str) -> Option<FieldType> {
         | "robot_status_bits"
         | "safety_status_bits"
         | "output_bit_registers0_to_31"
+        | "output_bit_registers32_to_63"
         | "input_bit_registers0_to_31"
+        | "input_bit_registers32_to_63"
         | "speed_slider_mask" => Uint32,
         "standard_digital_output" | "standard_digital_output_mask" => Uint8,
         _ => return None,

@@ -3,6 +3,7 @@
 //! keeps the robot and safety modes, and steps the world in step with the wall clock (times a
 //! speed factor). What it shows the interfaces is a [`Snapshot`] taken after every step.
 
+use super::registers::Registers;
 use crate::world::{ArmPath, GripperCommand, SharedWorld, World, lock};
 use nalgebra::Isometry3;
 use std::collections::VecDeque;
@@ -13,6 +14,7 @@ use twinpick_robot::cartesian::LinearMove;
 use twinpick_robot::dashboard::{RobotMode, SafetyMode};
 use twinpick_robot::motion::plan_movej;
 use twinpick_robot::planner::MotionModel;
+use twinpick_robot::rtde::Value;
 use twinpick_robot::secondary::Message;
 use twinpick_robot::ur::{forward, inverse_nearest};
 use twinpick_robot::ur_client::GripperIo;
@@ -29,6 +31,9 @@ use crate::backend::{
     ARRIVED_RAD, ARRIVED_RAD_PER_S, HOLDING_MARGIN_RAD, STALL_RAD_PER_S, STALL_S, finger_length_m,
     tool0_from_tcp,
 };
+/// Where the configurable and the tool outputs start in `actual_digital_output_bits`.
+const CONFIGURABLE_OUTPUT_BIT: u32 = 8;
+const TOOL_OUTPUT_BIT: u32 = 16;
 /// How long powering on and releasing the brakes take, sim seconds.
 const POWER_STEP_S: f64 = 0.3;
 
@@ -69,6 +74,9 @@ pub struct Snapshot {
     pub digital_inputs: u64,
     pub digital_outputs: u64,
     pub analog_outputs: [f64; 2],
+    /// The speed slider: the fraction of their planned speed moves run at.
+    pub speed_slider: f64,
+    pub registers: Registers,
 }
 
 enum Step {
@@ -99,6 +107,8 @@ pub struct Controller {
     program: Option<Running>,
     digital_outputs: u64,
     analog_outputs: [f64; 2],
+    speed_slider: f64,
+    registers: Registers,
     gripper_slow_steps: usize,
     snapshot: Snapshot,
     /// The secondary clients' outboxes, by connection.
@@ -140,6 +150,8 @@ impl Controller {
             program: None,
             digital_outputs: 0,
             analog_outputs: [0.0; 2],
+            speed_slider: 1.0,
+            registers: Registers::default(),
             gripper_slow_steps: 0,
             snapshot: Snapshot {
                 time_s: 0.0,
@@ -153,6 +165,8 @@ impl Controller {
                 digital_inputs: 0,
                 digital_outputs: 0,
                 analog_outputs: [0.0; 2],
+                speed_slider: 1.0,
+                registers: Registers::default(),
             },
             secondary: Vec::new(),
             log: Vec::new(),
@@ -329,6 +343,78 @@ impl Controller {
         }
     }
 
+    /// Sets or clears one of `actual_digital_output_bits` (standard 0-7, configurable 8-15,
+    /// tool 16-17); the gripper's close output drives the gripper.
+    fn set_output_bit(&mut self, w: &mut World, bit: u32, on: bool) {
+        if on {
+            self.digital_outputs |= 1 << bit;
+        } else {
+            self.digital_outputs &= !(1 << bit);
+        }
+        if bit == TOOL_OUTPUT_BIT + u32::from(self.io.close_tool_output) {
+            let force_n =
+                self.analog_outputs[usize::from(self.io.force_analog_output)] * self.io.max_force_n;
+            w.command_gripper(if on {
+                GripperCommand::Close {
+                    torque_nm: force_n.max(1.0) * self.finger_length_m,
+                }
+            } else {
+                GripperCommand::Open
+            });
+            self.gripper_slow_steps = 0;
+        }
+    }
+
+    /// The inputs of one RTDE data package, by field name, as a controller applies them: the
+    /// outputs each mask selects, the speed slider when its mask says so, the input registers.
+    pub fn apply_rtde_inputs(&mut self, fields: &[(String, Value)]) {
+        let get = |name: &str| fields.iter().find(|(n, _)| n == name).map(|(_, v)| v);
+        let byte = |name: &str| match get(name) {
+            Some(Value::Uint8(b)) => Some(*b),
+            _ => None,
+        };
+        let world = self.world.clone();
+        let mut w = lock(&world);
+        for (prefix, first_bit) in [
+            ("standard", 0),
+            ("configurable", CONFIGURABLE_OUTPUT_BIT),
+            ("tool", TOOL_OUTPUT_BIT),
+        ] {
+            let (Some(mask), Some(levels)) = (
+                byte(&format!("{prefix}_digital_output_mask")),
+                byte(&format!("{prefix}_digital_output")),
+            ) else {
+                continue;
+            };
+            let pins = if prefix == "tool" { 2 } else { 8 };
+            for pin in (0..pins).filter(|p| mask >> p & 1 == 1) {
+                self.set_output_bit(&mut w, first_bit + pin, levels >> pin & 1 == 1);
+            }
+        }
+        if let Some(mask) = byte("standard_analog_output_mask") {
+            for pin in 0..2 {
+                if mask >> pin & 1 == 1
+                    && let Some(Value::Double(f)) = get(&format!("standard_analog_output_{pin}"))
+                    && f.is_finite()
+                {
+                    self.analog_outputs[pin] = f.clamp(0.0, 1.0);
+                }
+            }
+        }
+        if let (Some(Value::Uint32(mask)), Some(Value::Double(fraction))) =
+            (get("speed_slider_mask"), get("speed_slider_fraction"))
+            && mask & 1 == 1
+            && fraction.is_finite()
+        {
+            self.speed_slider = fraction.clamp(0.0, 1.0);
+            w.set_speed_fraction(self.speed_slider);
+        }
+        for (name, value) in fields {
+            self.registers.write_input(name, value);
+        }
+        self.snapshot = self.take_snapshot(&w);
+    }
+
     /// Starts the next instruction; false when the program has none left.
     fn start_next(&mut self, w: &mut World) -> bool {
         let Some(program) = self.program.as_mut() else {
@@ -359,28 +445,12 @@ impl Controller {
                 use twinpick_robot::urscript::OutputBank;
                 let bit = match bank {
                     OutputBank::Standard => u32::from(*pin),
-                    OutputBank::Tool => 16 + u32::from(*pin),
+                    OutputBank::Tool => TOOL_OUTPUT_BIT + u32::from(*pin),
                     // The deprecated call: 8 and 9 are the tool's.
-                    OutputBank::Digital if *pin >= 8 => 16 + u32::from(*pin - 8),
+                    OutputBank::Digital if *pin >= 8 => TOOL_OUTPUT_BIT + u32::from(*pin - 8),
                     OutputBank::Digital => u32::from(*pin),
                 };
-                if *on {
-                    self.digital_outputs |= 1 << bit;
-                } else {
-                    self.digital_outputs &= !(1 << bit);
-                }
-                if bit == 16 + u32::from(self.io.close_tool_output) {
-                    let force_n = self.analog_outputs[usize::from(self.io.force_analog_output)]
-                        * self.io.max_force_n;
-                    w.command_gripper(if *on {
-                        GripperCommand::Close {
-                            torque_nm: force_n.max(1.0) * self.finger_length_m,
-                        }
-                    } else {
-                        GripperCommand::Open
-                    });
-                    self.gripper_slow_steps = 0;
-                }
+                self.set_output_bit(w, bit, *on);
             }
             Instruction::AnalogOut { pin, fraction } => {
                 self.analog_outputs[usize::from(*pin).min(1)] = *fraction;
@@ -505,6 +575,8 @@ impl Controller {
             digital_inputs: inputs,
             digital_outputs: self.digital_outputs,
             analog_outputs: self.analog_outputs,
+            speed_slider: self.speed_slider,
+            registers: self.registers,
         }
     }
 }
@@ -523,6 +595,9 @@ pub struct Shared {
     /// Whoever asked for every snapshot (a test comparing what a client read with what the
     /// controller sent at that time, a recorder); a tap whose receiver is gone is dropped.
     pub taps: Mutex<Vec<Sender<Snapshot>>>,
+    /// RTDE's input fields a connection has set up, by name: one client owns each (a second
+    /// is answered `IN_USE`) until its connection closes.
+    pub rtde_inputs: Mutex<std::collections::HashMap<String, u64>>,
 }
 
 impl Shared {

@@ -13,20 +13,28 @@ use twinpick_robot::dashboard::{Command, GREETING, reply};
 /// Longer than any dashboard command (`load` takes a path).
 const MAX_LINE: usize = 1024;
 
+/// Sends `text` and its end of line in one write: `writeln!` on a socket writes its pieces
+/// one by one, and the second then waits for the client's acknowledgement of the first
+/// (Nagle), which a client holding its acknowledgements delays by 40 ms a reply.
+fn send_line(writer: &mut TcpStream, text: &str) -> std::io::Result<()> {
+    writer.write_all(format!("{text}\n").as_bytes())
+}
+
 pub fn serve(shared: Arc<Shared>, stream: TcpStream) {
     let _ = stream.set_read_timeout(Some(Duration::from_millis(200)));
+    let _ = stream.set_nodelay(true);
     let Ok(mut writer) = stream.try_clone() else {
         return;
     };
-    if writeln!(writer, "{GREETING}").is_err() {
+    if send_line(&mut writer, GREETING).is_err() {
         return;
     }
     let mut reader = BufReader::new(stream);
     while let Some(line) = read_line(&shared.stopping, &mut reader, MAX_LINE) {
         let Line::Text(text) = line else {
-            let _ = writeln!(
-                writer,
-                "could not understand: line longer than {MAX_LINE} bytes"
+            let _ = send_line(
+                &mut writer,
+                &format!("could not understand: line longer than {MAX_LINE} bytes"),
             );
             return;
         };
@@ -50,14 +58,14 @@ pub fn serve(shared: Arc<Shared>, stream: TcpStream) {
                 }
                 let answer = reply(command, robot, safety);
                 if command == Command::Quit {
-                    let _ = writeln!(writer, "{answer}");
+                    let _ = send_line(&mut writer, &answer);
                     return;
                 }
                 answer
             }
             Err(not_understood) => not_understood.to_string(),
         };
-        if writeln!(writer, "{answer}").is_err() {
+        if send_line(&mut writer, &answer).is_err() {
             return;
         }
     }

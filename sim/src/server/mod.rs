@@ -8,6 +8,7 @@ pub mod camera;
 pub mod controller;
 pub mod dashboard;
 mod incoming;
+pub mod registers;
 pub mod rtde;
 pub mod secondary;
 
@@ -119,6 +120,7 @@ impl TwinServer {
             stepped: Condvar::new(),
             stopping: AtomicBool::new(false),
             taps: Mutex::new(Vec::new()),
+            rtde_inputs: Mutex::new(std::collections::HashMap::new()),
         });
         let bind = |port: u16| -> Result<TcpListener, ServerError> {
             let port = match config.port_offset {
@@ -224,6 +226,11 @@ impl TwinServer {
         crate::world::lock(c.world()).trip_protective_stop(cause);
     }
 
+    /// The controller as of its last step: what RTDE streams.
+    pub fn snapshot(&self) -> controller::Snapshot {
+        self.shared.snapshot()
+    }
+
     /// The controller's clock as of its last step, seconds.
     pub fn controller_time_s(&self) -> f64 {
         self.shared.snapshot().time_s
@@ -298,7 +305,7 @@ fn accept(
                 served.push(std::thread::spawn(move || {
                     match interface {
                         Interface::Secondary => secondary::serve(shared, stream, client),
-                        Interface::Rtde => rtde::serve(shared, stream),
+                        Interface::Rtde => rtde::serve(shared, stream, client),
                         Interface::Dashboard => dashboard::serve(shared, stream),
                         Interface::Camera => camera::serve(shared, camera, stream),
                     }

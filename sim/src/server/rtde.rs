@@ -8,6 +8,7 @@ use super::controller::{Shared, Snapshot};
 use super::incoming::read_some;
 use std::io::Write;
 use std::net::TcpStream;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 use twinpick_robot::rtde::{
@@ -34,7 +35,9 @@ fn value(name: &str, t: FieldType, s: &Snapshot) -> Value {
         "actual_digital_output_bits" => Value::Uint64(s.digital_outputs),
         "standard_analog_output0" => Value::Double(s.analog_outputs[0]),
         "standard_analog_output1" => Value::Double(s.analog_outputs[1]),
-        "speed_scaling" | "target_speed_fraction" => Value::Double(1.0),
+        // No safety limit slows the twin: what runs is the slider's fraction.
+        "speed_scaling" => Value::Double(1.0),
+        "target_speed_fraction" => Value::Double(s.speed_slider),
         "robot_status_bits" => {
             // Bit 0 power on, bit 1 program running.
             let on = u32::from(s.robot_mode.code() >= 5);
@@ -53,7 +56,7 @@ fn value(name: &str, t: FieldType, s: &Snapshot) -> Value {
         }
         "joint_mode" => Value::Vector6Int32([253; 6]),
         "actual_main_voltage" | "actual_robot_voltage" => Value::Double(48.0),
-        _ => zero(t),
+        _ => s.registers.read(name).unwrap_or_else(|| zero(t)),
     }
 }
 
@@ -78,7 +81,7 @@ struct Stream {
 }
 
 /// Serves one client until it leaves, sends what cannot be read, or the server stops.
-pub fn serve(shared: Arc<Shared>, stream: TcpStream) {
+pub fn serve(shared: Arc<Shared>, stream: TcpStream, client: u64) {
     let _ = stream.set_nodelay(true);
     let _ = stream.set_read_timeout(Some(Duration::from_millis(50)));
     let Ok(writer) = stream.try_clone() else {
@@ -86,11 +89,23 @@ pub fn serve(shared: Arc<Shared>, stream: TcpStream) {
     };
     let writer = Arc::new(Mutex::new(writer));
     let streaming: Arc<Mutex<Option<Stream>>> = Arc::new(Mutex::new(None));
+    // Set when the client has gone: a publisher that never started its stream has no failed
+    // write to tell it so, and would otherwise wait for a start that cannot come.
+    let gone = Arc::new(AtomicBool::new(false));
     let sender = {
-        let (shared, writer, streaming) = (shared.clone(), writer.clone(), streaming.clone());
-        std::thread::spawn(move || publish(&shared, &writer, &streaming))
+        let (shared, writer, streaming, gone) = (
+            shared.clone(),
+            writer.clone(),
+            streaming.clone(),
+            gone.clone(),
+        );
+        std::thread::spawn(move || publish(&shared, &writer, &streaming, &gone))
     };
-    let _ = answer(&shared, stream, &writer, &streaming);
+    let _ = answer(&shared, stream, &writer, &streaming, client);
+    gone.store(true, Ordering::Relaxed);
+    if let Ok(mut owned) = shared.rtde_inputs.lock() {
+        owned.retain(|_, owner| *owner != client);
+    }
     if let Ok(w) = writer.lock() {
         let _ = w.shutdown(std::net::Shutdown::Both);
     }
@@ -120,11 +135,13 @@ fn answer(
     mut stream: TcpStream,
     writer: &Mutex<TcpStream>,
     streaming: &Mutex<Option<Stream>>,
+    client: u64,
 ) -> Result<(), Closed> {
     let mut buf = Vec::new();
     let mut chunk = [0u8; 4096];
     let mut outputs: Option<(Recipe, f64)> = None;
-    let mut inputs = 0u8;
+    // By id - 1; `None` for a setup that was refused.
+    let mut inputs: Vec<Option<Recipe>> = Vec::new();
     loop {
         match read_some(&shared.stopping, &mut stream, &mut chunk) {
             Ok(Some(n)) => buf.extend_from_slice(&chunk[..n]),
@@ -186,15 +203,14 @@ fn answer(
                     Some(Reply::Setup { recipe_id, types })
                 }
                 Request::SetupInputs { names } => {
-                    let types: Vec<String> = names
-                        .iter()
-                        .map(|n| input_type(n).map_or("NOT_FOUND".into(), |t| t.name().to_string()))
-                        .collect();
-                    inputs = inputs.saturating_add(1);
-                    Some(Reply::Setup {
-                        recipe_id: inputs,
-                        types,
-                    })
+                    let types = claim_inputs(shared, &names, client);
+                    let recipe = Recipe::from_reply(0, &names, &types).ok();
+                    inputs.push(recipe);
+                    let recipe_id = u8::try_from(inputs.len()).unwrap_or(u8::MAX);
+                    if let Some(Some(r)) = inputs.last_mut() {
+                        r.id = recipe_id;
+                    }
+                    Some(Reply::Setup { recipe_id, types })
                 }
                 Request::Start => {
                     let accepted = outputs.is_some();
@@ -214,8 +230,36 @@ fn answer(
                     }
                     Some(Reply::Pause { accepted: true })
                 }
-                // Inputs: the twin runs no program that reads registers.
-                Request::Data { .. } => None,
+                Request::Data { recipe_id, payload } => {
+                    let recipe = usize::from(recipe_id)
+                        .checked_sub(1)
+                        .and_then(|i| inputs.get(i))
+                        .and_then(Option::as_ref);
+                    let unpacked = match recipe {
+                        Some(r) => r.unpack(&payload).map(|values| (r, values)),
+                        None => Err(twinpick_robot::rtde::RtdeError::Payload {
+                            command: Command::DataPackage,
+                            reason: format!(
+                                "no input recipe {recipe_id} on this connection ({} set up)",
+                                inputs.len()
+                            ),
+                        }),
+                    };
+                    match unpacked {
+                        Ok((r, values)) => {
+                            let fields: Vec<(String, Value)> =
+                                r.names.iter().cloned().zip(values).collect();
+                            shared.controller().apply_rtde_inputs(&fields);
+                            None
+                        }
+                        // As a controller does: the package is dropped, the client told.
+                        Err(e) => Some(Reply::Text {
+                            message: e.to_string(),
+                            source: "RTDE".into(),
+                            level: 2,
+                        }),
+                    }
+                }
             };
             if let Some(reply) = reply {
                 let bytes = reply.encode_as(command_of(&reply, command))?;
@@ -230,6 +274,26 @@ fn command_of(reply: &Reply, asked: Command) -> Command {
         Reply::Setup { .. } => asked,
         other => other.command(),
     }
+}
+
+/// The type of each input field asked for, claiming those no other connection owns:
+/// `NOT_FOUND` for a name that is not an input, `IN_USE` for one another client set up.
+fn claim_inputs(shared: &Shared, names: &[String], client: u64) -> Vec<String> {
+    let mut owned = shared
+        .rtde_inputs
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner());
+    names
+        .iter()
+        .map(|n| match input_type(n) {
+            None => "NOT_FOUND".into(),
+            Some(_) if owned.get(n).is_some_and(|owner| *owner != client) => "IN_USE".into(),
+            Some(t) => {
+                owned.insert(n.clone(), client);
+                t.name().to_string()
+            }
+        })
+        .collect()
 }
 
 /// What a client may write: the input registers and the standard outputs' mask fields.
@@ -261,9 +325,14 @@ fn input_type(name: &str) -> Option<FieldType> {
 /// The streaming half, once started: a snapshot every period of the controller's time (so
 /// every 8 ms of the world at 125 Hz, however fast the twin is served), or as soon after as
 /// the world has stepped.
-fn publish(shared: &Shared, writer: &Mutex<TcpStream>, streaming: &Mutex<Option<Stream>>) {
+fn publish(
+    shared: &Shared,
+    writer: &Mutex<TcpStream>,
+    streaming: &Mutex<Option<Stream>>,
+    gone: &AtomicBool,
+) {
     let mut last_sent: Option<f64> = None;
-    while !shared.stopping() {
+    while !shared.stopping() && !gone.load(Ordering::Relaxed) {
         let plan = streaming
             .lock()
             .ok()

@@ -59,10 +59,38 @@ impl ArmPath {
     }
 }
 
+/// How long a change of the speed fraction takes from 0 to 1, s.
+const SPEED_FRACTION_RAMP_S: f64 = 0.25;
+
+/// The fraction of planned speed the arm follows its paths at, and where it is heading.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct SpeedFraction {
+    pub now: f64,
+    pub target: f64,
+}
+
+impl SpeedFraction {
+    pub const FULL: SpeedFraction = SpeedFraction {
+        now: 1.0,
+        target: 1.0,
+    };
+
+    /// One step of `dt_s` toward the target.
+    pub fn ramp(&mut self, dt_s: f64) {
+        let most = dt_s / SPEED_FRACTION_RAMP_S;
+        self.now += (self.target - self.now).clamp(-most, most);
+    }
+}
+
 #[derive(Debug, Clone)]
 pub(super) enum ArmCommand {
     Hold([f64; 6]),
-    Follow { path: ArmPath, start_step: u64 },
+    /// `elapsed_steps`: how far along the path the arm is, in steps of path time; it grows by
+    /// the speed fraction each step (exactly one a step at full speed).
+    Follow {
+        path: ArmPath,
+        elapsed_steps: f64,
+    },
 }
 
 /// The gripper's command, as its controller holds it.
@@ -104,8 +132,24 @@ impl World {
     pub fn follow(&mut self, path: ArmPath) {
         self.arm = ArmCommand::Follow {
             path,
-            start_step: self.steps,
+            elapsed_steps: 0.0,
         };
+    }
+
+    /// Runs paths at `fraction` of their planned speed from now on, as a controller's speed
+    /// slider does: the arm stays on the path, its speed ramping to the new fraction (a
+    /// quarter of a second from 0 to 1) instead of jumping to it.
+    pub fn set_speed_fraction(&mut self, fraction: f64) {
+        self.speed_fraction.target = if fraction.is_finite() {
+            fraction.clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
+    }
+
+    /// The fraction of their planned speed paths run at now.
+    pub fn speed_fraction(&self) -> f64 {
+        self.speed_fraction.now
     }
 
     /// Holds the arm where it is now.
@@ -118,9 +162,10 @@ impl World {
     pub fn path_remaining_s(&self) -> f64 {
         match &self.arm {
             ArmCommand::Hold(_) => 0.0,
-            ArmCommand::Follow { path, start_step } => {
-                (path.duration_s() - (self.steps - start_step) as f64 * self.dt()).max(0.0)
-            }
+            ArmCommand::Follow {
+                path,
+                elapsed_steps,
+            } => (path.duration_s() - elapsed_steps * self.dt()).max(0.0),
         }
     }
 

@@ -57,6 +57,7 @@ pub struct World {
     pending: VecDeque<Spawn>,
     steps: u64,
     arm: ArmCommand,
+    speed_fraction: drive::SpeedFraction,
     gripper: GripperCommand,
     stop: Option<String>,
     events: Vec<WorldEvent>,
@@ -129,6 +130,7 @@ impl World {
             pending: spawns.into(),
             steps: 0,
             arm: ArmCommand::Hold(home),
+            speed_fraction: drive::SpeedFraction::FULL,
             gripper: GripperCommand::Open,
             stop: None,
             events: Vec::new(),
@@ -248,11 +250,15 @@ impl World {
             // The solver applies one set point over its substeps; the joints pass through it
             // on average (s - 1) / 2s of the way into the step, so the plan is sampled there:
             // earlier the arm lags the plan, later it leads it.
-            ArmCommand::Follow { path, start_step } => {
+            ArmCommand::Follow {
+                path,
+                elapsed_steps,
+            } => {
                 let n = self.scene.world.substeps as f64;
-                let into_step = (n - 1.0) / (2.0 * n);
-                let t = ((self.steps - start_step) as f64 + into_step) * self.dt();
-                path.at(t)
+                let rate = self.speed_fraction.now;
+                let into_step = (n - 1.0) / (2.0 * n) * rate;
+                let (q, qd) = path.at((*elapsed_steps + into_step) * self.dt());
+                (q, qd.map(|v| v * rate))
             }
         };
         for k in 0..6 {
@@ -265,6 +271,10 @@ impl World {
         self.physics.step_with_events(&hooks, &());
         self.steps += 1;
         let dt = self.dt();
+        if let ArmCommand::Follow { elapsed_steps, .. } = &mut self.arm {
+            *elapsed_steps += self.speed_fraction.now;
+        }
+        self.speed_fraction.ramp(dt);
         let arm_after = self.joint_positions();
         for k in 0..6 {
             self.arm_velocity[k] = (arm_after[k] - arm_before[k]) / dt;

@@ -170,3 +170,94 @@ fn lowering_the_gripper_onto_the_bin_wall_is_a_protective_stop() {
         "{err}"
     );
 }
+
+/// Steps until the arm has arrived at the end of what it follows; sim seconds taken.
+fn time_to_arrive(w: &mut twinpick_sim::World) -> f64 {
+    let t0 = w.time_s();
+    while w.path_remaining_s() > 0.0 && w.time_s() - t0 < 60.0 {
+        w.step();
+    }
+    w.time_s() - t0
+}
+
+/// Distance from `q` to the polyline through `path`, rad (joint space).
+fn off_path(q: &[f64; 6], path: &[[f64; 6]]) -> f64 {
+    path.windows(2)
+        .map(|ab| {
+            let (a, b) = (ab[0], ab[1]);
+            let d: Vec<f64> = (0..6).map(|k| b[k] - a[k]).collect();
+            let len2: f64 = d.iter().map(|v| v * v).sum();
+            let t = if len2 > 0.0 {
+                ((0..6).map(|k| (q[k] - a[k]) * d[k]).sum::<f64>() / len2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            (0..6)
+                .map(|k| (q[k] - (a[k] + t * d[k])).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+#[test]
+fn the_speed_slider_slows_the_move_along_the_same_path() {
+    let goal = [PI * 0.9, -1.2, 1.9, -2.2, -PI / 2.0, 0.7];
+    let run = |fraction: f64| {
+        let mut w = world("");
+        let start = w.joint_positions();
+        let traj = plan_joint_move(start, goal, &DynamicLimits::UR10, 1.0).expect("plans");
+        w.set_speed_fraction(fraction);
+        w.follow(ArmPath::Joint(Box::new(traj.clone())));
+        let mut path = vec![start];
+        let mut fastest: f64 = 0.0;
+        let t0 = w.time_s();
+        while w.path_remaining_s() > 0.0 && w.time_s() - t0 < 60.0 {
+            w.step();
+            path.push(w.joint_positions());
+            fastest = fastest.max(w.joint_velocities()[0].abs());
+        }
+        (w.time_s() - t0, traj.duration_secs, path, fastest)
+    };
+    let (full, planned, path_full, v_full) = run(1.0);
+    let (half, _, path_half, v_half) = run(0.5);
+    let off = path_half
+        .iter()
+        .map(|q| off_path(q, &path_full))
+        .fold(0.0, f64::max);
+    eprintln!(
+        "planned {planned:.3} s; full {full:.3} s, half {half:.3} s; half speed off the full \
+         speed path by {off:.2e} rad at most; fastest joint 1 {v_full:.3} and {v_half:.3} rad/s"
+    );
+    assert!((full - planned).abs() < 0.01, "{full} against {planned}");
+    // The slider ramps down from full over its first steps: a little under twice as long.
+    assert!(
+        half > 1.9 * planned && half < 2.0 * planned + 0.01,
+        "at half speed {half} s for a {planned} s plan"
+    );
+    assert!(
+        (v_half - 0.5 * v_full).abs() < 0.05 * v_full,
+        "{v_half} against {v_full}"
+    );
+    assert!(off < 2e-3, "the slowed arm left the path by {off} rad");
+    let mut w = world("");
+    let start = w.joint_positions();
+    let traj = plan_joint_move(start, goal, &DynamicLimits::UR10, 1.0).expect("plans");
+    // At 0 the arm waits on its path, and goes on when the slider comes back.
+    w.set_speed_fraction(0.0);
+    w.follow(ArmPath::Joint(Box::new(traj)));
+    for _ in 0..480 {
+        w.step();
+    }
+    let paused = w.joint_positions();
+    assert!(w.path_remaining_s() > 0.0);
+    w.step();
+    let still = w
+        .joint_positions()
+        .iter()
+        .zip(&paused)
+        .all(|(a, b)| (a - b).abs() < 1e-4);
+    assert!(still, "the arm moved at speed 0");
+    w.set_speed_fraction(1.0);
+    assert!(time_to_arrive(&mut w) < planned + 1.0);
+}

@@ -10,21 +10,55 @@ use twinpick_sim::world::{lock, share};
 
 fn ur_rtde_installed() -> bool {
     Command::new("python3")
-        .args(["-c", "import rtde_receive, dashboard_client"])
+        .args(["-c", "import rtde_receive, rtde_io, dashboard_client"])
         .output()
         .is_ok_and(|o| o.status.success())
 }
 
+/// ur_rtde takes no port for RTDE: each test here serves on the stock ones, one at a time.
+static STOCK_PORTS: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn stock_ports() -> std::sync::MutexGuard<'static, ()> {
+    STOCK_PORTS
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+/// False (after saying why) when ur_rtde is missing and nothing requires it.
+fn ready() -> bool {
+    if ur_rtde_installed() {
+        return true;
+    }
+    assert!(
+        std::env::var_os("TWINPICK_REQUIRE_UR_RTDE").is_none(),
+        "TWINPICK_REQUIRE_UR_RTDE is set but python3 cannot import rtde_receive and rtde_io"
+    );
+    eprintln!("skipped: ur_rtde is not installed (pip install ur-rtde==1.6.5)");
+    false
+}
+
+/// Runs one of the scripts beside this file against the twin; its JSON.
+fn script(name: &str, args: &[&str]) -> serde_json::Value {
+    let path = format!("{}/tests/third_party/{name}", env!("CARGO_MANIFEST_DIR"));
+    let out = Command::new("python3")
+        .arg(&path)
+        .args(args)
+        .output()
+        .expect("python3 runs");
+    assert!(
+        out.status.success(),
+        "{name} failed against the twin:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("the script prints JSON")
+}
+
 #[test]
 fn ur_rtde_reads_the_twin_as_a_controller() {
-    if !ur_rtde_installed() {
-        assert!(
-            std::env::var_os("TWINPICK_REQUIRE_UR_RTDE").is_none(),
-            "TWINPICK_REQUIRE_UR_RTDE is set but python3 cannot import rtde_receive"
-        );
-        eprintln!("skipped: ur_rtde is not installed (pip install ur-rtde==1.6.5)");
+    if !ready() {
         return;
     }
+    let _stock = stock_ports();
     // ur_rtde's receive interface takes no port: the twin must be on RTDE's own, 30004.
     let server = TwinServer::start(share(world("")), &ServerConfig::default())
         .expect("the twin serves on the stock ports (is another twin or a robot driver running?)");
@@ -32,21 +66,10 @@ fn ur_rtde_reads_the_twin_as_a_controller() {
     // step, so what ur_rtde read is compared with the snapshot of the step its package came
     // from, not with the world as it is when the script has finished.
     let sent = server.snapshots();
-    let script = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/third_party/ur_rtde_client.py"
+    let got = script(
+        "ur_rtde_client.py",
+        &["127.0.0.1", &server.ports.dashboard.to_string()],
     );
-    let out = Command::new("python3")
-        .args([script, "127.0.0.1", &server.ports.dashboard.to_string()])
-        .output()
-        .expect("python3 runs");
-    assert!(
-        out.status.success(),
-        "ur_rtde failed against the twin:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let got: serde_json::Value =
-        serde_json::from_slice(&out.stdout).expect("the script prints JSON");
     let q: Vec<f64> = serde_json::from_value(got["actual_q"].clone()).expect("six joints");
     let tcp: Vec<f64> = serde_json::from_value(got["actual_tcp_pose"].clone()).expect("pose");
     let at = got["timestamp"].as_f64().expect("the package's timestamp");
@@ -97,5 +120,66 @@ fn ur_rtde_reads_the_twin_as_a_controller() {
             .as_str()
             .is_some_and(|v| v.contains("3.15.8")),
         "{got}"
+    );
+}
+
+#[test]
+fn ur_rtde_sets_the_twins_outputs_slider_and_registers() {
+    if !ready() {
+        return;
+    }
+    let _stock = stock_ports();
+    let server = TwinServer::start(share(world("")), &ServerConfig::default())
+        .expect("the twin serves on the stock ports (is another twin or a robot driver running?)");
+    let fingers_before = lock(&server.world()).finger_positions();
+    let seen = script("ur_rtde_io.py", &["127.0.0.1"]);
+    eprintln!("ur_rtde I/O against the twin: {seen}");
+    let before = seen["before"].as_array().expect("18 outputs");
+    assert!(before.iter().all(|b| b == false), "{seen}");
+    for key in [
+        "standard_3_on_s",
+        "configurable_2_on_s",
+        "tool_0_on_s",
+        "standard_3_off_s",
+        "slider_s",
+        "analog_1_s",
+    ] {
+        assert!(
+            seen[key].is_number(),
+            "{key}: the receive interface never read the change back: {seen}"
+        );
+    }
+    // Configurable 2 and tool 0 still on, standard 3 off again.
+    assert_eq!(seen["bits"], (1u64 << 10) | (1 << 16), "{seen}");
+    assert_eq!(seen["speed_scaling_combined"], 0.4, "{seen}");
+    let second = seen["second_client"].as_str().unwrap_or_default();
+    assert!(
+        second != "accepted",
+        "a second client got the inputs the first held: {seen}"
+    );
+    let s = server.snapshot();
+    assert_eq!(s.registers.input.int[18], 42);
+    assert_eq!(s.registers.input.double[20], 1.5);
+    assert_eq!(s.speed_slider, 0.4);
+    // Tool output 0 is the gripper's: the twin's fingers close on it.
+    server.wait_steps(120);
+    let world = server.world();
+    let w = lock(&world);
+    assert!(
+        matches!(
+            w.gripper_command(),
+            twinpick_sim::world::GripperCommand::Close { .. }
+        ),
+        "the gripper did not take the tool output"
+    );
+    let moved = w
+        .finger_positions()
+        .iter()
+        .zip(&fingers_before)
+        .any(|(a, b)| (a - b).abs() > 0.05);
+    assert!(
+        moved,
+        "the fingers did not close: {:?}",
+        w.finger_positions()
     );
 }
