@@ -19,6 +19,7 @@
 //! - [`mesh`]: the generated visual meshes of the UR10's links;
 //! - [`rtde`]: UR's Real-Time Data Exchange protocol as bytes, for the real controller's client
 //!   and the twin that serves it;
+//! - [`realtime`]: the real-time interface's fixed state packet (port 30003) as bytes;
 //! - [`urscript`]: the URScript subset the cell sends, written and read back strictly;
 //! - [`dashboard`]: the dashboard server's commands and reply lines, and the robot and safety
 //!   modes they name;
@@ -38,6 +39,7 @@ pub mod error;
 pub mod mesh;
 pub mod motion;
 pub mod planner;
+pub mod realtime;
 pub mod rtde;
 pub mod safety;
 pub mod secondary;

@@ -22,7 +22,8 @@ pub struct TwinArgs {
     /// Address to listen on; anything but loopback lets other machines drive the twin.
     #[arg(long, default_value = "127.0.0.1")]
     pub listen: IpAddr,
-    /// Added to every port: 30002 (secondary), 30004 (RTDE), 29999 (dashboard), 30100 (camera).
+    /// Added to every port: 30001-30003 (primary, secondary, real-time), 30004 (RTDE),
+    /// 30011-30013 (read-only), 29999 (dashboard), 30100 (camera).
     #[arg(long, default_value_t = 0)]
     pub port_offset: u16,
     /// Sim seconds per wall second, or `max` to step as fast as the machine allows.
@@ -71,10 +72,12 @@ pub fn run(args: &TwinArgs) -> Result<()> {
     let server = TwinServer::start(world, &config)?;
     let p = server.ports;
     super::emit(&format!(
-        "twin of {} on {}: secondary {}, RTDE {}, dashboard {}, camera {} ({})\n",
+        "twin of {} on {}: primary {}, secondary {}, real-time {}, RTDE {}, dashboard {}, camera {} ({})\n",
         scenario.name,
         args.listen,
+        p.primary,
         p.secondary,
+        p.realtime,
         p.rtde,
         p.dashboard,
         p.camera,

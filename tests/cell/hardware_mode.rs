@@ -68,7 +68,7 @@ fn a_protective_stop_mid_move_is_unlocked_and_the_cycle_resumes() {
     assert_eq!(report.totals.grasp.successes, 2, "{}", table(&report));
 }
 
-/// A port offset whose four ports are free now, starting from one of this test process's own
+/// A port offset whose ports are all free now, starting from one of this test process's own
 /// so that parallel runs of the suite try different ones first. Every port stays below the
 /// kernel's ephemeral range (from 32768), where any outgoing connection on the machine could
 /// already hold it, and above the stock ports another test serves on.
@@ -76,7 +76,7 @@ pub(crate) fn offset() -> u16 {
     const FIRST: u16 = 200;
     const COUNT: u16 = 2400;
     let free = |off: u16| {
-        [29999u16, 30002, 30004, 30100]
+        twinpick_sim::server::ALL_PORTS
             .iter()
             .all(|p| std::net::TcpListener::bind(("127.0.0.1", p + off)).is_ok())
     };

@@ -9,7 +9,7 @@ use std::net::TcpStream;
 use std::time::{Duration, Instant};
 
 /// How many times each way of leaving is tried, per port.
-const ROUNDS: usize = 125;
+const ROUNDS: usize = 80;
 
 struct Twin {
     child: std::process::Child,
@@ -117,8 +117,10 @@ fn rtde_client(twin: &Twin, steps: usize) {
     }
 }
 
-fn secondary_client(twin: &Twin, steps: usize) {
-    let mut s = twin.connect(30002);
+/// The primary and secondary interfaces and their read-only variants (30001, 30002, 30011,
+/// 30012).
+fn secondary_client(twin: &Twin, port: u16, steps: usize) {
+    let mut s = twin.connect(port);
     if steps >= 1 {
         // The version message comes first.
         let mut head = [0u8; 5];
@@ -156,6 +158,19 @@ fn dashboard_client(twin: &Twin, steps: usize) {
     }
 }
 
+/// The real-time interface and its read-only variant (30003, 30013).
+fn realtime_client(twin: &Twin, port: u16, steps: usize) {
+    let mut s = twin.connect(port);
+    if steps >= 1 {
+        let mut packet = vec![0u8; twinpick_robot::realtime::PACKET_BYTES];
+        s.read_exact(&mut packet).expect("a state packet");
+    }
+    if steps >= 2 {
+        s.write_all(b"def half_sent():\n  textmsg(\"x\")\n")
+            .expect("script");
+    }
+}
+
 fn camera_client(twin: &Twin, steps: usize) {
     let mut s = twin.connect(30100);
     if steps >= 1 {
@@ -168,8 +183,15 @@ fn every_way_once(twin: &Twin) {
     for steps in 0..=6 {
         rtde_client(twin, steps);
     }
-    for steps in 0..=2 {
-        secondary_client(twin, steps);
+    for port in [30001, 30002, 30011, 30012] {
+        for steps in 0..=2 {
+            secondary_client(twin, port, steps);
+        }
+    }
+    for port in [30003, 30013] {
+        for steps in 0..=2 {
+            realtime_client(twin, port, steps);
+        }
     }
     for steps in 0..=3 {
         dashboard_client(twin, steps);
@@ -204,7 +226,7 @@ fn connections_cut_at_every_step_leave_nothing_behind() {
     for _ in 0..ROUNDS {
         every_way_once(&twin);
     }
-    let connects = ROUNDS * 16;
+    let connects = ROUNDS * 31;
     let (threads_after, fds_after, rss_after) = settled(&twin, Some((threads, fds)));
     eprintln!(
         "{connects} connections: threads {threads} -> {threads_after}, descriptors {fds} -> \

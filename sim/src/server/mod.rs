@@ -1,6 +1,7 @@
-//! The twin as a UR controller on the network: the secondary interface (URScript programs),
-//! RTDE (state at 125 Hz) and the dashboard server over the simulated UR10, and the twin's
-//! Xtion on a port of its own, so that a cell in another process, or any client written for a
+//! The twin as a UR controller on the network: the primary and secondary interfaces (URScript
+//! programs), the real-time interface (its state packet at 125 Hz, URScript), RTDE (state at
+//! 125 Hz, inputs), the read-only variants of the first three, and the dashboard server over
+//! the simulated UR10, and the twin's Xtion on a port of its own, so that a cell in another process, or any client written for a
 //! real CB3, drives the twin as it would the robot. Each connection is served on its own
 //! thread; a client that sends what cannot be read loses its connection, the others go on.
 
@@ -8,6 +9,7 @@ pub mod camera;
 pub mod controller;
 pub mod dashboard;
 mod incoming;
+pub mod realtime;
 pub mod registers;
 pub mod rtde;
 pub mod secondary;
@@ -29,8 +31,8 @@ use twinpick_robot::ur_client::GripperIo;
 pub struct ServerConfig {
     /// Loopback unless told otherwise: the twin takes programs from anyone who can reach it.
     pub listen: IpAddr,
-    /// Added to every port (30002, 30004, 29999 and the camera's 30100), so that several
-    /// twins can share a machine; `None` picks free ports.
+    /// Added to every port (30001-30004, 30011-30013, 29999 and the camera's 30100), so that
+    /// several twins can share a machine; `None` picks free ports.
     pub port_offset: Option<u16>,
     /// Sim seconds per wall second (1: real time, as a controller); `None`: as fast as the
     /// world steps.
@@ -54,15 +56,39 @@ impl Default for ServerConfig {
 }
 
 /// The ports a stock controller uses, and the camera's.
+pub const PRIMARY_PORT: u16 = 30001;
 pub const SECONDARY_PORT: u16 = 30002;
+pub const REALTIME_PORT: u16 = 30003;
 pub const RTDE_PORT: u16 = 30004;
+/// The read-only variants of the primary, secondary and real-time interfaces.
+pub const PRIMARY_READ_ONLY_PORT: u16 = 30011;
+pub const SECONDARY_READ_ONLY_PORT: u16 = 30012;
+pub const REALTIME_READ_ONLY_PORT: u16 = 30013;
 pub const DASHBOARD_PORT: u16 = 29999;
 pub const CAMERA_PORT: u16 = 30100;
 
+/// Every port the twin listens on (before the offset).
+pub const ALL_PORTS: [u16; 9] = [
+    PRIMARY_PORT,
+    SECONDARY_PORT,
+    REALTIME_PORT,
+    RTDE_PORT,
+    PRIMARY_READ_ONLY_PORT,
+    SECONDARY_READ_ONLY_PORT,
+    REALTIME_READ_ONLY_PORT,
+    DASHBOARD_PORT,
+    CAMERA_PORT,
+];
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Ports {
+    pub primary: u16,
     pub secondary: u16,
+    pub realtime: u16,
     pub rtde: u16,
+    pub primary_read_only: u16,
+    pub secondary_read_only: u16,
+    pub realtime_read_only: u16,
     pub dashboard: u16,
     pub camera: u16,
 }
@@ -83,7 +109,13 @@ pub enum ServerError {
 
 #[derive(Clone, Copy)]
 enum Interface {
-    Secondary,
+    /// The primary and secondary interfaces, which the twin serves alike; whether scripts run.
+    Messages {
+        runs_scripts: bool,
+    },
+    Realtime {
+        runs_scripts: bool,
+    },
     Rtde,
     Dashboard,
     Camera,
@@ -138,18 +170,40 @@ impl TwinServer {
                 .map_err(|source| ServerError::Listen { addr, source })?;
             Ok(listener)
         };
+        let runs = Interface::Messages { runs_scripts: true };
+        let reads = Interface::Messages {
+            runs_scripts: false,
+        };
         let listeners = [
-            (Interface::Secondary, bind(SECONDARY_PORT)?),
+            (runs, bind(PRIMARY_PORT)?),
+            (runs, bind(SECONDARY_PORT)?),
+            (
+                Interface::Realtime { runs_scripts: true },
+                bind(REALTIME_PORT)?,
+            ),
             (Interface::Rtde, bind(RTDE_PORT)?),
+            (reads, bind(PRIMARY_READ_ONLY_PORT)?),
+            (reads, bind(SECONDARY_READ_ONLY_PORT)?),
+            (
+                Interface::Realtime {
+                    runs_scripts: false,
+                },
+                bind(REALTIME_READ_ONLY_PORT)?,
+            ),
             (Interface::Dashboard, bind(DASHBOARD_PORT)?),
             (Interface::Camera, bind(CAMERA_PORT)?),
         ];
-        let port = |l: &TcpListener| l.local_addr().map_or(0, |a| a.port());
+        let port = |k: usize| listeners[k].1.local_addr().map_or(0, |a| a.port());
         let ports = Ports {
-            secondary: port(&listeners[0].1),
-            rtde: port(&listeners[1].1),
-            dashboard: port(&listeners[2].1),
-            camera: port(&listeners[3].1),
+            primary: port(0),
+            secondary: port(1),
+            realtime: port(2),
+            rtde: port(3),
+            primary_read_only: port(4),
+            secondary_read_only: port(5),
+            realtime_read_only: port(6),
+            dashboard: port(7),
+            camera: port(8),
         };
         let camera = Arc::new(Mutex::new(camera));
         let connections = Arc::new(Mutex::new(Vec::new()));
@@ -304,7 +358,12 @@ fn accept(
                     (shared.clone(), camera.clone(), connections.clone());
                 served.push(std::thread::spawn(move || {
                     match interface {
-                        Interface::Secondary => secondary::serve(shared, stream, client),
+                        Interface::Messages { runs_scripts } => {
+                            secondary::serve(shared, stream, client, runs_scripts);
+                        }
+                        Interface::Realtime { runs_scripts } => {
+                            realtime::serve(shared, stream, client, runs_scripts);
+                        }
                         Interface::Rtde => rtde::serve(shared, stream, client),
                         Interface::Dashboard => dashboard::serve(shared, stream),
                         Interface::Camera => camera::serve(shared, camera, stream),

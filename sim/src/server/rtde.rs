@@ -21,7 +21,7 @@ const MAX_HZ: f64 = 125.0;
 
 /// A field's value in `s`, zero for the fields the twin does not model (currents, voltages,
 /// registers nobody writes).
-fn value(name: &str, t: FieldType, s: &Snapshot) -> Value {
+pub(super) fn value(name: &str, t: FieldType, s: &Snapshot) -> Value {
     match name {
         "timestamp" => Value::Double(s.time_s),
         "actual_q" => Value::Vector6d(s.q),
@@ -30,6 +30,9 @@ fn value(name: &str, t: FieldType, s: &Snapshot) -> Value {
         "actual_TCP_pose" | "target_TCP_pose" => Value::Vector6d(s.tcp),
         "robot_mode" => Value::Int32(s.robot_mode.code()),
         "safety_mode" => Value::Int32(s.safety_mode.code()),
+        // The status adds states the twin does not reach (recovery, violation, fault): in the
+        // ones it does, the two agree.
+        "safety_status" => Value::Int32(s.safety_mode.code()),
         "runtime_state" => Value::Uint32(s.runtime_state),
         "actual_digital_input_bits" => Value::Uint64(s.digital_inputs),
         "actual_digital_output_bits" => Value::Uint64(s.digital_outputs),

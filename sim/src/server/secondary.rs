@@ -1,7 +1,8 @@
-//! The secondary interface (port 30002): the controller's version message on connect, then
-//! script text in, each whole program run as it completes (replacing the running one), and
-//! robot messages out: runtime exceptions, for a script it cannot read or a move it cannot
-//! make. The program a connection sent stops when that connection closes.
+//! The primary and secondary interfaces (ports 30001 and 30002): the controller's version
+//! message on connect, then script text in, each whole program run as it completes (replacing
+//! the running one), and robot messages out: runtime exceptions, for a script it cannot read
+//! or a move it cannot make. The program a connection sent stops when that connection closes.
+//! The read-only variants (30011, 30012) send the same and run nothing they are sent.
 
 use super::controller::Shared;
 use super::incoming::read_some;
@@ -13,7 +14,7 @@ use std::time::Duration;
 use twinpick_robot::secondary::{Message, ScriptAssembler};
 use twinpick_robot::urscript::parse;
 
-pub fn serve(shared: Arc<Shared>, stream: TcpStream, client: u64) {
+pub fn serve(shared: Arc<Shared>, stream: TcpStream, client: u64, runs_scripts: bool) {
     let _ = stream.set_nodelay(true);
     let _ = stream.set_read_timeout(Some(Duration::from_millis(200)));
     let Ok(writer) = stream.try_clone() else {
@@ -34,7 +35,18 @@ pub fn serve(shared: Arc<Shared>, stream: TcpStream, client: u64) {
         c.add_secondary_client(client, tx.clone());
     }
     let sender = std::thread::spawn(move || forward(writer, rx));
-    read_scripts(&shared, stream, client, &tx);
+    let reply = |line: usize, text: String| {
+        let time = shared.snapshot().time_s;
+        let _ = tx.send(
+            Message::RuntimeException {
+                line: line as i32,
+                column: 0,
+                text,
+            }
+            .encode((time * 1e6) as u64),
+        );
+    };
+    read_scripts(&shared, stream, client, runs_scripts, reply);
     drop(tx);
     shared.controller().client_gone(client);
     let _ = sender.join();
@@ -49,26 +61,21 @@ fn forward(mut writer: TcpStream, rx: Receiver<Vec<u8>>) {
     let _ = writer.shutdown(std::net::Shutdown::Both);
 }
 
-fn read_scripts(
+/// Reads script text until the client leaves, running each whole program it sends (or, on a
+/// read-only port, reading and dropping it); `reply` tells of a script that cannot be read.
+pub(super) fn read_scripts(
     shared: &Shared,
     mut stream: TcpStream,
     client: u64,
-    tx: &std::sync::mpsc::Sender<Vec<u8>>,
+    runs_scripts: bool,
+    reply: impl Fn(usize, String),
 ) {
     let mut assembler = ScriptAssembler::default();
     let mut chunk = [0u8; 4096];
-    let reply = |line: usize, text: String| {
-        let time = shared.snapshot().time_s;
-        let _ = tx.send(
-            Message::RuntimeException {
-                line: line as i32,
-                column: 0,
-                text,
-            }
-            .encode((time * 1e6) as u64),
-        );
-    };
     while let Ok(Some(n)) = read_some(&shared.stopping, &mut stream, &mut chunk) {
+        if !runs_scripts {
+            continue;
+        }
         let scripts = match assembler.push(&chunk[..n]) {
             Ok(s) => s,
             Err(why) => {
@@ -79,7 +86,14 @@ fn read_scripts(
         for script in scripts {
             match parse(&script) {
                 Ok(program) => shared.controller().submit(program, client),
-                Err(e) => reply(e.line, e.reason),
+                Err(e) => {
+                    let name = script.lines().next().unwrap_or_default().trim().to_string();
+                    shared.controller().log.push(format!(
+                        "script refused ({name}), line {}: {}",
+                        e.line, e.reason
+                    ));
+                    reply(e.line, e.reason);
+                }
             }
         }
     }

@@ -367,3 +367,56 @@ fn garbage_on_any_port_ends_that_connection_only() {
     assert_eq!(frame.intrinsics.width, 640);
     assert!(frame.rgb.is_some());
 }
+
+/// Waits up to `wall_s` for the controller's outputs to satisfy `want`.
+fn outputs_become(server: &TwinServer, want: impl Fn(u64) -> bool, wall_s: f64) -> bool {
+    let deadline = std::time::Instant::now() + Duration::from_secs_f64(wall_s);
+    while std::time::Instant::now() < deadline {
+        if want(server.snapshot().digital_outputs) {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    false
+}
+
+#[test]
+fn scripts_run_on_every_interface_that_takes_them_and_on_no_read_only_one() {
+    let server = serve(true);
+    let p = server.ports;
+    for (port, pin) in [(p.primary, 1), (p.secondary, 2), (p.realtime, 3)] {
+        let mut s = raw(&server, port);
+        s.write_all(format!("set_standard_digital_out({pin}, True)\n").as_bytes())
+            .expect("writes");
+        assert!(
+            outputs_become(&server, |bits| bits >> pin & 1 == 1, 20.0),
+            "a statement sent to port {port} did not run"
+        );
+    }
+    for (port, pin) in [
+        (p.primary_read_only, 5),
+        (p.secondary_read_only, 6),
+        (p.realtime_read_only, 7),
+    ] {
+        let mut s = raw(&server, port);
+        s.write_all(format!("set_standard_digital_out({pin}, True)\n").as_bytes())
+            .expect("writes");
+        // Run past the time a port that runs scripts took above, many times over.
+        server.wait_steps(240);
+        assert_eq!(
+            server.snapshot().digital_outputs >> pin & 1,
+            0,
+            "read-only port {port} ran a script"
+        );
+    }
+    // The real-time port streams its packet from the first moment, read-only or not.
+    for port in [p.realtime, p.realtime_read_only] {
+        let mut s = raw(&server, port);
+        let mut packet = vec![0u8; twinpick_robot::realtime::PACKET_BYTES];
+        s.read_exact(&mut packet).expect("a whole packet");
+        let q = twinpick_robot::realtime::read(&packet, "q_actual")
+            .expect("a packet of its size")
+            .expect("the joints");
+        assert!(near(&q.try_into().expect("six"), &joints_of(&server), 1e-2));
+    }
+}

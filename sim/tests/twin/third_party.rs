@@ -183,3 +183,80 @@ fn ur_rtde_sets_the_twins_outputs_slider_and_registers() {
         w.finger_positions()
     );
 }
+
+fn urx_installed() -> bool {
+    Command::new("python3")
+        .args(["-c", "import urx.urrtmon"])
+        .output()
+        .is_ok_and(|o| o.status.success())
+}
+
+#[test]
+fn python_urx_reads_the_real_time_interface() {
+    if !urx_installed() {
+        assert!(
+            std::env::var_os("TWINPICK_REQUIRE_URX").is_none(),
+            "TWINPICK_REQUIRE_URX is set but python3 cannot import urx"
+        );
+        eprintln!("skipped: python-urx is not installed (pip install urx==0.11.0)");
+        return;
+    }
+    // urx's monitor takes no port either.
+    let _stock = stock_ports();
+    let server = TwinServer::start(share(world("")), &ServerConfig::default())
+        .expect("the twin serves on the stock ports (is another twin or a robot driver running?)");
+    let sent = server.snapshots();
+    let got = script("urx_realtime.py", &["127.0.0.1"]);
+    let sent: Vec<_> = sent.try_iter().collect();
+    let at = got["controller_time"].as_f64().expect("a controller time");
+    let same = |a: f64, b: f64| (a - b).abs() <= 1e-12 * a.abs().max(1.0);
+    let truth = sent
+        .iter()
+        .find(|s| same(s.time_s, at))
+        .unwrap_or_else(|| panic!("urx read a packet stamped {at} s; the twin sent none then"));
+    let read = |key: &str| -> Vec<f64> {
+        serde_json::from_value(got[key].clone()).unwrap_or_else(|_| panic!("{key}: {got}"))
+    };
+    assert!(
+        read("q_actual")
+            .iter()
+            .zip(&truth.q)
+            .all(|(a, b)| same(*a, *b))
+    );
+    assert!(
+        read("q_target")
+            .iter()
+            .zip(&truth.target_q)
+            .all(|(a, b)| same(*a, *b))
+    );
+    // urx's `tcp` is the packet's target tool vector, which the twin sets to where it is.
+    assert!(
+        read("tcp")
+            .iter()
+            .zip(&truth.tcp)
+            .all(|(a, b)| same(*a, *b))
+    );
+    assert_eq!(read("tcp_force"), vec![0.0; 6]);
+    // A packet every 8 ms of controller time, none skipped, within the second urx buffered:
+    // each the world's first step at or after its time, so one or two steps (1/240 s) apart,
+    // 125 a second of controller time on average.
+    let times = read("times");
+    assert!(times.len() > 10, "{} packets in a second", times.len());
+    let dt = lock(&server.world()).dt();
+    for pair in times.windows(2) {
+        let steps = (pair[1] - pair[0]) / dt;
+        assert!(
+            (steps - 1.0).abs() < 1e-6 || (steps - 2.0).abs() < 1e-6,
+            "packets {} and {} s apart by {steps} steps",
+            pair[0],
+            pair[1]
+        );
+    }
+    let span = times[times.len() - 1] - times[0];
+    let mean = span / (times.len() - 1) as f64;
+    assert!((mean - 0.008).abs() < 0.0002, "a packet every {mean} s");
+    eprintln!(
+        "python-urx read {} real-time packets in one wall second",
+        times.len()
+    );
+}
