@@ -21,6 +21,7 @@
 //!   and the twin that serves it;
 //! - [`realtime`]: the real-time interface's fixed state packet (port 30003) as bytes;
 //! - [`urscript`]: the URScript subset the cell sends, written and read back strictly;
+//! - [`script`]: the whole URScript language read and checked as a controller compiles it;
 //! - [`dashboard`]: the dashboard server's commands and reply lines, and the robot and safety
 //!   modes they name;
 //! - [`secondary`]: the secondary interface's robot messages and how script text is cut into
@@ -42,6 +43,7 @@ pub mod planner;
 pub mod realtime;
 pub mod rtde;
 pub mod safety;
+pub mod script;
 pub mod secondary;
 pub mod section;
 pub mod ur;

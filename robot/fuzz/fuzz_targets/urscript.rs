@@ -1,5 +1,6 @@
-//! Any text into the URScript reader the twin runs client programs with, and any bytes into
-//! the secondary interface's script assembler and robot-message reader. An error is fine; a
+//! Any text into the URScript readers the twin checks and runs client programs with (the
+//! whole language's and the subset's), and any bytes into the secondary interface's script
+//! assembler and robot-message reader. An error is fine; a
 //! panic, hang or overflow is a bug. A program that reads must write and read back the same.
 #![no_main]
 
@@ -13,6 +14,9 @@ fuzz_target!(|data: &[u8]| {
         for s in scripts {
             let _ = parse(&s);
         }
+    }
+    if let Ok(text) = std::str::from_utf8(data) {
+        let _ = twinpick_robot::script::read(text);
     }
     if let Ok(text) = std::str::from_utf8(data)
         && let Ok(program) = parse(text)

@@ -115,6 +115,31 @@ pub struct Controller {
     secondary: Vec<(u64, Sender<Vec<u8>>)>,
     /// Every `textmsg` and runtime error, for the server's log.
     pub log: Vec<String>,
+    /// The last scripts clients sent, oldest first, with what became of each.
+    pub received: VecDeque<ReceivedScript>,
+}
+
+/// How many received scripts the controller remembers.
+pub const RECEIVED_KEPT: usize = 32;
+
+/// A script a client sent, as the controller took it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReceivedScript {
+    pub client: u64,
+    /// Its first line (`def name():`, or the bare statement).
+    pub first_line: String,
+    pub text: String,
+    pub verdict: Verdict,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum Verdict {
+    /// Read, checked and started.
+    Running,
+    /// Not URScript, or calling what is not defined: refused as a controller refuses it.
+    Invalid { line: usize, reason: String },
+    /// URScript, but beyond what the twin's controller runs so far.
+    Unsupported { line: usize, reason: String },
 }
 
 impl std::fmt::Debug for Controller {
@@ -170,6 +195,7 @@ impl Controller {
             },
             secondary: Vec::new(),
             log: Vec::new(),
+            received: VecDeque::new(),
         };
         let world = c.world.clone();
         c.snapshot = c.take_snapshot(&lock(&world));
@@ -214,6 +240,23 @@ impl Controller {
                 .push(format!("program stopped: connection {client} closed"));
             self.stop_program();
         }
+    }
+
+    /// Remembers a script a client sent and what became of it, and logs a refusal.
+    pub fn received(&mut self, script: ReceivedScript) {
+        match &script.verdict {
+            Verdict::Running => {}
+            Verdict::Invalid { line, reason } | Verdict::Unsupported { line, reason } => {
+                self.log.push(format!(
+                    "script refused ({}), line {line}: {reason}",
+                    script.first_line
+                ));
+            }
+        }
+        if self.received.len() == RECEIVED_KEPT {
+            self.received.pop_front();
+        }
+        self.received.push_back(script);
     }
 
     pub fn add_secondary_client(&mut self, client: u64, outbox: Sender<Vec<u8>>) {

@@ -245,6 +245,11 @@ impl TwinServer {
         self.shared.controller().world().clone()
     }
 
+    /// The last scripts clients sent (up to [`controller::RECEIVED_KEPT`]), oldest first.
+    pub fn received_scripts(&self) -> Vec<controller::ReceivedScript> {
+        self.shared.controller().received.iter().cloned().collect()
+    }
+
     /// The controller's log: every `textmsg`, runtime error and protective stop so far.
     pub fn log(&self) -> Vec<String> {
         self.shared.controller().log.clone()

@@ -4,7 +4,7 @@
 //! or a move it cannot make. The program a connection sent stops when that connection closes.
 //! The read-only variants (30011, 30012) send the same and run nothing they are sent.
 
-use super::controller::Shared;
+use super::controller::{ReceivedScript, Shared, Verdict};
 use super::incoming::read_some;
 use std::io::Write;
 use std::net::TcpStream;
@@ -84,17 +84,37 @@ pub(super) fn read_scripts(
             }
         };
         for script in scripts {
-            match parse(&script) {
-                Ok(program) => shared.controller().submit(program, client),
-                Err(e) => {
-                    let name = script.lines().next().unwrap_or_default().trim().to_string();
-                    shared.controller().log.push(format!(
-                        "script refused ({name}), line {}: {}",
-                        e.line, e.reason
-                    ));
-                    reply(e.line, e.reason);
-                }
+            let first_line = script.lines().next().unwrap_or_default().trim().to_string();
+            // As a controller does, the whole program is read and checked before any of it
+            // runs; what passes is then taken by the controller's own reader of the statements
+            // it runs.
+            let verdict = match twinpick_robot::script::read(&script) {
+                Err(e) => Verdict::Invalid {
+                    line: e.line,
+                    reason: e.reason,
+                },
+                Ok(_) => match parse(&script) {
+                    Ok(program) => {
+                        shared.controller().submit(program, client);
+                        Verdict::Running
+                    }
+                    Err(e) => Verdict::Unsupported {
+                        line: e.line,
+                        reason: format!("not run by the twin yet: {}", e.reason),
+                    },
+                },
+            };
+            if let Verdict::Invalid { line, reason } | Verdict::Unsupported { line, reason } =
+                &verdict
+            {
+                reply(*line, reason.clone());
             }
+            shared.controller().received(ReceivedScript {
+                client,
+                first_line,
+                text: script,
+                verdict,
+            });
         }
     }
 }

@@ -5,6 +5,7 @@
 
 use crate::support::world;
 use std::process::Command;
+use twinpick_sim::server::controller::Verdict;
 use twinpick_sim::server::{ServerConfig, TwinServer};
 use twinpick_sim::world::{lock, share};
 
@@ -258,5 +259,34 @@ fn python_urx_reads_the_real_time_interface() {
     eprintln!(
         "python-urx read {} real-time packets in one wall second",
         times.len()
+    );
+}
+
+#[test]
+fn ur_rtde_s_control_script_is_read_and_checked_whole() {
+    if !ready() {
+        return;
+    }
+    let _stock = stock_ports();
+    let server = TwinServer::start(share(world("")), &ServerConfig::default())
+        .expect("the twin serves on the stock ports (is another twin or a robot driver running?)");
+    let up = script("ur_rtde_control.py", &["127.0.0.1"]);
+    let received = server.received_scripts();
+    let control = received
+        .iter()
+        .find(|r| r.first_line.starts_with("def rtde_control("))
+        .unwrap_or_else(|| panic!("ur_rtde sent no control script: {up}; {received:?}"));
+    let lines = control.text.lines().count();
+    eprintln!(
+        "ur_rtde's control script: {lines} lines, {:?}; the interface: {up}",
+        control.verdict
+    );
+    assert!(lines > 500, "{lines} lines");
+    // Every line of it is URScript the twin reads, and every function it calls is one the
+    // twin's controller knows; what it does not run yet is named, with its line.
+    assert!(
+        !matches!(control.verdict, Verdict::Invalid { .. }),
+        "{:?}",
+        control.verdict
     );
 }

@@ -1,0 +1,40 @@
+//! URScript as a controller reads it: the whole language (`def`/`sec`/`thread`, `run`,
+//! `join`, `kill`, `global`/`local`, `if`/`elif`/`else`, `while`, `for`, `return`, lists,
+//! poses, keyword arguments) into a typed program, checked before anything runs: a syntax error
+//! or a call to a function that is neither the program's own nor one the twin's controller
+//! knows is refused with its line, as the controller refuses a program it cannot compile.
+//!
+//! [`crate::urscript`] is the subset the cell writes; this is what the twin reads.
+
+pub mod ast;
+pub mod builtins;
+pub mod lexer;
+pub mod parser;
+
+pub use ast::Program;
+
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("line {line}: {reason}")]
+pub struct ScriptError {
+    pub line: usize,
+    pub reason: String,
+}
+
+impl ScriptError {
+    pub fn at(line: usize, reason: impl Into<String>) -> ScriptError {
+        ScriptError {
+            line,
+            reason: reason.into(),
+        }
+    }
+}
+
+/// Reads `text` and checks every call in it.
+pub fn read(text: &str) -> Result<Program, ScriptError> {
+    let program = parser::parse_program(text)?;
+    builtins::check_calls(&program)?;
+    Ok(program)
+}
+
+#[cfg(test)]
+mod tests;
