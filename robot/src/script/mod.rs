@@ -8,10 +8,17 @@
 
 pub mod ast;
 pub mod builtins;
+mod eval;
 pub mod lexer;
+pub mod machine;
 pub mod parser;
+pub mod pure;
+pub mod value;
 
 pub use ast::Program;
+pub use eval::Stop;
+pub use machine::{Ended, Host, HostReply, Machine, ThreadId};
+pub use value::Value;
 
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error("line {line}: {reason}")]
@@ -36,5 +43,7 @@ pub fn read(text: &str) -> Result<Program, ScriptError> {
     Ok(program)
 }
 
+#[cfg(test)]
+mod machine_tests;
 #[cfg(test)]
 mod tests;
