@@ -51,7 +51,6 @@ pub const BUILTINS: &[(&str, usize, usize)] = &[
     ("pose_inv", 1, 1),
     ("pose_add", 2, 2),
     ("pose_sub", 2, 2),
-    ("pose_dist", 2, 2),
     ("interpolate_pose", 3, 3),
     ("point_dist", 2, 2),
     ("rotvec2rpy", 1, 1),
@@ -112,7 +111,6 @@ pub const BUILTINS: &[(&str, usize, usize)] = &[
     ("str_len", 1, 1),
     ("binary_list_to_integer", 1, 1),
     ("integer_to_binary_list", 1, 1),
-    ("random", 0, 0),
 ];
 
 /// The argument counts of `name`, if it is a built-in.

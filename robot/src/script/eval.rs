@@ -22,7 +22,10 @@ const MAX_CALL_DEPTH: usize = 400;
 /// Why a thread stopped before its end.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Stop {
-    Error { line: usize, reason: String },
+    Error {
+        line: usize,
+        reason: String,
+    },
     /// Killed by another thread, or by the program's end.
     Killed,
     /// `halt`: the program ends.
@@ -230,7 +233,10 @@ impl Walker {
         match self.expr(e, line)? {
             Value::Thread(id) => Ok(Some(id)),
             v if v.as_i64() == Some(0) => Ok(None),
-            v => Err(err(line, format!("expected a thread, got {}", v.type_name()))),
+            v => Err(err(
+                line,
+                format!("expected a thread, got {}", v.type_name()),
+            )),
         }
     }
 
@@ -241,8 +247,12 @@ impl Walker {
 
     fn int(&mut self, e: &Expr, line: usize, what: &str) -> Result<i64, Stop> {
         let v = self.expr(e, line)?;
-        v.as_i64()
-            .ok_or_else(|| err(line, format!("{what}: expected an int, got {}", v.type_name())))
+        v.as_i64().ok_or_else(|| {
+            err(
+                line,
+                format!("{what}: expected an int, got {}", v.type_name()),
+            )
+        })
     }
 
     fn globals(&self) -> std::sync::MutexGuard<'_, HashMap<String, Value>> {
@@ -340,9 +350,7 @@ impl Walker {
                 Value::Float(v) => Value::Float(-v),
                 v => return Err(err(line, format!("cannot negate {}", v.type_name()))),
             },
-            Expr::Unary(UnaryOp::Not, x) => {
-                Value::Bool(!self.condition(x, line)?)
-            }
+            Expr::Unary(UnaryOp::Not, x) => Value::Bool(!self.condition(x, line)?),
             Expr::Binary(op, a, b) => self.binary(*op, a, b, line)?,
             Expr::Run(name) => self.ask(Event::Run(name.clone()), line)?,
             Expr::Call { name, args } => {
@@ -359,10 +367,14 @@ impl Walker {
         // `and` and `or` look at their right side only when the left does not decide.
         match op {
             BinaryOp::And => {
-                return Ok(Value::Bool(self.condition(a, line)? && self.condition(b, line)?));
+                return Ok(Value::Bool(
+                    self.condition(a, line)? && self.condition(b, line)?,
+                ));
             }
             BinaryOp::Or => {
-                return Ok(Value::Bool(self.condition(a, line)? || self.condition(b, line)?));
+                return Ok(Value::Bool(
+                    self.condition(a, line)? || self.condition(b, line)?,
+                ));
             }
             _ => {}
         }
@@ -417,11 +429,14 @@ impl Walker {
         line: usize,
     ) -> Result<Value, Stop> {
         if self.frames.len() >= MAX_CALL_DEPTH {
-            return Err(err(line, format!("calls nested deeper than {MAX_CALL_DEPTH}")));
+            return Err(err(
+                line,
+                format!("calls nested deeper than {MAX_CALL_DEPTH}"),
+            ));
         }
         let names: Vec<&str> = f.params.iter().map(|(n, _)| n.as_str()).collect();
-        let args =
-            pure::Args::resolve(given, &names).map_err(|r| err(line, format!("{}: {r}", f.name)))?;
+        let args = pure::Args::resolve(given, &names)
+            .map_err(|r| err(line, format!("{}: {r}", f.name)))?;
         let mut frame = Frame::default();
         for (k, (param, default)) in f.params.iter().enumerate() {
             let v = if args.given(k) {

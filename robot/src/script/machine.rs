@@ -129,7 +129,11 @@ impl<W> std::fmt::Debug for Machine<W> {
     }
 }
 
-fn collect(body: &[Statement], functions: &mut HashMap<String, Function>, threads: &mut HashMap<String, Function>) {
+fn collect(
+    body: &[Statement],
+    functions: &mut HashMap<String, Function>,
+    threads: &mut HashMap<String, Function>,
+) {
     for s in body {
         match &s.kind {
             Kind::Def(f) => {
@@ -254,7 +258,10 @@ impl<W> Machine<W> {
                 }
             },
             State::Joining(other) => {
-                if self.index(other).is_some_and(|i| !matches!(self.slots[i].state, State::Done)) {
+                if self
+                    .index(other)
+                    .is_some_and(|i| !matches!(self.slots[i].state, State::Done))
+                {
                     self.slots[k].state = State::Joining(other);
                     return;
                 }
@@ -291,7 +298,10 @@ impl<W> Machine<W> {
                     None => Resume::Error(format!("no thread `{name}`")),
                 },
                 Event::Join(other) => {
-                    if self.index(other).is_some_and(|i| !matches!(self.slots[i].state, State::Done)) {
+                    if self
+                        .index(other)
+                        .is_some_and(|i| !matches!(self.slots[i].state, State::Done))
+                    {
                         self.slots[k].state = State::Joining(other);
                         return;
                     }

@@ -32,11 +32,12 @@ impl Host for Bench {
             "sync" => HostReply::Wait(self.cycle + 1),
             // Whole cycles here.
             "sleep" => HostReply::Wait(self.cycle + arg(0).as_i64().unwrap_or(1) as u64),
-            "read_input_integer_register" => {
-                HostReply::Value(Value::Int(self.registers[arg(0).as_i64().unwrap_or(0) as usize]))
-            }
+            "read_input_integer_register" => HostReply::Value(Value::Int(
+                self.registers[arg(0).as_i64().unwrap_or(0) as usize],
+            )),
             "write_output_integer_register" => {
-                self.registers[arg(0).as_i64().unwrap_or(0) as usize] = arg(1).as_i64().unwrap_or(0);
+                self.registers[arg(0).as_i64().unwrap_or(0) as usize] =
+                    arg(1).as_i64().unwrap_or(0);
                 HostReply::Value(Value::None)
             }
             "movej" => HostReply::Wait(self.cycle + 50),
@@ -151,7 +152,11 @@ end"#,
     let cycles = run(&mut m, &mut bench, 40);
     assert_eq!(cycles, 40);
     assert!(m.ended().is_none());
-    assert_eq!(m.running_threads(), 3, "main, counter and the second counter");
+    assert_eq!(
+        m.running_threads(),
+        3,
+        "main, counter and the second counter"
+    );
     // The counter ran once a cycle while main slept ten cycles; the mover's move was dropped
     // when it was killed, and it never got to its message.
     assert_eq!(bench.log, ["ticks=10"]);

@@ -38,7 +38,10 @@ impl Args {
         }
         // Parameters left out stay `None`: the built-in takes its default.
         Ok(Args {
-            values: values.into_iter().map(|v| v.unwrap_or(Value::None)).collect(),
+            values: values
+                .into_iter()
+                .map(|v| v.unwrap_or(Value::None))
+                .collect(),
         })
     }
 
@@ -204,7 +207,9 @@ fn run(name: &str, a: &Args) -> Result<Value, String> {
                 }
                 Ok(Value::Float(s.sqrt()))
             }
-            v => Ok(Value::Float(v.as_f64().ok_or("norm: a number, list or pose")?.abs())),
+            v => Ok(Value::Float(
+                v.as_f64().ok_or("norm: a number, list or pose")?.abs(),
+            )),
         },
         "normalize" => {
             let Value::List(items) = a.get(0) else {
@@ -216,7 +221,9 @@ fn run(name: &str, a: &Args) -> Result<Value, String> {
             if n == 0.0 {
                 return Err("normalize: a zero vector".into());
             }
-            Ok(Value::list_of(&xs.iter().map(|x| x / n).collect::<Vec<_>>()))
+            Ok(Value::list_of(
+                &xs.iter().map(|x| x / n).collect::<Vec<_>>(),
+            ))
         }
         "length" => match a.get(0) {
             Value::List(items) => Ok(Value::Int(items.len() as i64)),
@@ -254,7 +261,9 @@ fn run(name: &str, a: &Args) -> Result<Value, String> {
         }
         "integer_to_binary_list" => {
             let x = a.int(0, name)?;
-            Ok(Value::List((0..32).map(|k| Value::Bool(x >> k & 1 == 1)).collect()))
+            Ok(Value::List(
+                (0..32).map(|k| Value::Bool(x >> k & 1 == 1)).collect(),
+            ))
         }
         "pose_trans" => Ok(pose_of(&(a.pose(0, name)? * a.pose(1, name)?))),
         "pose_inv" => Ok(pose_of(&a.pose(0, name)?.inverse())),
@@ -285,14 +294,20 @@ fn run(name: &str, a: &Args) -> Result<Value, String> {
             ))
         }
         "rotvec2rpy" => {
-            let r = a.get(0).as_three().or_else(|| a.get(0).as_six().map(|p| [p[3], p[4], p[5]]));
+            let r = a
+                .get(0)
+                .as_three()
+                .or_else(|| a.get(0).as_six().map(|p| [p[3], p[4], p[5]]));
             let r = r.ok_or("rotvec2rpy: a rotation vector [rx, ry, rz]")?;
             let (roll, pitch, yaw) =
                 UnitQuaternion::from_scaled_axis(Vector3::new(r[0], r[1], r[2])).euler_angles();
             Ok(Value::list_of(&[roll, pitch, yaw]))
         }
         "rpy2rotvec" => {
-            let r = a.get(0).as_three().ok_or("rpy2rotvec: [roll, pitch, yaw]")?;
+            let r = a
+                .get(0)
+                .as_three()
+                .ok_or("rpy2rotvec: [roll, pitch, yaw]")?;
             let v = UnitQuaternion::from_euler_angles(r[0], r[1], r[2]).scaled_axis();
             Ok(Value::list_of(&[v.x, v.y, v.z]))
         }
@@ -317,11 +332,19 @@ mod tests {
             .expect("runs");
         // Half a metre along the first pose's x, which its quarter turn points along y.
         let t = pose(&t);
-        assert!((t[0] - 0.1).abs() < 1e-12 && (t[1] - 0.7).abs() < 1e-12, "{t:?}");
+        assert!(
+            (t[0] - 0.1).abs() < 1e-12 && (t[1] - 0.7).abs() < 1e-12,
+            "{t:?}"
+        );
         let back = call(
             "pose_trans",
             vec![
-                (None, call("pose_inv", vec![(None, a.clone())]).expect("pure").expect("runs")),
+                (
+                    None,
+                    call("pose_inv", vec![(None, a.clone())])
+                        .expect("pure")
+                        .expect("runs"),
+                ),
                 (None, Value::Pose(t)),
             ],
         )
@@ -350,18 +373,35 @@ mod tests {
                 .expect("pure")
                 .expect("runs")
         };
-        assert_eq!(run("norm", vec![Value::list_of(&[3.0, 4.0])]), Value::Float(5.0));
+        assert_eq!(
+            run("norm", vec![Value::list_of(&[3.0, 4.0])]),
+            Value::Float(5.0)
+        );
         assert_eq!(run("floor", vec![Value::Float(-1.5)]), Value::Int(-2));
         assert_eq!(
-            run("binary_list_to_integer", vec![Value::List(vec![Value::Bool(true), Value::Bool(false), Value::Bool(true)])]),
+            run(
+                "binary_list_to_integer",
+                vec![Value::List(vec![
+                    Value::Bool(true),
+                    Value::Bool(false),
+                    Value::Bool(true)
+                ])]
+            ),
             Value::Int(5)
         );
-        assert_eq!(run("to_num", vec![Value::Str(" 42 ".into())]), Value::Int(42));
+        assert_eq!(
+            run("to_num", vec![Value::Str(" 42 ".into())]),
+            Value::Int(42)
+        );
         assert_eq!(
             run("str_cat", vec![Value::Str("q=".into()), Value::Int(3)]),
             Value::Str("q=3".into())
         );
-        assert!(call("sqrt", vec![(None, Value::Float(-1.0))]).expect("pure").is_err());
+        assert!(
+            call("sqrt", vec![(None, Value::Float(-1.0))])
+                .expect("pure")
+                .is_err()
+        );
         assert!(call("movej", Vec::new()).is_none());
     }
 }

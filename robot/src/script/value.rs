@@ -231,11 +231,26 @@ mod tests {
 
     #[test]
     fn ints_stay_ints_until_a_float_or_an_inexact_quotient() {
-        assert_eq!(arithmetic('+', &Value::Int(2), &Value::Int(3)), Ok(Value::Int(5)));
-        assert_eq!(arithmetic('/', &Value::Int(6), &Value::Int(3)), Ok(Value::Int(2)));
-        assert_eq!(arithmetic('/', &Value::Int(5), &Value::Int(2)), Ok(Value::Float(2.5)));
-        assert_eq!(arithmetic('*', &Value::Int(2), &Value::Float(0.5)), Ok(Value::Float(1.0)));
-        assert_eq!(arithmetic('%', &Value::Int(-1), &Value::Int(3)), Ok(Value::Int(2)));
+        assert_eq!(
+            arithmetic('+', &Value::Int(2), &Value::Int(3)),
+            Ok(Value::Int(5))
+        );
+        assert_eq!(
+            arithmetic('/', &Value::Int(6), &Value::Int(3)),
+            Ok(Value::Int(2))
+        );
+        assert_eq!(
+            arithmetic('/', &Value::Int(5), &Value::Int(2)),
+            Ok(Value::Float(2.5))
+        );
+        assert_eq!(
+            arithmetic('*', &Value::Int(2), &Value::Float(0.5)),
+            Ok(Value::Float(1.0))
+        );
+        assert_eq!(
+            arithmetic('%', &Value::Int(-1), &Value::Int(3)),
+            Ok(Value::Int(2))
+        );
         assert!(arithmetic('/', &Value::Int(1), &Value::Int(0)).is_err());
         assert!(arithmetic('*', &Value::Int(i64::MAX), &Value::Int(2)).is_err());
         assert!(arithmetic('+', &Value::Pose([0.0; 6]), &Value::Int(1)).is_err());

@@ -4,6 +4,7 @@
 //! speed factor). What it shows the interfaces is a [`Snapshot`] taken after every step.
 
 use super::registers::Registers;
+use super::script_host::{ScriptHost, Wait};
 use crate::world::{ArmPath, GripperCommand, SharedWorld, World, lock};
 use nalgebra::Isometry3;
 use std::collections::VecDeque;
@@ -15,11 +16,13 @@ use twinpick_robot::dashboard::{RobotMode, SafetyMode};
 use twinpick_robot::motion::plan_movej;
 use twinpick_robot::planner::MotionModel;
 use twinpick_robot::rtde::Value;
+use twinpick_robot::script::ast::ProgramKind;
+use twinpick_robot::script::{Ended, Machine};
 use twinpick_robot::secondary::Message;
 use twinpick_robot::ur::{forward, inverse_nearest};
 use twinpick_robot::ur_client::GripperIo;
 use twinpick_robot::ur_client::arm::{pose_of, pose_vector};
-use twinpick_robot::urscript::{Instruction, Program, Target};
+use twinpick_robot::urscript::{Instruction, Target};
 
 /// RTDE's `runtime_state` values.
 pub const STOPPED: u32 = 1;
@@ -33,7 +36,10 @@ use crate::backend::{
 };
 /// Where the configurable and the tool outputs start in `actual_digital_output_bits`.
 const CONFIGURABLE_OUTPUT_BIT: u32 = 8;
-const TOOL_OUTPUT_BIT: u32 = 16;
+pub(super) const TOOL_OUTPUT_BIT: u32 = 16;
+/// When a move has arrived: within this of its goal on every joint (rad), each slower than
+/// this (rad/s).
+pub(super) const ARRIVAL_RAD: (f64, f64) = (ARRIVED_RAD, ARRIVED_RAD_PER_S);
 /// How long powering on and releasing the brakes take, sim seconds.
 const POWER_STEP_S: f64 = 0.3;
 
@@ -41,7 +47,7 @@ const POWER_STEP_S: f64 = 0.3;
 /// Why the twin's controller will not make a move its program asks for; the words are the
 /// runtime exception's text.
 #[derive(Debug, thiserror::Error)]
-enum MoveRefused {
+pub(super) enum MoveRefused {
     #[error("no joint solution for {pose:?}: {source}")]
     NoSolution {
         pose: [f64; 6],
@@ -79,25 +85,18 @@ pub struct Snapshot {
     pub registers: Registers,
 }
 
-enum Step {
-    Idle,
-    Moving { goal: [f64; 6] },
-    Sleeping { until_s: f64 },
-}
-
+/// A program the controller runs, and the connection that sent it.
 struct Running {
-    name: String,
-    /// The connection that sent it: when that connection closes, the program stops.
+    machine: Machine<Wait>,
+    /// When that connection closes, the program stops.
     client: u64,
-    body: VecDeque<(usize, Instruction)>,
-    step: Step,
 }
 
 /// The controller's own state, behind the server's one lock.
 pub struct Controller {
     world: SharedWorld,
-    model: MotionModel,
-    tool0_from_tcp: Isometry3<f64>,
+    pub(super) model: MotionModel,
+    pub(super) tool0_from_tcp: Isometry3<f64>,
     finger_length_m: f64,
     io: GripperIo,
     robot_mode: RobotMode,
@@ -105,10 +104,12 @@ pub struct Controller {
     pending_mode: Option<(RobotMode, f64)>,
     safety_mode: SafetyMode,
     program: Option<Running>,
-    digital_outputs: u64,
-    analog_outputs: [f64; 2],
+    /// `sec` programs, running beside the main one.
+    secondary_programs: Vec<Running>,
+    pub(super) digital_outputs: u64,
+    pub(super) analog_outputs: [f64; 2],
     speed_slider: f64,
-    registers: Registers,
+    pub(super) registers: Registers,
     gripper_slow_steps: usize,
     snapshot: Snapshot,
     /// The secondary clients' outboxes, by connection.
@@ -173,6 +174,7 @@ impl Controller {
             pending_mode: None,
             safety_mode: SafetyMode::Normal,
             program: None,
+            secondary_programs: Vec::new(),
             digital_outputs: 0,
             analog_outputs: [0.0; 2],
             speed_slider: 1.0,
@@ -210,31 +212,51 @@ impl Controller {
         &self.world
     }
 
-    /// Runs `program` from the start, replacing whatever was running.
-    pub fn submit(&mut self, program: Program, client: u64) {
+    /// Runs `program` from the start: a `def` program or bare statements replace whatever
+    /// was running, a `sec` program runs beside it.
+    pub fn submit(&mut self, program: twinpick_robot::script::Program, client: u64) {
         let world = self.world.clone();
         let mut w = lock(&world);
-        w.hold();
+        if program.kind == ProgramKind::Sec {
+            self.secondary_programs.push(Running {
+                machine: Machine::start(program),
+                client,
+            });
+            return;
+        }
+        self.end_program(&mut w);
         self.program = Some(Running {
-            name: program.name.unwrap_or_else(|| "statement".into()),
+            machine: Machine::start(program),
             client,
-            body: program.body.into(),
-            step: Step::Idle,
         });
         self.snapshot = self.take_snapshot(&w);
     }
 
+    /// Stops the main program's threads and holds the arm where it is.
+    fn end_program(&mut self, w: &mut World) {
+        if let Some(mut running) = self.program.take() {
+            let mut host = ScriptHost {
+                controller: self,
+                world: w,
+                secondary: false,
+            };
+            running.machine.stop_all(&mut host);
+            w.hold();
+        }
+    }
+
     /// Stops the running program and holds the arm (the dashboard's `stop`, a client gone).
     pub fn stop_program(&mut self) {
-        if self.program.take().is_some() {
-            lock(&self.world).hold();
-        }
+        let world = self.world.clone();
+        let mut w = lock(&world);
+        self.end_program(&mut w);
     }
 
     /// A connection closed: a program it sent stops, as UR's External Control stops when its
     /// socket closes.
     pub fn client_gone(&mut self, client: u64) {
         self.secondary.retain(|(id, _)| *id != client);
+        self.secondary_programs.retain(|p| p.client != client);
         if self.program.as_ref().is_some_and(|p| p.client == client) {
             self.log
                 .push(format!("program stopped: connection {client} closed"));
@@ -309,17 +331,10 @@ impl Controller {
 
     /// Ends the running program with an error every secondary client is told of; `w` is the
     /// world, already locked by the caller.
-    fn runtime_error(&mut self, w: &mut World, line: usize, text: String) {
-        let name = self
-            .program
-            .as_ref()
-            .map_or("", |p| p.name.as_str())
-            .to_string();
+    fn runtime_error(&mut self, w: &mut World, name: &str, line: usize, text: String) {
         self.log
             .push(format!("runtime error in {name}, line {line}: {text}"));
-        if self.program.take().is_some() {
-            w.hold();
-        }
+        self.end_program(w);
         self.broadcast(&Message::RuntimeException {
             line: line as i32,
             column: 0,
@@ -328,7 +343,11 @@ impl Controller {
     }
 
     /// Plans one move from where the arm is.
-    fn plan(&self, w: &World, instruction: &Instruction) -> Result<ArmPath, MoveRefused> {
+    pub(super) fn plan(
+        &self,
+        w: &World,
+        instruction: &Instruction,
+    ) -> Result<ArmPath, MoveRefused> {
         let start = w.joint_positions();
         let goal_joints = |target: &Target| -> Result<[f64; 6], MoveRefused> {
             match target {
@@ -388,7 +407,7 @@ impl Controller {
 
     /// Sets or clears one of `actual_digital_output_bits` (standard 0-7, configurable 8-15,
     /// tool 16-17); the gripper's close output drives the gripper.
-    fn set_output_bit(&mut self, w: &mut World, bit: u32, on: bool) {
+    pub(super) fn set_output_bit(&mut self, w: &mut World, bit: u32, on: bool) {
         if on {
             self.digital_outputs |= 1 << bit;
         } else {
@@ -458,57 +477,6 @@ impl Controller {
         self.snapshot = self.take_snapshot(&w);
     }
 
-    /// Starts the next instruction; false when the program has none left.
-    fn start_next(&mut self, w: &mut World) -> bool {
-        let Some(program) = self.program.as_mut() else {
-            return false;
-        };
-        let Some((line, instruction)) = program.body.pop_front() else {
-            self.program = None;
-            return false;
-        };
-        match &instruction {
-            Instruction::MoveJ { .. } | Instruction::MoveL { .. } => {
-                match self.plan(w, &instruction) {
-                    Ok(path) => {
-                        let goal = path.end();
-                        w.follow(path);
-                        if let Some(p) = self.program.as_mut() {
-                            p.step = Step::Moving { goal };
-                        }
-                    }
-                    Err(why) => {
-                        self.runtime_error(w, line, why.to_string());
-                        return false;
-                    }
-                }
-            }
-            Instruction::StopJ { .. } => w.hold(),
-            Instruction::DigitalOut { bank, pin, on } => {
-                use twinpick_robot::urscript::OutputBank;
-                let bit = match bank {
-                    OutputBank::Standard => u32::from(*pin),
-                    OutputBank::Tool => TOOL_OUTPUT_BIT + u32::from(*pin),
-                    // The deprecated call: 8 and 9 are the tool's.
-                    OutputBank::Digital if *pin >= 8 => TOOL_OUTPUT_BIT + u32::from(*pin - 8),
-                    OutputBank::Digital => u32::from(*pin),
-                };
-                self.set_output_bit(w, bit, *on);
-            }
-            Instruction::AnalogOut { pin, fraction } => {
-                self.analog_outputs[usize::from(*pin).min(1)] = *fraction;
-            }
-            Instruction::Sleep { seconds } => {
-                let until_s = w.time_s() + seconds;
-                if let Some(p) = self.program.as_mut() {
-                    p.step = Step::Sleeping { until_s };
-                }
-            }
-            Instruction::TextMsg(text) => self.log.push(text.clone()),
-        }
-        true
-    }
-
     /// One physics step with the program advanced before it.
     pub fn tick(&mut self) {
         let world = self.world.clone();
@@ -525,7 +493,7 @@ impl Controller {
                 self.safety_mode = SafetyMode::ProtectiveStop;
                 self.log.push(format!("protective stop: {stop}"));
                 if self.program.is_some() {
-                    self.program = None;
+                    self.end_program(&mut w);
                     self.broadcast(&Message::Text(format!("protective stop: {stop}")));
                 }
             }
@@ -534,46 +502,63 @@ impl Controller {
         }
         let may_run =
             self.robot_mode == RobotMode::Running && self.safety_mode == SafetyMode::Normal;
-        if !may_run && self.program.is_some() {
-            let line = self
-                .program
-                .as_ref()
-                .and_then(|p| p.body.front().map(|b| b.0));
-            self.runtime_error(
-                &mut w,
-                line.unwrap_or(0),
-                format!(
-                    "robot mode {}: the program cannot run",
-                    self.robot_mode.name()
-                ),
+        if !may_run && let Some(name) = self.program.as_ref().map(|p| p.machine.name().to_string())
+        {
+            let text = format!(
+                "robot mode {}: the program cannot run",
+                self.robot_mode.name()
             );
+            self.runtime_error(&mut w, &name, 0, text);
         }
-        // Instructions that take no time run back to back within one step.
-        while let Some(step) = self.program.as_ref().map(|p| &p.step) {
-            let busy = match step {
-                Step::Idle => false,
-                Step::Moving { goal } => {
-                    let near = w
-                        .joint_positions()
-                        .iter()
-                        .zip(goal)
-                        .all(|(a, b)| (a - b).abs() < ARRIVED_RAD);
-                    let still = w
-                        .joint_velocities()
-                        .iter()
-                        .all(|v| v.abs() < ARRIVED_RAD_PER_S);
-                    !(w.path_remaining_s() <= 0.0 && near && still)
+        // The programs' threads run up to what takes time, before the step.
+        if let Some(mut running) = self.program.take() {
+            {
+                let mut host = ScriptHost {
+                    controller: self,
+                    world: &mut w,
+                    secondary: false,
+                };
+                running.machine.cycle(&mut host);
+            }
+            match running.machine.ended().cloned() {
+                None => self.program = Some(running),
+                Some(Ended::Finished) => {}
+                Some(Ended::Error {
+                    thread,
+                    line,
+                    reason,
+                }) => {
+                    self.program = Some(running);
+                    self.runtime_error(&mut w, &thread, line, reason);
                 }
-                Step::Sleeping { until_s } => w.time_s() < *until_s,
+            }
+        }
+        let mut secondary = std::mem::take(&mut self.secondary_programs);
+        for running in &mut secondary {
+            let mut host = ScriptHost {
+                controller: self,
+                world: &mut w,
+                secondary: true,
             };
-            if busy {
-                break;
-            }
-            if let Some(p) = self.program.as_mut() {
-                p.step = Step::Idle;
-            }
-            if !self.start_next(&mut w) {
-                break;
+            running.machine.cycle(&mut host);
+        }
+        for running in secondary {
+            match running.machine.ended().cloned() {
+                None => self.secondary_programs.push(running),
+                Some(Ended::Finished) => {}
+                Some(Ended::Error {
+                    thread,
+                    line,
+                    reason,
+                }) => {
+                    self.log
+                        .push(format!("runtime error in {thread}, line {line}: {reason}"));
+                    self.broadcast(&Message::RuntimeException {
+                        line: line as i32,
+                        column: 0,
+                        text: reason,
+                    });
+                }
             }
         }
         w.step();

@@ -12,6 +12,7 @@ mod incoming;
 pub mod realtime;
 pub mod registers;
 pub mod rtde;
+pub mod script_host;
 pub mod secondary;
 
 use crate::camera::XtionSim;

@@ -253,15 +253,15 @@ fn answer(
                             let fields: Vec<(String, Value)> =
                                 r.names.iter().cloned().zip(values).collect();
                             shared.controller().apply_rtde_inputs(&fields);
-                            None
                         }
-                        // As a controller does: the package is dropped, the client told.
-                        Err(e) => Some(Reply::Text {
-                            message: e.to_string(),
-                            source: "RTDE".into(),
-                            level: 2,
-                        }),
+                        // Dropped, and logged rather than answered: a text message where a
+                        // client expects only data makes ur_rtde drop every connection.
+                        Err(e) => shared
+                            .controller()
+                            .log
+                            .push(format!("RTDE connection {client}: {e}: package dropped")),
                     }
+                    None
                 }
             };
             if let Some(reply) = reply {

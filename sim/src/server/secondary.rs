@@ -12,7 +12,6 @@ use std::sync::Arc;
 use std::sync::mpsc::{Receiver, channel};
 use std::time::Duration;
 use twinpick_robot::secondary::{Message, ScriptAssembler};
-use twinpick_robot::urscript::parse;
 
 pub fn serve(shared: Arc<Shared>, stream: TcpStream, client: u64, runs_scripts: bool) {
     let _ = stream.set_nodelay(true);
@@ -86,23 +85,16 @@ pub(super) fn read_scripts(
         for script in scripts {
             let first_line = script.lines().next().unwrap_or_default().trim().to_string();
             // As a controller does, the whole program is read and checked before any of it
-            // runs; what passes is then taken by the controller's own reader of the statements
-            // it runs.
+            // runs.
             let verdict = match twinpick_robot::script::read(&script) {
                 Err(e) => Verdict::Invalid {
                     line: e.line,
                     reason: e.reason,
                 },
-                Ok(_) => match parse(&script) {
-                    Ok(program) => {
-                        shared.controller().submit(program, client);
-                        Verdict::Running
-                    }
-                    Err(e) => Verdict::Unsupported {
-                        line: e.line,
-                        reason: format!("not run by the twin yet: {}", e.reason),
-                    },
-                },
+                Ok(program) => {
+                    shared.controller().submit(program, client);
+                    Verdict::Running
+                }
             };
             if let Verdict::Invalid { line, reason } | Verdict::Unsupported { line, reason } =
                 &verdict

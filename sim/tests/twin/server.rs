@@ -305,12 +305,13 @@ fn garbage_on_any_port_ends_that_connection_only() {
         assert!(closed(&mut s), "RTDE kept a connection that sent {bytes:?}");
     }
 
-    // Secondary: a script the twin cannot run and bytes that are not text.
+    // Secondary: a script calling what nobody defined, a move outside the joint limits, and
+    // bytes that are not text.
     let mut s = raw(&server, server.ports.secondary);
-    s.write_all(b"def p():\n  servoj([0,0,0,0,0,0])\nend\nmovej([9,0,0,0,0,0])\n")
+    s.write_all(b"def p():\n  fly_to([0,0,0,0,0,0])\nend\nmovej([9,0,0,0,0,0])\n")
         .expect("writes");
     let both = |errors: &[(i32, String)]| {
-        errors.iter().any(|(l, t)| *l == 2 && t.contains("servoj"))
+        errors.iter().any(|(l, t)| *l == 2 && t.contains("fly_to"))
             && errors.iter().any(|(_, t)| t.contains("joint 1"))
     };
     let got = messages_until(&mut s, |got| both(&runtime_errors(got)));
@@ -320,7 +321,7 @@ fn garbage_on_any_port_ends_that_connection_only() {
     );
     let errors = runtime_errors(&got);
     assert!(
-        errors.iter().any(|(l, t)| *l == 2 && t.contains("servoj")),
+        errors.iter().any(|(l, t)| *l == 2 && t.contains("fly_to")),
         "{errors:?}"
     );
     assert!(

@@ -263,30 +263,61 @@ fn python_urx_reads_the_real_time_interface() {
 }
 
 #[test]
-fn ur_rtde_s_control_script_is_read_and_checked_whole() {
+fn ur_rtde_s_control_interface_moves_the_twin() {
     if !ready() {
         return;
     }
     let _stock = stock_ports();
     let server = TwinServer::start(share(world("")), &ServerConfig::default())
         .expect("the twin serves on the stock ports (is another twin or a robot driver running?)");
-    let up = script("ur_rtde_control.py", &["127.0.0.1"]);
+    let seen = script("ur_rtde_control.py", &["127.0.0.1"]);
     let received = server.received_scripts();
     let control = received
         .iter()
         .find(|r| r.first_line.starts_with("def rtde_control("))
-        .unwrap_or_else(|| panic!("ur_rtde sent no control script: {up}; {received:?}"));
-    let lines = control.text.lines().count();
+        .unwrap_or_else(|| panic!("ur_rtde sent no control script: {seen}; {received:?}"));
     eprintln!(
-        "ur_rtde's control script: {lines} lines, {:?}; the interface: {up}",
+        "ur_rtde's control script: {} lines, {:?}; what the library saw: {seen}",
+        control.text.lines().count(),
         control.verdict
     );
-    assert!(lines > 500, "{lines} lines");
-    // Every line of it is URScript the twin reads, and every function it calls is one the
-    // twin's controller knows; what it does not run yet is named, with its line.
+    // The library's own script, as it sends it, runs in the twin's interpreter.
+    assert_eq!(control.verdict, Verdict::Running);
+    assert_eq!(seen["connected"], true, "{seen}");
+    assert_eq!(seen["program_running"], true, "{seen}");
+    let six = |key: &str| -> Vec<f64> {
+        serde_json::from_value(seen[key].clone()).unwrap_or_else(|_| panic!("{key}: {seen}"))
+    };
+    let worst = |a: &[f64], b: &[f64]| {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max)
+    };
+    assert_eq!(seen["movej_ok"], true, "{seen}");
+    let joint_error = worst(&six("after_movej"), &six("movej_target"));
+    assert!(joint_error < 1e-3, "moveJ ended {joint_error} rad off");
+    assert_eq!(seen["movel_ok"], true, "{seen}");
+    let (got, want) = (six("after_movel"), six("movel_target"));
+    let tcp_error = worst(&got[..3], &want[..3]);
+    assert!(tcp_error < 1e-3, "moveL ended {tcp_error} m off");
+    // The inverse kinematics of where moveL went is where the arm is, and the forward
+    // kinematics where it is is the TCP RTDE reports.
+    assert!(worst(&six("ik"), &six("q_after_movel")) < 2e-3, "{seen}");
+    assert!(worst(&six("fk")[..3], &got[..3]) < 1e-3, "{seen}");
     assert!(
-        !matches!(control.verdict, Verdict::Invalid { .. }),
-        "{:?}",
-        control.verdict
+        seen["moving_before_stop"].as_f64().unwrap_or(0.0) > 0.05,
+        "{seen}"
     );
+    assert!(
+        seen["speed_after_stop"].as_f64().unwrap_or(1.0) < 1e-3,
+        "{seen}"
+    );
+    let moved = seen["speedj_moved"].as_f64().unwrap_or(0.0);
+    assert!(
+        (0.05..0.15).contains(&moved),
+        "speedJ at 0.2 rad/s for half a second moved joint 1 by {moved} rad"
+    );
+    assert_eq!(seen["program_running_before_stop"], true, "{seen}");
+    assert_eq!(seen["program_running_after_stop"], false, "{seen}");
 }
