@@ -318,6 +318,11 @@ fn ur_rtde_s_control_interface_moves_the_twin() {
         (0.05..0.15).contains(&moved),
         "speedJ at 0.2 rad/s for half a second moved joint 1 by {moved} rad"
     );
+    // The sweep's peak speed is 0.25 rad/s: a lag of a few periods is a few mrad.
+    let lag = seen["servoj_worst_lag"].as_f64().unwrap_or(1.0);
+    assert!(lag < 0.02, "servoJ lagged {lag} rad behind its commands");
+    let end = seen["servoj_end_error"].as_f64().unwrap_or(1.0);
+    assert!(end < 5e-3, "servoJ ended {end} rad from where the sweep ends");
     assert_eq!(seen["program_running_before_stop"], true, "{seen}");
     assert_eq!(seen["program_running_after_stop"], false, "{seen}");
 }
