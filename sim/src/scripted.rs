@@ -134,20 +134,24 @@ fn tool_yaw(pose: &Isometry3<f64>) -> f64 {
     x.y.atan2(x.x)
 }
 
-struct Plan {
+/// The TCP poses of a top-down pick, from ground truth.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GraspPlan {
     /// Over the object at the clearance height.
-    high: Isometry3<f64>,
-    above: Isometry3<f64>,
-    grasp: Isometry3<f64>,
+    pub high: Isometry3<f64>,
+    /// The approach height over the grasp.
+    pub above: Isometry3<f64>,
+    pub grasp: Isometry3<f64>,
 }
 
-/// Where to grasp object `id`, from ground truth.
-fn plan(
+/// Where to grasp object `id`, from ground truth (for a client the twin serves, too: a test
+/// of a third-party pick takes its poses from here).
+pub fn grasp_plan(
     world: &World,
     id: usize,
     config: &ScriptedPickConfig,
     current_tool: &Isometry3<f64>,
-) -> Option<Plan> {
+) -> Option<GraspPlan> {
     let model = world.object_model(id)?;
     let pose = world.object_pose(id)?;
     let top = world.object_top_z(id)?;
@@ -196,7 +200,7 @@ fn plan(
         ),
         yaw,
     );
-    Some(Plan { high, above, grasp })
+    Some(GraspPlan { high, above, grasp })
 }
 
 /// Picks object `id` into the bin and scores it. Leaves the arm at `home`, gripper open.
@@ -327,7 +331,7 @@ fn run_pick(
     let tcp_now = arm.tcp_pose()?;
     let q_now = arm.joint_positions()?;
     let tool0_from_tcp = forward(&params, &q_now).inverse() * tcp_now;
-    let plan = plan(&lock(world), id, config, &tcp_now).ok_or(PickFailure::NoObject(id))?;
+    let plan = grasp_plan(&lock(world), id, config, &tcp_now).ok_or(PickFailure::NoObject(id))?;
     let q_high = inverse_on_branch(
         &params,
         &limits,

@@ -322,7 +322,62 @@ fn ur_rtde_s_control_interface_moves_the_twin() {
     let lag = seen["servoj_worst_lag"].as_f64().unwrap_or(1.0);
     assert!(lag < 0.02, "servoJ lagged {lag} rad behind its commands");
     let end = seen["servoj_end_error"].as_f64().unwrap_or(1.0);
-    assert!(end < 5e-3, "servoJ ended {end} rad from where the sweep ends");
+    assert!(
+        end < 5e-3,
+        "servoJ ended {end} rad from where the sweep ends"
+    );
     assert_eq!(seen["program_running_before_stop"], true, "{seen}");
     assert_eq!(seen["program_running_after_stop"], false, "{seen}");
+}
+
+#[test]
+fn a_third_party_script_picks_an_object_off_the_twins_belt() {
+    if !ready() {
+        return;
+    }
+    let _stock = stock_ports();
+    let shared = share(crate::support::world(&crate::support::object(
+        "soda_can",
+        "soda_can_1",
+        [0.7, 0.0],
+        30.0,
+    )));
+    lock(&shared).run_for(0.5);
+    let config = twinpick_sim::scripted::ScriptedPickConfig::default();
+    let (plan, z_before) = {
+        let w = lock(&shared);
+        let plan = twinpick_sim::scripted::grasp_plan(&w, 0, &config, &w.tcp_pose())
+            .expect("the can is there");
+        (plan, w.object_pose(0).map_or(0.0, |p| p.translation.z))
+    };
+    // Three times real time: the library's own timeouts are long enough, and the moves are
+    // slow ones.
+    let config_3x = ServerConfig {
+        speed: Some(3.0),
+        ..ServerConfig::default()
+    };
+    let server = TwinServer::start(shared, &config_3x)
+        .expect("the twin serves on the stock ports (is another twin or a robot driver running?)");
+    let pose =
+        |p: &nalgebra::Isometry3<f64>| twinpick_robot::ur_client::arm::pose_vector(p).to_vec();
+    let request = serde_json::json!({
+        "high": pose(&plan.high),
+        "above": pose(&plan.above),
+        "grasp": pose(&plan.grasp),
+        "force_fraction": config.grip_force_n / twinpick_robot::ur_client::GripperIo::default().max_force_n,
+    });
+    let seen = script("ur_rtde_pick.py", &["127.0.0.1", &request.to_string()]);
+    for step in ["high", "above", "down", "up"] {
+        assert_eq!(seen[step], true, "moveL to {step} failed: {seen}");
+    }
+    server.wait_steps(120);
+    let world = server.world();
+    let w = lock(&world);
+    let z = w.object_pose(0).map_or(0.0, |p| p.translation.z);
+    assert_eq!(
+        w.object_state(0),
+        Some(twinpick_sim::ObjectState::Held),
+        "the can is not in the fingers (z {z_before:.3} -> {z:.3} m)"
+    );
+    assert!(z - z_before > 0.1, "the can rose {:.3} m", z - z_before);
 }
