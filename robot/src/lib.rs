@@ -20,6 +20,7 @@
 //! - [`rtde`]: UR's Real-Time Data Exchange protocol as bytes, for the real controller's client
 //!   and the twin that serves it;
 //! - [`realtime`]: the real-time interface's fixed state packet (port 30003) as bytes;
+//! - [`robot_state`]: the primary and secondary interfaces' 10 Hz robot-state package;
 //! - [`urscript`]: the URScript subset the cell sends, written and read back strictly;
 //! - [`script`]: the whole URScript language read and checked as a controller compiles it;
 //! - [`dashboard`]: the dashboard server's commands and reply lines, and the robot and safety
@@ -41,6 +42,7 @@ pub mod mesh;
 pub mod motion;
 pub mod planner;
 pub mod realtime;
+pub mod robot_state;
 pub mod rtde;
 pub mod safety;
 pub mod script;

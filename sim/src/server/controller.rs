@@ -8,6 +8,7 @@ use super::script_host::{ScriptHost, Wait};
 use crate::world::{ArmPath, GripperCommand, SharedWorld, World, lock};
 use nalgebra::Isometry3;
 use std::collections::VecDeque;
+use std::f64::consts::FRAC_PI_2;
 use std::sync::mpsc::Sender;
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
@@ -15,6 +16,7 @@ use twinpick_robot::cartesian::LinearMove;
 use twinpick_robot::dashboard::{RobotMode, SafetyMode};
 use twinpick_robot::motion::plan_movej;
 use twinpick_robot::planner::MotionModel;
+use twinpick_robot::robot_state::RobotState;
 use twinpick_robot::rtde::Value;
 use twinpick_robot::script::ast::ProgramKind;
 use twinpick_robot::script::{Ended, Machine};
@@ -40,6 +42,9 @@ pub(super) const TOOL_OUTPUT_BIT: u32 = 16;
 /// When a move has arrived: within this of its goal on every joint (rad), each slower than
 /// this (rad/s).
 pub(super) const ARRIVAL_RAD: (f64, f64) = (ARRIVED_RAD, ARRIVED_RAD_PER_S);
+/// The primary and secondary interfaces' state packages: every 100 ms of the controller's
+/// time.
+const STATE_PERIOD_S: f64 = 0.1;
 /// How long powering on and releasing the brakes take, sim seconds.
 const POWER_STEP_S: f64 = 0.3;
 
@@ -567,7 +572,48 @@ impl Controller {
             .iter()
             .all(|v| v.abs() < STALL_RAD_PER_S);
         self.gripper_slow_steps = if slow { self.gripper_slow_steps + 1 } else { 0 };
+        let before = self.snapshot.time_s;
         self.snapshot = self.take_snapshot(&w);
+        let period = |t: f64| (t / STATE_PERIOD_S).floor();
+        if period(self.snapshot.time_s) > period(before) && !self.secondary.is_empty() {
+            let package = self.robot_state().encode();
+            self.secondary
+                .retain(|(_, tx)| tx.send(package.clone()).is_ok());
+        }
+    }
+
+    /// The primary and secondary interfaces' state package, from the last snapshot.
+    fn robot_state(&self) -> RobotState {
+        let s = &self.snapshot;
+        let p = &self.model.params;
+        let running = s.robot_mode.code() >= 5;
+        RobotState {
+            timestamp_us: (s.time_s * 1e6) as u64,
+            power_on: running,
+            emergency_stopped: false,
+            protective_stopped: s.safety_mode == SafetyMode::ProtectiveStop,
+            program_running: s.runtime_state == PLAYING,
+            program_paused: false,
+            robot_mode: s.robot_mode.code() as i8,
+            target_speed_fraction: s.speed_slider,
+            speed_scaling: 1.0,
+            q_actual: s.q,
+            q_target: s.target_q,
+            qd_actual: s.qd,
+            joint_mode: if running { 253 } else { 239 },
+            tcp_pose: s.tcp,
+            tcp_offset: pose_vector(&self.tool0_from_tcp),
+            digital_inputs: s.digital_inputs as u32,
+            digital_outputs: s.digital_outputs as u32,
+            analog_outputs: s.analog_outputs,
+            safety_mode: s.safety_mode.code() as u8,
+            dh: [
+                [0.0; 6],
+                [0.0, p.a2, p.a3, 0.0, 0.0, 0.0],
+                [p.d1, 0.0, 0.0, p.d4, p.d5, p.d6],
+                [FRAC_PI_2, 0.0, 0.0, FRAC_PI_2, -FRAC_PI_2, 0.0],
+            ],
+        }
     }
 
     fn take_snapshot(&self, w: &World) -> Snapshot {

@@ -38,20 +38,69 @@ fn ready() -> bool {
     false
 }
 
+/// Longer than any of the scripts takes on a loaded machine; a script past it is killed, so
+/// that a client library that hangs fails the test instead of holding the suite.
+const SCRIPT_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(180);
+
 /// Runs one of the scripts beside this file against the twin; its JSON.
 fn script(name: &str, args: &[&str]) -> serde_json::Value {
     let path = format!("{}/tests/third_party/{name}", env!("CARGO_MANIFEST_DIR"));
-    let out = Command::new("python3")
+    let mut child = Command::new("python3")
         .arg(&path)
         .args(args)
-        .output()
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
         .expect("python3 runs");
-    assert!(
-        out.status.success(),
-        "{name} failed against the twin:\n{}",
-        String::from_utf8_lossy(&out.stderr)
+    // Both pipes drained as the script writes, so that a chatty library cannot fill one and
+    // block.
+    let drain = |pipe: Option<Box<dyn std::io::Read + Send>>| {
+        std::thread::spawn(move || {
+            let mut bytes = Vec::new();
+            if let Some(mut p) = pipe {
+                let _ = p.read_to_end(&mut bytes);
+            }
+            bytes
+        })
+    };
+    let stdout = drain(
+        child
+            .stdout
+            .take()
+            .map(|p| Box::new(p) as Box<dyn std::io::Read + Send>),
     );
-    serde_json::from_slice(&out.stdout).expect("the script prints JSON")
+    let stderr = drain(
+        child
+            .stderr
+            .take()
+            .map(|p| Box::new(p) as Box<dyn std::io::Read + Send>),
+    );
+    let started = std::time::Instant::now();
+    let status = loop {
+        if let Some(status) = child.try_wait().expect("waits") {
+            break status;
+        }
+        if started.elapsed() > SCRIPT_TIMEOUT {
+            let _ = child.kill();
+            let _ = child.wait();
+            let err = stderr.join().unwrap_or_default();
+            panic!(
+                "{name} ran past {SCRIPT_TIMEOUT:?} against the twin and was killed:\n{}",
+                String::from_utf8_lossy(&err)
+            );
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    };
+    let (out, err) = (
+        stdout.join().unwrap_or_default(),
+        stderr.join().unwrap_or_default(),
+    );
+    assert!(
+        status.success(),
+        "{name} failed against the twin:\n{}",
+        String::from_utf8_lossy(&err)
+    );
+    serde_json::from_slice(&out).expect("the script prints JSON")
 }
 
 #[test]
@@ -380,4 +429,51 @@ fn a_third_party_script_picks_an_object_off_the_twins_belt() {
         "the can is not in the fingers (z {z_before:.3} -> {z:.3} m)"
     );
     assert!(z - z_before > 0.1, "the can rose {:.3} m", z - z_before);
+}
+
+#[test]
+fn python_urx_reads_the_secondary_interface_and_moves_the_twin() {
+    if !urx_installed() {
+        assert!(
+            std::env::var_os("TWINPICK_REQUIRE_URX").is_none(),
+            "TWINPICK_REQUIRE_URX is set but python3 cannot import urx"
+        );
+        eprintln!("skipped: python-urx is not installed (pip install urx==0.11.0)");
+        return;
+    }
+    let _stock = stock_ports();
+    let server = TwinServer::start(share(world("")), &ServerConfig::default())
+        .expect("the twin serves on the stock ports (is another twin or a robot driver running?)");
+    let home = lock(&server.world()).joint_positions();
+    let seen = script("urx_secondary.py", &["127.0.0.1"]);
+    eprintln!("python-urx against the twin: {seen}");
+    let six = |key: &str| -> Vec<f64> {
+        serde_json::from_value(seen[key].clone()).unwrap_or_else(|_| panic!("{key}: {seen}"))
+    };
+    let worst = |a: &[f64], b: &[f64]| {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max)
+    };
+    // Read at rest: the joints where the twin holds them, the TCP as RTDE reports it.
+    assert!(worst(&six("getj"), &home) < 1e-4, "{seen}");
+    assert_eq!(
+        seen["mode_size"], 47,
+        "a 3.15 robot-mode sub-package: {seen}"
+    );
+    assert_eq!(seen["robot_mode"], 7, "{seen}");
+    assert_eq!(seen["powered"], true, "{seen}");
+    assert_eq!(seen["program_running_before"], false, "{seen}");
+    assert_eq!(seen["program_running_during_move"], true, "{seen}");
+    assert!(seen["movej_s"].is_number(), "movej never arrived: {seen}");
+    assert!(
+        worst(&six("after_movej"), &six("movej_target")) < 1e-3,
+        "{seen}"
+    );
+    assert!(seen["movel_s"].is_number(), "movel never arrived: {seen}");
+    assert!(
+        worst(&six("after_movel")[..3], &six("movel_target")[..3]) < 1e-3,
+        "{seen}"
+    );
 }
