@@ -463,13 +463,16 @@ fn unreachable_op() -> Result<Value, String> {
     Err("`and` and `or` are decided before their operands are both read".into())
 }
 
+/// Index `k` into something of `len` elements.
+fn index(k: i64, len: usize) -> Result<usize, String> {
+    usize::try_from(k)
+        .ok()
+        .filter(|&i| i < len)
+        .ok_or_else(|| format!("index {k} out of 0..{len}"))
+}
+
 fn element(whole: &Value, k: i64) -> Result<Value, String> {
-    let index = |len: usize| {
-        usize::try_from(k)
-            .ok()
-            .filter(|&i| i < len)
-            .ok_or_else(|| format!("index {k} out of 0..{len}"))
-    };
+    let index = |len: usize| index(k, len);
     match whole {
         Value::List(items) => Ok(items[index(items.len())?].clone()),
         Value::Pose(p) => Ok(Value::Float(p[index(6)?])),
@@ -482,12 +485,7 @@ fn set_element(whole: &mut Value, indices: &[i64], value: Value) -> Result<(), S
         *whole = value;
         return Ok(());
     };
-    let index = |len: usize| {
-        usize::try_from(k)
-            .ok()
-            .filter(|&i| i < len)
-            .ok_or_else(|| format!("index {k} out of 0..{len}"))
-    };
+    let index = |len: usize| index(k, len);
     match whole {
         Value::List(items) => {
             let i = index(items.len())?;

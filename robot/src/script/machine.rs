@@ -233,6 +233,12 @@ impl<W> Machine<W> {
         self.slots.iter().position(|s| s.id == id)
     }
 
+    /// Whether thread `id` has not ended yet.
+    fn alive(&self, id: ThreadId) -> bool {
+        self.index(id)
+            .is_some_and(|i| !matches!(self.slots[i].state, State::Done))
+    }
+
     /// One control cycle: every thread that can go, in the order they were started.
     pub fn cycle<H: Host<Wait = W>>(&mut self, host: &mut H) {
         let mut k = 0;
@@ -258,10 +264,7 @@ impl<W> Machine<W> {
                 }
             },
             State::Joining(other) => {
-                if self
-                    .index(other)
-                    .is_some_and(|i| !matches!(self.slots[i].state, State::Done))
-                {
+                if self.alive(other) {
                     self.slots[k].state = State::Joining(other);
                     return;
                 }
@@ -298,10 +301,7 @@ impl<W> Machine<W> {
                     None => Resume::Error(format!("no thread `{name}`")),
                 },
                 Event::Join(other) => {
-                    if self
-                        .index(other)
-                        .is_some_and(|i| !matches!(self.slots[i].state, State::Done))
-                    {
+                    if self.alive(other) {
                         self.slots[k].state = State::Joining(other);
                         return;
                     }

@@ -337,9 +337,14 @@ impl Controller {
     /// Ends the running program with an error every secondary client is told of; `w` is the
     /// world, already locked by the caller.
     fn runtime_error(&mut self, w: &mut World, name: &str, line: usize, text: String) {
+        self.end_program(w);
+        self.report_runtime_error(name, line, text);
+    }
+
+    /// Logs a program's runtime error and tells every secondary client of it.
+    fn report_runtime_error(&mut self, name: &str, line: usize, text: String) {
         self.log
             .push(format!("runtime error in {name}, line {line}: {text}"));
-        self.end_program(w);
         self.broadcast(&Message::RuntimeException {
             line: line as i32,
             column: 0,
@@ -556,13 +561,7 @@ impl Controller {
                     line,
                     reason,
                 }) => {
-                    self.log
-                        .push(format!("runtime error in {thread}, line {line}: {reason}"));
-                    self.broadcast(&Message::RuntimeException {
-                        line: line as i32,
-                        column: 0,
-                        text: reason,
-                    });
+                    self.report_runtime_error(&thread, line, reason);
                 }
             }
         }

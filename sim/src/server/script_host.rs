@@ -65,7 +65,7 @@ fn params(name: &str) -> &'static [&'static str] {
 
 /// Built-ins the twin accepts and does not model: settings of parts it does not simulate. They
 /// are logged once a program, and change nothing.
-const NOT_MODELLED: [&str; 8] = [
+pub const NOT_MODELLED: [&str; 8] = [
     "force_mode_set_damping",
     "set_gravity",
     "zero_ftsensor",
@@ -76,9 +76,13 @@ const NOT_MODELLED: [&str; 8] = [
     "end_force_mode",
 ];
 
-/// Every built-in this host runs (the rest of [`twinpick_robot::script::builtins::BUILTINS`]
-/// is pure, or a runtime error naming what the twin does not run yet).
-pub const HOSTED: [&str; 62] = [
+/// Built-ins the reader accepts that are runtime errors naming themselves: what the twin does
+/// not run yet.
+pub const NOT_YET: [&str; 3] = ["speedl", "servoc", "force_mode"];
+
+/// Every built-in this host runs; with [`NOT_MODELLED`], [`NOT_YET`] and the pure ones, every
+/// built-in the reader accepts.
+pub const HOSTED: [&str; 54] = [
     "movej",
     "movel",
     "movep",
@@ -132,14 +136,6 @@ pub const HOSTED: [&str; 62] = [
     "sleep",
     "textmsg",
     "popup",
-    "force_mode_set_damping",
-    "set_gravity",
-    "zero_ftsensor",
-    "enable_external_ft_sensor",
-    "rtde_set_watchdog",
-    "teach_mode",
-    "end_teach_mode",
-    "end_force_mode",
     "get_controller_temp",
 ];
 
@@ -523,6 +519,32 @@ impl Host for ScriptHost<'_> {
     fn abandon(&mut self, _thread: ThreadId, wait: Wait) {
         if let Wait::Motion { .. } = wait {
             self.world.hold();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use twinpick_robot::script::builtins::{BUILTINS, arity};
+    use twinpick_robot::script::pure::is_pure;
+
+    #[test]
+    fn every_built_in_the_reader_accepts_has_a_place_to_run() {
+        for (name, _, _) in BUILTINS {
+            assert!(
+                is_pure(name)
+                    || HOSTED.contains(name)
+                    || NOT_MODELLED.contains(name)
+                    || NOT_YET.contains(name),
+                "{name}: the reader accepts it and nothing runs it"
+            );
+        }
+        for name in HOSTED.iter().chain(&NOT_MODELLED).chain(&NOT_YET) {
+            assert!(
+                arity(name).is_some(),
+                "{name}: run here, refused by the reader"
+            );
         }
     }
 }

@@ -25,6 +25,12 @@ fn stock_ports() -> std::sync::MutexGuard<'static, ()> {
         .unwrap_or_else(|poisoned| poisoned.into_inner())
 }
 
+/// An empty belt's twin on the stock ports, which the clients here take no other of.
+fn stock_twin() -> TwinServer {
+    TwinServer::start(share(world("")), &ServerConfig::default())
+        .expect("the twin serves on the stock ports (is another twin or a robot driver running?)")
+}
+
 /// False (after saying why) when ur_rtde is missing and nothing requires it.
 fn ready() -> bool {
     if ur_rtde_installed() {
@@ -36,6 +42,19 @@ fn ready() -> bool {
     );
     eprintln!("skipped: ur_rtde is not installed (pip install ur-rtde==1.6.5)");
     false
+}
+
+/// The numbers a script reported under `key`.
+fn numbers(seen: &serde_json::Value, key: &str) -> Vec<f64> {
+    serde_json::from_value(seen[key].clone()).unwrap_or_else(|_| panic!("{key}: {seen}"))
+}
+
+/// The largest difference between two lists of numbers, element by element.
+fn worst(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
 }
 
 /// Longer than any of the scripts takes on a loaded machine; a script past it is killed, so
@@ -110,8 +129,7 @@ fn ur_rtde_reads_the_twin_as_a_controller() {
     }
     let _stock = stock_ports();
     // ur_rtde's receive interface takes no port: the twin must be on RTDE's own, 30004.
-    let server = TwinServer::start(share(world("")), &ServerConfig::default())
-        .expect("the twin serves on the stock ports (is another twin or a robot driver running?)");
+    let server = stock_twin();
     // The arm holds at home under physics and its joints wander by micro-radians from step to
     // step, so what ur_rtde read is compared with the snapshot of the step its package came
     // from, not with the world as it is when the script has finished.
@@ -179,8 +197,7 @@ fn ur_rtde_sets_the_twins_outputs_slider_and_registers() {
         return;
     }
     let _stock = stock_ports();
-    let server = TwinServer::start(share(world("")), &ServerConfig::default())
-        .expect("the twin serves on the stock ports (is another twin or a robot driver running?)");
+    let server = stock_twin();
     let fingers_before = lock(&server.world()).finger_positions();
     let seen = script("ur_rtde_io.py", &["127.0.0.1"]);
     eprintln!("ur_rtde I/O against the twin: {seen}");
@@ -234,27 +251,31 @@ fn ur_rtde_sets_the_twins_outputs_slider_and_registers() {
     );
 }
 
-fn urx_installed() -> bool {
-    Command::new("python3")
+/// False (after saying why) when python-urx is missing and nothing requires it.
+fn urx_ready() -> bool {
+    let installed = Command::new("python3")
         .args(["-c", "import urx.urrtmon"])
         .output()
-        .is_ok_and(|o| o.status.success())
+        .is_ok_and(|o| o.status.success());
+    if installed {
+        return true;
+    }
+    assert!(
+        std::env::var_os("TWINPICK_REQUIRE_URX").is_none(),
+        "TWINPICK_REQUIRE_URX is set but python3 cannot import urx"
+    );
+    eprintln!("skipped: python-urx is not installed (pip install urx==0.11.0)");
+    false
 }
 
 #[test]
 fn python_urx_reads_the_real_time_interface() {
-    if !urx_installed() {
-        assert!(
-            std::env::var_os("TWINPICK_REQUIRE_URX").is_none(),
-            "TWINPICK_REQUIRE_URX is set but python3 cannot import urx"
-        );
-        eprintln!("skipped: python-urx is not installed (pip install urx==0.11.0)");
+    if !urx_ready() {
         return;
     }
     // urx's monitor takes no port either.
     let _stock = stock_ports();
-    let server = TwinServer::start(share(world("")), &ServerConfig::default())
-        .expect("the twin serves on the stock ports (is another twin or a robot driver running?)");
+    let server = stock_twin();
     let sent = server.snapshots();
     let got = script("urx_realtime.py", &["127.0.0.1"]);
     let sent: Vec<_> = sent.try_iter().collect();
@@ -317,8 +338,7 @@ fn ur_rtde_s_control_interface_moves_the_twin() {
         return;
     }
     let _stock = stock_ports();
-    let server = TwinServer::start(share(world("")), &ServerConfig::default())
-        .expect("the twin serves on the stock ports (is another twin or a robot driver running?)");
+    let server = stock_twin();
     let seen = script("ur_rtde_control.py", &["127.0.0.1"]);
     let received = server.received_scripts();
     let control = received
@@ -334,15 +354,7 @@ fn ur_rtde_s_control_interface_moves_the_twin() {
     assert_eq!(control.verdict, Verdict::Running);
     assert_eq!(seen["connected"], true, "{seen}");
     assert_eq!(seen["program_running"], true, "{seen}");
-    let six = |key: &str| -> Vec<f64> {
-        serde_json::from_value(seen[key].clone()).unwrap_or_else(|_| panic!("{key}: {seen}"))
-    };
-    let worst = |a: &[f64], b: &[f64]| {
-        a.iter()
-            .zip(b)
-            .map(|(x, y)| (x - y).abs())
-            .fold(0.0, f64::max)
-    };
+    let six = |key: &str| numbers(&seen, key);
     assert_eq!(seen["movej_ok"], true, "{seen}");
     let joint_error = worst(&six("after_movej"), &six("movej_target"));
     assert!(joint_error < 1e-3, "moveJ ended {joint_error} rad off");
@@ -433,29 +445,15 @@ fn a_third_party_script_picks_an_object_off_the_twins_belt() {
 
 #[test]
 fn python_urx_reads_the_secondary_interface_and_moves_the_twin() {
-    if !urx_installed() {
-        assert!(
-            std::env::var_os("TWINPICK_REQUIRE_URX").is_none(),
-            "TWINPICK_REQUIRE_URX is set but python3 cannot import urx"
-        );
-        eprintln!("skipped: python-urx is not installed (pip install urx==0.11.0)");
+    if !urx_ready() {
         return;
     }
     let _stock = stock_ports();
-    let server = TwinServer::start(share(world("")), &ServerConfig::default())
-        .expect("the twin serves on the stock ports (is another twin or a robot driver running?)");
+    let server = stock_twin();
     let home = lock(&server.world()).joint_positions();
     let seen = script("urx_secondary.py", &["127.0.0.1"]);
     eprintln!("python-urx against the twin: {seen}");
-    let six = |key: &str| -> Vec<f64> {
-        serde_json::from_value(seen[key].clone()).unwrap_or_else(|_| panic!("{key}: {seen}"))
-    };
-    let worst = |a: &[f64], b: &[f64]| {
-        a.iter()
-            .zip(b)
-            .map(|(x, y)| (x - y).abs())
-            .fold(0.0, f64::max)
-    };
+    let six = |key: &str| numbers(&seen, key);
     // Read at rest: the joints where the twin holds them, the TCP as RTDE reports it.
     assert!(worst(&six("getj"), &home) < 1e-4, "{seen}");
     assert_eq!(
