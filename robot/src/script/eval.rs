@@ -84,19 +84,28 @@ impl Walker {
     /// Waits for the machine's first go, runs `body` (in a frame of its own for a thread) and
     /// says how it ended.
     pub(super) fn run(mut self, body: &[Statement], in_frame: bool) {
-        let outcome = match self.resume.recv() {
-            Ok(Resume::Value(_)) => {
-                if in_frame {
-                    self.frames.push(Frame::default());
+        let events = self.events.clone();
+        let id = self.id;
+        // The machine waits on this thread's word: a bug here must end the program with a
+        // runtime error, never leave the controller waiting.
+        let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(move || {
+            match self.resume.recv() {
+                Ok(Resume::Value(_)) => {
+                    if in_frame {
+                        self.frames.push(Frame::default());
+                    }
+                    self.block(body).map(|_| ())
                 }
-                match self.block(body) {
-                    Ok(_) => Ok(()),
-                    Err(stop) => Err(stop),
-                }
+                _ => Err(Stop::Killed),
             }
-            _ => Err(Stop::Killed),
-        };
-        let _ = self.events.send((self.id, Event::Done(outcome)));
+        }))
+        .unwrap_or_else(|_| {
+            Err(err(
+                0,
+                "the twin's interpreter failed on this program (a bug in the twin)",
+            ))
+        });
+        let _ = events.send((id, Event::Done(outcome)));
     }
 
     /// Sends `event` and waits for the machine's answer.
@@ -194,7 +203,10 @@ impl Walker {
                         Flow::Normal | Flow::Continue => {}
                     }
                     self.tick(line)?;
-                    k += step;
+                    let Some(next) = k.checked_add(step) else {
+                        break;
+                    };
+                    k = next;
                 }
             }
             Kind::Return(value) => {
@@ -379,24 +391,7 @@ impl Walker {
             _ => {}
         }
         let (x, y) = (self.expr(a, line)?, self.expr(b, line)?);
-        let r = match op {
-            BinaryOp::Xor => Ok(Value::Bool(
-                x.truth().map_err(|r| err(line, r))? != y.truth().map_err(|r| err(line, r))?,
-            )),
-            BinaryOp::Equal => Ok(Value::Bool(equal(&x, &y))),
-            BinaryOp::NotEqual => Ok(Value::Bool(!equal(&x, &y))),
-            BinaryOp::Less => order("<", &x, &y).map(Value::Bool),
-            BinaryOp::LessEqual => order("<=", &x, &y).map(Value::Bool),
-            BinaryOp::Greater => order(">", &x, &y).map(Value::Bool),
-            BinaryOp::GreaterEqual => order(">=", &x, &y).map(Value::Bool),
-            BinaryOp::Add => arithmetic('+', &x, &y),
-            BinaryOp::Subtract => arithmetic('-', &x, &y),
-            BinaryOp::Multiply => arithmetic('*', &x, &y),
-            BinaryOp::Divide => arithmetic('/', &x, &y),
-            BinaryOp::Remainder => arithmetic('%', &x, &y),
-            BinaryOp::And | BinaryOp::Or => unreachable_op(),
-        };
-        r.map_err(|r| err(line, r))
+        operate(op, &x, &y).map_err(|r| err(line, r))
     }
 
     fn call(
@@ -459,8 +454,25 @@ impl Walker {
     }
 }
 
-fn unreachable_op() -> Result<Value, String> {
-    Err("`and` and `or` are decided before their operands are both read".into())
+/// `x op y` on two values already read (the walker decides `and` and `or` before reading
+/// their right side; here they take both).
+fn operate(op: BinaryOp, x: &Value, y: &Value) -> Result<Value, String> {
+    match op {
+        BinaryOp::And => Ok(Value::Bool(x.truth()? && y.truth()?)),
+        BinaryOp::Or => Ok(Value::Bool(x.truth()? || y.truth()?)),
+        BinaryOp::Xor => Ok(Value::Bool(x.truth()? != y.truth()?)),
+        BinaryOp::Equal => Ok(Value::Bool(equal(x, y))),
+        BinaryOp::NotEqual => Ok(Value::Bool(!equal(x, y))),
+        BinaryOp::Less => order("<", x, y).map(Value::Bool),
+        BinaryOp::LessEqual => order("<=", x, y).map(Value::Bool),
+        BinaryOp::Greater => order(">", x, y).map(Value::Bool),
+        BinaryOp::GreaterEqual => order(">=", x, y).map(Value::Bool),
+        BinaryOp::Add => arithmetic('+', x, y),
+        BinaryOp::Subtract => arithmetic('-', x, y),
+        BinaryOp::Multiply => arithmetic('*', x, y),
+        BinaryOp::Divide => arithmetic('/', x, y),
+        BinaryOp::Remainder => arithmetic('%', x, y),
+    }
 }
 
 /// Index `k` into something of `len` elements.

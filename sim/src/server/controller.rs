@@ -666,11 +666,20 @@ pub struct Shared {
     pub stepped: Condvar,
     pub stopping: std::sync::atomic::AtomicBool,
     /// Whoever asked for every snapshot (a test comparing what a client read with what the
-    /// controller sent at that time, a recorder); a tap whose receiver is gone is dropped.
-    pub taps: Mutex<Vec<Sender<Snapshot>>>,
+    /// controller sent at that time, a recorder, a stream that must miss no control period);
+    /// a tap whose receiver is gone is dropped.
+    pub taps: Mutex<Vec<Tap>>,
     /// RTDE's input fields a connection has set up, by name: one client owns each (a second
     /// is answered `IN_USE`) until its connection closes.
     pub rtde_inputs: Mutex<std::collections::HashMap<String, u64>>,
+}
+
+/// Where every snapshot goes: all of them, or up to a backlog past which a reader that has
+/// fallen behind misses what does not fit.
+#[derive(Debug)]
+pub enum Tap {
+    Every(Sender<Snapshot>),
+    Buffered(std::sync::mpsc::SyncSender<Snapshot>),
 }
 
 impl Shared {
@@ -719,7 +728,16 @@ impl Shared {
     pub fn tap(&self) -> std::sync::mpsc::Receiver<Snapshot> {
         let (tx, rx) = std::sync::mpsc::channel();
         if let Ok(mut taps) = self.taps.lock() {
-            taps.push(tx);
+            taps.push(Tap::Every(tx));
+        }
+        rx
+    }
+
+    /// A receiver of every snapshot from now on while it keeps within `backlog` of them.
+    pub fn tap_buffered(&self, backlog: usize) -> std::sync::mpsc::Receiver<Snapshot> {
+        let (tx, rx) = std::sync::mpsc::sync_channel(backlog);
+        if let Ok(mut taps) = self.taps.lock() {
+            taps.push(Tap::Buffered(tx));
         }
         rx
     }
@@ -731,7 +749,13 @@ impl Shared {
         if let Ok(mut taps) = self.taps.lock()
             && !taps.is_empty()
         {
-            taps.retain(|tx| tx.send(snapshot).is_ok());
+            taps.retain(|tap| match tap {
+                Tap::Every(tx) => tx.send(snapshot).is_ok(),
+                Tap::Buffered(tx) => !matches!(
+                    tx.try_send(snapshot),
+                    Err(std::sync::mpsc::TrySendError::Disconnected(_))
+                ),
+            });
         }
     }
 }

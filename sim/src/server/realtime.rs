@@ -1,5 +1,6 @@
 //! The real-time interface (port 30003): a 1,140-byte packet of the controller's state every
-//! 8 ms of its time (a CB3 3.15's), from the connection's first moment, and URScript in, run as
+//! 8 ms of its time (a CB3 3.15's), from the first step after a client connects, and
+//! URScript in, run as
 //! the secondary interface runs it (ur_rtde's control interface sends its script here). The
 //! read-only variant (30013) streams the same and runs nothing. A script it cannot read is
 //! reported to the secondary clients, as the controller reports runtime errors.
@@ -70,22 +71,34 @@ fn doubles(v: &Value) -> Vec<f64> {
     }
 }
 
+/// Two seconds of world steps: a reader further behind than that misses packets.
+const BACKLOG_STEPS: usize = 480;
+
 /// A packet every control period of the world's time until the client leaves (a write fails
-/// or the reading half has seen it go) or the server stops.
+/// or the reading half has seen it go) or the server stops: each with the first step at or
+/// after its period's start, none skipped however the threads are scheduled.
 fn stream_state(shared: &Shared, mut writer: TcpStream, gone: &AtomicBool) {
-    let mut last_sent: Option<f64> = None;
+    let steps = shared.tap_buffered(BACKLOG_STEPS);
+    let mut due: Option<f64> = None;
     while !shared.stopping() && !gone.load(Ordering::Relaxed) {
-        let due = last_sent.map_or(f64::NEG_INFINITY, |t| t + PERIOD_S - 1e-9);
-        let Some(s) = shared.wait_for_time(due, Duration::from_millis(50)) else {
-            continue;
+        let s = match steps.recv_timeout(Duration::from_millis(50)) {
+            Ok(s) => s,
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => continue,
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break,
         };
-        last_sent = Some(match last_sent {
-            Some(t) if s.time_s < t + 2.0 * PERIOD_S => t + PERIOD_S,
-            _ => s.time_s,
-        });
+        let at = due.unwrap_or(s.time_s);
+        if s.time_s < at - 1e-9 {
+            continue;
+        }
         if writer.write_all(&packet(&s)).is_err() {
             break;
         }
+        // On to the next period; past any the reader fell too far behind for.
+        let mut next = at + PERIOD_S;
+        while next <= s.time_s - 1e-9 {
+            next += PERIOD_S;
+        }
+        due = Some(next);
     }
     let _ = writer.shutdown(std::net::Shutdown::Both);
 }
