@@ -1,9 +1,10 @@
 //! The URScript a pick-and-place cell sends a UR controller, both ways: written by the client
-//! from typed instructions, and read back, strictly, by the twin that serves the controller's
-//! interfaces. The subset is what the cell needs: `def … end` programs (or one bare statement,
-//! as the secondary interface also runs), `movej`, `movel`, `stopj`, the digital outputs,
-//! `sleep` and `textmsg`, with list and pose literals and keyword arguments. Anything else is
-//! refused with its line, as a controller reports a runtime error.
+//! from typed instructions, and read back into them, strictly (its round trip is tested and
+//! fuzzed; the twin itself runs whatever it is sent in [`crate::script`]'s interpreter). The
+//! subset is what the cell needs: `def … end` programs (or one bare statement, as the
+//! secondary interface also runs), `movej`, `movel`, `stopj`, the digital outputs, `sleep` and
+//! `textmsg`, with list and pose literals and keyword arguments. Anything else is refused with
+//! its line.
 
 use std::fmt::Write;
 
