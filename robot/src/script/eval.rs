@@ -404,7 +404,9 @@ impl Walker {
         if let Some(f) = program.functions.get(name) {
             return self.call_own(f, given, line);
         }
-        if let Some(r) = pure::call(name, given.clone()) {
+        // Checked first, so that a host call's arguments are not copied for nothing.
+        if pure::is_pure(name) {
+            let r = pure::call(name, given).unwrap_or_else(|| Err("not a pure built-in".into()));
             return r.map_err(|reason| err(line, format!("{name}: {reason}")));
         }
         self.ask(

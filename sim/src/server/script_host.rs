@@ -156,6 +156,15 @@ fn register(a: &Args, size: usize) -> Result<usize, String> {
         .ok_or_else(|| format!("register {k} out of 0..{}", size - 1))
 }
 
+/// The register bank a `read_input_*` or `read_output_*` call reads.
+fn bank_of<'c>(c: &'c Controller, name: &str) -> &'c super::registers::Bank {
+    if name.contains("input") {
+        &c.registers.input
+    } else {
+        &c.registers.output
+    }
+}
+
 impl ScriptHost<'_> {
     /// The joints of a `movej`/`movel` target: joints as given, a pose through the inverse
     /// kinematics nearest where the arm is.
@@ -400,29 +409,17 @@ impl ScriptHost<'_> {
             }
             "read_input_boolean_register" | "read_output_boolean_register" => {
                 let k = register(a, 128)?;
-                let bank = if name.contains("input") {
-                    &c.registers.input
-                } else {
-                    &c.registers.output
-                };
+                let bank = bank_of(c, name);
                 value(Value::Bool(bank.bits >> k & 1 == 1))
             }
             "read_input_integer_register" | "read_output_integer_register" => {
                 let k = register(a, 48)?;
-                let bank = if name.contains("input") {
-                    &c.registers.input
-                } else {
-                    &c.registers.output
-                };
+                let bank = bank_of(c, name);
                 value(Value::Int(i64::from(bank.int[k])))
             }
             "read_input_float_register" | "read_output_float_register" => {
                 let k = register(a, 48)?;
-                let bank = if name.contains("input") {
-                    &c.registers.input
-                } else {
-                    &c.registers.output
-                };
+                let bank = bank_of(c, name);
                 value(Value::Float(bank.double[k]))
             }
             "write_output_boolean_register" => {
