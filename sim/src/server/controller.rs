@@ -33,15 +33,11 @@ pub const PLAYING: u32 = 2;
 // When a move has arrived and when the fingers have stopped: as the in-process arm and
 // gripper have it.
 use crate::backend::{
-    ARRIVED_RAD, ARRIVED_RAD_PER_S, HOLDING_MARGIN_RAD, STALL_RAD_PER_S, STALL_S, finger_length_m,
-    tool0_from_tcp,
+    HOLDING_MARGIN_RAD, STALL_RAD_PER_S, STALL_S, finger_length_m, tool0_from_tcp,
 };
 /// Where the configurable and the tool outputs start in `actual_digital_output_bits`.
 const CONFIGURABLE_OUTPUT_BIT: u32 = 8;
 pub(super) const TOOL_OUTPUT_BIT: u32 = 16;
-/// When a move has arrived: within this of its goal on every joint (rad), each slower than
-/// this (rad/s).
-pub(super) const ARRIVAL_RAD: (f64, f64) = (ARRIVED_RAD, ARRIVED_RAD_PER_S);
 /// The primary and secondary interfaces' state packages: every 100 ms of the controller's
 /// time.
 const STATE_PERIOD_S: f64 = 0.1;
@@ -144,8 +140,6 @@ pub enum Verdict {
     Running,
     /// Not URScript, or calling what is not defined: refused as a controller refuses it.
     Invalid { line: usize, reason: String },
-    /// URScript, but beyond what the twin's controller runs so far.
-    Unsupported { line: usize, reason: String },
 }
 
 impl std::fmt::Debug for Controller {
@@ -273,7 +267,7 @@ impl Controller {
     pub fn received(&mut self, script: ReceivedScript) {
         match &script.verdict {
             Verdict::Running => {}
-            Verdict::Invalid { line, reason } | Verdict::Unsupported { line, reason } => {
+            Verdict::Invalid { line, reason } => {
                 self.log.push(format!(
                     "script refused ({}), line {line}: {reason}",
                     script.first_line

@@ -3,7 +3,8 @@
 //! A built-in that takes time answers with a [`Wait`] the controller polls every step: a move
 //! until the arm has arrived, `sleep` until its time, `sync` until the next control period.
 
-use super::controller::{ARRIVAL_RAD, Controller, TOOL_OUTPUT_BIT};
+use super::controller::{Controller, TOOL_OUTPUT_BIT};
+use crate::backend::{ARRIVED_RAD, ARRIVED_RAD_PER_S};
 use crate::world::{ArmPath, World};
 use twinpick_robot::script::pure::{Args, isometry, pose_of};
 use twinpick_robot::script::{Host, HostReply, ThreadId, Value};
@@ -505,8 +506,11 @@ impl Host for ScriptHost<'_> {
                     .joint_positions()
                     .iter()
                     .zip(goal)
-                    .all(|(a, b)| (a - b).abs() < ARRIVAL_RAD.0);
-                let still = w.joint_velocities().iter().all(|v| v.abs() < ARRIVAL_RAD.1);
+                    .all(|(a, b)| (a - b).abs() < ARRIVED_RAD);
+                let still = w
+                    .joint_velocities()
+                    .iter()
+                    .all(|v| v.abs() < ARRIVED_RAD_PER_S);
                 w.path_remaining_s() <= 0.0 && near && still
             }
         };

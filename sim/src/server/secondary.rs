@@ -96,9 +96,7 @@ pub(super) fn read_scripts(
                     Verdict::Running
                 }
             };
-            if let Verdict::Invalid { line, reason } | Verdict::Unsupported { line, reason } =
-                &verdict
-            {
+            if let Verdict::Invalid { line, reason } = &verdict {
                 reply(*line, reason.clone());
             }
             shared.controller().received(ReceivedScript {
