@@ -83,17 +83,36 @@ pub fn plan_linear_move(
     };
     // Waypoints every `step_m` of path at cruise speed (finer in time where it is slower).
     let steps = (length / motion.step_m).ceil().max(1.0) as usize;
+    tool_waypoints(params, limits, dynamics, start, duration, steps, |t| {
+        let s = s_at(t);
+        let pose = Isometry3::from_parts(
+            (from.translation.vector + dp * s).into(),
+            from.rotation.slerp(&goal.rotation, s),
+        );
+        (pose, s)
+    })
+}
+
+/// Joint waypoints at `steps` even times over `duration`, `tool0` where `pose_at(t)` puts it
+/// (with the fraction of the path it has covered, for the messages): each IK solution nearest
+/// the one before, refused where the path crosses a singularity or a joint would turn faster
+/// than its limit.
+pub(crate) fn tool_waypoints(
+    params: &UrParameters,
+    limits: &JointLimits,
+    dynamics: &DynamicLimits,
+    start: [f64; 6],
+    duration: f64,
+    steps: usize,
+    pose_at: impl Fn(f64) -> (Isometry3<f64>, f64),
+) -> Result<Vec<(f64, [f64; 6])>> {
     let dt = duration / steps as f64;
     let start_branch = branch(params, &start);
     let mut q = start;
     let mut out = vec![(0.0, start)];
     for k in 1..=steps {
         let t = (k as f64 * dt).min(duration);
-        let s = s_at(t);
-        let pose = Isometry3::from_parts(
-            (from.translation.vector + dp * s).into(),
-            from.rotation.slerp(&goal.rotation, s),
-        );
+        let (pose, s) = pose_at(t);
         let next = inverse_nearest(params, limits, &pose, &q).map_err(|e| match e {
             Error::Unreachable(m) | Error::Singular(m) => Error::Unreachable(format!(
                 "the line leaves the reachable set at {:.1} % of its length: {m}",

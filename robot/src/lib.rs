@@ -32,6 +32,7 @@
 #![forbid(unsafe_code)]
 
 pub mod arm;
+pub mod blend;
 pub mod calibration;
 pub mod cartesian;
 pub mod chain;

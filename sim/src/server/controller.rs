@@ -12,6 +12,7 @@ use std::f64::consts::FRAC_PI_2;
 use std::sync::mpsc::Sender;
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
+use twinpick_robot::blend::{blend_joint, blend_linear};
 use twinpick_robot::cartesian::LinearMove;
 use twinpick_robot::dashboard::{RobotMode, SafetyMode};
 use twinpick_robot::motion::plan_movej;
@@ -41,6 +42,9 @@ pub(super) const TOOL_OUTPUT_BIT: u32 = 16;
 /// The primary and secondary interfaces' state packages: every 100 ms of the controller's
 /// time.
 const STATE_PERIOD_S: f64 = 0.1;
+/// How far outside its radius a move may be when the next one comes and still blend: the
+/// part of a control period the tool travels while the program reaches the next move.
+const BLEND_SLACK_M: f64 = 0.002;
 /// How long powering on and releasing the brakes take, sim seconds.
 const POWER_STEP_S: f64 = 0.3;
 
@@ -86,6 +90,16 @@ pub struct Snapshot {
     pub registers: Registers,
 }
 
+/// A move given a blend radius: the next move blends out of it while the tool is within the
+/// radius of its target and on its way there.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Corner {
+    /// `tool0` at the move's target.
+    pub tool0: Isometry3<f64>,
+    pub joints: [f64; 6],
+    pub radius_m: f64,
+}
+
 /// A program the controller runs, and the connection that sent it.
 struct Running {
     machine: Machine<Wait>,
@@ -105,6 +119,8 @@ pub struct Controller {
     pending_mode: Option<(RobotMode, f64)>,
     safety_mode: SafetyMode,
     program: Option<Running>,
+    /// The last move, when it was given a blend radius.
+    pub(super) corner: Option<Corner>,
     /// `sec` programs, running beside the main one.
     secondary_programs: Vec<Running>,
     pub(super) digital_outputs: u64,
@@ -173,6 +189,7 @@ impl Controller {
             pending_mode: None,
             safety_mode: SafetyMode::Normal,
             program: None,
+            corner: None,
             secondary_programs: Vec::new(),
             digital_outputs: 0,
             analog_outputs: [0.0; 2],
@@ -233,6 +250,7 @@ impl Controller {
 
     /// Stops the main program's threads and holds the arm where it is.
     fn end_program(&mut self, w: &mut World) {
+        self.corner = None;
         if let Some(mut running) = self.program.take() {
             let mut host = ScriptHost {
                 controller: self,
@@ -346,13 +364,30 @@ impl Controller {
         });
     }
 
-    /// Plans one move from where the arm is.
+    /// Where the TCP is with `tool0` at `tool0`.
+    pub(super) fn tcp_of(&self, tool0: &Isometry3<f64>) -> nalgebra::Vector3<f64> {
+        (tool0 * self.tool0_from_tcp).translation.vector
+    }
+
+    /// The corner a move starting now blends out of: the last move's, if it had a radius and
+    /// the arm is still on its way within it.
+    pub(super) fn blend_corner(&mut self, w: &World) -> Option<Corner> {
+        let corner = self.corner.take()?;
+        let here = forward(&self.model.params, &w.joint_positions());
+        let distance = (self.tcp_of(&here) - self.tcp_of(&corner.tool0)).norm();
+        (w.path_remaining_s() > 0.0 && distance <= corner.radius_m + BLEND_SLACK_M)
+            .then_some(corner)
+    }
+
+    /// Plans one move from where the arm is, blending out of `corner` when given.
     pub(super) fn plan(
         &self,
         w: &World,
         instruction: &Instruction,
+        corner: Option<&Corner>,
     ) -> Result<ArmPath, MoveRefused> {
         let start = w.joint_positions();
+        let start_velocity = w.joint_velocities();
         let goal_joints = |target: &Target| -> Result<[f64; 6], MoveRefused> {
             match target {
                 Target::Joints(q) => Ok(*q),
@@ -387,6 +422,17 @@ impl Controller {
             } => {
                 let goal = goal_joints(target)?;
                 within_limits(&goal)?;
+                if let Some(corner) = corner {
+                    return Ok(ArmPath::Samples(blend_joint(
+                        &self.model.dynamics,
+                        start,
+                        start_velocity,
+                        corner.joints,
+                        goal,
+                        *a,
+                        *v,
+                    )?));
+                }
                 let mut plan = plan_movej(start, goal, *a, *v)?;
                 if *t > 0.0 && plan.duration_secs > 0.0 {
                     // A time given overrides a and v: the same profile, stretched to it.
@@ -401,9 +447,20 @@ impl Controller {
                     Target::Joints(q) => forward(&self.model.params, q),
                 };
                 let motion = LinearMove::at(*v, *a);
-                Ok(ArmPath::Samples(
-                    self.model.straight_line(start, &goal, &motion)?,
-                ))
+                let m = &self.model;
+                Ok(ArmPath::Samples(match corner {
+                    Some(corner) => blend_linear(
+                        &m.params,
+                        &m.limits,
+                        &m.dynamics,
+                        start,
+                        start_velocity,
+                        &corner.tool0,
+                        &goal,
+                        &motion,
+                    )?,
+                    None => m.straight_line(start, &goal, &motion)?,
+                }))
             }
             other => Err(MoveRefused::NotAMove(format!("{other:?}"))),
         }

@@ -3,7 +3,7 @@
 //! A built-in that takes time answers with a [`Wait`] the controller polls every step: a move
 //! until the arm has arrived, `sleep` until its time, `sync` until the next control period.
 
-use super::controller::{Controller, TOOL_OUTPUT_BIT};
+use super::controller::{Controller, Corner, TOOL_OUTPUT_BIT};
 use crate::backend::{ARRIVED_RAD, ARRIVED_RAD_PER_S};
 use crate::world::{ArmPath, World};
 use twinpick_robot::script::pure::{Args, isometry, pose_of};
@@ -18,6 +18,13 @@ pub const CONTROL_PERIOD_S: f64 = 0.008;
 pub enum Wait {
     /// Until the arm is at `goal` and still.
     Motion { goal: [f64; 6] },
+    /// Until the TCP is within `radius_m` of `corner` (where the next move may blend out of
+    /// this one), or the arm has arrived at `goal`.
+    Blend {
+        goal: [f64; 6],
+        corner: nalgebra::Vector3<f64>,
+        radius_m: f64,
+    },
     /// Until the world's clock reads this, s.
     Until(f64),
 }
@@ -179,14 +186,31 @@ impl ScriptHost<'_> {
         }
     }
 
-    fn start_move(&mut self, instruction: &Instruction) -> Result<HostReply<Wait>, String> {
+    /// Starts a move (blended out of the last one if that had a radius and the arm is still
+    /// within it); with a blend radius `r` the program goes on once the TCP is within `r` of
+    /// the target.
+    fn start_move(&mut self, instruction: &Instruction, r: f64) -> Result<HostReply<Wait>, String> {
+        let corner = self.controller.blend_corner(self.world);
         let path = self
             .controller
-            .plan(self.world, instruction)
+            .plan(self.world, instruction, corner.as_ref())
             .map_err(|e| e.to_string())?;
         let goal = path.end();
         self.world.follow(path);
-        Ok(HostReply::Wait(Wait::Motion { goal }))
+        if !(r > 0.0 && r.is_finite()) {
+            return Ok(HostReply::Wait(Wait::Motion { goal }));
+        }
+        let tool0 = forward(&self.controller.model.params, &goal);
+        self.controller.corner = Some(Corner {
+            tool0,
+            joints: goal,
+            radius_m: r,
+        });
+        Ok(HostReply::Wait(Wait::Blend {
+            goal,
+            corner: self.controller.tcp_of(&tool0),
+            radius_m: r,
+        }))
     }
 
     fn run(&mut self, name: &str, a: &Args) -> Result<HostReply<Wait>, String> {
@@ -227,7 +251,7 @@ impl ScriptHost<'_> {
                         r,
                     }
                 };
-                self.start_move(&instruction)
+                self.start_move(&instruction, r)
             }
             "servoj" | "speedj" => {
                 if self.secondary {
@@ -253,11 +277,13 @@ impl ScriptHost<'_> {
                         ));
                     }
                 }
+                c.corner = None;
                 w.follow(ArmPath::Samples(vec![(0.0, q), (t, goal)]));
                 Ok(HostReply::Wait(Wait::Until(w.time_s() + t)))
             }
             "stopj" | "stopl" => {
                 a.number(0, "a")?;
+                c.corner = None;
                 w.hold();
                 value(Value::None)
             }
@@ -498,27 +524,36 @@ impl Host for ScriptHost<'_> {
     }
 
     fn poll(&mut self, _thread: ThreadId, wait: &Wait) -> Option<Value> {
+        let arrived = |w: &World, goal: &[f64; 6]| {
+            let near = w
+                .joint_positions()
+                .iter()
+                .zip(goal)
+                .all(|(a, b)| (a - b).abs() < ARRIVED_RAD);
+            let still = w
+                .joint_velocities()
+                .iter()
+                .all(|v| v.abs() < ARRIVED_RAD_PER_S);
+            w.path_remaining_s() <= 0.0 && near && still
+        };
         let done = match wait {
             Wait::Until(t) => self.world.time_s() >= *t,
-            Wait::Motion { goal } => {
-                let w = &*self.world;
-                let near = w
-                    .joint_positions()
-                    .iter()
-                    .zip(goal)
-                    .all(|(a, b)| (a - b).abs() < ARRIVED_RAD);
-                let still = w
-                    .joint_velocities()
-                    .iter()
-                    .all(|v| v.abs() < ARRIVED_RAD_PER_S);
-                w.path_remaining_s() <= 0.0 && near && still
+            Wait::Motion { goal } => arrived(self.world, goal),
+            Wait::Blend {
+                goal,
+                corner,
+                radius_m,
+            } => {
+                let here = forward(&self.controller.model.params, &self.world.joint_positions());
+                (self.controller.tcp_of(&here) - corner).norm() < *radius_m
+                    || arrived(self.world, goal)
             }
         };
         done.then_some(Value::None)
     }
 
     fn abandon(&mut self, _thread: ThreadId, wait: Wait) {
-        if let Wait::Motion { .. } = wait {
+        if let Wait::Motion { .. } | Wait::Blend { .. } = wait {
             self.world.hold();
         }
     }

@@ -6,6 +6,7 @@ mod support;
 
 mod arm;
 mod belt;
+mod blends;
 mod camera;
 mod catalog;
 mod clutter;

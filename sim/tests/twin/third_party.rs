@@ -384,8 +384,30 @@ fn ur_rtde_s_control_interface_moves_the_twin() {
         end < 5e-3,
         "servoJ ended {end} rad from where the sweep ends"
     );
+    // The blended path ends on its last waypoint, cuts its corner inside the 2 cm radius and
+    // keeps moving through it.
+    assert_eq!(seen["path_ok"], true, "{seen}");
+    assert_eq!(seen["path_done"], true, "{seen}");
+    let path_error = worst(&six("path_end")[..3], &six("path_target")[..3]);
+    assert!(path_error < 1e-3, "the path ended {path_error} m off");
+    let closest = seen["path_closest_to_corner"].as_f64().unwrap_or(0.0);
+    assert!(
+        (0.003..0.02).contains(&closest),
+        "the path passed {closest} m from its blended corner"
+    );
+    let slowest = seen["path_slowest_near_corner"].as_f64().unwrap_or(0.0);
+    assert!(
+        slowest > 0.05,
+        "the tool slowed to {slowest} m/s at the corner"
+    );
     assert_eq!(seen["program_running_before_stop"], true, "{seen}");
     assert_eq!(seen["program_running_after_stop"], false, "{seen}");
+    // After a disconnect the library reconnects, its script runs again and moves the arm.
+    assert_eq!(seen["reconnected"], true, "{seen}");
+    assert_eq!(seen["running_after_reconnect"], true, "{seen}");
+    assert_eq!(seen["movej_after_reconnect_ok"], true, "{seen}");
+    let back = worst(&six("after_reconnect_movej"), &six("start"));
+    assert!(back < 1e-3, "moveJ after reconnecting ended {back} rad off");
 }
 
 #[test]
