@@ -72,8 +72,8 @@ modes!(
     }
 );
 
-/// The commands a cell sends.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// The commands a cell or a client library sends.
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Command {
     PowerOn,
     PowerOff,
@@ -83,41 +83,69 @@ pub enum Command {
     UnlockProtectiveStop,
     CloseSafetyPopup,
     Stop,
+    Play,
+    Pause,
+    /// `load <program>`: the path as given, case kept.
+    Load(String),
+    ProgramState,
+    Running,
+    GetLoadedProgram,
+    IsInRemoteControl,
+    GetSerialNumber,
+    GetRobotModel,
     PolyscopeVersion,
     Quit,
 }
 
-impl Command {
-    const ALL: [(Command, &'static str); 10] = [
-        (Command::PowerOn, "power on"),
-        (Command::PowerOff, "power off"),
-        (Command::BrakeRelease, "brake release"),
-        (Command::RobotMode, "robotmode"),
-        (Command::SafetyMode, "safetymode"),
-        (Command::UnlockProtectiveStop, "unlock protective stop"),
-        (Command::CloseSafetyPopup, "close safety popup"),
-        (Command::Stop, "stop"),
-        (Command::PolyscopeVersion, "polyscopeversion"),
-        (Command::Quit, "quit"),
-    ];
+/// The commands that are one fixed line, with that line (lower case: the server reads any).
+const FIXED: [(Command, &str); 18] = [
+    (Command::PowerOn, "power on"),
+    (Command::PowerOff, "power off"),
+    (Command::BrakeRelease, "brake release"),
+    (Command::RobotMode, "robotmode"),
+    (Command::SafetyMode, "safetymode"),
+    (Command::UnlockProtectiveStop, "unlock protective stop"),
+    (Command::CloseSafetyPopup, "close safety popup"),
+    (Command::Stop, "stop"),
+    (Command::Play, "play"),
+    (Command::Pause, "pause"),
+    (Command::ProgramState, "programstate"),
+    (Command::Running, "running"),
+    (Command::GetLoadedProgram, "get loaded program"),
+    (Command::IsInRemoteControl, "is in remote control"),
+    (Command::GetSerialNumber, "get serial number"),
+    (Command::GetRobotModel, "get robot model"),
+    (Command::PolyscopeVersion, "polyscopeversion"),
+    (Command::Quit, "quit"),
+];
 
+impl Command {
     /// The line to send, newline included.
-    pub fn line(self) -> String {
-        format!(
-            "{}\n",
-            Self::ALL.iter().find(|c| c.0 == self).map_or("", |c| c.1)
-        )
+    pub fn line(&self) -> String {
+        match self {
+            Command::Load(path) => format!("load {path}\n"),
+            fixed => format!(
+                "{}\n",
+                FIXED.iter().find(|c| &c.0 == fixed).map_or("", |c| c.1)
+            ),
+        }
     }
 
-    /// A line as the server reads it: case and surrounding blanks do not matter; a line it
-    /// does not know gives the reply a controller gives (`could not understand: '…'`).
+    /// A line as the server reads it: case and surrounding blanks do not matter (but a
+    /// program's path keeps its case); a line it does not know gives the reply a controller
+    /// gives (`could not understand: '…'`).
     pub fn parse(line: &str) -> Result<Command, NotUnderstood> {
-        let words = line.trim().to_ascii_lowercase();
-        Self::ALL
-            .iter()
-            .find(|c| c.1 == words)
-            .map(|c| c.0)
-            .ok_or_else(|| NotUnderstood(line.trim().to_string()))
+        let trimmed = line.trim();
+        let words = trimmed.to_ascii_lowercase();
+        if let Some(fixed) = FIXED.iter().find(|c| c.1 == words) {
+            return Ok(fixed.0.clone());
+        }
+        match trimmed.split_once(char::is_whitespace) {
+            Some((verb, path)) if verb.eq_ignore_ascii_case("load") && !path.trim().is_empty() => {
+                Ok(Command::Load(path.trim().to_string()))
+            }
+            _ => Err(NotUnderstood(trimmed.to_string())),
+        }
     }
 }
 
@@ -126,26 +154,101 @@ impl Command {
 #[error("could not understand: '{0}'")]
 pub struct NotUnderstood(pub String);
 
-/// The server's reply line to `command` on a robot in `robot` and `safety` modes (no newline).
-pub fn reply(command: Command, robot: RobotMode, safety: SafetyMode) -> String {
+/// Where the loaded program is, as `programState` names it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ProgramState {
+    Stopped,
+    Playing,
+    Paused,
+}
+
+impl ProgramState {
+    pub fn name(self) -> &'static str {
+        match self {
+            ProgramState::Stopped => "STOPPED",
+            ProgramState::Playing => "PLAYING",
+            ProgramState::Paused => "PAUSED",
+        }
+    }
+}
+
+/// What the server's replies are made of: the controller as of the command.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ServerState {
+    pub robot: RobotMode,
+    pub safety: SafetyMode,
+    pub program: ProgramState,
+    /// The loaded program's path, as `load` was given it.
+    pub loaded: Option<String>,
+    pub serial_number: String,
+    pub robot_model: String,
+}
+
+/// Why a command that acts did not.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Refusal {
+    /// `play`, `pause` or `stop` with nothing for it to act on, or a robot that cannot.
+    CannotExecute,
+    /// `load` of a program that is not there.
+    NotFound,
+    /// `load` of a file that is not a program the controller can read.
+    Unreadable,
+}
+
+/// The server's reply line to `command` (no newline): `state` is the controller as of the
+/// command, `refused` why it did not act (`None`: it did).
+pub fn reply(command: &Command, state: &ServerState, refused: Option<Refusal>) -> String {
+    let failed = |verb: &str| format!("Failed to execute: {verb}");
     match command {
         Command::PowerOn => "Powering on".into(),
         Command::PowerOff => "Powering off".into(),
         Command::BrakeRelease => "Brake releasing".into(),
-        Command::RobotMode => format!("Robotmode: {}", robot.name()),
-        Command::SafetyMode => format!("Safetymode: {}", safety.name()),
+        Command::RobotMode => format!("Robotmode: {}", state.robot.name()),
+        Command::SafetyMode => format!("Safetymode: {}", state.safety.name()),
         Command::UnlockProtectiveStop => {
-            if safety == SafetyMode::ProtectiveStop {
+            if state.safety == SafetyMode::ProtectiveStop {
                 "Protective stop releasing".into()
             } else {
                 "Cannot unlock protective stop until 5s after occurrence. Always inspect cause of protective stop before unlocking".into()
             }
         }
         Command::CloseSafetyPopup => "closing safety popup".into(),
+        Command::Stop if refused.is_some() => failed("stop"),
         Command::Stop => "Stopped".into(),
+        Command::Play if refused.is_some() => failed("play"),
+        Command::Play => "Starting program".into(),
+        Command::Pause if refused.is_some() => failed("pause"),
+        Command::Pause => "Pausing program".into(),
+        Command::Load(path) => match refused {
+            None => format!("Loading program: {path}"),
+            Some(Refusal::NotFound) => format!("File not found: {path}"),
+            Some(_) => format!("Error while loading program: {path}"),
+        },
+        Command::ProgramState => format!(
+            "{} {}",
+            state.program.name(),
+            state.loaded.as_deref().map_or("<unnamed>", program_name)
+        ),
+        Command::Running => format!(
+            "Program running: {}",
+            state.program == ProgramState::Playing
+        ),
+        Command::GetLoadedProgram => match &state.loaded {
+            Some(path) => format!("Loaded program: {path}"),
+            None => "No program loaded".into(),
+        },
+        // The twin takes commands from the network at all times, as a robot in remote control.
+        Command::IsInRemoteControl => "true".into(),
+        Command::GetSerialNumber => state.serial_number.clone(),
+        Command::GetRobotModel => state.robot_model.clone(),
         Command::PolyscopeVersion => POLYSCOPE_VERSION.into(),
         Command::Quit => "Disconnected".into(),
     }
+}
+
+/// A program's file name, without its folders: what `programState` shows.
+pub fn program_name(path: &str) -> &str {
+    path.rsplit('/').next().unwrap_or(path)
 }
 
 /// The mode a `robotmode` or `safetymode` reply names.
@@ -167,32 +270,78 @@ pub fn safety_mode_of(reply: &str) -> Option<SafetyMode> {
 mod tests {
     use super::*;
 
+    fn state(robot: RobotMode, safety: SafetyMode) -> ServerState {
+        ServerState {
+            robot,
+            safety,
+            program: ProgramState::Stopped,
+            loaded: None,
+            serial_number: "2018300001".into(),
+            robot_model: "UR10".into(),
+        }
+    }
+
     #[test]
     fn commands_and_replies_read_back() {
-        for (c, _) in Command::ALL {
+        for (c, _) in FIXED {
             assert_eq!(Command::parse(&c.line()), Ok(c));
         }
+        let load = Command::Load("/programs/Pick Cans.urp".into());
+        assert_eq!(Command::parse(&load.line()), Ok(load));
         assert_eq!(Command::parse("  Power On \r"), Ok(Command::PowerOn));
+        assert_eq!(
+            Command::parse("PolyscopeVersion"),
+            Ok(Command::PolyscopeVersion)
+        );
         let refused = Command::parse("fly away").expect_err("no such command");
         assert_eq!(refused.to_string(), "could not understand: 'fly away'");
-        let mode = reply(Command::RobotMode, RobotMode::Running, SafetyMode::Normal);
+        assert!(Command::parse("load ").is_err());
+        let s = state(RobotMode::Running, SafetyMode::Normal);
+        let mode = reply(&Command::RobotMode, &s, None);
         assert_eq!(mode, "Robotmode: RUNNING");
         assert_eq!(robot_mode_of(&mode), Some(RobotMode::Running));
-        let safety = reply(
-            Command::SafetyMode,
-            RobotMode::Idle,
-            SafetyMode::ProtectiveStop,
-        );
+        let stopped = state(RobotMode::Idle, SafetyMode::ProtectiveStop);
+        let safety = reply(&Command::SafetyMode, &stopped, None);
         assert_eq!(safety_mode_of(&safety), Some(SafetyMode::ProtectiveStop));
         assert_eq!(
-            reply(
-                Command::UnlockProtectiveStop,
-                RobotMode::Running,
-                SafetyMode::ProtectiveStop
-            ),
+            reply(&Command::UnlockProtectiveStop, &stopped, None),
             "Protective stop releasing"
         );
         assert_eq!(robot_mode_of("Robotmode: FLYING"), None);
+    }
+
+    #[test]
+    fn program_commands_say_what_became_of_them() {
+        let mut s = state(RobotMode::Running, SafetyMode::Normal);
+        let load = Command::Load("/programs/pick.urp".into());
+        assert_eq!(
+            reply(&load, &s, Some(Refusal::NotFound)),
+            "File not found: /programs/pick.urp"
+        );
+        assert_eq!(reply(&Command::ProgramState, &s, None), "STOPPED <unnamed>");
+        assert_eq!(
+            reply(&Command::GetLoadedProgram, &s, None),
+            "No program loaded"
+        );
+        assert_eq!(
+            reply(&Command::Play, &s, Some(Refusal::CannotExecute)),
+            "Failed to execute: play"
+        );
+        assert_eq!(
+            reply(&load, &s, None),
+            "Loading program: /programs/pick.urp"
+        );
+        s.loaded = Some("/programs/pick.urp".into());
+        s.program = ProgramState::Playing;
+        assert_eq!(reply(&Command::ProgramState, &s, None), "PLAYING pick.urp");
+        assert_eq!(reply(&Command::Running, &s, None), "Program running: true");
+        assert_eq!(
+            reply(&Command::GetLoadedProgram, &s, None),
+            "Loaded program: /programs/pick.urp"
+        );
+        s.program = ProgramState::Paused;
+        assert_eq!(reply(&Command::Running, &s, None), "Program running: false");
+        assert_eq!(reply(&Command::GetSerialNumber, &s, None), "2018300001");
     }
 
     #[test]

@@ -38,6 +38,10 @@ pub struct TwinArgs {
     /// Boot with the arm powered off, brakes on, as a real controller does.
     #[arg(long)]
     pub powered_off: bool,
+    /// Folder of URScript programs the dashboard's `load` finds (`load pick.urp` reads
+    /// `pick.urp` or `pick.script` in it), as programs saved on a controller.
+    #[arg(long, value_name = "DIR")]
+    pub programs: Option<PathBuf>,
     /// Stop after this many wall seconds.
     #[arg(long = "for", value_name = "SECONDS")]
     pub run_for: Option<f64>,
@@ -67,6 +71,7 @@ pub fn run(args: &TwinArgs) -> Result<()> {
         port_offset: Some(args.port_offset),
         speed,
         powered_on: !args.powered_off,
+        programs: args.programs.clone(),
         ..ServerConfig::default()
     };
     let server = TwinServer::start(world, &config)?;

@@ -14,7 +14,7 @@ use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 use twinpick_robot::blend::{blend_joint, blend_linear};
 use twinpick_robot::cartesian::LinearMove;
-use twinpick_robot::dashboard::{RobotMode, SafetyMode};
+use twinpick_robot::dashboard::{ProgramState, Refusal, RobotMode, SafetyMode, ServerState};
 use twinpick_robot::motion::plan_movej;
 use twinpick_robot::planner::MotionModel;
 use twinpick_robot::robot_state::RobotState;
@@ -30,6 +30,13 @@ use twinpick_robot::urscript::{Instruction, Target};
 /// RTDE's `runtime_state` values.
 pub const STOPPED: u32 = 1;
 pub const PLAYING: u32 = 2;
+pub const PAUSED: u32 = 4;
+
+/// The client a program played from the dashboard runs for: no connection, so that it runs on
+/// when the dashboard's connection closes.
+const DASHBOARD_CLIENT: u64 = u64::MAX;
+/// The largest program file `load` reads.
+const MAX_PROGRAM_BYTES: u64 = 1 << 20;
 
 // When a move has arrived and when the fingers have stopped: as the in-process arm and
 // gripper have it.
@@ -119,6 +126,12 @@ pub struct Controller {
     pending_mode: Option<(RobotMode, f64)>,
     safety_mode: SafetyMode,
     program: Option<Running>,
+    /// The main program is paused: its threads wait and the arm holds on its path.
+    paused: bool,
+    /// The program the dashboard loaded, with the path it was given.
+    loaded: Option<(String, twinpick_robot::script::Program)>,
+    /// Where `load` finds programs; none: it finds none.
+    pub(super) programs_dir: Option<std::path::PathBuf>,
     /// The last move, when it was given a blend radius.
     pub(super) corner: Option<Corner>,
     /// `sec` programs, running beside the main one.
@@ -189,6 +202,9 @@ impl Controller {
             pending_mode: None,
             safety_mode: SafetyMode::Normal,
             program: None,
+            paused: false,
+            loaded: None,
+            programs_dir: None,
             corner: None,
             secondary_programs: Vec::new(),
             digital_outputs: 0,
@@ -251,6 +267,10 @@ impl Controller {
     /// Stops the main program's threads and holds the arm where it is.
     fn end_program(&mut self, w: &mut World) {
         self.corner = None;
+        if self.paused {
+            self.paused = false;
+            w.set_speed_fraction(self.speed_slider);
+        }
         if let Some(mut running) = self.program.take() {
             let mut host = ScriptHost {
                 controller: self,
@@ -344,6 +364,107 @@ impl Controller {
         lock(&self.world).unlock_protective_stop();
         self.safety_mode = SafetyMode::Normal;
         true
+    }
+
+    /// The dashboard's `load`: a URScript file from the programs folder, read and checked
+    /// as a program sent over the network is. The controller's own folder prefix
+    /// (`/programs/`) is taken off, and a `.urp` name finds the `.script` of the same name.
+    pub fn load(&mut self, path: &str) -> Result<(), Refusal> {
+        let dir = self.programs_dir.clone().ok_or(Refusal::NotFound)?;
+        let relative = path
+            .strip_prefix("/programs/")
+            .unwrap_or(path)
+            .trim_start_matches('/');
+        let relative = std::path::Path::new(relative);
+        // Nothing outside the folder: the twin serves whoever can reach it.
+        if relative
+            .components()
+            .any(|c| !matches!(c, std::path::Component::Normal(_)))
+        {
+            return Err(Refusal::NotFound);
+        }
+        let mut candidates = vec![dir.join(relative)];
+        if relative.extension().is_some_and(|e| e == "urp") {
+            candidates.push(dir.join(relative.with_extension("script")));
+        }
+        let file = candidates
+            .iter()
+            .find(|f| f.is_file())
+            .ok_or(Refusal::NotFound)?;
+        let too_big = std::fs::metadata(file).map_or(true, |m| m.len() > MAX_PROGRAM_BYTES);
+        let text = if too_big {
+            None
+        } else {
+            std::fs::read_to_string(file).ok()
+        };
+        let Some(text) = text else {
+            self.log.push(format!(
+                "load {path}: {} is not a text file of at most {MAX_PROGRAM_BYTES} bytes",
+                file.display()
+            ));
+            return Err(Refusal::Unreadable);
+        };
+        match twinpick_robot::script::read(&text) {
+            Ok(program) => {
+                self.loaded = Some((path.to_string(), program));
+                Ok(())
+            }
+            Err(e) => {
+                self.log.push(format!(
+                    "load {path}: {}, line {}: {}",
+                    file.display(),
+                    e.line,
+                    e.reason
+                ));
+                Err(Refusal::Unreadable)
+            }
+        }
+    }
+
+    /// The dashboard's `play`: resumes a paused program, or runs the loaded one.
+    pub fn play(&mut self) -> Result<(), Refusal> {
+        if self.robot_mode != RobotMode::Running || self.safety_mode != SafetyMode::Normal {
+            return Err(Refusal::CannotExecute);
+        }
+        if self.paused {
+            self.paused = false;
+            lock(&self.world).set_speed_fraction(self.speed_slider);
+            return Ok(());
+        }
+        if self.program.is_some() {
+            return Ok(());
+        }
+        let (_, program) = self.loaded.clone().ok_or(Refusal::CannotExecute)?;
+        self.submit(program, DASHBOARD_CLIENT);
+        Ok(())
+    }
+
+    /// The dashboard's `pause`: the main program's threads wait where they are and the arm
+    /// slows to a stop on its path (ramped, as the speed slider at 0), to go on along it when
+    /// played again.
+    pub fn pause(&mut self) -> Result<(), Refusal> {
+        if self.program.is_none() || self.paused {
+            return Err(Refusal::CannotExecute);
+        }
+        self.paused = true;
+        lock(&self.world).set_speed_fraction(0.0);
+        Ok(())
+    }
+
+    /// What the dashboard says of the controller.
+    pub fn dashboard_state(&self, serial_number: &str) -> ServerState {
+        ServerState {
+            robot: self.robot_mode,
+            safety: self.safety_mode,
+            program: match (&self.program, self.paused) {
+                (None, _) => ProgramState::Stopped,
+                (Some(_), false) => ProgramState::Playing,
+                (Some(_), true) => ProgramState::Paused,
+            },
+            loaded: self.loaded.as_ref().map(|(path, _)| path.clone()),
+            serial_number: serial_number.to_string(),
+            robot_model: "UR10".into(),
+        }
     }
 
     /// Ends the running program with an error every secondary client is told of; `w` is the
@@ -530,7 +651,9 @@ impl Controller {
             && fraction.is_finite()
         {
             self.speed_slider = fraction.clamp(0.0, 1.0);
-            w.set_speed_fraction(self.speed_slider);
+            if !self.paused {
+                w.set_speed_fraction(self.speed_slider);
+            }
         }
         for (name, value) in fields {
             self.registers.write_input(name, value);
@@ -572,7 +695,9 @@ impl Controller {
             self.runtime_error(&mut w, &name, 0, text);
         }
         // The programs' threads run up to what takes time, before the step.
-        if let Some(mut running) = self.program.take() {
+        if !self.paused
+            && let Some(mut running) = self.program.take()
+        {
             {
                 let mut host = ScriptHost {
                     controller: self,
@@ -643,7 +768,7 @@ impl Controller {
             emergency_stopped: false,
             protective_stopped: s.safety_mode == SafetyMode::ProtectiveStop,
             program_running: s.runtime_state == PLAYING,
-            program_paused: false,
+            program_paused: s.runtime_state == PAUSED,
             robot_mode: s.robot_mode.code() as i8,
             target_speed_fraction: s.speed_slider,
             speed_scaling: 1.0,
@@ -691,10 +816,10 @@ impl Controller {
             tcp: pose_vector(&(forward(&self.model.params, &q) * self.tool0_from_tcp)),
             robot_mode: self.robot_mode,
             safety_mode: self.safety_mode,
-            runtime_state: if self.program.is_some() {
-                PLAYING
-            } else {
-                STOPPED
+            runtime_state: match (&self.program, self.paused) {
+                (None, _) => STOPPED,
+                (Some(_), false) => PLAYING,
+                (Some(_), true) => PAUSED,
             },
             digital_inputs: inputs,
             digital_outputs: self.digital_outputs,
@@ -723,6 +848,8 @@ pub struct Shared {
     /// RTDE's input fields a connection has set up, by name: one client owns each (a second
     /// is answered `IN_USE`) until its connection closes.
     pub rtde_inputs: Mutex<std::collections::HashMap<String, u64>>,
+    /// What `get serial number` answers.
+    pub serial_number: String,
 }
 
 /// Where every snapshot goes: all of them, or up to a backlog past which a reader that has

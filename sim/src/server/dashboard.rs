@@ -8,7 +8,7 @@ use std::io::{BufReader, Write};
 use std::net::TcpStream;
 use std::sync::Arc;
 use std::time::Duration;
-use twinpick_robot::dashboard::{Command, GREETING, reply};
+use twinpick_robot::dashboard::{Command, GREETING, ServerState, reply};
 
 /// Longer than any dashboard command (`load` takes a path).
 const MAX_LINE: usize = 1024;
@@ -41,22 +41,41 @@ pub fn serve(shared: Arc<Shared>, stream: TcpStream) {
         let answer = match Command::parse(&text) {
             Ok(command) => {
                 let mut c = shared.controller();
-                let (robot, safety) = (c.robot_mode(), c.safety_mode());
-                match command {
-                    Command::PowerOn => c.power_on(),
-                    Command::PowerOff => c.power_off(),
-                    Command::BrakeRelease => c.release_brakes(),
+                // The modes as the command found them; the program's state as it left it.
+                let before = c.dashboard_state(&shared.serial_number);
+                let refused = match &command {
+                    Command::Play => c.play().err(),
+                    Command::Pause => c.pause().err(),
+                    Command::Load(path) => c.load(path).err(),
+                    Command::PowerOn => {
+                        c.power_on();
+                        None
+                    }
+                    Command::PowerOff => {
+                        c.power_off();
+                        None
+                    }
+                    Command::BrakeRelease => {
+                        c.release_brakes();
+                        None
+                    }
                     Command::UnlockProtectiveStop => {
                         c.unlock_protective_stop();
+                        None
                     }
-                    Command::Stop => c.stop_program(),
-                    Command::RobotMode
-                    | Command::SafetyMode
-                    | Command::CloseSafetyPopup
-                    | Command::PolyscopeVersion
-                    | Command::Quit => {}
-                }
-                let answer = reply(command, robot, safety);
+                    Command::Stop => {
+                        c.stop_program();
+                        None
+                    }
+                    _ => None,
+                };
+                let after = c.dashboard_state(&shared.serial_number);
+                let state = ServerState {
+                    program: after.program,
+                    loaded: after.loaded,
+                    ..before
+                };
+                let answer = reply(&command, &state, refused);
                 if command == Command::Quit {
                     let _ = send_line(&mut writer, &answer);
                     return;

@@ -42,6 +42,11 @@ pub struct ServerConfig {
     pub powered_on: bool,
     /// Which I/O the gripper is wired to: the client's defaults.
     pub gripper: GripperIo,
+    /// The folder the dashboard's `load` reads URScript programs from (`load pick.urp` finds
+    /// `pick.urp` or `pick.script` there); none: `load` finds nothing.
+    pub programs: Option<std::path::PathBuf>,
+    /// What the dashboard's `get serial number` answers (digits, as a controller's).
+    pub serial_number: String,
 }
 
 impl Default for ServerConfig {
@@ -52,6 +57,8 @@ impl Default for ServerConfig {
             speed: Some(1.0),
             powered_on: true,
             gripper: GripperIo::default(),
+            programs: None,
+            serial_number: "20183000001".into(),
         }
     }
 }
@@ -146,7 +153,27 @@ impl TwinServer {
         }
         let camera =
             XtionSim::new(world.clone()).map_err(|e| ServerError::Camera(e.to_string()))?;
-        let controller = Controller::new(world, config.gripper.clone(), config.powered_on);
+        if !config.serial_number.bytes().all(|b| b.is_ascii_digit())
+            || config.serial_number.is_empty()
+        {
+            return Err(ServerError::Setting {
+                field: "serial_number",
+                reason: format!(
+                    "expected digits, as a controller's (clients check), got {:?}",
+                    config.serial_number
+                ),
+            });
+        }
+        if let Some(dir) = &config.programs
+            && !dir.is_dir()
+        {
+            return Err(ServerError::Setting {
+                field: "programs",
+                reason: format!("{} is not a folder", dir.display()),
+            });
+        }
+        let mut controller = Controller::new(world, config.gripper.clone(), config.powered_on);
+        controller.programs_dir = config.programs.clone();
         let shared = Arc::new(Shared {
             snapshot: Mutex::new(controller.snapshot()),
             controller: Mutex::new(controller),
@@ -154,6 +181,7 @@ impl TwinServer {
             stopping: AtomicBool::new(false),
             taps: Mutex::new(Vec::new()),
             rtde_inputs: Mutex::new(std::collections::HashMap::new()),
+            serial_number: config.serial_number.clone(),
         });
         let bind = |port: u16| -> Result<TcpListener, ServerError> {
             let port = match config.port_offset {

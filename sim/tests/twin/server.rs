@@ -421,3 +421,63 @@ fn scripts_run_on_every_interface_that_takes_them_and_on_no_read_only_one() {
         assert!(near(&q.try_into().expect("six"), &joints_of(&server), 1e-2));
     }
 }
+
+#[test]
+fn the_dashboard_loads_only_readable_programs_from_its_folder() {
+    let programs = std::env::temp_dir().join(format!("twinpick-load-{}", std::process::id()));
+    std::fs::create_dir_all(programs.join("cells")).expect("a programs folder");
+    std::fs::write(
+        programs.join("cells/ok.script"),
+        "def ok():\n  sleep(100000)\nend\n",
+    )
+    .expect("writes");
+    std::fs::write(programs.join("bad.script"), "def bad():\n  movej(\nend\n").expect("writes");
+    std::fs::write(
+        programs.join("unknown.script"),
+        "def unknown():\n  fly_to([0, 0, 0])\nend\n",
+    )
+    .expect("writes");
+    let config = ServerConfig {
+        port_offset: None,
+        speed: None,
+        programs: Some(programs.clone()),
+        ..ServerConfig::default()
+    };
+    let server = TwinServer::start(share(world("")), &config).expect("the twin serves");
+    let mut s = raw(&server, server.ports.dashboard);
+    assert!(read_line(&mut s).starts_with("Connected"));
+    let mut ask = |line: &str| {
+        s.write_all(format!("{line}\n").as_bytes()).expect("writes");
+        read_line(&mut s).trim_end().to_string()
+    };
+    assert_eq!(ask("play"), "Failed to execute: play");
+    assert_eq!(ask("pause"), "Failed to execute: pause");
+    assert_eq!(
+        ask("load /programs/cells/ok.urp"),
+        "Loading program: /programs/cells/ok.urp"
+    );
+    assert_eq!(ask("programState"), "STOPPED ok.urp");
+    // Nothing outside the folder, whatever the path says.
+    assert_eq!(
+        ask("load ../../etc/passwd"),
+        "File not found: ../../etc/passwd"
+    );
+    assert_eq!(ask("load bad.urp"), "Error while loading program: bad.urp");
+    assert_eq!(
+        ask("load unknown.script"),
+        "Error while loading program: unknown.script"
+    );
+    // A refused load keeps the program loaded before it.
+    assert_eq!(
+        ask("get loaded program"),
+        "Loaded program: /programs/cells/ok.urp"
+    );
+    assert_eq!(ask("play"), "Starting program");
+    assert_eq!(ask("running"), "Program running: true");
+    let log = server.log().join("\n");
+    assert!(
+        log.contains("bad.script, line 3: expected an expression"),
+        "{log}"
+    );
+    let _ = std::fs::remove_dir_all(&programs);
+}

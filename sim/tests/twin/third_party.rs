@@ -332,6 +332,56 @@ fn python_urx_reads_the_real_time_interface() {
     );
 }
 
+/// A program kept on the twin: it sets output 6, turns the base half a radian slowly enough
+/// to be paused on the way, then sets output 7.
+const KEPT_PROGRAM: &str = "def pick():\n  set_standard_digital_out(6, True)\n  q = get_actual_joint_positions()\n  movej([q[0] + 0.5, q[1], q[2], q[3], q[4], q[5]], a=0.5, v=0.3)\n  set_standard_digital_out(7, True)\nend\n";
+
+#[test]
+fn ur_rtde_s_dashboard_loads_plays_pauses_and_resumes_a_program_kept_on_the_twin() {
+    if !ready() {
+        return;
+    }
+    let _stock = stock_ports();
+    let programs = std::env::temp_dir().join(format!("twinpick-programs-{}", std::process::id()));
+    std::fs::create_dir_all(&programs).expect("a programs folder");
+    std::fs::write(programs.join("pick.script"), KEPT_PROGRAM).expect("writes");
+    let config = ServerConfig {
+        programs: Some(programs.clone()),
+        ..ServerConfig::default()
+    };
+    let server = TwinServer::start(share(world("")), &config).expect("the twin serves");
+    let start = server.snapshot().q;
+    let seen = script("ur_rtde_dashboard.py", &["127.0.0.1", "pick.urp"]);
+    let _ = std::fs::remove_dir_all(&programs);
+    eprintln!("ur_rtde's dashboard client saw: {seen}");
+    assert_eq!(seen["missing_loaded"], false, "{seen}");
+    assert_eq!(
+        seen["missing_reply"], "File not found: missing.urp",
+        "{seen}"
+    );
+    assert_eq!(seen["loaded"], "Loaded program: pick.urp", "{seen}");
+    assert_eq!(seen["state_loaded"], "STOPPED pick.urp", "{seen}");
+    assert_eq!(seen["running_before_play"], false, "{seen}");
+    assert_eq!(seen["started"], true, "{seen}");
+    assert_eq!(seen["moving"], true, "{seen}");
+    assert_eq!(seen["state_playing"], "PLAYING pick.urp", "{seen}");
+    assert_eq!(seen["running_playing"], true, "{seen}");
+    // Paused: the arm slows to a stop on its path, RTDE says PAUSED (4), the program waits.
+    assert_eq!(seen["still_when_paused"], true, "{seen}");
+    assert_eq!(seen["state_paused"], "PAUSED pick.urp", "{seen}");
+    assert_eq!(seen["runtime_state_paused"], 4, "{seen}");
+    let drift = seen["drift_while_paused"].as_f64().unwrap_or(1.0);
+    assert!(drift < 1e-3, "the arm moved {drift} rad while paused");
+    assert_eq!(seen["done_while_paused"], false, "{seen}");
+    // Played again, it goes on along the same move to its end.
+    assert_eq!(seen["finished"], true, "{seen}");
+    assert_eq!(seen["state_finished"], "STOPPED pick.urp", "{seen}");
+    assert_eq!(seen["runtime_state_finished"], 1, "{seen}");
+    let turned = server.snapshot().q[0] - start[0];
+    assert!((turned - 0.5).abs() < 2e-3, "the base turned {turned} rad");
+    assert_eq!(seen["robot_model"], "UR10", "{seen}");
+}
+
 #[test]
 fn ur_rtde_s_control_interface_moves_the_twin() {
     if !ready() {
