@@ -44,6 +44,7 @@ fn params(name: &str) -> &'static [&'static str] {
         "movej" | "movel" | "movep" => &["q", "a", "v", "t", "r"],
         "servoj" => &["q", "a", "v", "t", "lookahead_time", "gain"],
         "speedj" => &["qd", "a", "t"],
+        "speedl" => &["xd", "a", "t", "aRot"],
         "stopj" => &["a"],
         "stopl" => &["a", "aRot"],
         "sleep" => &["t"],
@@ -86,16 +87,17 @@ pub const NOT_MODELLED: [&str; 8] = [
 
 /// Built-ins the reader accepts that are runtime errors naming themselves: what the twin does
 /// not run yet.
-pub const NOT_YET: [&str; 3] = ["speedl", "servoc", "force_mode"];
+pub const NOT_YET: [&str; 2] = ["servoc", "force_mode"];
 
 /// Every built-in this host runs; with [`NOT_MODELLED`], [`NOT_YET`] and the pure ones, every
 /// built-in the reader accepts.
-pub const HOSTED: [&str; 54] = [
+pub const HOSTED: [&str; 55] = [
     "movej",
     "movel",
     "movep",
     "servoj",
     "speedj",
+    "speedl",
     "stopj",
     "stopl",
     "protective_stop",
@@ -274,6 +276,44 @@ impl ScriptHost<'_> {
                         return Err(format!(
                             "{name}: joint {} would go to {value:.4} rad, outside [{lo:.4}, {hi:.4}]",
                             j + 1
+                        ));
+                    }
+                }
+                c.corner = None;
+                w.follow(ArmPath::Samples(vec![(0.0, q), (t, goal)]));
+                Ok(HostReply::Wait(Wait::Until(w.time_s() + t)))
+            }
+            "speedl" => {
+                if self.secondary {
+                    return Err(format!("{name}: a secondary program cannot move the arm"));
+                }
+                let xd = a.six(0, "xd")?;
+                let t = a.number_or(2, "t", CONTROL_PERIOD_S)?.max(CONTROL_PERIOD_S);
+                // The TCP carried at the twist given (base frame) for t, and the joints that
+                // put it there, nearest where the arm is.
+                let tcp = forward(&c.model.params, &q) * c.tool0_from_tcp;
+                let turn = nalgebra::UnitQuaternion::from_scaled_axis(
+                    nalgebra::Vector3::new(xd[3], xd[4], xd[5]) * t,
+                );
+                let moved = nalgebra::Isometry3::from_parts(
+                    (tcp.translation.vector + nalgebra::Vector3::new(xd[0], xd[1], xd[2]) * t)
+                        .into(),
+                    turn * tcp.rotation,
+                );
+                let goal = inverse_nearest(
+                    &c.model.params,
+                    &c.model.limits,
+                    &(moved * c.tool0_from_tcp.inverse()),
+                    &q,
+                )
+                .map_err(|e| format!("the tool cannot go on at that speed: {e}"))?;
+                for j in 0..6 {
+                    let rate = (goal[j] - q[j]).abs() / t;
+                    if rate > c.model.dynamics.max_velocity[j] {
+                        return Err(format!(
+                            "joint {} would turn at {rate:.2} rad/s, above its {:.2} rad/s (near a singularity?)",
+                            j + 1,
+                            c.model.dynamics.max_velocity[j]
                         ));
                     }
                 }

@@ -426,6 +426,14 @@ fn ur_rtde_s_control_interface_moves_the_twin() {
         moved > 0.5 * 0.2 * over && moved < 0.2 * over + 0.02,
         "speedJ at 0.2 rad/s over {over} s of controller time moved joint 1 by {moved} rad"
     );
+    let rose = seen["speedl_rose"].as_f64().unwrap_or(0.0);
+    let over = seen["speedl_controller_s"].as_f64().unwrap_or(0.0);
+    assert!(
+        rose > 0.5 * 0.05 * over && rose < 0.05 * over + 0.005,
+        "speedL at 5 cm/s up over {over} s of controller time raised the TCP {rose} m"
+    );
+    let sideways = seen["speedl_sideways"].as_f64().unwrap_or(1.0);
+    assert!(sideways < 1e-3, "speedL up moved the TCP {sideways} m sideways");
     // The sweep's peak speed is 0.25 rad/s: a lag of a few periods is a few mrad.
     let lag = seen["servoj_worst_lag"].as_f64().unwrap_or(1.0);
     assert!(lag < 0.04, "servoJ lagged {lag} rad behind its commands");
