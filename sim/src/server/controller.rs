@@ -32,8 +32,7 @@ pub const STOPPED: u32 = 1;
 pub const PLAYING: u32 = 2;
 pub const PAUSED: u32 = 4;
 
-/// The client a program played from the dashboard runs for: no connection, so that it runs on
-/// when the dashboard's connection closes.
+/// The client a program played from the dashboard is logged as: no connection.
 const DASHBOARD_CLIENT: u64 = u64::MAX;
 /// The largest program file `load` reads.
 const MAX_PROGRAM_BYTES: u64 = 1 << 20;
@@ -107,10 +106,29 @@ pub(super) struct Corner {
     pub radius_m: f64,
 }
 
-/// A program the controller runs, and the connection that sent it.
+/// What an RTDE watchdog does when its input goes without an update for longer than its
+/// period (`rtde_set_watchdog`'s `action`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum WatchdogAction {
+    Ignore,
+    Pause,
+    /// A protective stop, as a controller stops the arm for it.
+    Stop,
+}
+
+/// A watchdog a program set on one RTDE input: it holds for the program's life.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct Watchdog {
+    pub variable: String,
+    /// The longest the input may go without an update, controller seconds.
+    pub period_s: f64,
+    pub action: WatchdogAction,
+    pub last_update_s: f64,
+}
+
+/// A program the controller runs, and the connection that sent it (for the log).
 struct Running {
     machine: Machine<Wait>,
-    /// When that connection closes, the program stops.
     client: u64,
 }
 
@@ -134,6 +152,8 @@ pub struct Controller {
     pub(super) programs_dir: Option<std::path::PathBuf>,
     /// The last move, when it was given a blend radius.
     pub(super) corner: Option<Corner>,
+    /// The running program's RTDE watchdogs.
+    pub(super) watchdogs: Vec<Watchdog>,
     /// `sec` programs, running beside the main one.
     secondary_programs: Vec<Running>,
     pub(super) digital_outputs: u64,
@@ -206,6 +226,7 @@ impl Controller {
             loaded: None,
             programs_dir: None,
             corner: None,
+            watchdogs: Vec::new(),
             secondary_programs: Vec::new(),
             digital_outputs: 0,
             analog_outputs: [0.0; 2],
@@ -267,6 +288,8 @@ impl Controller {
     /// Stops the main program's threads and holds the arm where it is.
     fn end_program(&mut self, w: &mut World) {
         self.corner = None;
+        // A controller removes every watchdog when a program stops.
+        self.watchdogs.clear();
         if self.paused {
             self.paused = false;
             w.set_speed_fraction(self.speed_slider);
@@ -289,15 +312,15 @@ impl Controller {
         self.end_program(&mut w);
     }
 
-    /// A connection closed: a program it sent stops, as UR's External Control stops when its
-    /// socket closes.
+    /// A connection closed. A program it sent runs on, as on a controller, which runs what it
+    /// was given whoever is still connected (a client that must stop the arm when it goes sets
+    /// an RTDE watchdog, or stops the program first).
     pub fn client_gone(&mut self, client: u64) {
         self.secondary.retain(|(id, _)| *id != client);
-        self.secondary_programs.retain(|p| p.client != client);
         if self.program.as_ref().is_some_and(|p| p.client == client) {
-            self.log
-                .push(format!("program stopped: connection {client} closed"));
-            self.stop_program();
+            self.log.push(format!(
+                "connection {client} closed; the program it sent runs on"
+            ));
         }
     }
 
@@ -655,8 +678,12 @@ impl Controller {
                 w.set_speed_fraction(self.speed_slider);
             }
         }
+        let now = self.snapshot.time_s;
         for (name, value) in fields {
             self.registers.write_input(name, value);
+            for dog in self.watchdogs.iter_mut().filter(|d| &d.variable == name) {
+                dog.last_update_s = now;
+            }
         }
         self.snapshot = self.take_snapshot(&w);
     }
@@ -671,6 +698,7 @@ impl Controller {
             self.robot_mode = mode;
             self.pending_mode = None;
         }
+        self.check_watchdogs(&mut w);
         if let Some(stop) = w.protective_stop() {
             if self.safety_mode == SafetyMode::Normal {
                 let stop = stop.to_string();
@@ -708,7 +736,10 @@ impl Controller {
             }
             match running.machine.ended().cloned() {
                 None => self.program = Some(running),
-                Some(Ended::Finished) => {}
+                Some(Ended::Finished) => {
+                    self.corner = None;
+                    self.watchdogs.clear();
+                }
                 Some(Ended::Error {
                     thread,
                     line,
@@ -754,6 +785,43 @@ impl Controller {
             let package = self.robot_state().encode();
             self.secondary
                 .retain(|(_, tx)| tx.send(package.clone()).is_ok());
+        }
+    }
+
+    /// Acts on every watchdog whose input has gone quiet for longer than its period.
+    fn check_watchdogs(&mut self, w: &mut World) {
+        let now = w.time_s();
+        let tripped: Vec<Watchdog> = self
+            .watchdogs
+            .iter()
+            .filter(|d| now - d.last_update_s > d.period_s)
+            .cloned()
+            .collect();
+        for dog in tripped {
+            let cause = format!(
+                "RTDE watchdog: no update of {} for {:.3} s (at least every {:.3} s)",
+                dog.variable,
+                now - dog.last_update_s,
+                dog.period_s
+            );
+            match dog.action {
+                WatchdogAction::Ignore => {}
+                WatchdogAction::Pause => {
+                    if self.program.is_some() && !self.paused {
+                        self.log.push(format!("{cause}: program paused"));
+                        self.paused = true;
+                        w.set_speed_fraction(0.0);
+                    }
+                }
+                WatchdogAction::Stop => w.trip_protective_stop(&cause),
+            }
+            for d in self
+                .watchdogs
+                .iter_mut()
+                .filter(|d| d.variable == dog.variable)
+            {
+                d.last_update_s = now;
+            }
         }
     }
 

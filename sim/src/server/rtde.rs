@@ -300,7 +300,7 @@ fn claim_inputs(shared: &Shared, names: &[String], client: u64) -> Vec<String> {
 }
 
 /// What a client may write: the input registers and the standard outputs' mask fields.
-fn input_type(name: &str) -> Option<FieldType> {
+pub(super) fn input_type(name: &str) -> Option<FieldType> {
     let input = name.starts_with("input_")
         || name.starts_with("standard_digital_output")
         || name.starts_with("configurable_digital_output")

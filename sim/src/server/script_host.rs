@@ -3,7 +3,7 @@
 //! A built-in that takes time answers with a [`Wait`] the controller polls every step: a move
 //! until the arm has arrived, `sleep` until its time, `sync` until the next control period.
 
-use super::controller::{Controller, Corner, TOOL_OUTPUT_BIT};
+use super::controller::{Controller, Corner, TOOL_OUTPUT_BIT, Watchdog, WatchdogAction};
 use crate::backend::{ARRIVED_RAD, ARRIVED_RAD_PER_S};
 use crate::world::{ArmPath, World};
 use twinpick_robot::script::pure::{Args, isometry, pose_of};
@@ -74,12 +74,11 @@ fn params(name: &str) -> &'static [&'static str] {
 
 /// Built-ins the twin accepts and does not model: settings of parts it does not simulate. They
 /// are logged once a program, and change nothing.
-pub const NOT_MODELLED: [&str; 8] = [
+pub const NOT_MODELLED: [&str; 7] = [
     "force_mode_set_damping",
     "set_gravity",
     "zero_ftsensor",
     "enable_external_ft_sensor",
-    "rtde_set_watchdog",
     "teach_mode",
     "end_teach_mode",
     "end_force_mode",
@@ -91,7 +90,8 @@ pub const NOT_YET: [&str; 2] = ["servoc", "force_mode"];
 
 /// Every built-in this host runs; with [`NOT_MODELLED`], [`NOT_YET`] and the pure ones, every
 /// built-in the reader accepts.
-pub const HOSTED: [&str; 55] = [
+pub const HOSTED: [&str; 56] = [
+    "rtde_set_watchdog",
     "movej",
     "movel",
     "movep",
@@ -325,6 +325,46 @@ impl ScriptHost<'_> {
                 a.number(0, "a")?;
                 c.corner = None;
                 w.hold();
+                value(Value::None)
+            }
+            "rtde_set_watchdog" => {
+                let variable = match a.get(0) {
+                    Value::Str(s) => s.clone(),
+                    v => {
+                        return Err(format!(
+                            "variable_name: expected a string, got {}",
+                            v.type_name()
+                        ));
+                    }
+                };
+                if super::rtde::input_type(&variable).is_none() {
+                    return Err(format!("{variable:?} is not an RTDE input"));
+                }
+                let frequency = a.number(1, "min_frequency")?;
+                let action = match a.get(2) {
+                    Value::None => WatchdogAction::Pause,
+                    Value::Str(s) => match s.to_ascii_lowercase().as_str() {
+                        "ignore" => WatchdogAction::Ignore,
+                        "pause" => WatchdogAction::Pause,
+                        "stop" => WatchdogAction::Stop,
+                        other => {
+                            return Err(format!(
+                                "action: expected \"ignore\", \"pause\" or \"stop\", got {other:?}"
+                            ));
+                        }
+                    },
+                    v => return Err(format!("action: expected a string, got {}", v.type_name())),
+                };
+                c.watchdogs.retain(|d| d.variable != variable);
+                // A frequency of 0 asks for no deadline.
+                if frequency > 0.0 && frequency.is_finite() {
+                    c.watchdogs.push(Watchdog {
+                        variable,
+                        period_s: 1.0 / frequency,
+                        action,
+                        last_update_s: w.time_s(),
+                    });
+                }
                 value(Value::None)
             }
             "protective_stop" => {

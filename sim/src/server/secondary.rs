@@ -1,7 +1,7 @@
 //! The primary and secondary interfaces (ports 30001 and 30002): the controller's version
 //! message on connect, then script text in, each whole program run as it completes (replacing
 //! the running one), and robot messages out: runtime exceptions, for a script it cannot read
-//! or a move it cannot make. The program a connection sent stops when that connection closes.
+//! or a move it cannot make. A program runs on when the connection that sent it closes, as on a controller.
 //! The read-only variants (30011, 30012) send the same and run nothing they are sent.
 
 use super::controller::{ReceivedScript, Shared, Verdict};

@@ -176,7 +176,7 @@ fn a_protective_stop_mid_move_is_reported_then_unlocked() {
 }
 
 #[test]
-fn a_cut_connection_stops_the_arm_and_the_client_connects_again() {
+fn a_cut_connection_leaves_the_move_to_the_controller_and_the_client_connects_again() {
     let server = serve(true);
     let robot = connect(&server);
     let mut arm = robot.arm();
@@ -190,23 +190,22 @@ fn a_cut_connection_stops_the_arm_and_the_client_connects_again() {
         Err(ArmError::ConnectionLost(_)) => {}
         other => panic!("expected a lost connection, got {other:?}"),
     }
-    // The twin stops a program whose connection closed; the arm comes to rest short of it.
-    server.wait_steps(200);
-    let world = server.world();
-    let w = lock(&world);
-    assert!(
-        w.joint_velocities().iter().all(|v| v.abs() < 0.05),
-        "still moving"
-    );
-    let stopped_at = w.joint_positions();
-    drop(w);
-    assert!(
-        !near(&stopped_at, &goal, 1e-2),
-        "the arm went on without its client"
-    );
-    arm.move_joints(goal, fast(), 20.0)
-        .expect("connects again and finishes");
-    assert!(near(&joints_of(&server), &goal, 2e-3));
+    // A controller runs the program it was given whoever is still connected: the move goes
+    // on to its end without the client.
+    let give_up = std::time::Instant::now() + PATIENCE;
+    while !near(&joints_of(&server), &goal, 2e-3) {
+        assert!(
+            std::time::Instant::now() < give_up,
+            "the move stopped with its connection: {:?}",
+            joints_of(&server)
+        );
+        server.wait_steps(24);
+    }
+    let log = server.log().join("\n");
+    assert!(log.contains("the program it sent runs on"), "{log}");
+    arm.move_joints(start, fast(), 20.0)
+        .expect("connects again and moves");
+    assert!(near(&joints_of(&server), &start, 2e-3));
 }
 
 /// How long a raw connection waits for what the test expects before calling it missing: long

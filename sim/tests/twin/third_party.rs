@@ -382,6 +382,111 @@ fn ur_rtde_s_dashboard_loads_plays_pauses_and_resumes_a_program_kept_on_the_twin
     assert_eq!(seen["robot_model"], "UR10", "{seen}");
 }
 
+/// The controller's snapshots from now until the arm has been still (no joint over 1 mrad/s)
+/// for half a second of controller time, or `limit_s` of it has passed.
+fn until_still(
+    server: &TwinServer,
+    limit_s: f64,
+) -> Vec<twinpick_sim::server::controller::Snapshot> {
+    let snapshots = server.snapshots();
+    let mut out: Vec<twinpick_sim::server::controller::Snapshot> = Vec::new();
+    let mut still_since: Option<f64> = None;
+    while let Ok(s) = snapshots.recv_timeout(std::time::Duration::from_secs(20)) {
+        let still = s.qd.iter().all(|v| v.abs() < 1e-3);
+        still_since = if still {
+            still_since.or(Some(s.time_s))
+        } else {
+            None
+        };
+        let t0 = out.first().map_or(s.time_s, |f| f.time_s);
+        out.push(s);
+        if still_since.is_some_and(|t| s.time_s - t > 0.5) || s.time_s - t0 > limit_s {
+            break;
+        }
+    }
+    out
+}
+
+#[test]
+fn a_ur_rtde_client_that_dies_mid_servoj_leaves_the_arm_at_rest() {
+    if !ready() {
+        return;
+    }
+    let _stock = stock_ports();
+    // Without a watchdog: ur_rtde's script servos on to the last target it was given, and the
+    // arm comes to rest there.
+    let server = stock_twin();
+    let seen = script("ur_rtde_drop.py", &["127.0.0.1", "0", "60"]);
+    let after = until_still(&server, 10.0);
+    let last = numbers(&seen, "last_command");
+    let rest = after.last().expect("snapshots").q;
+    assert!(
+        worst(&rest, &last) < 2e-3,
+        "the arm came to rest at {rest:?}, the last command was {last:?}"
+    );
+    assert_eq!(
+        server.snapshot().safety_mode.code(),
+        1,
+        "no protective stop"
+    );
+    drop(server);
+    // With the library's watchdog at 2 Hz: its input goes quiet at the drop, and 0.5 s of
+    // controller time later the twin stops the arm with a protective stop. (Half a second:
+    // a client on a loaded machine may miss a period or two before it drops, and must not
+    // trip it then.)
+    let server = stock_twin();
+    let seen = script("ur_rtde_drop.py", &["127.0.0.1", "2", "60"]);
+    let dropped_at = seen["dropped_at"].as_f64().expect("a time");
+    let after = until_still(&server, 10.0);
+    let stopped = after
+        .iter()
+        .find(|s| s.safety_mode.code() == 3)
+        .unwrap_or_else(|| panic!("no protective stop: {:?}", server.log()));
+    let late = stopped.time_s - dropped_at;
+    assert!(
+        (0.5..0.75).contains(&late),
+        "the watchdog stopped the arm {late} s after the drop"
+    );
+    let log = server.log().join("\n");
+    assert!(
+        log.contains("RTDE watchdog: no update of input_int_register_0"),
+        "{log}"
+    );
+    eprintln!(
+        "a dropped ur_rtde client: protective stop {late:.3} s of controller time after its last command"
+    );
+}
+
+#[test]
+fn one_client_reads_while_another_drives() {
+    if !ready() {
+        return;
+    }
+    let _stock = stock_ports();
+    let server = stock_twin();
+    let start = server.snapshot().q[0];
+    let (read, drove) = std::thread::scope(|s| {
+        let reader = s.spawn(|| script("ur_rtde_reader.py", &["127.0.0.1", "0.29"]));
+        // The driver: 125 servoJ commands turn the base 0.3 rad, then it leaves.
+        std::thread::sleep(std::time::Duration::from_millis(500));
+        let driver = s.spawn(|| script("ur_rtde_drop.py", &["127.0.0.1", "0", "125"]));
+        (
+            reader.join().expect("the reader ran"),
+            driver.join().expect("the driver ran"),
+        )
+    });
+    let times = numbers(&read, "times");
+    let base = numbers(&read, "base");
+    assert!(times.len() > 100, "the reader saw {} packages", times.len());
+    assert!(times.windows(2).all(|w| w[1] > w[0]), "time went back");
+    let turned = base.iter().fold(f64::NEG_INFINITY, |m, &b| m.max(b)) - start;
+    let target = numbers(&drove, "last_command")[0] - start;
+    assert!(
+        (turned - target).abs() < 5e-3,
+        "the reader saw the base turn {turned} rad, the driver turned it {target}"
+    );
+}
+
 #[test]
 fn ur_rtde_s_control_interface_moves_the_twin() {
     if !ready() {
@@ -433,7 +538,10 @@ fn ur_rtde_s_control_interface_moves_the_twin() {
         "speedL at 5 cm/s up over {over} s of controller time raised the TCP {rose} m"
     );
     let sideways = seen["speedl_sideways"].as_f64().unwrap_or(1.0);
-    assert!(sideways < 1e-3, "speedL up moved the TCP {sideways} m sideways");
+    assert!(
+        sideways < 1e-3,
+        "speedL up moved the TCP {sideways} m sideways"
+    );
     // The sweep's peak speed is 0.25 rad/s: a lag of a few periods is a few mrad.
     let lag = seen["servoj_worst_lag"].as_f64().unwrap_or(1.0);
     assert!(lag < 0.04, "servoJ lagged {lag} rad behind its commands");
