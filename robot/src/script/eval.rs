@@ -274,6 +274,14 @@ impl Walker {
             .unwrap_or_else(|poisoned| poisoned.into_inner())
     }
 
+    /// Whether `name` is a variable the program has set (locally or globally).
+    fn defined(&self, name: &str) -> bool {
+        self.frames
+            .last()
+            .is_some_and(|f| f.locals.contains_key(name))
+            || self.globals().contains_key(name)
+    }
+
     fn read(&self, name: &str, line: usize) -> Result<Value, Stop> {
         if let Some(frame) = self.frames.last()
             && let Some(v) = frame.locals.get(name)
@@ -303,6 +311,16 @@ impl Walker {
                     || !self.globals().contains_key(&place.name)
             }
         };
+        if let [index] = place.indices.as_slice()
+            && place.name == LEGACY_DIGITAL_OUT
+            && !self.defined(&place.name)
+        {
+            // Pre-3.0 URScript's output array, which controllers still take (python-urx
+            // sets outputs with it): the same as `set_digital_out`.
+            let n = self.expr(index, line)?;
+            self.call("set_digital_out", vec![(None, n), (None, value)], line)?;
+            return Ok(());
+        }
         let value = if place.indices.is_empty() {
             value
         } else {
@@ -351,6 +369,14 @@ impl Walker {
                     })?;
                 }
                 Value::Pose(p)
+            }
+            Expr::Index { of, at } if legacy_io_read(of).is_some_and(|n| !self.defined(n)) => {
+                let getter = match legacy_io_read(of) {
+                    Some(LEGACY_DIGITAL_IN) => "get_digital_in",
+                    _ => "get_digital_out",
+                };
+                let n = self.expr(at, line)?;
+                self.call(getter, vec![(None, n)], line)?
             }
             Expr::Index { of, at } => {
                 let whole = self.expr(of, line)?;
@@ -474,6 +500,19 @@ fn operate(op: BinaryOp, x: &Value, y: &Value) -> Result<Value, String> {
         BinaryOp::Multiply => arithmetic('*', x, y),
         BinaryOp::Divide => arithmetic('/', x, y),
         BinaryOp::Remainder => arithmetic('%', x, y),
+    }
+}
+
+/// Pre-3.0 URScript's I/O arrays, which controllers still take: `digital_out[n] = b` sets an
+/// output, `digital_in[n]` and `digital_out[n]` read one.
+const LEGACY_DIGITAL_OUT: &str = "digital_out";
+const LEGACY_DIGITAL_IN: &str = "digital_in";
+
+/// The legacy I/O array an indexing reads, if it is one.
+fn legacy_io_read(of: &Expr) -> Option<&str> {
+    match of {
+        Expr::Name(n) if n == LEGACY_DIGITAL_OUT || n == LEGACY_DIGITAL_IN => Some(n.as_str()),
+        _ => None,
     }
 }
 

@@ -41,6 +41,14 @@ impl Host for Bench {
                 HostReply::Value(Value::None)
             }
             "movej" => HostReply::Wait(self.cycle + 50),
+            "set_digital_out" => {
+                self.log.push(format!("out {} {}", arg(0), arg(1)));
+                HostReply::Value(Value::None)
+            }
+            "get_digital_in" | "get_digital_out" => {
+                self.log.push(format!("{name} {}", arg(0)));
+                HostReply::Value(Value::Bool(true))
+            }
             other => HostReply::Error(format!("the bench has no {other}")),
         }
     }
@@ -222,4 +230,28 @@ end"#,
     assert!(cycles <= 2);
     assert_eq!(m.ended(), Some(&Ended::Finished));
     assert_eq!(bench.log, ["stopped"]);
+}
+
+#[test]
+fn the_pre_3_0_io_arrays_set_and_read_the_outputs_unless_the_program_has_its_own() {
+    let mut bench = Bench::default();
+    let mut m =
+        start("digital_out[3]=True\nx = digital_in[2]\ny = digital_out[3]\ntextmsg(x, y)\n");
+    run(&mut m, &mut bench, 5);
+    assert_eq!(m.ended(), Some(&Ended::Finished), "{:?}", bench.log);
+    assert_eq!(
+        bench.log,
+        [
+            "out 3 True",
+            "get_digital_in 2",
+            "get_digital_out 3",
+            "TrueTrue"
+        ]
+    );
+    // A program's own variable of that name is an ordinary list.
+    let mut bench = Bench::default();
+    let mut m =
+        start("digital_out = [False, False]\ndigital_out[1] = True\ntextmsg(digital_out[1])\n");
+    run(&mut m, &mut bench, 5);
+    assert_eq!(bench.log, ["True"]);
 }

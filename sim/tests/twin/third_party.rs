@@ -663,4 +663,16 @@ fn python_urx_reads_the_secondary_interface_and_moves_the_twin() {
         worst(&six("after_movel")[..3], &six("movel_target")[..3]) < 1e-3,
         "{seen}"
     );
+    // set_digital_out's programs ran: output 2 on, 5 set and cleared.
+    let give_up = std::time::Instant::now() + std::time::Duration::from_secs(20);
+    while server.snapshot().digital_outputs & 0b100100 != 0b100 {
+        assert!(
+            std::time::Instant::now() < give_up,
+            "outputs {:#b} after urx set 2 and cleared 5",
+            server.snapshot().digital_outputs
+        );
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    // urx's own reading of a 3.5+ robot mode: its wait=True gives up on a CB3 3.15.
+    assert_eq!(seen["movej_wait"], "Robot stopped", "{seen}");
 }
