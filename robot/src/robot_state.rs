@@ -1,8 +1,8 @@
 //! The robot-state package (type 16) the primary and secondary interfaces send at 10 Hz, as a
 //! CB3 3.15 lays it out: sub-packages of `uint32 length`, `uint8 type` and their fields, all
 //! big-endian. The twin sends robot mode (0), joint (1), tool (2), masterboard (3), cartesian
-//! (4), kinematics (5), force mode (7) and additional info (8) data; a client skips what it does
-//! not read by each sub-package's length.
+//! (4), kinematics (5), configuration (6), force mode (7) and additional info (8) data; a client
+//! skips what it does not read by each sub-package's length.
 
 /// What the state packages carry; the twin fills it from its controller.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -30,6 +30,13 @@ pub struct RobotState {
     pub safety_mode: u8,
     /// The DH parameters the controller's kinematics use: theta, a, d, alpha.
     pub dh: [[f64; 6]; 4],
+    /// Each joint's position limits, rad: lower, upper.
+    pub joint_limits: [[f64; 2]; 6],
+    /// Each joint's speed and acceleration limits, rad/s and rad/s².
+    pub joint_motion_limits: [[f64; 2]; 6],
+    /// `movej`'s and `movel`'s default speeds and accelerations (joint rad/s, rad/s², tool m/s,
+    /// m/s²), and the radius that turns a tool's rotation into path length, m.
+    pub defaults: [f64; 5],
 }
 
 pub const ROBOT_STATE: u8 = 16;
@@ -103,6 +110,21 @@ impl RobotState {
         }
         b.extend_from_slice(&0u32.to_be_bytes());
         sub(&mut subs, 5, &b);
+        // 6: configuration data: limits, the motion defaults, the DH parameters again (a, d,
+        // alpha, theta), and the hardware as urcontrol.conf numbers it (masterboard version,
+        // controller box 3 for a CB3, robot type 2 for a UR10, sub-type).
+        let mut b = Vec::new();
+        for limits in self.joint_limits.iter().chain(&self.joint_motion_limits) {
+            doubles(&mut b, limits);
+        }
+        doubles(&mut b, &self.defaults);
+        for row in [1, 2, 3, 0] {
+            doubles(&mut b, &self.dh[row]);
+        }
+        for v in [3i32, 3, 2, 0] {
+            b.extend_from_slice(&v.to_be_bytes());
+        }
+        sub(&mut subs, 6, &b);
         // 3: masterboard data, no Euromap67 interface.
         let mut b = Vec::new();
         b.extend_from_slice(&self.digital_inputs.to_be_bytes());
@@ -192,6 +214,9 @@ mod tests {
             analog_outputs: [0.0; 2],
             safety_mode: 1,
             dh: [[0.0; 6]; 4],
+            joint_limits: [[-6.28, 6.28]; 6],
+            joint_motion_limits: [[3.14, 40.0]; 6],
+            defaults: [1.05, 1.4, 0.25, 1.2, 0.1],
         };
         let package = s.encode();
         let subs = sub_packages(&package).expect("tiles");
@@ -203,6 +228,7 @@ mod tests {
                 (1, 251),
                 (4, 101),
                 (5, 225),
+                (6, 445),
                 (3, 74),
                 (2, 37),
                 (8, 7),
@@ -213,5 +239,14 @@ mod tests {
             u32::from_be_bytes(package[..4].try_into().expect("four")) as usize,
             package.len()
         );
+        // Configuration: the fields where a reader of the primary protocol looks for them.
+        let (_, config) = subs.iter().find(|(k, _)| *k == 6).expect("configuration");
+        let double = |at: usize| f64::from_be_bytes(config[at..at + 8].try_into().expect("eight"));
+        assert_eq!((double(0), double(8)), (-6.28, 6.28));
+        assert_eq!((double(96), double(104)), (3.14, 40.0));
+        assert_eq!(double(192), 1.05);
+        assert_eq!(double(224), 0.1);
+        let robot_type = i32::from_be_bytes(config[432..436].try_into().expect("four"));
+        assert_eq!(robot_type, 2);
     }
 }

@@ -48,6 +48,12 @@ pub(super) const TOOL_OUTPUT_BIT: u32 = 16;
 /// The primary and secondary interfaces' state packages: every 100 ms of the controller's
 /// time.
 const STATE_PERIOD_S: f64 = 0.1;
+/// `movej`'s and `movel`'s speeds and accelerations when a program gives none (the script
+/// manual's defaults): rad/s, rad/s², m/s, m/s².
+pub(super) const MOVEJ_DEFAULT_V: f64 = 1.05;
+pub(super) const MOVEJ_DEFAULT_A: f64 = 1.4;
+pub(super) const MOVEL_DEFAULT_V: f64 = 0.25;
+pub(super) const MOVEL_DEFAULT_A: f64 = 1.2;
 /// How far outside its radius a move may be when the next one comes and still blend: the
 /// part of a control period the tool travels while the program reaches the next move.
 const BLEND_SLACK_M: f64 = 0.002;
@@ -855,6 +861,22 @@ impl Controller {
                 [0.0, p.a2, p.a3, 0.0, 0.0, 0.0],
                 [p.d1, 0.0, 0.0, p.d4, p.d5, p.d6],
                 [FRAC_PI_2, 0.0, 0.0, FRAC_PI_2, -FRAC_PI_2, 0.0],
+            ],
+            joint_limits: std::array::from_fn(|j| {
+                [self.model.limits.lower[j], self.model.limits.upper[j]]
+            }),
+            joint_motion_limits: std::array::from_fn(|j| {
+                [
+                    self.model.dynamics.max_velocity[j],
+                    self.model.dynamics.max_acceleration[j],
+                ]
+            }),
+            defaults: [
+                MOVEJ_DEFAULT_V,
+                MOVEJ_DEFAULT_A,
+                MOVEL_DEFAULT_V,
+                MOVEL_DEFAULT_A,
+                LinearMove::default().rotation_radius_m,
             ],
         }
     }

@@ -3,7 +3,10 @@
 //! A built-in that takes time answers with a [`Wait`] the controller polls every step: a move
 //! until the arm has arrived, `sleep` until its time, `sync` until the next control period.
 
-use super::controller::{Controller, Corner, TOOL_OUTPUT_BIT, Watchdog, WatchdogAction};
+use super::controller::{
+    Controller, Corner, MOVEJ_DEFAULT_A, MOVEJ_DEFAULT_V, MOVEL_DEFAULT_A, MOVEL_DEFAULT_V,
+    TOOL_OUTPUT_BIT, Watchdog, WatchdogAction,
+};
 use crate::backend::{ARRIVED_RAD, ARRIVED_RAD_PER_S};
 use crate::world::{ArmPath, World};
 use twinpick_robot::script::pure::{Args, isometry, pose_of};
@@ -227,9 +230,9 @@ impl ScriptHost<'_> {
                 }
                 let target = Self::target(a)?;
                 let (a_default, v_default) = if name == "movej" {
-                    (1.4, 1.05)
+                    (MOVEJ_DEFAULT_A, MOVEJ_DEFAULT_V)
                 } else {
-                    (1.2, 0.25)
+                    (MOVEL_DEFAULT_A, MOVEL_DEFAULT_V)
                 };
                 let (acc, vel) = (
                     a.number_or(1, "a", a_default)?,
