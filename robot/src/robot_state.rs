@@ -214,8 +214,8 @@ mod tests {
             analog_outputs: [0.0; 2],
             safety_mode: 1,
             dh: [[0.0; 6]; 4],
-            joint_limits: [[-6.28, 6.28]; 6],
-            joint_motion_limits: [[3.14, 40.0]; 6],
+            joint_limits: [[-6.5, 6.5]; 6],
+            joint_motion_limits: [[3.0, 40.0]; 6],
             defaults: [1.05, 1.4, 0.25, 1.2, 0.1],
         };
         let package = s.encode();
@@ -242,8 +242,8 @@ mod tests {
         // Configuration: the fields where a reader of the primary protocol looks for them.
         let (_, config) = subs.iter().find(|(k, _)| *k == 6).expect("configuration");
         let double = |at: usize| f64::from_be_bytes(config[at..at + 8].try_into().expect("eight"));
-        assert_eq!((double(0), double(8)), (-6.28, 6.28));
-        assert_eq!((double(96), double(104)), (3.14, 40.0));
+        assert_eq!((double(0), double(8)), (-6.5, 6.5));
+        assert_eq!((double(96), double(104)), (3.0, 40.0));
         assert_eq!(double(192), 1.05);
         assert_eq!(double(224), 0.1);
         let robot_type = i32::from_be_bytes(config[432..436].try_into().expect("four"));

@@ -42,6 +42,9 @@ pub struct TwinArgs {
     /// `pick.urp` or `pick.script` in it), as programs saved on a controller.
     #[arg(long, value_name = "DIR")]
     pub programs: Option<PathBuf>,
+    /// What the dashboard's `get serial number` answers (digits).
+    #[arg(long, default_value = "20183000001")]
+    pub serial_number: String,
     /// Stop after this many wall seconds.
     #[arg(long = "for", value_name = "SECONDS")]
     pub run_for: Option<f64>,
@@ -72,6 +75,7 @@ pub fn run(args: &TwinArgs) -> Result<()> {
         speed,
         powered_on: !args.powered_off,
         programs: args.programs.clone(),
+        serial_number: args.serial_number.clone(),
         ..ServerConfig::default()
     };
     let server = TwinServer::start(world, &config)?;

@@ -9,6 +9,7 @@ use super::controller::{
 };
 use crate::backend::{ARRIVED_RAD, ARRIVED_RAD_PER_S};
 use crate::world::{ArmPath, World};
+use twinpick_robot::blend::tool_speed;
 use twinpick_robot::script::pure::{Args, isometry, pose_of};
 use twinpick_robot::script::{Host, HostReply, ThreadId, Value};
 use twinpick_robot::ur::{forward, inverse_nearest};
@@ -45,6 +46,7 @@ pub struct ScriptHost<'a> {
 fn params(name: &str) -> &'static [&'static str] {
     match name {
         "movej" | "movel" | "movep" => &["q", "a", "v", "t", "r"],
+        "servoc" => &["pose", "a", "v", "r"],
         "servoj" => &["q", "a", "v", "t", "lookahead_time", "gain"],
         "speedj" => &["qd", "a", "t"],
         "speedl" => &["xd", "a", "t", "aRot"],
@@ -89,12 +91,13 @@ pub const NOT_MODELLED: [&str; 7] = [
 
 /// Built-ins the reader accepts that are runtime errors naming themselves: what the twin does
 /// not run yet.
-pub const NOT_YET: [&str; 2] = ["servoc", "force_mode"];
+pub const NOT_YET: [&str; 1] = ["force_mode"];
 
 /// Every built-in this host runs; with [`NOT_MODELLED`], [`NOT_YET`] and the pure ones, every
 /// built-in the reader accepts.
-pub const HOSTED: [&str; 56] = [
+pub const HOSTED: [&str; 57] = [
     "rtde_set_watchdog",
+    "servoc",
     "movej",
     "movel",
     "movep",
@@ -258,6 +261,22 @@ impl ScriptHost<'_> {
                 };
                 self.start_move(&instruction, r)
             }
+            // A tool-space move to the pose given, blending into the next by `r`: what a
+            // stream of servoc waypoints is, a path through them at the tool speed.
+            "servoc" => {
+                if self.secondary {
+                    return Err(format!("{name}: a secondary program cannot move the arm"));
+                }
+                let r = a.number_or(3, "r", 0.0)?;
+                let instruction = Instruction::MoveL {
+                    target: Target::Pose(a.six(0, "pose")?),
+                    a: a.number_or(1, "a", MOVEL_DEFAULT_A)?,
+                    v: a.number_or(2, "v", MOVEL_DEFAULT_V)?,
+                    t: 0.0,
+                    r,
+                };
+                self.start_move(&instruction, r)
+            }
             "servoj" | "speedj" => {
                 if self.secondary {
                     return Err(format!("{name}: a secondary program cannot move the arm"));
@@ -325,10 +344,35 @@ impl ScriptHost<'_> {
                 Ok(HostReply::Wait(Wait::Until(w.time_s() + t)))
             }
             "stopj" | "stopl" => {
-                a.number(0, "a")?;
+                let decel = a.number(0, "a")?;
+                if !(decel > 0.0 && decel.is_finite()) {
+                    return Err(format!("a = {decel}: expected a deceleration above 0"));
+                }
                 c.corner = None;
-                w.hold();
-                value(Value::None)
+                // Every joint slows at the same fraction of its speed, so that all stop
+                // together and the arm stays on the way it was going: the leading joint at
+                // `a` rad/s² (stopj), or the tool at `a` m/s² (stopl).
+                let qd = w.joint_velocities();
+                let leading = if name == "stopj" {
+                    qd.iter().fold(0.0_f64, |m, v| m.max(v.abs()))
+                } else {
+                    tool_speed(&c.model.params, &q, &qd)
+                };
+                let stop_s = leading / decel;
+                if stop_s < CONTROL_PERIOD_S {
+                    w.hold();
+                    return value(Value::None);
+                }
+                let steps = (stop_s / CONTROL_PERIOD_S).ceil() as usize;
+                let samples = (0..=steps)
+                    .map(|k| {
+                        let t = stop_s * k as f64 / steps as f64;
+                        let along = t - 0.5 * t * t / stop_s;
+                        (t, std::array::from_fn(|j| q[j] + qd[j] * along))
+                    })
+                    .collect();
+                w.follow(ArmPath::Samples(samples));
+                Ok(HostReply::Wait(Wait::Until(w.time_s() + stop_s)))
             }
             "rtde_set_watchdog" => {
                 let variable = match a.get(0) {

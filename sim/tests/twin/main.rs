@@ -6,12 +6,12 @@ mod support;
 
 mod arm;
 mod belt;
-mod blends;
 mod camera;
 mod catalog;
 mod clutter;
 mod determinism;
 mod grasp;
+mod moves;
 mod names;
 mod server;
 mod third_party;

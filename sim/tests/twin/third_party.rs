@@ -542,12 +542,14 @@ fn ur_rtde_s_control_interface_moves_the_twin() {
         sideways < 1e-3,
         "speedL up moved the TCP {sideways} m sideways"
     );
-    // The sweep's peak speed is 0.25 rad/s: a lag of a few periods is a few mrad.
+    // The sweep's peak speed is 0.31 rad/s: a lag of a few periods is a few mrad.
     let lag = seen["servoj_worst_lag"].as_f64().unwrap_or(1.0);
     assert!(lag < 0.04, "servoJ lagged {lag} rad behind its commands");
+    // servoStop(2.0) brakes at 2 rad/s² from the sweep's last speed (at most 0.1π rad/s): at
+    // most 0.025 rad past where the sweep ends.
     let end = seen["servoj_end_error"].as_f64().unwrap_or(1.0);
     assert!(
-        end < 5e-3,
+        end < 0.025 + 5e-3,
         "servoJ ended {end} rad from where the sweep ends"
     );
     // The blended path ends on its last waypoint, cuts its corner inside the 2 cm radius and
@@ -566,6 +568,8 @@ fn ur_rtde_s_control_interface_moves_the_twin() {
         slowest > 0.05,
         "the tool slowed to {slowest} m/s at the corner"
     );
+    assert_eq!(seen["servoc_ok"], true, "{seen}");
+    assert_eq!(seen["servoc_arrived"], true, "servoC never arrived: {seen}");
     assert_eq!(seen["program_running_before_stop"], true, "{seen}");
     assert_eq!(seen["program_running_after_stop"], false, "{seen}");
     // After a disconnect the library reconnects, its script runs again and moves the arm.

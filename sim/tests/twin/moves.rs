@@ -1,7 +1,8 @@
-//! Moves given a blend radius, as URScript programs send them: the tool cuts the corner
-//! within the radius instead of stopping at it, keeps moving through it, and the path takes
-//! less time than the same moves unblended. Timed by the controller's clock from every
-//! snapshot, so a loaded machine does not change what is measured.
+//! Moves as URScript programs send them. Given a blend radius, the tool cuts the corner within
+//! the radius instead of stopping at it, keeps moving through it, and the path takes less time
+//! than the same moves unblended; `stopj` brakes at the deceleration it is given. Timed by the
+//! controller's clock from every snapshot, so a loaded machine does not change what is
+//! measured.
 
 use crate::support::world;
 use std::io::Write;
@@ -171,4 +172,39 @@ fn joint_moves_blend_too() {
         "{blended_s} s against {sharp_s} s"
     );
     assert!(slowest > 0.05, "slowest {slowest} rad/s through the blend");
+}
+
+#[test]
+fn stopj_brakes_at_its_deceleration() {
+    // The base cruising at 0.8 rad/s, then stopj(2): 0.4 s and 0.16 rad to a stop.
+    let program = "def brake():\n\
+                   \x20 thread turn():\n\
+                   \x20   q = get_actual_joint_positions()\n\
+                   \x20   movej([q[0] + 2.0, q[1], q[2], q[3], q[4], q[5]], a=4.0, v=0.8)\n\
+                   \x20 end\n\
+                   \x20 t = run turn()\n\
+                   \x20 sleep(1.0)\n\
+                   \x20 kill t\n\
+                   \x20 set_standard_digital_out(3, True)\n\
+                   \x20 stopj(2.0)\n\
+                   \x20 set_standard_digital_out(4, True)\n\
+                   end\n";
+    let server = serve();
+    let snapshots = server.snapshots();
+    send(&server, program);
+    let run = until_output(&snapshots, 4);
+    let braking = run
+        .iter()
+        .position(|s| s.digital_outputs >> 3 & 1 == 1)
+        .expect("the brake began");
+    let (from, to) = (run[braking], run[run.len() - 1]);
+    assert!(
+        (from.qd[0] - 0.8).abs() < 0.02,
+        "{} rad/s before",
+        from.qd[0]
+    );
+    let (took, went) = (to.time_s - from.time_s, to.q[0] - from.q[0]);
+    assert!((took - 0.4).abs() < 0.02, "stopped in {took} s");
+    assert!((went - 0.16).abs() < 0.01, "stopped in {went} rad");
+    assert!(to.qd[0].abs() < 0.02, "still turning at {} rad/s", to.qd[0]);
 }
