@@ -3,9 +3,6 @@
 //! ways, so that the client and the twin that serves the port read them alike.
 
 /// What the server says first on every connection.
-/// What the twin answers `PolyscopeVersion` with: the CB3 release it reports over RTDE too.
-pub const POLYSCOPE_VERSION: &str = "URSoftware 3.15.8.106339 (Jun 23 2023)";
-
 pub const GREETING: &str = "Connected: Universal Robots Dashboard Server";
 
 /// An enumeration with RTDE's number and the dashboard's name for each value, and the
@@ -93,12 +90,13 @@ pub enum Command {
     IsInRemoteControl,
     GetSerialNumber,
     GetRobotModel,
+    SafetyStatus,
     PolyscopeVersion,
     Quit,
 }
 
 /// The commands that are one fixed line, with that line (lower case: the server reads any).
-const FIXED: [(Command, &str); 18] = [
+const FIXED: [(Command, &str); 19] = [
     (Command::PowerOn, "power on"),
     (Command::PowerOff, "power off"),
     (Command::BrakeRelease, "brake release"),
@@ -115,6 +113,7 @@ const FIXED: [(Command, &str); 18] = [
     (Command::IsInRemoteControl, "is in remote control"),
     (Command::GetSerialNumber, "get serial number"),
     (Command::GetRobotModel, "get robot model"),
+    (Command::SafetyStatus, "safetystatus"),
     (Command::PolyscopeVersion, "polyscopeversion"),
     (Command::Quit, "quit"),
 ];
@@ -182,6 +181,11 @@ pub struct ServerState {
     pub loaded: Option<String>,
     pub serial_number: String,
     pub robot_model: String,
+    /// The `PolyscopeVersion` reply.
+    pub polyscope_version: String,
+    /// Safety status, as `safetystatus` names it; `None` on software without the command
+    /// (before 5.4), which then does not understand it.
+    pub safety_status: Option<String>,
 }
 
 /// Why a command that acts did not.
@@ -241,7 +245,11 @@ pub fn reply(command: &Command, state: &ServerState, refused: Option<Refusal>) -
         Command::IsInRemoteControl => "true".into(),
         Command::GetSerialNumber => state.serial_number.clone(),
         Command::GetRobotModel => state.robot_model.clone(),
-        Command::PolyscopeVersion => POLYSCOPE_VERSION.into(),
+        Command::PolyscopeVersion => state.polyscope_version.clone(),
+        Command::SafetyStatus => match &state.safety_status {
+            Some(status) => format!("Safetystatus: {status}"),
+            None => NotUnderstood("safetystatus".into()).to_string(),
+        },
         Command::Quit => "Disconnected".into(),
     }
 }
@@ -278,6 +286,8 @@ mod tests {
             loaded: None,
             serial_number: "2018300001".into(),
             robot_model: "UR10".into(),
+            polyscope_version: "URSoftware 3.15.8.106339 (Jun 23 2023)".into(),
+            safety_status: None,
         }
     }
 

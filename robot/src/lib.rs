@@ -36,6 +36,7 @@ pub mod blend;
 pub mod calibration;
 pub mod cartesian;
 pub mod chain;
+pub mod controller_model;
 pub mod dashboard;
 pub mod description;
 pub mod error;

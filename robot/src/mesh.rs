@@ -1,7 +1,8 @@
-//! The UR10's visual meshes, generated here rather than copied: each link is a union of the
-//! cylinders its shape is made of (joint housings across the joint axes, tubes along the arm),
-//! written as Wavefront OBJ under `assets/ur10/meshes/`. A test regenerates them and compares,
-//! so the files are always this code's output.
+//! The UR10's and UR10e's visual meshes, generated here rather than copied: each link is a
+//! union of the cylinders its shape is made of (joint housings across the joint axes, tubes
+//! along the arm), written as Wavefront OBJ under `assets/ur10/meshes/` and
+//! `assets/ur10e/meshes/`. A test regenerates them and compares, so the files are always this
+//! code's output.
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion};
 use std::f64::consts::{FRAC_PI_2, TAU};
@@ -28,6 +29,24 @@ const fn cyl(radius_m: f64, length_m: f64, xyz: [f64; 3], rpy: [f64; 3]) -> Cyli
 /// The shape of each UR10 link in its URDF frame: housings of 0.09 m (shoulder, elbow) and
 /// 0.06 m (wrists) radius around the joint axes, tubes of 0.075 m and 0.06 m along the arm.
 pub fn ur10_link_shapes() -> Vec<(&'static str, Vec<Cylinder>)> {
+    // The forearm tube's centre as first drawn (0.286 m, not half of 0.5723), kept so that
+    // the committed meshes stay this code's output.
+    link_shapes(0.612, 0.306, 0.5723, 0.286)
+}
+
+/// The UR10e's: the UR10's, with its own upper arm and forearm lengths.
+pub fn ur10e_link_shapes() -> Vec<(&'static str, Vec<Cylinder>)> {
+    link_shapes(0.6127, 0.6127 / 2.0, 0.57155, 0.57155 / 2.0)
+}
+
+/// The links of an arm of this upper arm and forearm length (`-a2`, `-a3`), each tube centred
+/// where given along its link, m.
+fn link_shapes(
+    upper_m: f64,
+    upper_centre_m: f64,
+    fore_m: f64,
+    fore_centre_m: f64,
+) -> Vec<(&'static str, Vec<Cylinder>)> {
     vec![
         (
             "base_link_inertia",
@@ -43,17 +62,27 @@ pub fn ur10_link_shapes() -> Vec<(&'static str, Vec<Cylinder>)> {
         (
             "upper_arm_link",
             vec![
-                cyl(0.075, 0.612, [-0.306, 0.0, 0.176], [0.0, FRAC_PI_2, 0.0]),
+                cyl(
+                    0.075,
+                    upper_m,
+                    [-upper_centre_m, 0.0, 0.176],
+                    [0.0, FRAC_PI_2, 0.0],
+                ),
                 cyl(0.09, 0.2, [0.0, 0.0, 0.176], [0.0; 3]),
-                cyl(0.075, 0.17, [-0.612, 0.0, 0.176], [0.0; 3]),
+                cyl(0.075, 0.17, [-upper_m, 0.0, 0.176], [0.0; 3]),
             ],
         ),
         (
             "forearm_link",
             vec![
-                cyl(0.06, 0.5723, [-0.286, 0.0, 0.05], [0.0, FRAC_PI_2, 0.0]),
+                cyl(
+                    0.06,
+                    fore_m,
+                    [-fore_centre_m, 0.0, 0.05],
+                    [0.0, FRAC_PI_2, 0.0],
+                ),
                 cyl(0.075, 0.15, [0.0, 0.0, 0.05], [0.0; 3]),
-                cyl(0.06, 0.13, [-0.5723, 0.0, 0.1], [0.0; 3]),
+                cyl(0.06, 0.13, [-fore_m, 0.0, 0.1], [0.0; 3]),
             ],
         ),
         (
@@ -114,7 +143,16 @@ pub fn cylinders_obj(name: &str, parts: &[Cylinder], segments: usize) -> String 
 
 /// Every UR10 link mesh: `(file name, OBJ text)`.
 pub fn ur10_meshes() -> Vec<(String, String)> {
-    ur10_link_shapes()
+    meshes(ur10_link_shapes())
+}
+
+/// Every UR10e link mesh.
+pub fn ur10e_meshes() -> Vec<(String, String)> {
+    meshes(ur10e_link_shapes())
+}
+
+fn meshes(shapes: Vec<(&'static str, Vec<Cylinder>)>) -> Vec<(String, String)> {
+    shapes
         .into_iter()
         .map(|(link, parts)| (format!("{link}.obj"), cylinders_obj(link, &parts, 32)))
         .collect()

@@ -24,6 +24,14 @@ impl MotionModel {
         dynamics: DynamicLimits::UR10,
     };
 
+    /// The UR10e: its own kinematics; the UR10's joint ranges and speeds (its manual gives the
+    /// same, ROS-I's `ur10e/joint_limits.yaml`).
+    pub const UR10E: MotionModel = MotionModel {
+        params: UrParameters::UR10E,
+        limits: JointLimits::UR10,
+        dynamics: DynamicLimits::UR10,
+    };
+
     /// Joint waypoints `(t, q)` moving `tool0` from where joints `start` put it to `goal` in
     /// a straight line at `motion`'s speed and acceleration.
     pub fn straight_line(

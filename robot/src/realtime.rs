@@ -1,11 +1,15 @@
-//! The real-time interface (port 30003) as bytes: the fixed packet a CB3 sends every control
-//! period (8 ms), every field a big-endian double after the `int32` message size. The layout is
-//! the one of CB3 3.14 and 3.15 (1,140 bytes); older releases sent the same fields cut shorter.
+//! The real-time interface (port 30003) as bytes: the fixed packet a controller sends every
+//! control period (8 ms on a CB3, 2 ms on an e-Series), every field a big-endian double after
+//! the `int32` message size. The layout is the one of 5.10 and later (1,220 bytes); CB3 3.14
+//! and 3.15 send its first 1,140, and older releases the same fields cut shorter still.
 //! The fields that RTDE also streams are named here by their RTDE names, so that a controller
 //! fills both interfaces from one reading of its state.
 
 /// The size of a CB3 3.14-3.15 packet, header included.
 pub const PACKET_BYTES: usize = 1140;
+/// The size of a 5.10-and-later packet: the payload's mass, centre of gravity and inertia
+/// after a 3.15's fields.
+pub const LONGEST_PACKET_BYTES: usize = 1220;
 
 /// A run of doubles in the packet: its byte offset, how many, and the RTDE field it carries
 /// (`None`: a field RTDE does not have or the controller keeps for itself, sent as zeros).
@@ -32,7 +36,7 @@ const fn field(
 }
 
 /// Every field after the message size, in order; each starts where the one before ends.
-pub const LAYOUT: [Field; 38] = [
+pub const LAYOUT: [Field; 41] = [
     field(4, 1, "time", Some("timestamp")),
     field(12, 6, "q_target", Some("target_q")),
     field(60, 6, "qd_target", Some("target_qd")),
@@ -86,6 +90,9 @@ pub const LAYOUT: [Field; 38] = [
     field(1084, 3, "elbow_velocity", Some("elbow_velocity")),
     field(1108, 1, "safety_status", Some("safety_status")),
     field(1116, 3, "ur_internal_3", None),
+    field(1140, 1, "payload_mass", Some("payload")),
+    field(1148, 3, "payload_cog", Some("payload_cog")),
+    field(1172, 6, "payload_inertia", Some("payload_inertia")),
 ];
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -96,12 +103,16 @@ pub enum RealtimeError {
     SizeMismatch { said: usize, got: usize },
 }
 
-/// The packet with each field's doubles from `values` (by field, in [`LAYOUT`]'s order; a
-/// field given fewer doubles than it holds is padded with zeros).
-pub fn encode(values: &[Vec<f64>; LAYOUT.len()]) -> Vec<u8> {
-    let mut out = Vec::with_capacity(PACKET_BYTES);
-    out.extend_from_slice(&(PACKET_BYTES as i32).to_be_bytes());
+/// The packet of `bytes` (a release's size: the fields that fit) with each field's doubles
+/// from `values` (by field, in [`LAYOUT`]'s order; a field given fewer doubles than it holds is
+/// padded with zeros).
+pub fn encode(values: &[Vec<f64>; LAYOUT.len()], bytes: usize) -> Vec<u8> {
+    let mut out = Vec::with_capacity(bytes);
+    out.extend_from_slice(&(bytes as i32).to_be_bytes());
     for (f, v) in LAYOUT.iter().zip(values) {
+        if f.offset + 8 * f.count > bytes {
+            break;
+        }
         for k in 0..f.count {
             out.extend_from_slice(&v.get(k).copied().unwrap_or(0.0).to_be_bytes());
         }
@@ -156,7 +167,13 @@ mod tests {
             );
             at += 8 * f.count;
         }
-        assert_eq!(at, PACKET_BYTES);
+        assert_eq!(at, LONGEST_PACKET_BYTES);
+        // A 3.15 packet ends on a field's end.
+        assert!(
+            LAYOUT
+                .iter()
+                .any(|f| f.offset + 8 * f.count == PACKET_BYTES)
+        );
     }
 
     #[test]
@@ -164,8 +181,14 @@ mod tests {
         let mut values: [Vec<f64>; LAYOUT.len()] = std::array::from_fn(|_| Vec::new());
         values[6] = vec![0.1, -1.2, 1.9, -2.2, -1.5, 0.7];
         values[15] = vec![65536.0 + 3.0];
-        let packet = encode(&values);
+        values[38] = vec![1.5];
+        let packet = encode(&values, PACKET_BYTES);
         assert_eq!(packet.len(), PACKET_BYTES);
+        assert!(read(&packet, "payload_mass").is_err(), "past a 3.15 packet");
+        let longest = encode(&values, LONGEST_PACKET_BYTES);
+        assert_eq!(longest.len(), LONGEST_PACKET_BYTES);
+        assert_eq!(read(&longest, "payload_mass"), Ok(Some(vec![1.5])));
+        assert_eq!(read(&longest, "q_actual"), Ok(Some(values[6].clone())));
         assert_eq!(read(&packet, "q_actual"), Ok(Some(values[6].clone())));
         assert_eq!(read(&packet, "digital_input_bits"), Ok(Some(vec![65539.0])));
         assert_eq!(read(&packet, "qd_actual"), Ok(Some(vec![0.0; 6])));

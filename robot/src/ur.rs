@@ -46,6 +46,16 @@ impl UrParameters {
         d6: 0.0922,
     };
 
+    /// UR10e (e-Series), as in UR's DH article and ROS-I's `ur10e/default_kinematics.yaml`.
+    pub const UR10E: UrParameters = UrParameters {
+        d1: 0.1807,
+        a2: -0.6127,
+        a3: -0.57155,
+        d4: 0.17415,
+        d5: 0.11985,
+        d6: 0.11655,
+    };
+
     fn dh(&self) -> [(f64, f64, f64); 6] {
         // (a, d, alpha) per joint.
         [

@@ -8,8 +8,9 @@ use std::net::IpAddr;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 use twinpick::scenario::Scenario;
+use twinpick_robot::controller_model::ControllerModel;
 use twinpick_sim::World;
-use twinpick_sim::server::{ServerConfig, TwinServer};
+use twinpick_sim::server::{ServerConfig, TwinServer, scene_for};
 use twinpick_sim::world::share;
 
 #[derive(Debug, Args)]
@@ -35,6 +36,10 @@ pub struct TwinArgs {
     /// Which trial's scene to serve.
     #[arg(long, default_value_t = 0)]
     pub trial: usize,
+    /// The controller to stand for: `cb3` (3.15, a UR10) or `e-series` (5.11, a UR10e, RTDE
+    /// and the real-time interface at 500 Hz, the physics at its 2 ms period).
+    #[arg(long, default_value = "cb3", value_parser = parse_controller)]
+    pub controller: ControllerModel,
     /// Boot with the arm powered off, brakes on, as a real controller does.
     #[arg(long)]
     pub powered_off: bool,
@@ -48,6 +53,11 @@ pub struct TwinArgs {
     /// Stop after this many wall seconds.
     #[arg(long = "for", value_name = "SECONDS")]
     pub run_for: Option<f64>,
+}
+
+fn parse_controller(name: &str) -> Result<ControllerModel, String> {
+    ControllerModel::from_name(name)
+        .ok_or_else(|| format!("expected cb3 or e-series, got {name:?}"))
 }
 
 pub fn run(args: &TwinArgs) -> Result<()> {
@@ -68,7 +78,8 @@ pub fn run(args: &TwinArgs) -> Result<()> {
         scenario.trials - 1
     );
     let seed = args.seed.unwrap_or(scenario.seed);
-    let world = share(World::new(scenario.trial_scene(seed, args.trial))?);
+    let scene = scene_for(scenario.trial_scene(seed, args.trial), args.controller);
+    let world = share(World::new(scene)?);
     let config = ServerConfig {
         listen: args.listen,
         port_offset: Some(args.port_offset),
@@ -76,13 +87,17 @@ pub fn run(args: &TwinArgs) -> Result<()> {
         powered_on: !args.powered_off,
         programs: args.programs.clone(),
         serial_number: args.serial_number.clone(),
+        controller: args.controller,
         ..ServerConfig::default()
     };
     let server = TwinServer::start(world, &config)?;
     let p = server.ports;
     super::emit(&format!(
-        "twin of {} on {}: primary {}, secondary {}, real-time {}, RTDE {}, dashboard {}, camera {} ({})\n",
+        "twin of {}, a {} controller ({}, {}), on {}: primary {}, secondary {}, real-time {}, RTDE {}, dashboard {}, camera {} ({})\n",
         scenario.name,
+        args.controller.name(),
+        args.controller.version().map(|k| k.to_string())[..2].join("."),
+        args.controller.robot_model(),
         args.listen,
         p.primary,
         p.secondary,

@@ -114,21 +114,58 @@ pub const BUILTINS: &[(&str, usize, usize)] = &[
 ];
 
 /// The argument counts of `name`, if it is a built-in.
+/// The built-ins software 5.x added (the e-Series'), which a CB3 does not have: those
+/// ur_rtde's control script calls on a 5.11 controller among them.
+pub const E_SERIES_BUILTINS: &[(&str, usize, usize)] = &[
+    ("tool_contact", 1, 1),
+    ("get_steptime", 0, 0),
+    ("get_actual_joint_positions_history", 0, 1),
+    ("get_target_waypoint", 0, 0),
+    ("set_target_payload", 2, 4),
+    ("get_target_payload", 0, 0),
+    ("get_target_payload_cog", 0, 0),
+    ("get_target_payload_inertia", 0, 0),
+    ("force_mode_set_gain_scaling", 1, 1),
+    ("freedrive_mode", 0, 2),
+    ("end_freedrive_mode", 0, 0),
+    ("get_freedrive_status", 0, 0),
+    ("ft_rtde_input_enable", 1, 5),
+];
+
 pub fn arity(name: &str) -> Option<(usize, usize)> {
     BUILTINS
         .iter()
+        .chain(E_SERIES_BUILTINS)
         .find(|(n, _, _)| *n == name)
         .map(|&(_, lo, hi)| (lo, hi))
 }
 
+/// Whether `name` is one of 5.x's built-ins.
+pub fn is_e_series_only(name: &str) -> bool {
+    E_SERIES_BUILTINS.iter().any(|(n, _, _)| *n == name)
+}
+
 /// Every call in `program` names a function it defines (anywhere, as a controller compiles the
 /// whole program first) or a built-in, with a number of arguments it takes.
-pub fn check_calls(program: &Program) -> Result<(), ScriptError> {
+pub fn check_calls(program: &Program, e_series: bool) -> Result<(), ScriptError> {
     let mut own: HashMap<String, (usize, usize)> = HashMap::new();
     collect_functions(&program.body, &mut own);
     let mut threads = Vec::new();
     collect_threads(&program.body, &mut threads);
-    check_block(&program.body, &own, &threads)
+    let known = Known {
+        own: &own,
+        threads: &threads,
+        e_series,
+    };
+    check_block(&program.body, &known)
+}
+
+/// What a program's calls may name.
+struct Known<'a> {
+    own: &'a HashMap<String, (usize, usize)>,
+    threads: &'a [String],
+    /// The controller has software 5.x's built-ins.
+    e_series: bool,
 }
 
 fn collect_functions(body: &[Statement], own: &mut HashMap<String, (usize, usize)>) {
@@ -172,11 +209,7 @@ fn blocks(kind: &Kind) -> Vec<&[Statement]> {
     }
 }
 
-fn check_block(
-    body: &[Statement],
-    own: &HashMap<String, (usize, usize)>,
-    threads: &[String],
-) -> Result<(), ScriptError> {
+fn check_block(body: &[Statement], known: &Known) -> Result<(), ScriptError> {
     for s in body {
         let mut exprs: Vec<&Expr> = Vec::new();
         match &s.kind {
@@ -197,24 +230,28 @@ fn check_block(
             _ => {}
         }
         for e in exprs {
-            check_expr(e, s.line, own, threads)?;
+            check_expr(e, s.line, known)?;
         }
         for b in blocks(&s.kind) {
-            check_block(b, own, threads)?;
+            check_block(b, known)?;
         }
     }
     Ok(())
 }
 
-fn check_expr(
-    e: &Expr,
-    line: usize,
-    own: &HashMap<String, (usize, usize)>,
-    threads: &[String],
-) -> Result<(), ScriptError> {
+fn check_expr(e: &Expr, line: usize, known: &Known) -> Result<(), ScriptError> {
     match e {
         Expr::Call { name, args } => {
-            let Some((lo, hi)) = own.get(name).copied().or_else(|| arity(name)) else {
+            let own = known.own.get(name).copied();
+            if own.is_none() && !known.e_series && is_e_series_only(name) {
+                return Err(ScriptError::at(
+                    line,
+                    format!(
+                        "`{name}` is not defined: a built-in of software 5.x, which a CB3 does not have"
+                    ),
+                ));
+            }
+            let Some((lo, hi)) = own.or_else(|| arity(name)) else {
                 return Err(ScriptError::at(
                     line,
                     format!(
@@ -234,11 +271,11 @@ fn check_expr(
                 ));
             }
             for a in args {
-                check_expr(&a.value, line, own, threads)?;
+                check_expr(&a.value, line, known)?;
             }
         }
         Expr::Run(name) => {
-            if !threads.contains(name) {
+            if !known.threads.contains(name) {
                 return Err(ScriptError::at(
                     line,
                     format!("`run {name}()`: no thread of that name"),
@@ -247,22 +284,22 @@ fn check_expr(
         }
         Expr::List(items) => {
             for i in items {
-                check_expr(i, line, own, threads)?;
+                check_expr(i, line, known)?;
             }
         }
         Expr::Pose(items) => {
             for i in items.iter() {
-                check_expr(i, line, own, threads)?;
+                check_expr(i, line, known)?;
             }
         }
         Expr::Index { of, at } => {
-            check_expr(of, line, own, threads)?;
-            check_expr(at, line, own, threads)?;
+            check_expr(of, line, known)?;
+            check_expr(at, line, known)?;
         }
-        Expr::Unary(_, x) => check_expr(x, line, own, threads)?,
+        Expr::Unary(_, x) => check_expr(x, line, known)?,
         Expr::Binary(_, a, b) => {
-            check_expr(a, line, own, threads)?;
-            check_expr(b, line, own, threads)?;
+            check_expr(a, line, known)?;
+            check_expr(b, line, known)?;
         }
         Expr::Int(_) | Expr::Float(_) | Expr::Bool(_) | Expr::Str(_) | Expr::Name(_) => {}
     }

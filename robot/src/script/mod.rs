@@ -38,8 +38,16 @@ impl ScriptError {
 
 /// Reads `text` and checks every call in it.
 pub fn read(text: &str) -> Result<Program, ScriptError> {
+    read_for(text, crate::controller_model::ControllerModel::Cb3)
+}
+
+/// As [`read`], for the controller `model`: an e-Series also knows the built-ins of 5.x.
+pub fn read_for(
+    text: &str,
+    model: crate::controller_model::ControllerModel,
+) -> Result<Program, ScriptError> {
     let program = parser::parse_program(text)?;
-    builtins::check_calls(&program)?;
+    builtins::check_calls(&program, model.is_e_series())?;
     Ok(program)
 }
 

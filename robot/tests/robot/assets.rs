@@ -6,43 +6,86 @@ fn assets() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../assets")
 }
 
+/// A mesh file's name and its OBJ text.
+type MeshFile = (String, String);
+
+/// Each arm the assets ship: its folder, its URDF and its meshes' generator.
+fn arms() -> [(&'static str, &'static str, Vec<MeshFile>); 2] {
+    [
+        ("ur10", "ur10.urdf", twinpick_robot::mesh::ur10_meshes()),
+        ("ur10e", "ur10e.urdf", twinpick_robot::mesh::ur10e_meshes()),
+    ]
+}
+
 #[test]
 fn committed_meshes_are_the_generators_output() {
-    let dir = assets().join("ur10/meshes");
-    if std::env::var_os("TWINPICK_WRITE_MESHES").is_some() {
-        std::fs::create_dir_all(&dir).expect("mesh folder");
-        for (name, text) in twinpick_robot::mesh::ur10_meshes() {
-            std::fs::write(dir.join(name), text).expect("writes");
+    for (arm, _, meshes) in arms() {
+        let dir = assets().join(arm).join("meshes");
+        if std::env::var_os("TWINPICK_WRITE_MESHES").is_some() {
+            std::fs::create_dir_all(&dir).expect("mesh folder");
+            for (name, text) in &meshes {
+                std::fs::write(dir.join(name), text).expect("writes");
+            }
         }
-    }
-    for (name, text) in twinpick_robot::mesh::ur10_meshes() {
-        let committed = std::fs::read_to_string(dir.join(&name)).unwrap_or_else(|e| {
-            panic!("{name}: {e} (regenerate with TWINPICK_WRITE_MESHES=1 cargo test -p twinpick-robot --test robot assets)")
-        });
-        assert!(
-            committed == text,
-            "{name} differs from the generator's output"
-        );
+        for (name, text) in meshes {
+            let committed = std::fs::read_to_string(dir.join(&name)).unwrap_or_else(|e| {
+                panic!("{arm}/{name}: {e} (regenerate with TWINPICK_WRITE_MESHES=1 cargo test -p twinpick-robot --test robot assets)")
+            });
+            assert!(
+                committed == text,
+                "{arm}/{name} differs from the generator's output"
+            );
+        }
     }
 }
 
 #[test]
 fn every_mesh_the_urdf_names_exists() {
     use twinpick_robot::description::{Geometry, RobotDescription};
-    let robot = RobotDescription::from_file(&assets().join("ur10/ur10.urdf")).expect("reads");
-    let meshes: Vec<_> = robot
-        .links
-        .iter()
-        .flat_map(|link| &link.visuals)
-        .filter_map(|visual| match &visual.geometry {
-            Geometry::Mesh { path, .. } => Some(path),
-            _ => None,
-        })
-        .collect();
-    for path in &meshes {
-        assert!(path.exists(), "{}", path.display());
+    for (arm, urdf, _) in arms() {
+        let robot = RobotDescription::from_file(&assets().join(arm).join(urdf)).expect("reads");
+        let meshes: Vec<_> = robot
+            .links
+            .iter()
+            .flat_map(|link| &link.visuals)
+            .filter_map(|visual| match &visual.geometry {
+                Geometry::Mesh { path, .. } => Some(path),
+                _ => None,
+            })
+            .collect();
+        for path in &meshes {
+            assert!(path.exists(), "{}", path.display());
+        }
+        assert_eq!(
+            meshes.len(),
+            7,
+            "{arm}: one mesh per moving link and the base"
+        );
     }
-    assert_eq!(meshes.len(), 7, "one mesh per moving link and the base");
+}
+
+#[test]
+fn each_arm_s_urdf_is_its_controller_s_kinematics() {
+    use twinpick_robot::chain::SerialChain;
+    use twinpick_robot::ur::{UrParameters, forward};
+    for (arm, urdf, params) in [
+        ("ur10", "ur10.urdf", UrParameters::UR10),
+        ("ur10e", "ur10e.urdf", UrParameters::UR10E),
+    ] {
+        let chain = SerialChain::from_urdf_file(&assets().join(arm).join(urdf), "base", "tool0")
+            .expect("chain");
+        for q in [
+            [0.0; 6],
+            [0.3, -1.4, 1.6, -1.8, -1.57, 0.2],
+            [-2.0, -0.5, 2.5, 0.4, 1.0, -3.0],
+        ] {
+            let from_urdf = chain.forward(&q).expect("six joints");
+            let from_dh = forward(&params, &q);
+            let d = (from_urdf.translation.vector - from_dh.translation.vector).norm();
+            let r = from_urdf.rotation.angle_to(&from_dh.rotation);
+            assert!(d < 1e-9 && r < 1e-9, "{arm} at {q:?}: {d} m, {r} rad apart");
+        }
+    }
 }
 
 #[test]

@@ -14,6 +14,7 @@ use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 use twinpick_robot::blend::{blend_joint, blend_linear};
 use twinpick_robot::cartesian::LinearMove;
+use twinpick_robot::controller_model::ControllerModel;
 use twinpick_robot::dashboard::{ProgramState, Refusal, RobotMode, SafetyMode, ServerState};
 use twinpick_robot::motion::plan_movej;
 use twinpick_robot::planner::MotionModel;
@@ -54,6 +55,9 @@ pub(super) const MOVEJ_DEFAULT_V: f64 = 1.05;
 pub(super) const MOVEJ_DEFAULT_A: f64 = 1.4;
 pub(super) const MOVEL_DEFAULT_V: f64 = 0.25;
 pub(super) const MOVEL_DEFAULT_A: f64 = 1.2;
+/// How many steps of joint positions `get_actual_joint_positions_history` reaches back: two
+/// seconds of an e-Series' 2 ms periods.
+const JOINT_HISTORY_STEPS: usize = 1000;
 /// How far outside its radius a move may be when the next one comes and still blend: the
 /// part of a control period the tool travels while the program reaches the next move.
 const BLEND_SLACK_M: f64 = 0.002;
@@ -142,6 +146,8 @@ struct Running {
 pub struct Controller {
     world: SharedWorld,
     pub(super) model: MotionModel,
+    /// The controller the twin stands for: its control period, its versions.
+    pub(super) controller_model: ControllerModel,
     pub(super) tool0_from_tcp: Isometry3<f64>,
     finger_length_m: f64,
     io: GripperIo,
@@ -160,6 +166,12 @@ pub struct Controller {
     pub(super) corner: Option<Corner>,
     /// The running program's RTDE watchdogs.
     pub(super) watchdogs: Vec<Watchdog>,
+    /// The payload programs set: mass (kg), centre of gravity (m), inertia (kg m²: xx, yy,
+    /// zz, xy, xz, yz).
+    pub(super) payload: (f64, [f64; 3], [f64; 6]),
+    /// The joints at each of the last steps, newest last, for
+    /// `get_actual_joint_positions_history`.
+    pub(super) joint_history: VecDeque<[f64; 6]>,
     /// `sec` programs, running beside the main one.
     secondary_programs: Vec<Running>,
     pub(super) digital_outputs: u64,
@@ -208,7 +220,12 @@ impl std::fmt::Debug for Controller {
 }
 
 impl Controller {
-    pub fn new(world: SharedWorld, io: GripperIo, powered_on: bool) -> Controller {
+    pub fn new(
+        world: SharedWorld,
+        io: GripperIo,
+        powered_on: bool,
+        controller_model: ControllerModel,
+    ) -> Controller {
         let (tool0_from_tcp, finger_length_m) = {
             let w = lock(&world);
             (tool0_from_tcp(&w), finger_length_m(&w))
@@ -220,7 +237,8 @@ impl Controller {
         };
         let mut c = Controller {
             world,
-            model: MotionModel::UR10,
+            model: controller_model.motion_model(),
+            controller_model,
             tool0_from_tcp,
             finger_length_m,
             io,
@@ -233,6 +251,8 @@ impl Controller {
             programs_dir: None,
             corner: None,
             watchdogs: Vec::new(),
+            payload: (0.0, [0.0; 3], [0.0; 6]),
+            joint_history: VecDeque::with_capacity(JOINT_HISTORY_STEPS),
             secondary_programs: Vec::new(),
             digital_outputs: 0,
             analog_outputs: [0.0; 2],
@@ -433,7 +453,7 @@ impl Controller {
             ));
             return Err(Refusal::Unreadable);
         };
-        match twinpick_robot::script::read(&text) {
+        match twinpick_robot::script::read_for(&text, self.controller_model) {
             Ok(program) => {
                 self.loaded = Some((path.to_string(), program));
                 Ok(())
@@ -492,7 +512,12 @@ impl Controller {
             },
             loaded: self.loaded.as_ref().map(|(path, _)| path.clone()),
             serial_number: serial_number.to_string(),
-            robot_model: "UR10".into(),
+            robot_model: self.controller_model.robot_model().into(),
+            polyscope_version: self.controller_model.polyscope_version().into(),
+            safety_status: self
+                .controller_model
+                .is_e_series()
+                .then(|| self.safety_mode.name().to_string()),
         }
     }
 
@@ -779,6 +804,10 @@ impl Controller {
             }
         }
         w.step();
+        if self.joint_history.len() == JOINT_HISTORY_STEPS {
+            self.joint_history.pop_front();
+        }
+        self.joint_history.push_back(w.joint_positions());
         let slow = w
             .finger_velocities()
             .iter()
@@ -940,6 +969,8 @@ pub struct Shared {
     pub rtde_inputs: Mutex<std::collections::HashMap<String, u64>>,
     /// What `get serial number` answers.
     pub serial_number: String,
+    /// The controller the twin stands for.
+    pub controller_model: ControllerModel,
 }
 
 /// Where every snapshot goes: all of them, or up to a backlog past which a reader that has

@@ -24,6 +24,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Condvar, Mutex};
 use std::thread::JoinHandle;
 use std::time::Duration;
+use twinpick_robot::controller_model::ControllerModel;
 use twinpick_robot::ur_client::GripperIo;
 
 /// Where the twin listens and how it runs.
@@ -47,6 +48,9 @@ pub struct ServerConfig {
     pub programs: Option<std::path::PathBuf>,
     /// What the dashboard's `get serial number` answers (digits, as a controller's).
     pub serial_number: String,
+    /// The controller the twin stands for (a CB3 3.15 with a UR10, or an e-Series 5.11 with a
+    /// UR10e): the world's arm must be that arm.
+    pub controller: ControllerModel,
 }
 
 impl Default for ServerConfig {
@@ -59,8 +63,47 @@ impl Default for ServerConfig {
             gripper: GripperIo::default(),
             programs: None,
             serial_number: "20183000001".into(),
+            controller: ControllerModel::Cb3,
         }
     }
+}
+
+/// Refuses a world whose arm is not the controller's: its TCP must be where that arm's
+/// kinematics put it, or every pose a client sends would be reached somewhere else.
+fn check_arm(world: &SharedWorld, model: ControllerModel) -> Result<(), ServerError> {
+    let w = crate::world::lock(world);
+    let q = w.joint_positions();
+    let expected = twinpick_robot::ur::forward(&model.motion_model().params, &q)
+        * crate::backend::tool0_from_tcp(&w);
+    let off = (expected.translation.vector - w.tcp_pose().translation.vector).norm();
+    if off > 1e-4 {
+        return Err(ServerError::Setting {
+            field: "controller",
+            reason: format!(
+                "the world's arm is not the {} a {} controller drives: its TCP is {:.1} mm from where that arm's kinematics put it (give the scene that arm's URDF, or serve the other controller)",
+                model.robot_model(),
+                model.name(),
+                off * 1e3,
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// `scene` as the twin of `model` serves it: the shipped UR10 becomes the shipped UR10e for an
+/// e-Series, and the physics steps at the controller's own period when the scene keeps the
+/// default step (1/240 s; an e-Series' 2 ms), so that every control period has a step.
+pub fn scene_for(mut scene: crate::scene::Scene, model: ControllerModel) -> crate::scene::Scene {
+    let shipped_ur10 = crate::scene::assets_dir().join("ur10/ur10.urdf");
+    if model == ControllerModel::ESeries {
+        if scene.robot.urdf == shipped_ur10 {
+            scene.robot.urdf = crate::scene::assets_dir().join("ur10e/ur10e.urdf");
+        }
+        if scene.world.time_step_s == crate::scene::WorldConfig::default().time_step_s {
+            scene.world.time_step_s = model.control_period_s();
+        }
+    }
+    scene
 }
 
 /// The ports a stock controller uses, and the camera's.
@@ -172,7 +215,13 @@ impl TwinServer {
                 reason: format!("{} is not a folder", dir.display()),
             });
         }
-        let mut controller = Controller::new(world, config.gripper.clone(), config.powered_on);
+        check_arm(&world, config.controller)?;
+        let mut controller = Controller::new(
+            world,
+            config.gripper.clone(),
+            config.powered_on,
+            config.controller,
+        );
         controller.programs_dir = config.programs.clone();
         let shared = Arc::new(Shared {
             snapshot: Mutex::new(controller.snapshot()),
@@ -182,6 +231,7 @@ impl TwinServer {
             taps: Mutex::new(Vec::new()),
             rtde_inputs: Mutex::new(std::collections::HashMap::new()),
             serial_number: config.serial_number.clone(),
+            controller_model: config.controller,
         });
         let bind = |port: u16| -> Result<TcpListener, ServerError> {
             let port = match config.port_offset {

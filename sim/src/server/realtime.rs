@@ -17,9 +17,6 @@ use twinpick_robot::realtime::{LAYOUT, encode};
 use twinpick_robot::rtde::{Value, output_type};
 use twinpick_robot::secondary::Message;
 
-/// The control period of a CB3, s.
-const PERIOD_S: f64 = 0.008;
-
 pub fn serve(shared: Arc<Shared>, stream: TcpStream, client: u64, runs_scripts: bool) {
     let _ = stream.set_nodelay(true);
     let _ = stream.set_read_timeout(Some(Duration::from_millis(200)));
@@ -45,14 +42,14 @@ pub fn serve(shared: Arc<Shared>, stream: TcpStream, client: u64, runs_scripts: 
 }
 
 /// The packet of `s`: each field from the RTDE field of the same meaning.
-pub fn packet(s: &Snapshot) -> Vec<u8> {
+pub fn packet(s: &Snapshot, bytes: usize) -> Vec<u8> {
     let values = LAYOUT.map(|f| {
         let Some(name) = f.rtde else {
             return Vec::new();
         };
         output_type(name).map_or_else(Vec::new, |t| doubles(&value(name, t, s)))
     });
-    encode(&values)
+    encode(&values, bytes)
 }
 
 fn doubles(v: &Value) -> Vec<f64> {
@@ -79,6 +76,8 @@ const BACKLOG_STEPS: usize = 480;
 /// after its period's start, none skipped however the threads are scheduled.
 fn stream_state(shared: &Shared, mut writer: TcpStream, gone: &AtomicBool) {
     let steps = shared.tap_buffered(BACKLOG_STEPS);
+    let model = shared.controller_model;
+    let period = model.control_period_s();
     let mut due: Option<f64> = None;
     while !shared.stopping() && !gone.load(Ordering::Relaxed) {
         let s = match steps.recv_timeout(Duration::from_millis(50)) {
@@ -90,13 +89,16 @@ fn stream_state(shared: &Shared, mut writer: TcpStream, gone: &AtomicBool) {
         if s.time_s < at - 1e-9 {
             continue;
         }
-        if writer.write_all(&packet(&s)).is_err() {
+        if writer
+            .write_all(&packet(&s, model.realtime_packet_bytes()))
+            .is_err()
+        {
             break;
         }
         // On to the next period; past any the reader fell too far behind for.
-        let mut next = at + PERIOD_S;
+        let mut next = at + period;
         while next <= s.time_s - 1e-9 {
-            next += PERIOD_S;
+            next += period;
         }
         due = Some(next);
     }

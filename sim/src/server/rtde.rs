@@ -15,10 +15,6 @@ use twinpick_robot::rtde::{
     Command, FieldType, Recipe, Reply, Request, Value, frame, output_type, split_packet,
 };
 
-/// The controller version the twin reports: a CB3 on the last 3.15 release.
-pub const VERSION: [u32; 4] = [3, 15, 8, 106339];
-const MAX_HZ: f64 = 125.0;
-
 /// A field's value in `s`, zero for the fields the twin does not model (currents, voltages,
 /// registers nobody writes).
 pub(super) fn value(name: &str, t: FieldType, s: &Snapshot) -> Value {
@@ -184,12 +180,15 @@ fn answer(
                 Request::ProtocolVersion(v) => Some(Reply::ProtocolVersion {
                     accepted: v == 1 || v == 2,
                 }),
-                Request::UrcontrolVersion => Some(Reply::UrcontrolVersion {
-                    major: VERSION[0],
-                    minor: VERSION[1],
-                    bugfix: VERSION[2],
-                    build: VERSION[3],
-                }),
+                Request::UrcontrolVersion => {
+                    let [major, minor, bugfix, build] = shared.controller_model.version();
+                    Some(Reply::UrcontrolVersion {
+                        major,
+                        minor,
+                        bugfix,
+                        build,
+                    })
+                }
                 Request::SetupOutputs {
                     frequency_hz,
                     names,
@@ -198,7 +197,9 @@ fn answer(
                         .iter()
                         .map(|n| output_type(n).map_or("NOT_FOUND".into(), |t| t.name().into()))
                         .collect();
-                    let ok = frequency_hz > 0.0 && frequency_hz <= MAX_HZ && !names.is_empty();
+                    let ok = frequency_hz > 0.0
+                        && frequency_hz <= shared.controller_model.max_rtde_hz()
+                        && !names.is_empty();
                     let recipe_id = if ok { 1 } else { 0 };
                     if ok && let Ok(recipe) = Recipe::from_reply(recipe_id, &names, &types) {
                         outputs = Some((recipe, frequency_hz));

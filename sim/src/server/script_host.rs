@@ -15,9 +15,6 @@ use twinpick_robot::script::{Host, HostReply, ThreadId, Value};
 use twinpick_robot::ur::{forward, inverse_nearest};
 use twinpick_robot::urscript::{Instruction, Target};
 
-/// A CB3's control period, s: what `sync()` waits for.
-pub const CONTROL_PERIOD_S: f64 = 0.008;
-
 #[derive(Debug, Clone, PartialEq)]
 pub enum Wait {
     /// Until the arm is at `goal` and still.
@@ -56,6 +53,16 @@ fn params(name: &str) -> &'static [&'static str] {
         "textmsg" => &["s1", "s2"],
         "popup" => &["s", "title", "warning", "error", "blocking"],
         "set_payload" => &["m", "cog"],
+        "set_target_payload" => &["m", "cog", "inertia", "transition_time"],
+        "get_actual_joint_positions_history" => &["steps"],
+        "tool_contact" => &["direction"],
+        "freedrive_mode" => &["freeAxes", "feature"],
+        "ft_rtde_input_enable" => &[
+            "enable",
+            "sensor_mass",
+            "sensor_measuring_offset",
+            "sensor_cog",
+        ],
         "get_forward_kin" => &["q", "tcp"],
         "get_inverse_kin" | "get_inverse_kin_has_solution" => &[
             "x",
@@ -79,8 +86,12 @@ fn params(name: &str) -> &'static [&'static str] {
 
 /// Built-ins the twin accepts and does not model: settings of parts it does not simulate. They
 /// are logged once a program, and change nothing.
-pub const NOT_MODELLED: [&str; 7] = [
+pub const NOT_MODELLED: [&str; 11] = [
     "force_mode_set_damping",
+    "force_mode_set_gain_scaling",
+    "freedrive_mode",
+    "end_freedrive_mode",
+    "ft_rtde_input_enable",
     "set_gravity",
     "zero_ftsensor",
     "enable_external_ft_sensor",
@@ -95,7 +106,16 @@ pub const NOT_YET: [&str; 1] = ["force_mode"];
 
 /// Every built-in this host runs; with [`NOT_MODELLED`], [`NOT_YET`] and the pure ones, every
 /// built-in the reader accepts.
-pub const HOSTED: [&str; 57] = [
+pub const HOSTED: [&str; 66] = [
+    "tool_contact",
+    "get_steptime",
+    "get_actual_joint_positions_history",
+    "get_target_waypoint",
+    "set_target_payload",
+    "get_target_payload",
+    "get_target_payload_cog",
+    "get_target_payload_inertia",
+    "get_freedrive_status",
     "rtde_set_watchdog",
     "servoc",
     "movej",
@@ -226,6 +246,8 @@ impl ScriptHost<'_> {
         let c = &mut *self.controller;
         let w = &mut *self.world;
         let q = w.joint_positions();
+        // What `sync()` waits for, and the shortest `t` a servo or speed command takes.
+        let period = c.controller_model.control_period_s();
         match name {
             "movej" | "movel" | "movep" => {
                 if self.secondary {
@@ -283,9 +305,7 @@ impl ScriptHost<'_> {
                 }
                 let given = a.six(0, if name == "servoj" { "q" } else { "qd" })?;
                 let t_index = if name == "servoj" { 3 } else { 2 };
-                let t = a
-                    .number_or(t_index, "t", CONTROL_PERIOD_S)?
-                    .max(CONTROL_PERIOD_S);
+                let t = a.number_or(t_index, "t", period)?.max(period);
                 // servoj: to the joints given in t; speedj: at the speeds given for t.
                 let goal: [f64; 6] = if name == "servoj" {
                     given
@@ -310,7 +330,7 @@ impl ScriptHost<'_> {
                     return Err(format!("{name}: a secondary program cannot move the arm"));
                 }
                 let xd = a.six(0, "xd")?;
-                let t = a.number_or(2, "t", CONTROL_PERIOD_S)?.max(CONTROL_PERIOD_S);
+                let t = a.number_or(2, "t", period)?.max(period);
                 // The TCP carried at the twist given (base frame) for t, and the joints that
                 // put it there, nearest where the arm is.
                 let tcp = forward(&c.model.params, &q) * c.tool0_from_tcp;
@@ -359,11 +379,11 @@ impl ScriptHost<'_> {
                     tool_speed(&c.model.params, &q, &qd)
                 };
                 let stop_s = leading / decel;
-                if stop_s < CONTROL_PERIOD_S {
+                if stop_s < period {
                     w.hold();
                     return value(Value::None);
                 }
-                let steps = (stop_s / CONTROL_PERIOD_S).ceil() as usize;
+                let steps = (stop_s / period).ceil() as usize;
                 let samples = (0..=steps)
                     .map(|k| {
                         let t = stop_s * k as f64 / steps as f64;
@@ -422,11 +442,54 @@ impl ScriptHost<'_> {
                 c.tool0_from_tcp = a.pose(0, "pose")?;
                 value(Value::None)
             }
-            "set_payload" => {
+            "set_payload" | "set_target_payload" => {
                 let m = a.number(0, "m")?;
-                c.log.push(format!("payload set to {m} kg"));
+                if !(m >= 0.0 && m.is_finite()) {
+                    return Err(format!("m = {m}: expected a mass of 0 kg or more"));
+                }
+                let cog = if a.given(1) {
+                    let v = a.get(1);
+                    v.as_three().ok_or_else(|| {
+                        format!("cog: expected three numbers, got {}", v.type_name())
+                    })?
+                } else {
+                    c.payload.1
+                };
+                let inertia = if a.given(2) {
+                    a.six(2, "inertia")?
+                } else {
+                    [0.0; 6]
+                };
+                c.payload = (m, cog, inertia);
+                c.log.push(format!("payload set to {m} kg at {cog:?}"));
                 value(Value::None)
             }
+            "get_target_payload" => value(Value::Float(c.payload.0)),
+            "get_target_payload_cog" => value(Value::list_of(&c.payload.1)),
+            "get_target_payload_inertia" => value(Value::list_of(&c.payload.2)),
+            "get_steptime" => value(Value::Float(period)),
+            "get_actual_joint_positions_history" => {
+                let steps = if a.given(0) { a.int(0, "steps")? } else { 0 };
+                let back = usize::try_from(steps)
+                    .ok()
+                    .filter(|&k| k < c.joint_history.len().max(1))
+                    .ok_or_else(|| {
+                        format!(
+                            "steps = {steps}: the history holds the last {} steps",
+                            c.joint_history.len()
+                        )
+                    })?;
+                let q_then = c.joint_history.iter().rev().nth(back).copied().unwrap_or(q);
+                value(joints(&q_then))
+            }
+            "get_target_waypoint" => value(tcp_pose(c, &w.arm_goal())),
+            // The twin senses no contact at the tool yet: never a contact.
+            "tool_contact" => {
+                a.six(0, "direction")?;
+                value(Value::Int(0))
+            }
+            // Freedrive is not modelled: the arm is never near a singularity in it.
+            "get_freedrive_status" => value(Value::Int(0)),
             "is_steady" => value(Value::Bool(
                 w.path_remaining_s() <= 0.0 && w.joint_velocities().iter().all(|v| v.abs() < 1e-3),
             )),
@@ -601,7 +664,7 @@ impl ScriptHost<'_> {
                 }
                 // The start of the next control period of the controller's clock.
                 let now = w.time_s();
-                let next = ((now / CONTROL_PERIOD_S).floor() + 1.0) * CONTROL_PERIOD_S;
+                let next = ((now / period).floor() + 1.0) * period;
                 Ok(HostReply::Wait(Wait::Until(next - 1e-9)))
             }
             "sleep" => {
@@ -689,12 +752,12 @@ impl Host for ScriptHost<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use twinpick_robot::script::builtins::{BUILTINS, arity};
+    use twinpick_robot::script::builtins::{BUILTINS, E_SERIES_BUILTINS, arity};
     use twinpick_robot::script::pure::is_pure;
 
     #[test]
     fn every_built_in_the_reader_accepts_has_a_place_to_run() {
-        for (name, _, _) in BUILTINS {
+        for (name, _, _) in BUILTINS.iter().chain(E_SERIES_BUILTINS) {
             assert!(
                 is_pure(name)
                     || HOSTED.contains(name)

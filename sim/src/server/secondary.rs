@@ -22,12 +22,13 @@ pub fn serve(shared: Arc<Shared>, stream: TcpStream, client: u64, runs_scripts: 
     let (tx, rx) = channel();
     {
         let mut c = shared.controller();
+        let version = shared.controller_model.version();
         let version = Message::Version {
             name: "URControl".into(),
-            major: super::rtde::VERSION[0] as u8,
-            minor: super::rtde::VERSION[1] as u8,
-            bugfix: super::rtde::VERSION[2] as i32,
-            build: super::rtde::VERSION[3] as i32,
+            major: version[0] as u8,
+            minor: version[1] as u8,
+            bugfix: version[2] as i32,
+            build: version[3] as i32,
             date: "twinpick twin".into(),
         };
         let _ = tx.send(version.encode((c.snapshot().time_s * 1e6) as u64));
@@ -86,7 +87,7 @@ pub(super) fn read_scripts(
             let first_line = script.lines().next().unwrap_or_default().trim().to_string();
             // As a controller does, the whole program is read and checked before any of it
             // runs.
-            let verdict = match twinpick_robot::script::read(&script) {
+            let verdict = match twinpick_robot::script::read_for(&script, shared.controller_model) {
                 Err(e) => Verdict::Invalid {
                     line: e.line,
                     reason: e.reason,

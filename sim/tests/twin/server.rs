@@ -480,3 +480,68 @@ fn the_dashboard_loads_only_readable_programs_from_its_folder() {
     );
     let _ = std::fs::remove_dir_all(&programs);
 }
+
+#[test]
+fn the_twin_serves_only_the_arm_its_controller_drives() {
+    use twinpick_robot::controller_model::ControllerModel;
+    let e_series = ServerConfig {
+        port_offset: None,
+        speed: None,
+        controller: ControllerModel::ESeries,
+        ..ServerConfig::default()
+    };
+    // A UR10's world is no e-Series' arm.
+    let refused = TwinServer::start(share(world("")), &e_series).expect_err("refused");
+    let why = refused.to_string();
+    assert!(why.contains("not the UR10e"), "{why}");
+    // The UR10e's world is, and its dashboard has 5.x's commands.
+    let scene =
+        twinpick_sim::server::scene_for(crate::support::scene(""), ControllerModel::ESeries);
+    assert!((scene.world.time_step_s - 0.002).abs() < 1e-12);
+    let server = TwinServer::start(
+        share(twinpick_sim::World::new(scene).expect("world")),
+        &e_series,
+    )
+    .expect("serves");
+    let mut s = raw(&server, server.ports.dashboard);
+    assert!(read_line(&mut s).starts_with("Connected"));
+    let mut ask = |line: &str| {
+        s.write_all(format!("{line}\n").as_bytes()).expect("writes");
+        read_line(&mut s).trim_end().to_string()
+    };
+    assert_eq!(ask("safetystatus"), "Safetystatus: NORMAL");
+    assert_eq!(ask("get robot model"), "UR10e");
+    assert!(ask("PolyscopeVersion").contains("5.11.0"));
+    // Its real-time packet is 5.10's, every 2 ms of its clock.
+    let mut rt = raw(&server, server.ports.realtime);
+    let mut stamps = Vec::new();
+    for _ in 0..5 {
+        let mut packet = vec![0u8; twinpick_robot::realtime::LONGEST_PACKET_BYTES];
+        rt.read_exact(&mut packet).expect("a whole packet");
+        let time = twinpick_robot::realtime::read(&packet, "time")
+            .expect("a packet of its size")
+            .expect("a time");
+        stamps.push(time[0]);
+    }
+    for w in stamps.windows(2) {
+        assert!((w[1] - w[0] - 0.002).abs() < 1e-9, "{stamps:?}");
+    }
+    // A CB3 has no `safetystatus`, and no 5.x built-ins in its programs.
+    let cb3 = serve(true);
+    let mut s = raw(&cb3, cb3.ports.dashboard);
+    assert!(read_line(&mut s).starts_with("Connected"));
+    s.write_all(b"safetystatus\n").expect("writes");
+    assert_eq!(
+        read_line(&mut s).trim_end(),
+        "could not understand: 'safetystatus'"
+    );
+    let mut p = raw(&cb3, cb3.ports.secondary);
+    p.write_all(b"def five():\n  textmsg(get_steptime())\nend\n")
+        .expect("writes");
+    let got = messages_until(&mut p, |m| !runtime_errors(m).is_empty());
+    let errors = runtime_errors(&got);
+    assert!(
+        errors[0].1.contains("a built-in of software 5.x"),
+        "{errors:?}"
+    );
+}

@@ -129,7 +129,23 @@ fn ur_rtde_reads_the_twin_as_a_controller() {
     }
     let _stock = stock_ports();
     // ur_rtde's receive interface takes no port: the twin must be on RTDE's own, 30004.
-    let server = stock_twin();
+    reads_as_a_controller(&stock_twin(), "3.15.8", 0.008);
+}
+
+#[test]
+fn ur_rtde_reads_an_e_series_twin_at_500_hz() {
+    if !ready() {
+        return;
+    }
+    let _stock = stock_ports();
+    // At 5.11 the library asks for 58 outputs, the e-Series' among them (ft_raw_wrench,
+    // payload, payload_cog, payload_inertia), at 500 Hz.
+    reads_as_a_controller(&stock_e_series_twin(), "5.11.0", 0.002);
+}
+
+/// ur_rtde's receive interface and dashboard client read `server` as a controller of
+/// `version` whose packages come every `period_s` of its clock.
+fn reads_as_a_controller(server: &TwinServer, version: &str, period_s: f64) {
     // The arm holds at home under physics and its joints wander by micro-radians from step to
     // step, so what ur_rtde read is compared with the snapshot of the step its package came
     // from, not with the world as it is when the script has finished.
@@ -186,8 +202,20 @@ fn ur_rtde_reads_the_twin_as_a_controller() {
     assert!(
         got["dashboard_version"]
             .as_str()
-            .is_some_and(|v| v.contains("3.15.8")),
+            .is_some_and(|v| v.contains(version)),
         "{got}"
+    );
+    let step = got["timestamp_step"].as_f64().unwrap_or(0.0);
+    // The world steps at 240 Hz on a CB3's twin: a package on the first step at or after each
+    // 8 ms tick, 1/240 s or 2/240 s apart.
+    let shortest = if period_s > 0.005 {
+        1.0 / 240.0
+    } else {
+        period_s
+    };
+    assert!(
+        (step - shortest).abs() < 1e-6 || (step - period_s).abs() < 1e-6,
+        "packages {step} s apart, at a {period_s} s period"
     );
 }
 
@@ -487,6 +515,37 @@ fn one_client_reads_while_another_drives() {
     );
 }
 
+/// An e-Series twin (5.11, a UR10e, 500 Hz) on the stock ports.
+fn stock_e_series_twin() -> TwinServer {
+    use twinpick_robot::controller_model::ControllerModel;
+    let scene =
+        twinpick_sim::server::scene_for(crate::support::scene(""), ControllerModel::ESeries);
+    let world = twinpick_sim::World::new(scene).expect("the UR10e's world");
+    let config = ServerConfig {
+        controller: ControllerModel::ESeries,
+        ..ServerConfig::default()
+    };
+    TwinServer::start(share(world), &config)
+        .expect("the twin serves on the stock ports (is another twin or a robot driver running?)")
+}
+
+#[test]
+fn ur_rtde_s_control_interface_moves_an_e_series_twin() {
+    if !ready() {
+        return;
+    }
+    let _stock = stock_ports();
+    let server = stock_e_series_twin();
+    // The library sees 5.11: it asks for the serial number, runs RTDE at 500 Hz and sends the
+    // script with its 5.x lines, which the twin's interpreter runs.
+    let seen = script("ur_rtde_control.py", &["127.0.0.1", "0.002"]);
+    let control = check_control_session(&server, &seen, 500);
+    assert!(
+        control.text.contains("tool_contact("),
+        "the library sent its CB3 script to a 5.11 controller"
+    );
+}
+
 #[test]
 fn ur_rtde_s_control_interface_moves_the_twin() {
     if !ready() {
@@ -495,13 +554,29 @@ fn ur_rtde_s_control_interface_moves_the_twin() {
     let _stock = stock_ports();
     let server = stock_twin();
     let seen = script("ur_rtde_control.py", &["127.0.0.1"]);
+    let control = check_control_session(&server, &seen, 125);
+    assert!(
+        !control.text.contains("tool_contact("),
+        "the library sent 5.x lines to a CB3"
+    );
+}
+
+/// What ur_rtde_control.py saw of the twin, checked: every command did what it says, within
+/// the tolerances of a controller running at `hz`; the library's control script, as the twin
+/// received it.
+fn check_control_session(
+    server: &TwinServer,
+    seen: &serde_json::Value,
+    hz: u32,
+) -> twinpick_sim::server::controller::ReceivedScript {
     let received = server.received_scripts();
     let control = received
         .iter()
         .find(|r| r.first_line.starts_with("def rtde_control("))
-        .unwrap_or_else(|| panic!("ur_rtde sent no control script: {seen}; {received:?}"));
+        .unwrap_or_else(|| panic!("ur_rtde sent no control script: {seen}; {received:?}"))
+        .clone();
     eprintln!(
-        "ur_rtde's control script: {} lines, {:?}; what the library saw: {seen}",
+        "ur_rtde's control script at {hz} Hz: {} lines, {:?}; what the library saw: {seen}",
         control.text.lines().count(),
         control.verdict
     );
@@ -509,7 +584,7 @@ fn ur_rtde_s_control_interface_moves_the_twin() {
     assert_eq!(control.verdict, Verdict::Running);
     assert_eq!(seen["connected"], true, "{seen}");
     assert_eq!(seen["program_running"], true, "{seen}");
-    let six = |key: &str| numbers(&seen, key);
+    let six = |key: &str| numbers(seen, key);
     assert_eq!(seen["movej_ok"], true, "{seen}");
     let joint_error = worst(&six("after_movej"), &six("movej_target"));
     assert!(joint_error < 1e-3, "moveJ ended {joint_error} rad off");
@@ -578,6 +653,7 @@ fn ur_rtde_s_control_interface_moves_the_twin() {
     assert_eq!(seen["movej_after_reconnect_ok"], true, "{seen}");
     let back = worst(&six("after_reconnect_movej"), &six("start"));
     assert!(back < 1e-3, "moveJ after reconnecting ended {back} rad off");
+    control
 }
 
 #[test]

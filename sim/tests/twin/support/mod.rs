@@ -4,10 +4,14 @@
 use std::path::Path;
 use twinpick_sim::{Scene, World};
 
-/// A world from scene text (relative paths from the crate).
+/// A scene from its text (relative paths from the crate).
+pub fn scene(text: &str) -> Scene {
+    Scene::from_toml(text, Path::new("test-scene.toml")).expect("valid scene")
+}
+
+/// A world from scene text.
 pub fn world(text: &str) -> World {
-    let scene = Scene::from_toml(text, Path::new("test-scene.toml")).expect("valid scene");
-    World::new(scene).expect("world builds")
+    World::new(scene(text)).expect("world builds")
 }
 
 /// One `[[object]]` table.
