@@ -58,6 +58,9 @@ pub(super) const MOVEL_DEFAULT_A: f64 = 1.2;
 /// How many steps of joint positions `get_actual_joint_positions_history` reaches back: two
 /// seconds of an e-Series' 2 ms periods.
 const JOINT_HISTORY_STEPS: usize = 1000;
+/// The slowest a line is scaled to before it is refused, and how finely the scaling is found.
+const MIN_SPEED_SCALING: f64 = 0.02;
+const SCALING_SEARCH_STEPS: usize = 12;
 /// How far outside its radius a move may be when the next one comes and still blend: the
 /// part of a control period the tool travels while the program reaches the next move.
 const BLEND_SLACK_M: f64 = 0.002;
@@ -103,6 +106,9 @@ pub struct Snapshot {
     pub analog_outputs: [f64; 2],
     /// The speed slider: the fraction of their planned speed moves run at.
     pub speed_slider: f64,
+    /// The fraction of its asked speed the current move runs at, below 1 where a joint could
+    /// not keep up with it (RTDE's `speed_scaling`).
+    pub speed_scaling: f64,
     pub registers: Registers,
 }
 
@@ -177,6 +183,8 @@ pub struct Controller {
     pub(super) digital_outputs: u64,
     pub(super) analog_outputs: [f64; 2],
     speed_slider: f64,
+    /// The current move's speed scaling.
+    pub(super) speed_scaling: f64,
     pub(super) registers: Registers,
     gripper_slow_steps: usize,
     snapshot: Snapshot,
@@ -257,6 +265,7 @@ impl Controller {
             digital_outputs: 0,
             analog_outputs: [0.0; 2],
             speed_slider: 1.0,
+            speed_scaling: 1.0,
             registers: Registers::default(),
             gripper_slow_steps: 0,
             snapshot: Snapshot {
@@ -272,6 +281,7 @@ impl Controller {
                 digital_outputs: 0,
                 analog_outputs: [0.0; 2],
                 speed_slider: 1.0,
+                speed_scaling: 1.0,
                 registers: Registers::default(),
             },
             secondary: Vec::new(),
@@ -554,13 +564,14 @@ impl Controller {
             .then_some(corner)
     }
 
-    /// Plans one move from where the arm is, blending out of `corner` when given.
+    /// Plans one move from where the arm is, blending out of `corner` when given, and the
+    /// fraction of its asked speed it runs at.
     pub(super) fn plan(
         &self,
         w: &World,
         instruction: &Instruction,
         corner: Option<&Corner>,
-    ) -> Result<ArmPath, MoveRefused> {
+    ) -> Result<(ArmPath, f64), MoveRefused> {
         let start = w.joint_positions();
         let start_velocity = w.joint_velocities();
         let goal_joints = |target: &Target| -> Result<[f64; 6], MoveRefused> {
@@ -598,15 +609,18 @@ impl Controller {
                 let goal = goal_joints(target)?;
                 within_limits(&goal)?;
                 if let Some(corner) = corner {
-                    return Ok(ArmPath::Samples(blend_joint(
-                        &self.model.dynamics,
-                        start,
-                        start_velocity,
-                        corner.joints,
-                        goal,
-                        *a,
-                        *v,
-                    )?));
+                    return Ok((
+                        ArmPath::Samples(blend_joint(
+                            &self.model.dynamics,
+                            start,
+                            start_velocity,
+                            corner.joints,
+                            goal,
+                            *a,
+                            *v,
+                        )?),
+                        1.0,
+                    ));
                 }
                 let mut plan = plan_movej(start, goal, *a, *v)?;
                 if *t > 0.0 && plan.duration_secs > 0.0 {
@@ -614,7 +628,7 @@ impl Controller {
                     let s = plan.duration_secs / t;
                     plan = plan_movej(start, goal, a * s * s, v * s)?;
                 }
-                Ok(ArmPath::Joint(Box::new(plan)))
+                Ok((ArmPath::Joint(Box::new(plan)), 1.0))
             }
             Instruction::MoveL { target, a, v, .. } => {
                 let goal = match target {
@@ -623,22 +637,68 @@ impl Controller {
                 };
                 let motion = LinearMove::at(*v, *a);
                 let m = &self.model;
-                Ok(ArmPath::Samples(match corner {
-                    Some(corner) => blend_linear(
-                        &m.params,
-                        &m.limits,
-                        &m.dynamics,
-                        start,
-                        start_velocity,
-                        &corner.tool0,
-                        &goal,
-                        &motion,
-                    )?,
-                    None => m.straight_line(start, &goal, &motion)?,
-                }))
+                match corner {
+                    Some(corner) => Ok((
+                        ArmPath::Samples(blend_linear(
+                            &m.params,
+                            &m.limits,
+                            &m.dynamics,
+                            start,
+                            start_velocity,
+                            &corner.tool0,
+                            &goal,
+                            &motion,
+                        )?),
+                        1.0,
+                    )),
+                    None => {
+                        let (samples, scaling) = self.scaled_line(start, &goal, *v, *a)?;
+                        Ok((ArmPath::Samples(samples), scaling))
+                    }
+                }
             }
             other => Err(MoveRefused::NotAMove(format!("{other:?}"))),
         }
+    }
+
+    /// A straight line at `v` and `a`, or, where a joint could not keep up with it, the same
+    /// line slowed in time as a whole (speed by the scaling, acceleration by its square) to
+    /// the fastest a joint can follow, as a controller's speed scaling slows a move; with the
+    /// scaling. A line no slowing saves (a singularity on the way) is refused as it is.
+    fn scaled_line(
+        &self,
+        start: [f64; 6],
+        goal: &Isometry3<f64>,
+        v: f64,
+        a: f64,
+    ) -> Result<(Vec<(f64, [f64; 6])>, f64), MoveRefused> {
+        let line = |scaling: f64| {
+            self.model.straight_line(
+                start,
+                goal,
+                &LinearMove::at(v * scaling, a * scaling * scaling),
+            )
+        };
+        let refused = match line(1.0) {
+            Ok(samples) => return Ok((samples, 1.0)),
+            Err(e @ twinpick_robot::Error::LimitViolation(_)) => e,
+            Err(e) => return Err(e.into()),
+        };
+        let (mut slow, mut fast) = (MIN_SPEED_SCALING, 1.0);
+        let Ok(mut best) = line(slow) else {
+            return Err(refused.into());
+        };
+        for _ in 0..SCALING_SEARCH_STEPS {
+            let mid = 0.5 * (slow + fast);
+            match line(mid) {
+                Ok(samples) => {
+                    slow = mid;
+                    best = samples;
+                }
+                Err(_) => fast = mid,
+            }
+        }
+        Ok((best, slow))
     }
 
     /// Sets or clears one of `actual_digital_output_bits` (standard 0-7, configurable 8-15,
@@ -804,6 +864,9 @@ impl Controller {
             }
         }
         w.step();
+        if w.path_remaining_s() <= 0.0 {
+            self.speed_scaling = 1.0;
+        }
         if self.joint_history.len() == JOINT_HISTORY_STEPS {
             self.joint_history.pop_front();
         }
@@ -874,7 +937,7 @@ impl Controller {
             program_paused: s.runtime_state == PAUSED,
             robot_mode: s.robot_mode.code() as i8,
             target_speed_fraction: s.speed_slider,
-            speed_scaling: 1.0,
+            speed_scaling: s.speed_scaling,
             q_actual: s.q,
             q_target: s.target_q,
             qd_actual: s.qd,
@@ -944,6 +1007,7 @@ impl Controller {
             digital_outputs: self.digital_outputs,
             analog_outputs: self.analog_outputs,
             speed_slider: self.speed_slider,
+            speed_scaling: self.speed_scaling,
             registers: self.registers,
         }
     }

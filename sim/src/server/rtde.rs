@@ -35,7 +35,7 @@ pub(super) fn value(name: &str, t: FieldType, s: &Snapshot) -> Value {
         "standard_analog_output0" => Value::Double(s.analog_outputs[0]),
         "standard_analog_output1" => Value::Double(s.analog_outputs[1]),
         // No safety limit slows the twin: what runs is the slider's fraction.
-        "speed_scaling" => Value::Double(1.0),
+        "speed_scaling" => Value::Double(s.speed_scaling),
         "target_speed_fraction" => Value::Double(s.speed_slider),
         "robot_status_bits" => {
             // Bit 0 power on, bit 1 program running.

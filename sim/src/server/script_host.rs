@@ -219,10 +219,11 @@ impl ScriptHost<'_> {
     /// the target.
     fn start_move(&mut self, instruction: &Instruction, r: f64) -> Result<HostReply<Wait>, String> {
         let corner = self.controller.blend_corner(self.world);
-        let path = self
+        let (path, scaling) = self
             .controller
             .plan(self.world, instruction, corner.as_ref())
             .map_err(|e| e.to_string())?;
+        self.controller.speed_scaling = scaling;
         let goal = path.end();
         self.world.follow(path);
         if !(r > 0.0 && r.is_finite()) {
@@ -322,6 +323,7 @@ impl ScriptHost<'_> {
                     }
                 }
                 c.corner = None;
+                c.speed_scaling = 1.0;
                 w.follow(ArmPath::Samples(vec![(0.0, q), (t, goal)]));
                 Ok(HostReply::Wait(Wait::Until(w.time_s() + t)))
             }
@@ -360,6 +362,7 @@ impl ScriptHost<'_> {
                     }
                 }
                 c.corner = None;
+                c.speed_scaling = 1.0;
                 w.follow(ArmPath::Samples(vec![(0.0, q), (t, goal)]));
                 Ok(HostReply::Wait(Wait::Until(w.time_s() + t)))
             }
@@ -369,6 +372,7 @@ impl ScriptHost<'_> {
                     return Err(format!("a = {decel}: expected a deceleration above 0"));
                 }
                 c.corner = None;
+                c.speed_scaling = 1.0;
                 // Every joint slows at the same fraction of its speed, so that all stop
                 // together and the arm stays on the way it was going: the leading joint at
                 // `a` rad/s² (stopj), or the tool at `a` m/s² (stopl).

@@ -208,3 +208,33 @@ fn stopj_brakes_at_its_deceleration() {
     assert!((went - 0.16).abs() < 0.01, "stopped in {went} rad");
     assert!(to.qd[0].abs() < 0.02, "still turning at {} rad/s", to.qd[0]);
 }
+
+#[test]
+fn a_line_a_joint_cannot_keep_up_with_is_slowed_and_its_scaling_reported() {
+    // Turning the tool 1.5 rad about its axis at 1 m/s of path (0.1 m a radian) would spin
+    // the last wrist joint at about 10 rad/s: the move runs slower as a whole instead.
+    let program = "def spin():\n\
+                   \x20 start = get_actual_tcp_pose()\n\
+                   \x20 movel(pose_trans(start, p[0, 0, 0, 0, 0, 1.5]), a=5.0, v=1.0)\n\
+                   \x20 set_standard_digital_out(5, True)\n\
+                   end\n";
+    let server = serve();
+    let snapshots = server.snapshots();
+    send(&server, program);
+    let run = until_output(&snapshots, 5);
+    let scalings: Vec<f64> = run.iter().map(|s| s.speed_scaling).collect();
+    let least = scalings.iter().copied().fold(1.0, f64::min);
+    assert!(
+        (0.05..0.5).contains(&least),
+        "speed scaling {least} during the move"
+    );
+    assert_eq!(scalings[scalings.len() - 1], 1.0, "after the move");
+    let fastest = run.iter().map(|s| s.qd[5].abs()).fold(0.0_f64, f64::max);
+    assert!(
+        fastest <= std::f64::consts::PI * 1.05,
+        "the wrist turned at {fastest} rad/s"
+    );
+    let turned = run[run.len() - 1].q[5] - run[0].q[5];
+    assert!((turned.abs() - 1.5).abs() < 2e-3, "turned {turned} rad");
+    eprintln!("a spin at 1 m/s of path: scaled to {least:.3}, the wrist at {fastest:.2} rad/s");
+}

@@ -620,12 +620,14 @@ fn check_control_session(
     // The sweep's peak speed is 0.31 rad/s: a lag of a few periods is a few mrad.
     let lag = seen["servoj_worst_lag"].as_f64().unwrap_or(1.0);
     assert!(lag < 0.04, "servoJ lagged {lag} rad behind its commands");
-    // servoStop(2.0) brakes at 2 rad/s² from the sweep's last speed (at most 0.1π rad/s): at
-    // most 0.025 rad past where the sweep ends.
+    // servoStop(2.0) brakes at 2 rad/s² from the speed the arm had (about the sweep's last,
+    // 0.1π rad/s in the controller's time; more where a loaded machine ran the twin behind the
+    // client's clock): v²/4 past where the sweep ends, and the last lag.
     let end = seen["servoj_end_error"].as_f64().unwrap_or(1.0);
+    let speed = seen["servoj_speed_at_stop"].as_f64().unwrap_or(0.0);
     assert!(
-        end < 0.025 + 5e-3,
-        "servoJ ended {end} rad from where the sweep ends"
+        end < speed * speed / 4.0 + lag + 5e-3,
+        "servoJ ended {end} rad from where the sweep ends, braking from {speed} rad/s"
     );
     // The blended path ends on its last waypoint, cuts its corner inside the 2 cm radius and
     // keeps moving through it.
