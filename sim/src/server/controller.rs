@@ -58,6 +58,9 @@ pub(super) const MOVEL_DEFAULT_A: f64 = 1.2;
 /// How many steps of joint positions `get_actual_joint_positions_history` reaches back: two
 /// seconds of an e-Series' 2 ms periods.
 const JOINT_HISTORY_STEPS: usize = 1000;
+/// `(t, q)` waypoints of a move, from its start.
+type JointSamples = Vec<(f64, [f64; 6])>;
+
 /// The slowest a line is scaled to before it is refused, and how finely the scaling is found.
 const MIN_SPEED_SCALING: f64 = 0.02;
 const SCALING_SEARCH_STEPS: usize = 12;
@@ -671,7 +674,7 @@ impl Controller {
         goal: &Isometry3<f64>,
         v: f64,
         a: f64,
-    ) -> Result<(Vec<(f64, [f64; 6])>, f64), MoveRefused> {
+    ) -> Result<(JointSamples, f64), MoveRefused> {
         let line = |scaling: f64| {
             self.model.straight_line(
                 start,
