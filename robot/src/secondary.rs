@@ -16,6 +16,7 @@ pub const MAX_SCRIPT: usize = 1 << 20;
 const ROBOT_MESSAGE: u8 = 20;
 const TEXT: u8 = 0;
 const VERSION: u8 = 3;
+const SAFETY_MODE: u8 = 5;
 const RUNTIME_EXCEPTION: u8 = 10;
 /// The message source a controller gives its own messages (URCL's `-2`, the controller).
 const SOURCE_CONTROLLER: i8 = -2;
@@ -43,6 +44,14 @@ pub enum Message {
         date: String,
     },
     Text(String),
+    /// The safety mode changed (RTDE's `safety_mode` numbering): the controller's message code
+    /// and argument for why (`C207A0`: code 207, argument 0), 0 and 0 where the twin has no
+    /// code for it.
+    SafetyMode {
+        code: i32,
+        argument: i32,
+        mode: u8,
+    },
     /// The running program stopped: where, and why.
     RuntimeException {
         line: i32,
@@ -82,6 +91,19 @@ impl Message {
             Message::Text(text) => {
                 body.extend_from_slice(text.as_bytes());
                 TEXT
+            }
+            Message::SafetyMode {
+                code,
+                argument,
+                mode,
+            } => {
+                body.extend_from_slice(&code.to_be_bytes());
+                body.extend_from_slice(&argument.to_be_bytes());
+                body.push(*mode);
+                // Report data: its type (0, a uint32) and the datum, none here.
+                body.extend_from_slice(&0u32.to_be_bytes());
+                body.extend_from_slice(&0u32.to_be_bytes());
+                SAFETY_MODE
             }
             Message::RuntimeException { line, column, text } => {
                 body.extend_from_slice(&line.to_be_bytes());
@@ -157,6 +179,19 @@ pub fn split_message(buf: &[u8]) -> Result<Option<(Message, usize)>, SecondaryEr
     let rest = &body[10..];
     let message = match kind {
         TEXT => Message::Text(text(rest)),
+        SAFETY_MODE => {
+            if rest.len() < 17 {
+                return Err(SecondaryError::Body(format!(
+                    "safety mode message of {} bytes: expected 17 (code, argument, mode, report type and data)",
+                    rest.len()
+                )));
+            }
+            Message::SafetyMode {
+                code: i32::from_be_bytes([rest[0], rest[1], rest[2], rest[3]]),
+                argument: i32::from_be_bytes([rest[4], rest[5], rest[6], rest[7]]),
+                mode: rest[8],
+            }
+        }
         RUNTIME_EXCEPTION => {
             if rest.len() < 8 {
                 return Err(SecondaryError::Body(format!(
@@ -274,6 +309,11 @@ mod tests {
                 line: 3,
                 column: 2,
                 text: "unknown function servoj".into(),
+            },
+            Message::SafetyMode {
+                code: 207,
+                argument: 0,
+                mode: 3,
             },
         ];
         let mut stream = Vec::new();

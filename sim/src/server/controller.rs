@@ -425,6 +425,11 @@ impl Controller {
         }
         lock(&self.world).unlock_protective_stop();
         self.safety_mode = SafetyMode::Normal;
+        self.broadcast(&Message::SafetyMode {
+            code: 0,
+            argument: 0,
+            mode: SafetyMode::Normal.code() as u8,
+        });
         true
     }
 
@@ -798,6 +803,17 @@ impl Controller {
                 let stop = stop.to_string();
                 self.safety_mode = SafetyMode::ProtectiveStop;
                 self.log.push(format!("protective stop: {stop}"));
+                // The watchdog's own code on a controller (C207A0); none for the others.
+                let code = if stop.contains("RTDE watchdog") {
+                    207
+                } else {
+                    0
+                };
+                self.broadcast(&Message::SafetyMode {
+                    code,
+                    argument: 0,
+                    mode: SafetyMode::ProtectiveStop.code() as u8,
+                });
                 if self.program.is_some() {
                     self.end_program(&mut w);
                     self.broadcast(&Message::Text(format!("protective stop: {stop}")));
@@ -805,6 +821,11 @@ impl Controller {
             }
         } else if self.safety_mode == SafetyMode::ProtectiveStop {
             self.safety_mode = SafetyMode::Normal;
+            self.broadcast(&Message::SafetyMode {
+                code: 0,
+                argument: 0,
+                mode: SafetyMode::Normal.code() as u8,
+            });
         }
         let may_run =
             self.robot_mode == RobotMode::Running && self.safety_mode == SafetyMode::Normal;

@@ -545,3 +545,30 @@ fn the_twin_serves_only_the_arm_its_controller_drives() {
         "{errors:?}"
     );
 }
+
+#[test]
+fn safety_mode_changes_are_robot_messages() {
+    let server = serve(true);
+    let mut s = raw(&server, server.ports.secondary);
+    let modes = |got: &[Message]| -> Vec<u8> {
+        got.iter()
+            .filter_map(|m| match m {
+                Message::SafetyMode { mode, .. } => Some(*mode),
+                _ => None,
+            })
+            .collect()
+    };
+    // The version message first, so that the stop comes after the connection is served.
+    messages_until(&mut s, |m| {
+        m.iter().any(|m| matches!(m, Message::Version { .. }))
+    });
+    server.trip_protective_stop("light curtain");
+    let got = messages_until(&mut s, |m| !modes(m).is_empty());
+    assert_eq!(modes(&got), [3], "protective stop");
+    let mut d = raw(&server, server.ports.dashboard);
+    assert!(read_line(&mut d).starts_with("Connected"));
+    d.write_all(b"unlock protective stop\n").expect("writes");
+    assert_eq!(read_line(&mut d).trim_end(), "Protective stop releasing");
+    let got = messages_until(&mut s, |m| !modes(m).is_empty());
+    assert_eq!(modes(&got), [1], "normal again");
+}
