@@ -64,6 +64,14 @@ fn corner_program(r: f64, pin: u32) -> String {
     )
 }
 
+/// Runs `program` on a fresh twin: every snapshot until it sets standard output `pin`.
+fn run_until_output(program: &str, pin: u32) -> Vec<Snapshot> {
+    let server = serve();
+    let snapshots = server.snapshots();
+    send(&server, program);
+    until_output(&snapshots, pin)
+}
+
 fn position(s: &Snapshot) -> nalgebra::Vector3<f64> {
     nalgebra::Vector3::new(s.tcp[0], s.tcp[1], s.tcp[2])
 }
@@ -92,18 +100,13 @@ fn measure(run: &[Snapshot]) -> (f64, f64, f64) {
 
 #[test]
 fn a_blended_corner_is_cut_within_its_radius_without_stopping_and_saves_time() {
-    let server = serve();
-    let snapshots = server.snapshots();
-    send(&server, &corner_program(0.0, 1));
-    let (sharp_s, sharp_closest, sharp_slowest) = measure(&until_output(&snapshots, 1));
+    let (sharp_s, sharp_closest, sharp_slowest) =
+        measure(&run_until_output(&corner_program(0.0, 1), 1));
     // Unblended: the tool stops on the corner.
     assert!(sharp_closest < 1e-3, "{sharp_closest} m");
     assert!(sharp_slowest < 0.03, "{sharp_slowest} m/s");
 
-    let server = serve();
-    let snapshots = server.snapshots();
-    send(&server, &corner_program(0.03, 2));
-    let (blended_s, closest, slowest) = measure(&until_output(&snapshots, 2));
+    let (blended_s, closest, slowest) = measure(&run_until_output(&corner_program(0.03, 2), 2));
     // The curve passes inside the 3 cm radius, about a third of it from the corner (a
     // quadratic Bézier's middle), and the tool never slows to a stop.
     assert!((0.005..0.02).contains(&closest), "closest {closest} m");
@@ -149,15 +152,9 @@ fn joint_moves_blend_too() {
             .fold(f64::INFINITY, f64::min);
         (last.time_s - run[first].time_s, last.q, slowest)
     };
-    let server = serve();
-    let snapshots = server.snapshots();
-    send(&server, &program(0.0, 1));
-    let (sharp_s, sharp_end, sharp_slowest) = measure(&until_output(&snapshots, 1));
+    let (sharp_s, sharp_end, sharp_slowest) = measure(&run_until_output(&program(0.0, 1), 1));
     assert!(sharp_slowest < 0.01, "{sharp_slowest} rad/s at the corner");
-    let server = serve();
-    let snapshots = server.snapshots();
-    send(&server, &program(0.05, 2));
-    let (blended_s, blended_end, slowest) = measure(&until_output(&snapshots, 2));
+    let (blended_s, blended_end, slowest) = measure(&run_until_output(&program(0.05, 2), 2));
     // Both end at the same joints, the blended way sooner and never stopped on its way.
     for j in 0..6 {
         assert!(
@@ -189,10 +186,7 @@ fn stopj_brakes_at_its_deceleration() {
                    \x20 stopj(2.0)\n\
                    \x20 set_standard_digital_out(4, True)\n\
                    end\n";
-    let server = serve();
-    let snapshots = server.snapshots();
-    send(&server, program);
-    let run = until_output(&snapshots, 4);
+    let run = run_until_output(program, 4);
     let braking = run
         .iter()
         .position(|s| s.digital_outputs >> 3 & 1 == 1)
@@ -218,10 +212,7 @@ fn a_line_a_joint_cannot_keep_up_with_is_slowed_and_its_scaling_reported() {
                    \x20 movel(pose_trans(start, p[0, 0, 0, 0, 0, 1.5]), a=5.0, v=1.0)\n\
                    \x20 set_standard_digital_out(5, True)\n\
                    end\n";
-    let server = serve();
-    let snapshots = server.snapshots();
-    send(&server, program);
-    let run = until_output(&snapshots, 5);
+    let run = run_until_output(program, 5);
     let scalings: Vec<f64> = run.iter().map(|s| s.speed_scaling).collect();
     let least = scalings.iter().copied().fold(1.0, f64::min);
     assert!(

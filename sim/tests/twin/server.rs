@@ -368,6 +368,16 @@ fn garbage_on_any_port_ends_that_connection_only() {
     assert!(frame.rgb.is_some());
 }
 
+/// A dashboard connection past its greeting: each line asked, its reply.
+fn dashboard(server: &TwinServer) -> impl FnMut(&str) -> String {
+    let mut s = raw(server, server.ports.dashboard);
+    assert!(read_line(&mut s).starts_with("Connected"));
+    move |line: &str| {
+        s.write_all(format!("{line}\n").as_bytes()).expect("writes");
+        read_line(&mut s).trim_end().to_string()
+    }
+}
+
 /// Waits up to `wall_s` for the controller's outputs to satisfy `want`.
 fn outputs_become(server: &TwinServer, want: impl Fn(u64) -> bool, wall_s: f64) -> bool {
     let deadline = std::time::Instant::now() + Duration::from_secs_f64(wall_s);
@@ -443,12 +453,7 @@ fn the_dashboard_loads_only_readable_programs_from_its_folder() {
         ..ServerConfig::default()
     };
     let server = TwinServer::start(share(world("")), &config).expect("the twin serves");
-    let mut s = raw(&server, server.ports.dashboard);
-    assert!(read_line(&mut s).starts_with("Connected"));
-    let mut ask = |line: &str| {
-        s.write_all(format!("{line}\n").as_bytes()).expect("writes");
-        read_line(&mut s).trim_end().to_string()
-    };
+    let mut ask = dashboard(&server);
     assert_eq!(ask("play"), "Failed to execute: play");
     assert_eq!(ask("pause"), "Failed to execute: pause");
     assert_eq!(
@@ -503,12 +508,7 @@ fn the_twin_serves_only_the_arm_its_controller_drives() {
         &e_series,
     )
     .expect("serves");
-    let mut s = raw(&server, server.ports.dashboard);
-    assert!(read_line(&mut s).starts_with("Connected"));
-    let mut ask = |line: &str| {
-        s.write_all(format!("{line}\n").as_bytes()).expect("writes");
-        read_line(&mut s).trim_end().to_string()
-    };
+    let mut ask = dashboard(&server);
     assert_eq!(ask("safetystatus"), "Safetystatus: NORMAL");
     assert_eq!(ask("get robot model"), "UR10e");
     assert!(ask("PolyscopeVersion").contains("5.11.0"));
