@@ -7,7 +7,7 @@ use super::registers::Registers;
 use super::script_host::{ScriptHost, Wait};
 use crate::world::{ArmPath, GripperCommand, SharedWorld, World, lock};
 use nalgebra::Isometry3;
-use std::collections::VecDeque;
+use std::collections::{HashSet, VecDeque};
 use std::f64::consts::FRAC_PI_2;
 use std::sync::mpsc::Sender;
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
@@ -197,6 +197,9 @@ pub struct Controller {
     pub log: Vec<String>,
     /// The last scripts clients sent, oldest first, with what became of each.
     pub received: VecDeque<ReceivedScript>,
+    /// Connections a network fault cut and whose threads have not yet ended: what their
+    /// threads still read was sent after the cut and never reaches the controller.
+    cut: HashSet<u64>,
 }
 
 /// How many received scripts the controller remembers.
@@ -290,6 +293,7 @@ impl Controller {
             secondary: Vec::new(),
             log: Vec::new(),
             received: VecDeque::new(),
+            cut: HashSet::new(),
         };
         let world = c.world.clone();
         c.snapshot = c.take_snapshot(&lock(&world));
@@ -361,6 +365,23 @@ impl Controller {
                 "connection {client} closed; the program it sent runs on"
             ));
         }
+    }
+
+    /// A network fault cuts `client`'s connection at this instant: whatever its thread reads
+    /// from now on was sent too late to arrive.
+    pub fn cut(&mut self, client: u64) {
+        self.cut.insert(client);
+        self.client_gone(client);
+    }
+
+    /// Whether `client`'s connection was cut (until its thread has ended).
+    pub fn was_cut(&self, client: u64) -> bool {
+        self.cut.contains(&client)
+    }
+
+    /// The thread serving `client` has ended.
+    pub fn connection_ended(&mut self, client: u64) {
+        self.cut.remove(&client);
     }
 
     /// Remembers a script a client sent and what became of it, and logs a refusal.

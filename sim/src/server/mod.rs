@@ -334,16 +334,17 @@ impl TwinServer {
         self.shared.controller().log.clone()
     }
 
-    /// Cuts every open connection, as a network failure would; the server keeps listening.
-    /// The programs the cut connections sent stop before the sockets close, so that a client
-    /// told of the cut finds its program already stopped, however late the thread serving it
-    /// notices.
+    /// Cuts every open connection at one instant, as a network failure would; the server
+    /// keeps listening, and the programs the cut connections sent run on, as on a controller.
+    /// The sockets close one after the other, so a client that notices the first may write to
+    /// another before it closes (a stop, say); the connections are marked cut first, and what
+    /// their threads read after that is dropped, however the threads and the client interleave.
     pub fn disconnect_all(&self) {
         if let Ok(mut c) = self.connections.lock() {
             {
                 let mut controller = self.shared.controller();
                 for (client, _) in c.iter() {
-                    controller.client_gone(*client);
+                    controller.cut(*client);
                 }
             }
             for (_, s) in c.drain(..) {
@@ -441,6 +442,7 @@ fn accept(
                 let (shared, camera, connections) =
                     (shared.clone(), camera.clone(), connections.clone());
                 served.push(std::thread::spawn(move || {
+                    let ended = shared.clone();
                     match interface {
                         Interface::Messages { runs_scripts } => {
                             secondary::serve(shared, stream, client, runs_scripts);
@@ -455,6 +457,7 @@ fn accept(
                     if let Ok(mut list) = connections.lock() {
                         list.retain(|(id, _)| *id != client);
                     }
+                    ended.controller().connection_ended(client);
                 }));
                 served.retain(|t| !t.is_finished());
             }

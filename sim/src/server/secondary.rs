@@ -93,7 +93,14 @@ pub(super) fn read_scripts(
                     reason: e.reason,
                 },
                 Ok(program) => {
-                    shared.controller().submit(program, client);
+                    let mut controller = shared.controller();
+                    if controller.was_cut(client) {
+                        controller.log.push(format!(
+                            "connection {client} was cut: a program read after the cut is dropped"
+                        ));
+                        return;
+                    }
+                    controller.submit(program, client);
                     Verdict::Running
                 }
             };
