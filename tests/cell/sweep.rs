@@ -1,5 +1,6 @@
-//! `twinpick sweep` as users run it: slices merged equal the whole sweep (timings aside), and
-//! a run that crashes is reported as crashed while the others go on.
+//! `twinpick sweep` as users run it: slices merged equal the whole sweep (timings aside) of
+//! scenarios sharing one calibration file, and a run that crashes is reported as crashed while
+//! the others go on.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -27,13 +28,42 @@ fn ok(output: &std::process::Output) -> String {
     stdout
 }
 
+/// `scenarios/NAME.toml` copied into `dir`, loading the calibration in `calibration` instead
+/// of calibrating with the marker before its trials.
+fn with_calibration_file(name: &str, dir: &Path, calibration: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(root().join(format!("scenarios/{name}.toml")))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let path = dir.join(format!("{name}.toml"));
+    let text = format!(
+        "{text}\n[scenario.calibration]\nmethod = \"file\"\nfile = \"{}\"\n",
+        calibration.display()
+    );
+    std::fs::write(&path, text).unwrap_or_else(|e| panic!("{e}"));
+    path
+}
+
 #[test]
 fn merged_slices_equal_the_whole_sweep() {
     let tmp = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
     let dir = tmp.path();
+    // As a sweep of one cell is run: calibrated once, every job loading the file. (Each job
+    // would otherwise repeat the same marker routine, most of a short scenario's run.)
+    let calibration = dir.join("calibration.toml");
+    ok(&twinpick(
+        &[
+            "calibrate-twin",
+            root()
+                .join("scenarios/empty_belt.toml")
+                .to_str()
+                .unwrap_or_default(),
+            "--out",
+            calibration.to_str().unwrap_or_default(),
+        ],
+        dir,
+    ));
     let scenarios = [
-        root().join("scenarios/empty_belt.toml"),
-        root().join("scenarios/static_two_bottles.toml"),
+        with_calibration_file("empty_belt", dir, &calibration),
+        with_calibration_file("static_two_bottles", dir, &calibration),
     ];
     let scenarios: Vec<&str> = scenarios.iter().filter_map(|p| p.to_str()).collect();
     let sweep = |extra: &[&str]| {
@@ -60,6 +90,13 @@ fn merged_slices_equal_the_whole_sweep() {
         "{table}"
     );
     assert_eq!(merged.without_timings(), whole.without_timings());
+    for job in &whole.jobs {
+        let report = dir.join("whole").join(&job.report).join("report.json");
+        let text = std::fs::read_to_string(&report).unwrap_or_else(|e| panic!("{report:?}: {e}"));
+        let report: serde_json::Value =
+            serde_json::from_str(&text).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(report["calibration"]["method"], "file", "{}", job.report);
+    }
     for sweep in ["whole", "merged"] {
         for picture in ["rates.png", "wall.png"] {
             let path = dir.join(sweep).join(picture);
