@@ -197,7 +197,7 @@ pub struct Controller {
     pub log: Vec<String>,
     /// The last scripts clients sent, oldest first, with what became of each.
     pub received: VecDeque<ReceivedScript>,
-    /// Connections a network fault cut and whose threads have not yet ended: what their
+    /// Connections a network fault cut and whose threads have not yet ended: a program their
     /// threads still read was sent after the cut and never reaches the controller.
     cut: HashSet<u64>,
 }

@@ -337,8 +337,9 @@ impl TwinServer {
     /// Cuts every open connection at one instant, as a network failure would; the server
     /// keeps listening, and the programs the cut connections sent run on, as on a controller.
     /// The sockets close one after the other, so a client that notices the first may write to
-    /// another before it closes (a stop, say); the connections are marked cut first, and what
-    /// their threads read after that is dropped, however the threads and the client interleave.
+    /// another before it closes (a stop, say); the connections are marked cut first, and a
+    /// program their threads read after that is dropped, however the threads and the client
+    /// interleave.
     pub fn disconnect_all(&self) {
         if let Ok(mut c) = self.connections.lock() {
             {
