@@ -334,8 +334,7 @@ impl Controller {
         // A controller removes every watchdog when a program stops.
         self.watchdogs.clear();
         if self.paused {
-            self.paused = false;
-            w.set_speed_fraction(self.speed_slider);
+            self.set_paused(w, false);
         }
         if let Some(mut running) = self.program.take() {
             let mut host = ScriptHost {
@@ -515,8 +514,8 @@ impl Controller {
             return Err(Refusal::CannotExecute);
         }
         if self.paused {
-            self.paused = false;
-            lock(&self.world).set_speed_fraction(self.speed_slider);
+            let world = self.world.clone();
+            self.set_paused(&mut lock(&world), false);
             return Ok(());
         }
         if self.program.is_some() {
@@ -534,9 +533,21 @@ impl Controller {
         if self.program.is_none() || self.paused {
             return Err(Refusal::CannotExecute);
         }
-        self.paused = true;
-        lock(&self.world).set_speed_fraction(0.0);
+        let world = self.world.clone();
+        self.set_paused(&mut lock(&world), true);
         Ok(())
+    }
+
+    /// Pauses or resumes the main program: paused, the arm ramps to a stop on its path; played
+    /// again, it goes on at the speed slider's fraction.
+    fn set_paused(&mut self, w: &mut World, paused: bool) {
+        self.paused = paused;
+        w.set_speed_fraction(self.path_speed_fraction());
+    }
+
+    /// The fraction of their planned speed moves run at: the slider's, or none while paused.
+    fn path_speed_fraction(&self) -> f64 {
+        if self.paused { 0.0 } else { self.speed_slider }
     }
 
     /// What the dashboard says of the controller.
@@ -794,9 +805,7 @@ impl Controller {
             && fraction.is_finite()
         {
             self.speed_slider = fraction.clamp(0.0, 1.0);
-            if !self.paused {
-                w.set_speed_fraction(self.speed_slider);
-            }
+            w.set_speed_fraction(self.path_speed_fraction());
         }
         let now = self.snapshot.time_s;
         for (name, value) in fields {
@@ -952,8 +961,7 @@ impl Controller {
                 WatchdogAction::Pause => {
                     if self.program.is_some() && !self.paused {
                         self.log.push(format!("{cause}: program paused"));
-                        self.paused = true;
-                        w.set_speed_fraction(0.0);
+                        self.set_paused(w, true);
                     }
                 }
                 WatchdogAction::Stop => w.trip_protective_stop(&cause),
