@@ -1,8 +1,8 @@
 //! Moves as URScript programs send them. Given a blend radius, the tool cuts the corner within
 //! the radius instead of stopping at it, keeps moving through it, and the path takes less time
-//! than the same moves unblended; `stopj` brakes at the deceleration it is given. Timed by the
-//! controller's clock from every snapshot, so a loaded machine does not change what is
-//! measured.
+//! than the same moves unblended; `stopj` and `stopl` brake at the deceleration they are
+//! given. Timed by the controller's clock from every snapshot, so a loaded machine does not
+//! change what is measured.
 
 use crate::support::world;
 use std::io::Write;
@@ -201,6 +201,50 @@ fn stopj_brakes_at_its_deceleration() {
     assert!((took - 0.4).abs() < 0.02, "stopped in {took} s");
     assert!((went - 0.16).abs() < 0.01, "stopped in {went} rad");
     assert!(to.qd[0].abs() < 0.02, "still turning at {} rad/s", to.qd[0]);
+}
+
+#[test]
+fn stopl_brakes_the_tool_at_its_deceleration() {
+    // The tool cruising down a line at 0.2 m/s, then stopl(1): 0.2 s and 2 cm to a stop, on
+    // the line it was going along (ur_rtde's servoStop and speedStop send stopl).
+    let program = "def brake():\n\
+                   \x20 thread slide():\n\
+                   \x20   movel(pose_trans(get_actual_tcp_pose(), p[0, 0, 0.3, 0, 0, 0]), a=2.0, v=0.2)\n\
+                   \x20 end\n\
+                   \x20 t = run slide()\n\
+                   \x20 sleep(0.6)\n\
+                   \x20 kill t\n\
+                   \x20 set_standard_digital_out(3, True)\n\
+                   \x20 stopl(1.0)\n\
+                   \x20 set_standard_digital_out(4, True)\n\
+                   end\n";
+    let run = run_until_output(program, 4);
+    let braking = run
+        .iter()
+        .position(|s| s.digital_outputs >> 3 & 1 == 1)
+        .expect("the brake began");
+    let (before, from, to) = (run[braking - 1], run[braking], run[run.len() - 1]);
+    let seconds = from.time_s - before.time_s;
+    let heading = (position(&from) - position(&before)) / seconds;
+    assert!(
+        (heading.norm() - 0.2).abs() < 0.01,
+        "{} m/s before",
+        heading.norm()
+    );
+    let (took, went) = (to.time_s - from.time_s, position(&to) - position(&from));
+    assert!((took - 0.2).abs() < 0.02, "stopped in {took} s");
+    assert!(
+        (went.norm() - 0.02).abs() < 2e-3,
+        "stopped in {} m",
+        went.norm()
+    );
+    let off_line = (went - heading.normalize() * went.dot(&heading.normalize())).norm();
+    assert!(off_line < 5e-4, "{off_line} m off the line while braking");
+    assert!(
+        to.qd.iter().all(|v| v.abs() < 0.02),
+        "still moving: {:?}",
+        to.qd
+    );
 }
 
 #[test]

@@ -620,14 +620,24 @@ fn check_control_session(
     // The sweep's peak speed is 0.31 rad/s: a lag of a few periods is a few mrad.
     let lag = seen["servoj_worst_lag"].as_f64().unwrap_or(1.0);
     assert!(lag < 0.04, "servoJ lagged {lag} rad behind its commands");
-    // servoStop(2.0) brakes at 2 rad/s² from the speed the arm had (about the sweep's last,
-    // 0.1π rad/s in the controller's time; more where a loaded machine ran the twin behind the
-    // client's clock): v²/4 past where the sweep ends, and the last lag.
-    let end = seen["servoj_end_error"].as_f64().unwrap_or(1.0);
-    let speed = seen["servoj_speed_at_stop"].as_f64().unwrap_or(0.0);
+    // ur_rtde's servoStop(2.0) is its script's stopl(2.0): the tool brakes at 2 m/s², which
+    // with the TCP under a metre from joint 1's axis slows joint 1 at more than 2 rad/s², so
+    // the arm comes to rest within v²/4 of the way between where it was read at the stop and
+    // the last command (which it may still have been on its way to), v being the speed read
+    // at the stop. The sweep ends at rest: v is small unless a late command made the arm jump.
+    assert_eq!(seen["servoj_still_after_stop"], true, "{seen}");
+    let offset = |key: &str| seen[key].as_f64().unwrap_or(f64::NAN);
+    let (read, last) = (
+        offset("servoj_offset_at_stop"),
+        offset("servoj_last_command_offset"),
+    );
+    let end = offset("servoj_end_offset");
+    let past = (end - read.max(last)).max(read.min(last) - end).max(0.0);
+    let speed = offset("servoj_speed_at_stop");
     assert!(
-        end < speed * speed / 4.0 + lag + 5e-3,
-        "servoJ ended {end} rad from where the sweep ends, braking from {speed} rad/s"
+        past < speed * speed / 4.0 + 5e-3,
+        "servoJ's stop ended {past} rad past the way from {read} to {last} rad (off the \
+         sweep's start), braking from {speed} rad/s"
     );
     // The blended path ends on its last waypoint, cuts its corner inside the 2 cm radius and
     // keeps moving through it.
