@@ -1,8 +1,9 @@
 //! The cell's fixed parts: the belt (which carries what lies on it through its contacts'
-//! tangent velocity, as a moving belt's surface does), its side rails, the bin and the floor.
+//! tangent velocity, as a moving belt's surface does), its side rails, the bin, the reject bin
+//! under the belt's end where a scene has one, and the floor.
 
 use crate::convert::{pose_from_iso, vector};
-use crate::scene::Scene;
+use crate::scene::{BinConfig, Scene};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rapier3d::math::Vector;
 use rapier3d::prelude::*;
@@ -13,6 +14,8 @@ pub enum Role {
     Belt,
     Rail,
     Bin,
+    /// The bin under the belt's downstream end.
+    RejectBin,
     Floor,
     /// A robot body, by its index in the robot model.
     Robot(usize),
@@ -29,6 +32,7 @@ impl Role {
             Role::Floor => (4, 0),
             Role::Robot(i) => (5, i),
             Role::Object(i) => (6, i),
+            Role::RejectBin => (7, 0),
         };
         (kind << 64) | index as u128
     }
@@ -42,12 +46,16 @@ impl Role {
             4 => Role::Floor,
             5 => Role::Robot(index),
             6 => Role::Object(index),
+            7 => Role::RejectBin,
             _ => return None,
         })
     }
 
     pub fn is_fixture(self) -> bool {
-        matches!(self, Role::Belt | Role::Rail | Role::Bin | Role::Floor)
+        matches!(
+            self,
+            Role::Belt | Role::Rail | Role::Bin | Role::RejectBin | Role::Floor
+        )
     }
 }
 
@@ -85,6 +93,8 @@ pub struct Fixtures {
     pub speed_mps: f64,
     /// The bin's inside, world frame: min and max corners.
     pub bin_inside: ([f64; 3], [f64; 3]),
+    /// The reject bin's, where the scene has one.
+    pub reject_inside: Option<([f64; 3], [f64; 3])>,
     /// The belt's top surface: centre, running direction, half length and half width.
     pub belt_top: (Vector3<f64>, Vector3<f64>, f64, f64),
 }
@@ -106,7 +116,7 @@ const RAIL_M: f64 = 0.01;
 const BIN_BASE_M: f64 = 0.03;
 const FLOOR_M: f64 = 0.1;
 
-/// The belt first, then its rails, the bin's floor and walls, and the floor.
+/// The belt first, then its rails, the bin's floor and walls, the reject bin's, and the floor.
 pub fn cell_boxes(scene: &Scene) -> Vec<CellBox> {
     let c = &scene.conveyor;
     let yaw = c.direction_deg.to_radians();
@@ -132,29 +142,9 @@ pub fn cell_boxes(scene: &Scene) -> Vec<CellBox> {
             });
         }
     }
-    let b = &scene.bin;
-    let floor_top = Vector3::from(b.centre_m);
-    let [sx, sy, sz] = b.size_m;
-    let w = b.wall_m;
-    let bin = |centre, size| CellBox {
-        role: Role::Bin,
-        centre,
-        yaw: 0.0,
-        size,
-        friction: 0.6,
-    };
-    boxes.push(bin(
-        floor_top - Vector3::z() * (BIN_BASE_M / 2.0),
-        [sx + 2.0 * w, sy + 2.0 * w, BIN_BASE_M],
-    ));
-    for (dx, dy, size) in [
-        (1.0, 0.0, [w, sy + 2.0 * w, sz]),
-        (-1.0, 0.0, [w, sy + 2.0 * w, sz]),
-        (0.0, 1.0, [sx, w, sz]),
-        (0.0, -1.0, [sx, w, sz]),
-    ] {
-        let offset = Vector3::new(dx * (sx + w) / 2.0, dy * (sy + w) / 2.0, sz / 2.0);
-        boxes.push(bin(floor_top + offset, size));
+    boxes.extend(bin_boxes(&scene.bin, Role::Bin));
+    if let Some(reject) = &scene.reject_bin {
+        boxes.extend(bin_boxes(reject, Role::RejectBin));
     }
     boxes.push(CellBox {
         role: Role::Floor,
@@ -164,6 +154,54 @@ pub fn cell_boxes(scene: &Scene) -> Vec<CellBox> {
         friction: 0.7,
     });
     boxes
+}
+
+/// A bin's floor and its four walls.
+fn bin_boxes(b: &BinConfig, role: Role) -> Vec<CellBox> {
+    let floor_top = Vector3::from(b.centre_m);
+    let [sx, sy, sz] = b.size_m;
+    let w = b.wall_m;
+    let bin = |centre, size| CellBox {
+        role,
+        centre,
+        yaw: 0.0,
+        size,
+        friction: 0.6,
+    };
+    let mut boxes = vec![bin(
+        floor_top - Vector3::z() * (BIN_BASE_M / 2.0),
+        [sx + 2.0 * w, sy + 2.0 * w, BIN_BASE_M],
+    )];
+    for (dx, dy, size) in [
+        (1.0, 0.0, [w, sy + 2.0 * w, sz]),
+        (-1.0, 0.0, [w, sy + 2.0 * w, sz]),
+        (0.0, 1.0, [sx, w, sz]),
+        (0.0, -1.0, [sx, w, sz]),
+    ] {
+        let offset = Vector3::new(dx * (sx + w) / 2.0, dy * (sy + w) / 2.0, sz / 2.0);
+        boxes.push(bin(floor_top + offset, size));
+    }
+    boxes
+}
+
+/// A bin's inside, world frame: min and max corners.
+fn inside(b: &BinConfig) -> ([f64; 3], [f64; 3]) {
+    let floor_top = Vector3::from(b.centre_m);
+    let [sx, sy, sz] = b.size_m;
+    (
+        [floor_top.x - sx / 2.0, floor_top.y - sy / 2.0, floor_top.z],
+        [
+            floor_top.x + sx / 2.0,
+            floor_top.y + sy / 2.0,
+            floor_top.z + sz,
+        ],
+    )
+}
+
+/// Whether `p` is inside the walls of the bin whose inside is `(lo, hi)`; up to 0.15 m over
+/// the rim still counts, for objects standing on a pile.
+fn within((lo, hi): ([f64; 3], [f64; 3]), p: &Vector3<f64>) -> bool {
+    (0..2).all(|k| p[k] >= lo[k] && p[k] <= hi[k]) && p.z >= lo[2] && p.z <= hi[2] + 0.15
 }
 
 fn insert(bodies: &mut RigidBodySet, colliders: &mut ColliderSet, b: &CellBox) -> ColliderHandle {
@@ -193,9 +231,6 @@ pub fn build(scene: &Scene, bodies: &mut RigidBodySet, colliders: &mut ColliderS
     let along = Vector3::new(yaw.cos(), yaw.sin(), 0.0);
     let top = Vector3::from(c.centre_m);
     let (hl, hw) = (c.length_m / 2.0, c.width_m / 2.0);
-    let b = &scene.bin;
-    let floor_top = Vector3::from(b.centre_m);
-    let [sx, sy, sz] = b.size_m;
     Fixtures {
         belt,
         hooks: BeltHooks {
@@ -203,14 +238,8 @@ pub fn build(scene: &Scene, bodies: &mut RigidBodySet, colliders: &mut ColliderS
             velocity: vector(&(along * c.speed_mps)),
         },
         speed_mps: c.speed_mps,
-        bin_inside: (
-            [floor_top.x - sx / 2.0, floor_top.y - sy / 2.0, floor_top.z],
-            [
-                floor_top.x + sx / 2.0,
-                floor_top.y + sy / 2.0,
-                floor_top.z + sz,
-            ],
-        ),
+        bin_inside: inside(&scene.bin),
+        reject_inside: scene.reject_bin.as_ref().map(inside),
         belt_top: (top, along, hl, hw),
     }
 }
@@ -224,8 +253,12 @@ impl Fixtures {
     /// Whether an object's centre of mass is inside the bin's walls; up to 0.15 m over the rim
     /// still counts, for objects standing on a pile.
     pub fn in_bin(&self, p: &Vector3<f64>) -> bool {
-        let (lo, hi) = self.bin_inside;
-        (0..2).all(|k| p[k] >= lo[k] && p[k] <= hi[k]) && p.z >= lo[2] && p.z <= hi[2] + 0.15
+        within(self.bin_inside, p)
+    }
+
+    /// As [`Fixtures::in_bin`], for the reject bin (never, where the scene has none).
+    pub fn in_reject_bin(&self, p: &Vector3<f64>) -> bool {
+        self.reject_inside.is_some_and(|b| within(b, p))
     }
 
     /// Whether `p` is over the belt's surface (within its length and width).
@@ -251,6 +284,7 @@ mod tests {
             Role::Belt,
             Role::Rail,
             Role::Bin,
+            Role::RejectBin,
             Role::Floor,
             Role::Robot(7),
             Role::Object(123),

@@ -21,6 +21,7 @@ pub mod camera;
 pub mod clutter;
 pub mod convert;
 pub mod error;
+pub mod feeding;
 pub mod fixtures;
 pub mod obj;
 pub mod objects;

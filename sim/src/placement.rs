@@ -1,5 +1,5 @@
-//! Turns a scene's placements (explicit and random) into the list of objects to spawn, each
-//! with its time, pose and model; random ones drawn from their block's seed.
+//! Turns a scene's placements (explicit, random and fed) into the list of objects to spawn,
+//! each with its time, pose and model; random ones drawn from their block's seed.
 
 use crate::convert::pose_from_iso;
 use crate::error::{Result, bad_field};
@@ -26,7 +26,7 @@ impl Spawn {
     /// A circle on the belt that holds the object's footprint as it appears, as (centre,
     /// radius). A tipped object's is its bounding sphere's shadow: centred over the middle of
     /// its axis, which leans out along the yaw's heading.
-    fn footprint(&self) -> ([f64; 2], f64) {
+    pub(crate) fn footprint(&self) -> ([f64; 2], f64) {
         let shape = &self.model.spec.shape;
         let radius = shape.footprint_radius_m();
         if self.tilt_rad == 0.0 {
@@ -208,6 +208,7 @@ pub fn expand(scene: &Scene, catalog: &Catalog) -> Result<Vec<Spawn>> {
             spawns.push(spawn);
         }
     }
+    spawns.extend(crate::feeding::feed(scene, catalog)?);
     // Stable: objects appearing together keep the file's order, which fixes their ids.
     spawns.sort_by(|a, b| a.at_s.total_cmp(&b.at_s));
     Ok(spawns)

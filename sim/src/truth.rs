@@ -13,6 +13,8 @@ pub enum ObjectState {
     /// In the gripper, touching at least two fingers and no support.
     Held,
     InBin,
+    /// In the bin under the belt's downstream end: carried off the belt unpicked.
+    InRejectBin,
     OnFloor,
     /// In flight or not yet settled anywhere.
     Moving,

@@ -176,6 +176,7 @@ impl XtionSim {
                     Role::Belt => [0.12, 0.12, 0.13],
                     Role::Rail => [0.55, 0.56, 0.58],
                     Role::Bin => [0.15, 0.3, 0.65],
+                    Role::RejectBin => [0.6, 0.25, 0.15],
                     _ => [0.45, 0.43, 0.40],
                 };
                 fixture_item(b.centre, b.yaw, b.size, colour)

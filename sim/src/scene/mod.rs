@@ -3,6 +3,7 @@
 //! `assets/scenes/README.md`; later scenario files embed the same tables.
 
 pub mod camera;
+pub mod feeder;
 
 use crate::error::{Result, bad_field};
 use serde::{Deserialize, Serialize};
@@ -180,6 +181,10 @@ struct RawScene {
     #[serde(default)]
     bin: BinConfig,
     #[serde(default)]
+    reject_bin: Option<BinConfig>,
+    #[serde(default)]
+    feeder: Option<feeder::FeederConfig>,
+    #[serde(default)]
     robot: RobotConfig,
     /// Folder of object family files, relative to the scene; empty: `assets/objects/`.
     #[serde(default)]
@@ -200,6 +205,10 @@ pub struct Scene {
     pub world: WorldConfig,
     pub conveyor: ConveyorConfig,
     pub bin: BinConfig,
+    /// A bin under the belt's downstream end, catching what rides off it unpicked.
+    pub reject_bin: Option<BinConfig>,
+    /// Objects dropped onto the belt's upstream end over time.
+    pub feeder: Option<feeder::FeederConfig>,
     pub robot: RobotConfig,
     pub objects_dir: PathBuf,
     /// The floor under everything, base frame z, metres (default 0.75 m below the belt).
@@ -328,6 +337,14 @@ impl Scene {
         finite(path, "bin.centre_m", &raw.bin.centre_m)?;
         positive(path, "bin.size_m", &raw.bin.size_m)?;
         positive(path, "bin.wall_m", &[raw.bin.wall_m])?;
+        if let Some(reject) = &raw.reject_bin {
+            finite(path, "reject_bin.centre_m", &reject.centre_m)?;
+            positive(path, "reject_bin.size_m", &reject.size_m)?;
+            positive(path, "reject_bin.wall_m", &[reject.wall_m])?;
+        }
+        if let Some(feeder) = &raw.feeder {
+            feeder.validate(path, c.length_m, c.width_m)?;
+        }
         let r = &raw.robot;
         finite(path, "robot.home_joints", &r.home_joints)?;
         positive(
@@ -366,12 +383,18 @@ impl Scene {
         }
         let floor_z_m = raw.floor_z_m.unwrap_or(c.centre_m[2] - 0.75);
         finite(path, "floor_z_m", &[floor_z_m])?;
-        let lowest = (c.centre_m[2] - c.thickness_m).min(raw.bin.centre_m[2]);
+        let lowest = (c.centre_m[2] - c.thickness_m)
+            .min(raw.bin.centre_m[2])
+            .min(
+                raw.reject_bin
+                    .as_ref()
+                    .map_or(f64::INFINITY, |b| b.centre_m[2]),
+            );
         if floor_z_m >= lowest {
             return Err(bad_field(
                 path,
                 "floor_z_m",
-                format!("expected below the belt and the bin ({lowest} m)"),
+                format!("expected below the belt and the bins ({lowest} m)"),
             ));
         }
         for (i, o) in raw.objects.iter().enumerate() {
@@ -443,6 +466,8 @@ impl Scene {
             world: raw.world,
             conveyor: raw.conveyor,
             bin: raw.bin,
+            reject_bin: raw.reject_bin,
+            feeder: raw.feeder,
             robot,
             floor_z_m,
             objects: raw.objects,

@@ -19,24 +19,35 @@ pub(super) struct Touches {
     pub belt: bool,
     pub rail: bool,
     pub bin: bool,
+    pub reject_bin: bool,
     pub floor: bool,
     pub object: bool,
 }
 
+/// Which bin's walls an object's centre of mass is inside, if either's.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Inside {
+    Bin,
+    RejectBin,
+}
+
 /// The state an object's contacts put it in this step. Two fingers and no support is held; in
-/// the bin counts once it touches the bin or what lies there, or has come to rest; a fixture
+/// a bin counts once it touches that bin or what lies there, or has come to rest; a fixture
 /// underneath names the state; resting on nothing known is elsewhere.
-pub(super) fn state_from(t: &Touches, in_bin: bool, sleeping: bool) -> ObjectState {
-    let supported = t.belt || t.rail || t.bin || t.floor;
+pub(super) fn state_from(t: &Touches, inside: Option<Inside>, sleeping: bool) -> ObjectState {
+    let supported = t.belt || t.rail || t.bin || t.reject_bin || t.floor;
+    let settled = t.object || sleeping;
     if t.fingers.count_ones() >= 2 && !supported {
         ObjectState::Held
-    } else if in_bin && (t.bin || t.object || sleeping) {
+    } else if inside == Some(Inside::Bin) && (t.bin || settled) {
         ObjectState::InBin
+    } else if inside == Some(Inside::RejectBin) && (t.reject_bin || settled) {
+        ObjectState::InRejectBin
     } else if t.floor {
         ObjectState::OnFloor
     } else if t.belt || t.rail {
         ObjectState::OnBelt
-    } else if t.object || sleeping || t.bin {
+    } else if t.object || sleeping || t.bin || t.reject_bin {
         ObjectState::Elsewhere
     } else {
         ObjectState::Moving
@@ -107,6 +118,7 @@ impl World {
             Role::Belt => "belt".into(),
             Role::Rail => "belt rail".into(),
             Role::Bin => "bin".into(),
+            Role::RejectBin => "reject bin".into(),
             Role::Floor => "floor".into(),
             Role::Robot(i) => self.rig.model.bodies[i].link.clone(),
             Role::Object(i) => format!("object {i} ({})", self.objects[i].model.instance),
@@ -148,6 +160,7 @@ impl World {
                     (Role::Object(i), Role::Belt) => touches[i].belt = true,
                     (Role::Object(i), Role::Rail) => touches[i].rail = true,
                     (Role::Object(i), Role::Bin) => touches[i].bin = true,
+                    (Role::Object(i), Role::RejectBin) => touches[i].reject_bin = true,
                     (Role::Object(i), Role::Floor) => touches[i].floor = true,
                     (Role::Object(i), Role::Object(_)) => touches[i].object = true,
                     (Role::Robot(body), other) => {
@@ -237,7 +250,14 @@ impl World {
             return ObjectState::Moving;
         };
         let centre = crate::convert::vector3(body.center_of_mass());
-        state_from(touches, self.fixtures.in_bin(&centre), body.is_sleeping())
+        let inside = if self.fixtures.in_bin(&centre) {
+            Some(Inside::Bin)
+        } else if self.fixtures.in_reject_bin(&centre) {
+            Some(Inside::RejectBin)
+        } else {
+            None
+        };
+        state_from(touches, inside, body.is_sleeping())
     }
 }
 
@@ -255,10 +275,10 @@ mod tests {
     #[test]
     fn contacts_name_the_state() {
         let two_fingers = touching(|t| t.fingers = 0b101);
-        assert_eq!(state_from(&two_fingers, false, false), Held);
+        assert_eq!(state_from(&two_fingers, None, false), Held);
         let one_finger = touching(|t| t.fingers = 0b001);
         assert_eq!(
-            state_from(&one_finger, false, false),
+            state_from(&one_finger, None, false),
             Moving,
             "one finger holds nothing"
         );
@@ -267,45 +287,61 @@ mod tests {
             t.belt = true;
         });
         assert_eq!(
-            state_from(&pinched_on_belt, false, false),
+            state_from(&pinched_on_belt, None, false),
             OnBelt,
             "still supported"
         );
         let rail = touching(|t| t.rail = true);
-        assert_eq!(state_from(&rail, false, false), OnBelt);
+        assert_eq!(state_from(&rail, None, false), OnBelt);
         let floor = touching(|t| {
             t.floor = true;
             t.belt = true;
         });
         assert_eq!(
-            state_from(&floor, false, false),
+            state_from(&floor, None, false),
             OnFloor,
             "the floor wins over the belt"
         );
         let on_another = touching(|t| t.object = true);
-        assert_eq!(state_from(&on_another, false, false), Elsewhere);
+        assert_eq!(state_from(&on_another, None, false), Elsewhere);
         assert_eq!(
-            state_from(&on_another, true, false),
+            state_from(&on_another, Some(Inside::Bin), false),
             InBin,
             "on the pile in the bin"
         );
         assert_eq!(
-            state_from(&Touches::default(), true, false),
+            state_from(&Touches::default(), Some(Inside::Bin), false),
             Moving,
             "falling into the bin"
         );
         assert_eq!(
-            state_from(&Touches::default(), true, true),
+            state_from(&Touches::default(), Some(Inside::Bin), true),
             InBin,
             "at rest in the bin"
         );
         let on_rim = touching(|t| t.bin = true);
         assert_eq!(
-            state_from(&on_rim, false, false),
+            state_from(&on_rim, None, false),
             Elsewhere,
             "on the bin's rim, outside"
         );
-        assert_eq!(state_from(&Touches::default(), false, false), Moving);
+        assert_eq!(state_from(&Touches::default(), None, false), Moving);
+        let reject_floor = touching(|t| t.reject_bin = true);
+        assert_eq!(
+            state_from(&reject_floor, Some(Inside::RejectBin), false),
+            InRejectBin,
+            "carried off the belt's end into the reject bin"
+        );
+        assert_eq!(
+            state_from(&reject_floor, None, false),
+            Elsewhere,
+            "on the reject bin's rim"
+        );
+        assert_eq!(
+            state_from(&reject_floor, Some(Inside::Bin), false),
+            Elsewhere,
+            "touching the reject bin does not count for the other"
+        );
     }
 
     #[test]

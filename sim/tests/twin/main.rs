@@ -10,6 +10,7 @@ mod camera;
 mod catalog;
 mod clutter;
 mod determinism;
+mod feed;
 mod grasp;
 mod moves;
 mod names;
