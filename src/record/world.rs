@@ -29,6 +29,7 @@ pub fn log_cell(stream: &RecordingStream, c: &mut Clock, w: &World) -> twinpick_
             Role::Belt => ("belt", [0.12, 0.12, 0.13]),
             Role::Rail => ("rail", [0.55, 0.56, 0.58]),
             Role::Bin => ("bin", [0.15, 0.3, 0.65]),
+            Role::RejectBin => ("reject_bin", [0.6, 0.25, 0.15]),
             _ => ("floor", [0.45, 0.43, 0.40]),
         };
         let q = nalgebra::UnitQuaternion::from_euler_angles(0.0, 0.0, b.yaw).coords;

@@ -1,8 +1,10 @@
 //! A run's report: `report.json` for machines, `report.md` for people, and its pictures (the
 //! first frame the cell decided on with its detections and chosen grasp, and plots of the
-//! positioning errors, the cycles and the frame times), plus the short table the terminal shows.
+//! positioning errors, the cycles, the frame times and a fed belt's running counts), plus the
+//! short table the terminal shows.
 
 pub(crate) mod chart;
+mod feed_plot;
 mod pictures;
 pub mod plots;
 mod text;
@@ -42,7 +44,7 @@ pub fn write_report(dir: &Path, output: &RunOutput) -> Result<Written> {
         pictures.push(path);
     }
     let r = &output.report;
-    let plots: [(&str, bool, Plot<RunReport>); 4] = [
+    let plots: [(&str, bool, Plot<RunReport>); 5] = [
         (
             "positioning.png",
             !r.attempts.is_empty(),
@@ -59,6 +61,7 @@ pub fn write_report(dir: &Path, output: &RunOutput) -> Result<Written> {
             plots::cycle_timeline,
         ),
         ("frame_times.png", !r.frames.is_empty(), plots::frame_times),
+        ("feed.png", r.totals.feed.is_some(), feed_plot::feed),
     ];
     for (name, has_data, plot) in plots {
         if !has_data {

@@ -43,6 +43,20 @@ pub fn table(r: &RunReport) -> String {
         opt(t.mean_frame_ms, "ms"),
         opt(t.p95_frame_ms, "ms"),
     );
+    if let Some(f) = &t.feed {
+        let _ = writeln!(
+            s,
+            "  fed {} ({} wanted): {} binned, {:.2} a minute of {:.2} offered; missed {}, unwanted let pass {}",
+            f.arrived,
+            f.wanted_arrived,
+            f.wanted_binned,
+            f.picks_per_min,
+            f.offered_per_min,
+            f.missed,
+            f.rejected_unwanted
+        );
+        let _ = writeln!(s, "  the cell's time: {}", split(&t.time_split));
+    }
     for c in r.checks.iter().filter(|c| !c.passed) {
         let _ = writeln!(
             s,
@@ -54,6 +68,22 @@ pub fn table(r: &RunReport) -> String {
         let _ = writeln!(s, "  {e}");
     }
     s
+}
+
+/// The time split as shares of its whole.
+fn split(t: &crate::run::feed::TimeSplit) -> String {
+    let whole = t.total_s();
+    let share = |v: f64| {
+        if whole > 0.0 { 100.0 * v / whole } else { 0.0 }
+    };
+    format!(
+        "looking {:.0} %, waiting {:.0} %, moving {:.0} %, grasping {:.0} % of {:.1} s",
+        share(t.perception_s),
+        share(t.waiting_s),
+        share(t.motion_s),
+        share(t.grasp_s),
+        whole
+    )
 }
 
 /// What each picture shows, by its file name.
@@ -70,6 +100,9 @@ fn caption(name: &str) -> &'static str {
         }
         "cycles.png" => {
             "Every cycle that went home, as its phases in sim time from the capture: the approach, the descent, the grasp and lift, the carry to the bin, the way home."
+        }
+        "feed.png" => {
+            "A fed belt over time: the wanted objects that had arrived, those the cell had binned and those that had ridden off the belt's end, as running counts (the trials one after another)."
         }
         "frame_times.png" => {
             "The wall time from a frame to the cell's decision (segmentation and classification), frame by frame."
@@ -140,6 +173,20 @@ pub fn markdown(output: &RunOutput, pictures: &[PathBuf]) -> String {
         opt(t.mean_segmentation_ms, "ms"),
         opt(t.mean_classification_ms, "ms")
     );
+    let _ = writeln!(s, "| the cell's time (sim) | {} |", split(&t.time_split));
+    if let Some(f) = &t.feed {
+        let _ = writeln!(
+            s,
+            "| fed (wanted) | {} ({}) |\n| wanted binned, a minute / offered a minute | {}, {:.2} / {:.2} |\n| wanted missed (off the belt's end) | {} |\n| unwanted let pass (off the end) | {} |",
+            f.arrived,
+            f.wanted_arrived,
+            f.wanted_binned,
+            f.picks_per_min,
+            f.offered_per_min,
+            f.missed,
+            f.rejected_unwanted
+        );
+    }
     let _ = writeln!(s, "\n## Pictures\n");
     for p in pictures {
         let name = p

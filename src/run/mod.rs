@@ -6,10 +6,12 @@
 //! - `calibration.rs`: the scenario's marker calibration in the twin;
 //! - `score.rs`: what ground truth says of each attempt and object;
 //! - `summary.rs`: the report: totals, the scenario's thresholds checked;
+//! - `feed.rs`: a fed belt's figures and where the cell's time went;
 //! - `watch.rs`: what a recording hears of the run;
 //! - `stats.rs`: rates with their intervals.
 
 mod calibration;
+pub mod feed;
 pub mod score;
 pub mod stats;
 mod summary;

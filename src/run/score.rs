@@ -5,8 +5,8 @@
 use crate::cell::{CellEvent, Observer};
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
-use twinpick_sim::ObjectState;
 use twinpick_sim::world::{SharedWorld, World, lock};
+use twinpick_sim::{EventKind, ObjectState};
 
 /// A sighting belongs to the true object within this distance in the belt plane.
 const MATCH_M: f64 = 0.05;
@@ -77,6 +77,18 @@ pub struct ObjectOutcome {
     pub in_bin: bool,
     /// Moved by the cell although not wanted.
     pub wrongly_moved: bool,
+    /// Carried off the belt's end into the reject bin.
+    #[serde(default)]
+    pub rejected: bool,
+    /// When it appeared, and when it settled where it ended (in the bin, the reject bin), sim
+    /// seconds into its trial.
+    #[serde(default)]
+    pub arrived_s: Option<f64>,
+    #[serde(default)]
+    pub settled_s: Option<f64>,
+    /// Where it was when the trial ended.
+    #[serde(default)]
+    pub ended: Option<ObjectState>,
 }
 
 /// Timings of one frame, wall clock.
@@ -209,6 +221,17 @@ impl Scorer {
                 let first_error = mine.first().and_then(|a| a.position_error_m);
                 let (frames_seen, frames_right) = self.seen.get(id).copied().unwrap_or((0, 0));
                 let in_bin = w.object_state(id) == Some(ObjectState::InBin);
+                let ended = w.object_state(id);
+                let mine_events = || w.events().iter().filter(move |e| e.object == Some(id));
+                let arrived_s = mine_events()
+                    .find(|e| e.kind == EventKind::Spawned)
+                    .map(|e| e.time_s);
+                let settled_s = mine_events()
+                    .rev()
+                    .find(|e| {
+                        matches!(e.kind, EventKind::StateChanged { to, .. } if Some(to) == ended)
+                    })
+                    .map(|e| e.time_s);
                 let moved = match (self.start_xy.get(id).copied().flatten(), xy_of(&w, id)) {
                     (Some(a), Some(b)) => (a - b).norm() > 0.02,
                     _ => false,
@@ -230,6 +253,10 @@ impl Scorer {
                     // On a running belt everything moves; only what the cell took counts.
                     wrongly_moved: !wanted
                         && (in_bin || !mine.is_empty() || (moved && w.belt_speed() == 0.0)),
+                    rejected: ended == Some(ObjectState::InRejectBin),
+                    arrived_s,
+                    settled_s,
+                    ended,
                 })
             })
             .collect()

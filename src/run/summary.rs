@@ -1,6 +1,7 @@
 //! The run's report: how the calibration compares with the truth, the totals over every
 //! trial, and the scenario's thresholds checked against them.
 
+use super::feed::{FeedTotals, TimeSplit};
 use super::score::{Attempt, FrameTiming, ObjectOutcome, Skip};
 use super::stats::Rate;
 use crate::cell::calibrate::MarkerCalibration;
@@ -87,6 +88,12 @@ pub struct Totals {
     pub p95_frame_ms: Option<f64>,
     pub mean_segmentation_ms: Option<f64>,
     pub mean_classification_ms: Option<f64>,
+    /// What a fed belt brought and what became of it; for scenes with a feeder.
+    #[serde(default)]
+    pub feed: Option<FeedTotals>,
+    /// Where the cell's sim time went.
+    #[serde(default)]
+    pub time_split: TimeSplit,
 }
 
 /// Where a run's wall time went, seconds over every trial (calibration left out): the world
@@ -237,6 +244,12 @@ pub(crate) fn summarise(
         p95_frame_ms: p95(&frame_ms),
         mean_segmentation_ms: mean(&seg),
         mean_classification_ms: mean(&cls),
+        feed: scenario
+            .scene
+            .feeder
+            .is_some()
+            .then(|| FeedTotals::of(&objects, trial_sim_s.iter().sum())),
+        time_split: TimeSplit::of(&events),
     };
     let pass = &scenario.pass;
     let at_least = |what: &str, rate: &Rate, wanted: f64| Check {
@@ -268,6 +281,24 @@ pub(crate) fn summarise(
             passed: totals.mean_cycle_s.is_none_or(|c| c <= pass.max_cycle_s),
         },
     ];
+    if let Some(feed) = &totals.feed {
+        if let Some(least) = pass.min_picks_per_min {
+            checks.push(Check {
+                what: "picks a minute".into(),
+                wanted: format!(">= {least:.1}"),
+                got: format!("{:.2}", feed.picks_per_min),
+                passed: feed.picks_per_min >= least,
+            });
+        }
+        if let Some(most) = pass.max_missed {
+            checks.push(Check {
+                what: "wanted objects missed (off the belt's end)".into(),
+                wanted: format!("<= {most}"),
+                got: feed.missed.to_string(),
+                passed: feed.missed <= most,
+            });
+        }
+    }
     if let Some(max) = pass.max_attempts {
         checks.push(Check {
             what: "attempts".into(),
@@ -343,6 +374,10 @@ mod tests {
             position_error_m: None,
             in_bin: false,
             wrongly_moved: false,
+            rejected: false,
+            arrived_s: None,
+            settled_s: None,
+            ended: None,
         }
     }
 
@@ -471,6 +506,41 @@ mod tests {
         let errors = check(&report, "trials without a cell error");
         assert!(!errors.passed && errors.got == "1 failed", "{errors:?}");
         assert!(!report.passed);
+    }
+
+    #[test]
+    fn a_fed_belt_is_held_to_its_picks_a_minute_and_its_misses() {
+        let mut fed = scenario();
+        fed.scene.feeder = Some(twinpick_sim::scene::feeder::FeederConfig::default());
+        fed.pass.min_picks_per_min = Some(2.0);
+        fed.pass.max_missed = Some(0);
+        let missed = ObjectOutcome {
+            rejected: true,
+            ..object(2, true)
+        };
+        let objects = vec![picked(0), picked(1), missed];
+        let attempts = vec![attempt(0, true, 12.0), attempt(1, true, 14.0)];
+        let report = summarise(
+            &fed,
+            1,
+            None,
+            objects.clone(),
+            attempts.clone(),
+            Vec::new(),
+            Vec::new(),
+            Vec::new(),
+            Vec::new(),
+            vec![60.0],
+        );
+        let feed = report.totals.feed.expect("a fed belt's totals");
+        assert_eq!((feed.wanted_binned, feed.missed), (2, 1));
+        assert!(check(&report, "picks a minute").passed);
+        let misses = check(&report, "wanted objects missed (off the belt's end)");
+        assert!(!misses.passed && misses.got == "1", "{misses:?}");
+        // A belt without a feeder is not held to a feed's checks.
+        let still = summary(objects, attempts, Vec::new());
+        assert!(still.totals.feed.is_none());
+        assert!(!still.checks.iter().any(|c| c.what == "picks a minute"));
     }
 
     #[test]

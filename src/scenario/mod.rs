@@ -94,6 +94,10 @@ pub struct Thresholds {
     pub max_wrong_picks: usize,
     /// Most pick attempts (0: the arm must never leave home).
     pub max_attempts: Option<usize>,
+    /// With a feeder: least wanted objects binned a minute, and most wanted objects let ride
+    /// off the belt's end.
+    pub min_picks_per_min: Option<f64>,
+    pub max_missed: Option<usize>,
     /// Longest mean cycle, sim seconds.
     pub max_cycle_s: f64,
     /// Longest mean frame to decision (segmentation and classification), milliseconds;
@@ -109,6 +113,8 @@ impl Default for Thresholds {
             classification: 0.9,
             max_wrong_picks: 0,
             max_attempts: None,
+            min_picks_per_min: None,
+            max_missed: None,
             max_cycle_s: 20.0,
             max_frame_ms: Some(30.0),
         }
@@ -412,6 +418,9 @@ impl Scenario {
         let offset = seed.wrapping_mul(1_000_003).wrapping_add(trial as u64);
         for r in &mut scene.random {
             r.seed = r.seed.wrapping_add(offset);
+        }
+        if let Some(feeder) = &mut scene.feeder {
+            feeder.seed = feeder.seed.wrapping_add(offset);
         }
         scene.camera.noise.seed = scene.camera.noise.seed.wrapping_add(offset);
         if let Some(respawn) = &self.respawn {

@@ -76,6 +76,30 @@ fn moving_belt_picks_at_the_intercept() {
 }
 
 #[test]
+fn a_fed_belt_is_picked_and_every_object_accounted_for() {
+    let r = passes("feeder");
+    let feed = r.totals.feed.expect("a fed belt's figures");
+    assert!(feed.arrived >= 5, "{}", table(&r));
+    // What is not in the bin has ridden off the belt's end into the reject bin: nothing is
+    // left on the belt, on the floor or unknown.
+    let lost: Vec<_> = r
+        .objects
+        .iter()
+        .filter(|o| !(o.in_bin || o.rejected))
+        .map(|o| o.name.as_str())
+        .collect();
+    assert!(
+        lost.is_empty(),
+        "not accounted for: {lost:?}\n{}",
+        table(&r)
+    );
+    let unwanted = r.objects.iter().filter(|o| !o.wanted).count();
+    assert_eq!(feed.rejected_unwanted, unwanted, "{}", table(&r));
+    let split = r.totals.time_split;
+    assert!(split.motion_s > 0.0 && split.grasp_s > 0.0 && split.perception_s > 0.0);
+}
+
+#[test]
 fn clutter_clears_touching_objects() {
     passes("clutter");
 }
