@@ -44,17 +44,11 @@ pub fn table(r: &RunReport) -> String {
         opt(t.p95_frame_ms, "ms"),
     );
     if let Some(f) = &t.feed {
-        let _ = writeln!(
-            s,
-            "  fed {} ({} wanted): {} binned, {:.2} a minute of {:.2} offered; missed {}, unwanted let pass {}",
-            f.arrived,
-            f.wanted_arrived,
-            f.wanted_binned,
-            f.picks_per_min,
-            f.offered_per_min,
-            f.missed,
-            f.rejected_unwanted
-        );
+        let rows: Vec<String> = feed_rows(f)
+            .iter()
+            .map(|(what, value)| format!("{what} {value}"))
+            .collect();
+        let _ = writeln!(s, "  {}", rows.join("; "));
         let _ = writeln!(s, "  the cell's time: {}", split(&t.time_split));
     }
     for c in r.checks.iter().filter(|c| !c.passed) {
@@ -68,6 +62,25 @@ pub fn table(r: &RunReport) -> String {
         let _ = writeln!(s, "  {e}");
     }
     s
+}
+
+/// A fed belt's figures, named.
+fn feed_rows(f: &crate::run::feed::FeedTotals) -> [(&'static str, String); 4] {
+    [
+        (
+            "fed (wanted)",
+            format!("{} ({})", f.arrived, f.wanted_arrived),
+        ),
+        (
+            "wanted binned, a minute of offered",
+            format!(
+                "{}, {:.2} of {:.2}",
+                f.wanted_binned, f.picks_per_min, f.offered_per_min
+            ),
+        ),
+        ("wanted missed (off the belt's end)", f.missed.to_string()),
+        ("unwanted let pass", f.rejected_unwanted.to_string()),
+    ]
 }
 
 /// The time split as shares of its whole.
@@ -175,17 +188,9 @@ pub fn markdown(output: &RunOutput, pictures: &[PathBuf]) -> String {
     );
     let _ = writeln!(s, "| the cell's time (sim) | {} |", split(&t.time_split));
     if let Some(f) = &t.feed {
-        let _ = writeln!(
-            s,
-            "| fed (wanted) | {} ({}) |\n| wanted binned, a minute / offered a minute | {}, {:.2} / {:.2} |\n| wanted missed (off the belt's end) | {} |\n| unwanted let pass (off the end) | {} |",
-            f.arrived,
-            f.wanted_arrived,
-            f.wanted_binned,
-            f.picks_per_min,
-            f.offered_per_min,
-            f.missed,
-            f.rejected_unwanted
-        );
+        for (what, value) in feed_rows(f) {
+            let _ = writeln!(s, "| {what} | {value} |");
+        }
     }
     let _ = writeln!(s, "\n## Pictures\n");
     for p in pictures {

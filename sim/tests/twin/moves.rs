@@ -171,26 +171,39 @@ fn joint_moves_blend_too() {
     assert!(slowest > 0.05, "slowest {slowest} rad/s through the blend");
 }
 
-#[test]
-fn stopj_brakes_at_its_deceleration() {
-    // The base cruising at 0.8 rad/s, then stopj(2): 0.4 s and 0.16 rad to a stop.
-    let program = "def brake():\n\
-                   \x20 thread turn():\n\
-                   \x20   q = get_actual_joint_positions()\n\
-                   \x20   movej([q[0] + 2.0, q[1], q[2], q[3], q[4], q[5]], a=4.0, v=0.8)\n\
-                   \x20 end\n\
-                   \x20 t = run turn()\n\
-                   \x20 sleep(1.0)\n\
-                   \x20 kill t\n\
-                   \x20 set_standard_digital_out(3, True)\n\
-                   \x20 stopj(2.0)\n\
-                   \x20 set_standard_digital_out(4, True)\n\
-                   end\n";
-    let run = run_until_output(program, 4);
+/// The snapshots of `motion` run in a thread for `cruise_s`, then killed and `stop` sent, to the
+/// stop's end; and the index of the first snapshot after the stop was sent.
+fn braked(motion: &str, cruise_s: f64, stop: &str) -> (Vec<Snapshot>, usize) {
+    let program = format!(
+        "def brake():\n\
+         \x20 thread cruise():\n\
+         \x20   {motion}\n\
+         \x20 end\n\
+         \x20 t = run cruise()\n\
+         \x20 sleep({cruise_s})\n\
+         \x20 kill t\n\
+         \x20 set_standard_digital_out(3, True)\n\
+         \x20 {stop}\n\
+         \x20 set_standard_digital_out(4, True)\n\
+         end\n"
+    );
+    let run = run_until_output(&program, 4);
     let braking = run
         .iter()
         .position(|s| s.digital_outputs >> 3 & 1 == 1)
         .expect("the brake began");
+    (run, braking)
+}
+
+#[test]
+fn stopj_brakes_at_its_deceleration() {
+    // The base cruising at 0.8 rad/s, then stopj(2): 0.4 s and 0.16 rad to a stop.
+    let (run, braking) = braked(
+        "q = get_actual_joint_positions()\n\
+         \x20   movej([q[0] + 2.0, q[1], q[2], q[3], q[4], q[5]], a=4.0, v=0.8)",
+        1.0,
+        "stopj(2.0)",
+    );
     let (from, to) = (run[braking], run[run.len() - 1]);
     assert!(
         (from.qd[0] - 0.8).abs() < 0.02,
@@ -207,22 +220,11 @@ fn stopj_brakes_at_its_deceleration() {
 fn stopl_brakes_the_tool_at_its_deceleration() {
     // The tool cruising down a line at 0.2 m/s, then stopl(1): 0.2 s and 2 cm to a stop, on
     // the line it was going along (ur_rtde's servoStop and speedStop send stopl).
-    let program = "def brake():\n\
-                   \x20 thread slide():\n\
-                   \x20   movel(pose_trans(get_actual_tcp_pose(), p[0, 0, 0.3, 0, 0, 0]), a=2.0, v=0.2)\n\
-                   \x20 end\n\
-                   \x20 t = run slide()\n\
-                   \x20 sleep(0.6)\n\
-                   \x20 kill t\n\
-                   \x20 set_standard_digital_out(3, True)\n\
-                   \x20 stopl(1.0)\n\
-                   \x20 set_standard_digital_out(4, True)\n\
-                   end\n";
-    let run = run_until_output(program, 4);
-    let braking = run
-        .iter()
-        .position(|s| s.digital_outputs >> 3 & 1 == 1)
-        .expect("the brake began");
+    let (run, braking) = braked(
+        "movel(pose_trans(get_actual_tcp_pose(), p[0, 0, 0.3, 0, 0, 0]), a=2.0, v=0.2)",
+        0.6,
+        "stopl(1.0)",
+    );
     let (before, from, to) = (run[braking - 1], run[braking], run[run.len() - 1]);
     let seconds = from.time_s - before.time_s;
     let heading = (position(&from) - position(&before)) / seconds;
