@@ -115,6 +115,7 @@ mod tests {
             arrived_s: Some(arrived_s),
             settled_s: end.map(|(_, t)| t),
             ended: None,
+            ended_xyz_m: None,
         }
     }
 

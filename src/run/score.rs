@@ -86,9 +86,12 @@ pub struct ObjectOutcome {
     pub arrived_s: Option<f64>,
     #[serde(default)]
     pub settled_s: Option<f64>,
-    /// Where it was when the trial ended.
+    /// What it was doing when the trial ended, and where its origin (the middle of its base
+    /// as modelled) was then, base frame.
     #[serde(default)]
     pub ended: Option<ObjectState>,
+    #[serde(default)]
+    pub ended_xyz_m: Option<[f64; 3]>,
 }
 
 /// Timings of one frame, wall clock.
@@ -257,6 +260,10 @@ impl Scorer {
                     arrived_s,
                     settled_s,
                     ended,
+                    ended_xyz_m: w.object_pose(id).map(|p| {
+                        let c = p.translation.vector;
+                        [c.x, c.y, c.z]
+                    }),
                 })
             })
             .collect()

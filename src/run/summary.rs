@@ -378,6 +378,7 @@ mod tests {
             arrived_s: None,
             settled_s: None,
             ended: None,
+            ended_xyz_m: None,
         }
     }
 

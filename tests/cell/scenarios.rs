@@ -93,6 +93,15 @@ fn a_fed_belt_is_picked_and_every_object_accounted_for() {
         "not accounted for: {lost:?}\n{}",
         table(&r)
     );
+    // The reject bin is past the belt's downstream end (y 1.2 m), the bin beside its start.
+    for o in &r.objects {
+        let [_, y, _] = o.ended_xyz_m.expect("where each object ended");
+        assert!(
+            if o.rejected { y > 1.1 } else { y < -0.5 },
+            "{} ended at y = {y} m",
+            o.name
+        );
+    }
     let unwanted = r.objects.iter().filter(|o| !o.wanted).count();
     assert_eq!(feed.rejected_unwanted, unwanted, "{}", table(&r));
     let split = r.totals.time_split;
