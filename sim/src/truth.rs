@@ -20,6 +20,9 @@ pub enum ObjectState {
     Moving,
     /// At rest somewhere else: on another object, on a bin's rim.
     Elsewhere,
+    /// Out of the cell: below its floor (past the floor's edge, or flung through it). It is no
+    /// longer simulated.
+    Lost,
 }
 
 /// A pose as files and reports write it: position in metres, rotation as a unit quaternion

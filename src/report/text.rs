@@ -65,7 +65,7 @@ pub fn table(r: &RunReport) -> String {
 }
 
 /// A fed belt's figures, named.
-fn feed_rows(f: &crate::run::feed::FeedTotals) -> [(&'static str, String); 4] {
+fn feed_rows(f: &crate::run::feed::FeedTotals) -> [(&'static str, String); 5] {
     [
         (
             "fed (wanted)",
@@ -80,6 +80,7 @@ fn feed_rows(f: &crate::run::feed::FeedTotals) -> [(&'static str, String); 4] {
         ),
         ("wanted missed (off the belt's end)", f.missed.to_string()),
         ("unwanted let pass", f.rejected_unwanted.to_string()),
+        ("lost (out of the cell)", f.lost.to_string()),
     ]
 }
 

@@ -20,6 +20,9 @@ pub struct FeedTotals {
     pub missed: usize,
     /// Unwanted objects that did, as they should.
     pub rejected_unwanted: usize,
+    /// Objects, wanted or not, that left the cell (flung out, fallen past the floor).
+    #[serde(default)]
+    pub lost: usize,
 }
 
 impl FeedTotals {
@@ -44,6 +47,7 @@ impl FeedTotals {
             offered_per_min: per_min(wanted_arrived),
             missed: count(&|o| o.wanted && o.rejected),
             rejected_unwanted: count(&|o| !o.wanted && o.rejected),
+            lost: count(&|o| o.ended == Some(twinpick_sim::ObjectState::Lost)),
         }
     }
 }
@@ -127,21 +131,27 @@ mod tests {
 
     #[test]
     fn a_feed_is_counted_per_minute_with_what_rode_off_the_end() {
+        let lost = ObjectOutcome {
+            ended: Some(twinpick_sim::ObjectState::Lost),
+            ..outcome(true, false, false)
+        };
         let objects = [
             outcome(true, true, false),
             outcome(true, true, false),
             outcome(true, false, true),
             outcome(false, false, true),
             outcome(false, false, false),
+            lost,
         ];
         let feed = FeedTotals::of(&objects, 120.0);
-        assert_eq!(feed.arrived, 5);
-        assert_eq!(feed.wanted_arrived, 3);
+        assert_eq!(feed.arrived, 6);
+        assert_eq!(feed.wanted_arrived, 4);
         assert_eq!(feed.wanted_binned, 2);
         assert_eq!(feed.picks_per_min, 1.0);
-        assert_eq!(feed.offered_per_min, 1.5);
+        assert_eq!(feed.offered_per_min, 2.0);
         assert_eq!(feed.missed, 1);
         assert_eq!(feed.rejected_unwanted, 1);
+        assert_eq!(feed.lost, 1);
         assert_eq!(FeedTotals::of(&[], 0.0).picks_per_min, 0.0);
     }
 

@@ -11,6 +11,9 @@ use rapier3d::prelude::ColliderHandle;
 /// A state must hold this long before it counts (a bounce is not a landing).
 pub const SETTLE_S: f64 = 0.05;
 
+/// An object's centre this far below the floor has left the cell, metres.
+const LOST_BELOW_FLOOR_M: f64 = 0.5;
+
 /// What touched an object during the last step.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub(super) struct Touches {
@@ -210,6 +213,12 @@ impl World {
                 continue;
             };
             self.event(Some(i), EventKind::StateChanged { from, to });
+            if to == ObjectState::Lost {
+                // Nothing brings it back: stepping it on through an empty world only costs.
+                if let Some(body) = self.physics.bodies.get_mut(self.objects[i].body) {
+                    body.set_enabled(false);
+                }
+            }
             if is_slip(from, to, closed) {
                 self.event(Some(i), EventKind::Slipped);
             }
@@ -250,6 +259,9 @@ impl World {
             return ObjectState::Moving;
         };
         let centre = crate::convert::vector3(body.center_of_mass());
+        if !body.is_enabled() || centre.z < self.scene.floor_z_m - LOST_BELOW_FLOOR_M {
+            return ObjectState::Lost;
+        }
         let inside = if self.fixtures.in_bin(&centre) {
             Some(Inside::Bin)
         } else if self.fixtures.in_reject_bin(&centre) {

@@ -1,5 +1,5 @@
 //! A feeder on a running belt: what it drops rides to the belt's end and falls into the reject
-//! bin under it, each object counted there once it has landed.
+//! bin under it, each object counted there once it has landed; what leaves the cell is lost.
 
 use crate::support::world;
 use twinpick_sim::ObjectState;
@@ -36,4 +36,22 @@ fn a_reject_bin_is_only_where_the_scene_puts_one() {
             .all(|s| !matches!(s, Some(ObjectState::InRejectBin))),
         "{states:?}"
     );
+}
+
+#[test]
+fn an_object_that_leaves_the_cell_is_lost_and_no_longer_stepped() {
+    // Placed beyond the 10 m floor's edge, it falls past the floor.
+    let mut w = world(&crate::support::object(
+        "soda_can",
+        "soda_can_1",
+        [6.0, 0.0],
+        0.0,
+    ));
+    w.run_for(2.0);
+    assert_eq!(w.object_state(0), Some(ObjectState::Lost));
+    let z = w.object_pose(0).expect("still known").translation.z;
+    w.run_for(1.0);
+    let later = w.object_pose(0).expect("still known").translation.z;
+    assert_eq!(z, later, "a lost object is not stepped on");
+    assert!(z < w.scene().floor_z_m - 0.5, "lost at z = {z} m");
 }
