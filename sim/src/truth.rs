@@ -105,6 +105,11 @@ pub enum EventKind {
         link: String,
         other: String,
     },
+    /// An injected fault took effect.
+    Fault {
+        fault: crate::scene::faults::FaultKind,
+        note: String,
+    },
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

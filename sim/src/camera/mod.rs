@@ -334,7 +334,15 @@ impl XtionSim {
 }
 
 impl Camera for XtionSim {
+    /// A frame, unless an injected dropout has the stream down: then the capture fails as a
+    /// stalled device's read does, and takes no sim time (the caller's clock says how long it
+    /// waits before it asks again).
     fn capture(&mut self) -> Result<RgbdFrame, CameraError> {
+        if lock(&self.world).camera_dark_until().is_some() {
+            return Err(CameraError::Disconnected(
+                "the stream stopped sending frames".into(),
+            ));
+        }
         self.capture_with_ids()
             .map(|(frame, _)| frame)
             .map_err(|e| CameraError::Device(e.to_string()))

@@ -3,6 +3,7 @@
 //! `assets/scenes/README.md`; later scenario files embed the same tables.
 
 pub mod camera;
+pub mod faults;
 pub mod feeder;
 
 use crate::error::{Result, bad_field};
@@ -197,6 +198,8 @@ struct RawScene {
     random: Vec<RandomPlacement>,
     #[serde(default)]
     camera: camera::CameraConfig,
+    #[serde(default, rename = "fault")]
+    faults: Vec<faults::FaultConfig>,
 }
 
 /// A validated scene; paths are absolute or relative to the working directory.
@@ -217,6 +220,8 @@ pub struct Scene {
     pub random: Vec<RandomPlacement>,
     /// The synthetic Xtion's pose, intrinsics, light and noise.
     pub camera: camera::CameraConfig,
+    /// Faults injected while the twin runs.
+    pub faults: Vec<faults::FaultConfig>,
     /// Where the scene came from, for messages.
     pub source: PathBuf,
 }
@@ -446,6 +451,9 @@ impl Scene {
                 ));
             }
         }
+        for (i, fault) in raw.faults.iter().enumerate() {
+            fault.validate(path, i)?;
+        }
         let resolve = |p: &Path, default: PathBuf| -> PathBuf {
             if p.as_os_str().is_empty() {
                 default
@@ -473,6 +481,7 @@ impl Scene {
             objects: raw.objects,
             random: raw.random,
             camera: raw.camera,
+            faults: raw.faults,
             source: path.to_path_buf(),
         })
     }

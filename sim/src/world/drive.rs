@@ -218,6 +218,9 @@ impl World {
     }
 
     pub fn command_gripper(&mut self, command: GripperCommand) {
+        if self.loses(command) {
+            return;
+        }
         self.gripper = command;
         for &f in &self.rig.fingers.clone() {
             let dof = &self.rig.dofs[f];

@@ -10,6 +10,7 @@
 //! - `shared.rs`: the handle through which the backends and the camera share one world.
 
 mod drive;
+mod faults;
 mod observe;
 mod query;
 mod shared;
@@ -69,6 +70,7 @@ pub struct World {
     finger_velocity: Vec<f64>,
     listeners: Vec<Box<dyn StepListener>>,
     physics_wall_s: f64,
+    faults: faults::Injector,
 }
 
 /// Told of every step once it is done: a recording of the run, a monitor. It runs while the
@@ -120,6 +122,7 @@ impl World {
             FINGER_FRICTION,
         )?;
         let home = scene.robot.home_joints;
+        let faults = faults::Injector::new(&scene.faults);
         let mut world = World {
             scene,
             physics,
@@ -139,10 +142,12 @@ impl World {
             finger_velocity: Vec::new(),
             listeners: Vec::new(),
             physics_wall_s: 0.0,
+            faults,
         };
         world.finger_velocity = vec![0.0; world.rig.fingers.len()];
         world.command_gripper(GripperCommand::Open);
         world.spawn_due();
+        world.fire_due_faults();
         Ok(world)
     }
 
@@ -289,6 +294,7 @@ impl World {
         }
         self.observe();
         self.spawn_due();
+        self.fire_due_faults();
         self.physics_wall_s += started.elapsed().as_secs_f64();
         if !self.listeners.is_empty() {
             let mut listeners = std::mem::take(&mut self.listeners);

@@ -10,6 +10,7 @@ mod camera;
 mod catalog;
 mod clutter;
 mod determinism;
+mod faults;
 mod feed;
 mod grasp;
 mod moves;

@@ -1,0 +1,236 @@
+//! Faults the twin injects while it runs, as a production cell meets them: the camera stops
+//! sending frames for a while, the gripper's close command is lost once, the belt stops,
+//! restarts or changes speed. Each comes at a set time or at one drawn from its own seed in a
+//! window, so a scenario's trials meet it at different moments of their cycles.
+
+use crate::error::{Result, bad_field};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use twinpick_rng::SplitMix64;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FaultKind {
+    /// No frames for `duration_s`: a capture in that time fails as a stalled stream's does.
+    CameraDropout,
+    /// The first close command at or after the fault's time is lost: the fingers stay open.
+    GripperNoClose,
+    /// The belt is set to `speed_mps` (0 stops it).
+    BeltSpeed,
+}
+
+impl FaultKind {
+    /// The name scenario files and reports give it.
+    pub fn name(self) -> &'static str {
+        match self {
+            FaultKind::CameraDropout => "camera_dropout",
+            FaultKind::GripperNoClose => "gripper_no_close",
+            FaultKind::BeltSpeed => "belt_speed",
+        }
+    }
+}
+
+/// One `[[fault]]` table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FaultConfig {
+    pub kind: FaultKind,
+    /// When it comes, sim seconds; or give `between_s` instead.
+    #[serde(default)]
+    pub at_s: Option<f64>,
+    /// A window the time is drawn from, uniformly, with `seed`.
+    #[serde(default)]
+    pub between_s: Option<[f64; 2]>,
+    #[serde(default)]
+    pub seed: u64,
+    /// `camera_dropout`: how long no frames come, seconds.
+    #[serde(default)]
+    pub duration_s: Option<f64>,
+    /// `belt_speed`: the belt's speed from then on, m/s.
+    #[serde(default)]
+    pub speed_mps: Option<f64>,
+}
+
+/// The longest dropout a scene may ask for, seconds.
+const MAX_DROPOUT_S: f64 = 600.0;
+
+impl FaultConfig {
+    /// Checks `fault[index]`: one time given, and exactly the fields its kind reads.
+    pub fn validate(&self, path: &Path, index: usize) -> Result<()> {
+        let field = |f: &str| format!("fault[{index}].{f}");
+        let kind = self.kind.name();
+        match (self.at_s, self.between_s) {
+            (Some(t), None) if t.is_finite() && t >= 0.0 => {}
+            (Some(t), None) => {
+                return Err(bad_field(
+                    path,
+                    field("at_s"),
+                    format!("expected a time >= 0, got {t}"),
+                ));
+            }
+            (None, Some([a, b])) if a.is_finite() && b.is_finite() && 0.0 <= a && a <= b => {}
+            (None, Some([a, b])) => {
+                return Err(bad_field(
+                    path,
+                    field("between_s"),
+                    format!(
+                        "expected [earliest, latest] with 0 <= earliest <= latest, got [{a}, {b}]"
+                    ),
+                ));
+            }
+            (Some(_), Some(_)) => {
+                return Err(bad_field(
+                    path,
+                    field("between_s"),
+                    "expected either at_s or between_s, not both",
+                ));
+            }
+            (None, None) => {
+                return Err(bad_field(
+                    path,
+                    field("at_s"),
+                    format!("a {kind} fault needs a time: at_s, or a window between_s"),
+                ));
+            }
+        }
+        let needs_duration = self.kind == FaultKind::CameraDropout;
+        match (self.duration_s, needs_duration) {
+            (Some(d), true) if d.is_finite() && d > 0.0 && d <= MAX_DROPOUT_S => {}
+            (Some(d), true) => {
+                return Err(bad_field(
+                    path,
+                    field("duration_s"),
+                    format!("expected a duration above 0 and at most {MAX_DROPOUT_S} s, got {d}"),
+                ));
+            }
+            (None, true) => {
+                return Err(bad_field(
+                    path,
+                    field("duration_s"),
+                    format!("a {kind} fault needs duration_s, how long no frames come"),
+                ));
+            }
+            (Some(_), false) => {
+                return Err(bad_field(
+                    path,
+                    field("duration_s"),
+                    format!("a {kind} fault has no duration"),
+                ));
+            }
+            (None, false) => {}
+        }
+        let needs_speed = self.kind == FaultKind::BeltSpeed;
+        match (self.speed_mps, needs_speed) {
+            (Some(v), true) if v.is_finite() && v.abs() <= 2.0 => {}
+            (Some(v), true) => {
+                return Err(bad_field(
+                    path,
+                    field("speed_mps"),
+                    format!("expected a speed of at most 2 m/s either way, got {v}"),
+                ));
+            }
+            (None, true) => {
+                return Err(bad_field(
+                    path,
+                    field("speed_mps"),
+                    format!("a {kind} fault needs speed_mps, the belt's new speed (0 stops it)"),
+                ));
+            }
+            (Some(_), false) => {
+                return Err(bad_field(
+                    path,
+                    field("speed_mps"),
+                    format!("a {kind} fault sets no belt speed"),
+                ));
+            }
+            (None, false) => {}
+        }
+        Ok(())
+    }
+
+    /// When the fault comes, sim seconds: its time, or the one its seed draws in its window.
+    pub fn time_s(&self) -> f64 {
+        match (self.at_s, self.between_s) {
+            (Some(t), _) => t,
+            (None, Some([a, b])) => SplitMix64::new(self.seed).between(a, b),
+            (None, None) => 0.0,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<FaultConfig> {
+        let fault: FaultConfig = twinpick_files::parse_toml(Path::new("f.toml"), text)?;
+        fault.validate(Path::new("f.toml"), 0)?;
+        Ok(fault)
+    }
+
+    #[test]
+    fn each_kind_reads_its_own_fields_and_refuses_the_others() {
+        let ok = parse("kind = \"camera_dropout\"\nat_s = 3.0\nduration_s = 2.0").unwrap();
+        assert_eq!(ok.time_s(), 3.0);
+        parse("kind = \"belt_speed\"\nat_s = 3.0\nspeed_mps = 0.0").unwrap();
+        parse("kind = \"gripper_no_close\"\nat_s = 0.0").unwrap();
+        for (text, field, says) in [
+            (
+                "kind = \"camera_dropout\"\nat_s = 3.0",
+                "duration_s",
+                "needs duration_s",
+            ),
+            (
+                "kind = \"gripper_no_close\"\nat_s = 1.0\nduration_s = 2.0",
+                "duration_s",
+                "no duration",
+            ),
+            (
+                "kind = \"belt_speed\"\nat_s = 1.0",
+                "speed_mps",
+                "needs speed_mps",
+            ),
+            (
+                "kind = \"belt_speed\"\nat_s = 1.0\nspeed_mps = 3.0",
+                "speed_mps",
+                "at most 2",
+            ),
+            ("kind = \"gripper_no_close\"", "at_s", "needs a time"),
+            ("kind = \"gripper_no_close\"\nat_s = -1.0", "at_s", ">= 0"),
+            (
+                "kind = \"gripper_no_close\"\nat_s = 1.0\nbetween_s = [1.0, 2.0]",
+                "between_s",
+                "not both",
+            ),
+            (
+                "kind = \"gripper_no_close\"\nbetween_s = [3.0, 2.0]",
+                "between_s",
+                "earliest <= latest",
+            ),
+        ] {
+            let err = parse(text).expect_err(text).to_string();
+            assert!(
+                err.contains(&format!("fault[0].{field}")) && err.contains(says),
+                "{text}: {err}"
+            );
+        }
+        let err = parse("kind = \"camera_blink\"\nat_s = 1.0")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("camera_dropout"), "{err}");
+    }
+
+    #[test]
+    fn a_window_draws_its_time_from_the_seed() {
+        let at = |seed: u64| {
+            parse(&format!(
+                "kind = \"gripper_no_close\"\nbetween_s = [10.0, 20.0]\nseed = {seed}"
+            ))
+            .unwrap()
+            .time_s()
+        };
+        assert_eq!(at(4), at(4));
+        assert_ne!(at(4), at(5));
+        assert!((0..50).map(at).all(|t| (10.0..20.0).contains(&t)));
+    }
+}

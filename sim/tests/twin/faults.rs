@@ -1,0 +1,78 @@
+//! A scene's faults as the world injects them: the camera's stream down for a while, a close
+//! command lost once, the belt's speed changed; each told as an event when it takes effect.
+
+use crate::support::{object, world};
+use twinpick_frame::{Camera, CameraError};
+use twinpick_robot::{Gripper, GripperState};
+use twinpick_sim::scene::faults::FaultKind;
+use twinpick_sim::world::share;
+use twinpick_sim::{EventKind, SimGripper, World, XtionSim};
+
+fn fault_times(w: &World, kind: FaultKind) -> Vec<f64> {
+    w.events()
+        .iter()
+        .filter(|e| matches!(&e.kind, EventKind::Fault { fault, .. } if *fault == kind))
+        .map(|e| e.time_s)
+        .collect()
+}
+
+#[test]
+fn the_camera_sends_nothing_while_its_stream_is_down_and_frames_after() {
+    let shared = share(world(
+        "[[fault]]\nkind = \"camera_dropout\"\nat_s = 0.5\nduration_s = 1.0\n",
+    ));
+    let mut camera = XtionSim::new(shared.clone()).expect("camera");
+    camera.capture().expect("a frame before the dropout");
+    shared.lock().expect("world").run_for(0.6);
+    let err = camera.capture().expect_err("no frame in the dropout");
+    assert!(matches!(err, CameraError::Disconnected(_)), "{err}");
+    shared.lock().expect("world").run_for(1.0);
+    camera.capture().expect("frames again after it");
+    let w = shared.lock().expect("world");
+    let at = fault_times(&w, FaultKind::CameraDropout);
+    assert_eq!(at.len(), 1);
+    assert!((at[0] - 0.5).abs() < 0.01, "{at:?}");
+}
+
+#[test]
+fn a_lost_close_leaves_the_fingers_open_once() {
+    let shared = share(world(
+        "[[fault]]\nkind = \"gripper_no_close\"\nat_s = 0.2\n",
+    ));
+    let mut gripper = SimGripper::new(shared.clone());
+    // Before the fault's time a close works.
+    assert_eq!(
+        gripper.close(6.0, 2.0).expect("closes"),
+        GripperState::Closed
+    );
+    gripper.open(2.0).expect("opens");
+    assert!(shared.lock().expect("world").time_s() > 0.2);
+    assert_eq!(
+        gripper.close(6.0, 2.0).expect("answers"),
+        GripperState::Open
+    );
+    assert_eq!(
+        gripper.close(6.0, 2.0).expect("closes"),
+        GripperState::Closed
+    );
+    let w = shared.lock().expect("world");
+    assert_eq!(fault_times(&w, FaultKind::GripperNoClose).len(), 1);
+    assert_eq!(w.faults_due(), 0);
+}
+
+#[test]
+fn a_belt_fault_stops_the_belt_and_what_rides_it() {
+    let mut w = world(&format!(
+        "[conveyor]\nspeed_mps = 0.2\n{}[[fault]]\nkind = \"belt_speed\"\nbetween_s = [1.0, 2.0]\nseed = 9\nspeed_mps = 0.0\n",
+        object("soda_can", "soda_can_1", [0.7, -0.8], 0.0)
+    ));
+    w.run_for(3.0);
+    let at = fault_times(&w, FaultKind::BeltSpeed);
+    assert_eq!(at.len(), 1);
+    assert!((1.0..2.0).contains(&at[0]), "{at:?}");
+    assert_eq!(w.belt_speed(), 0.0);
+    let y = w.object_pose(0).expect("can").translation.y;
+    w.run_for(1.0);
+    let later = w.object_pose(0).expect("can").translation.y;
+    assert!((later - y).abs() < 1e-3, "the can rode on {} m", later - y);
+}
