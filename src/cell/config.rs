@@ -277,6 +277,9 @@ pub struct TrackingConfig {
     /// The fingers start closing as long before the object reaches the TCP as they take to
     /// meet its sides, plus this, seconds.
     pub close_lead_s: f64,
+    /// A track whose velocity is off the belt's by more than this (plus a quarter of the belt's
+    /// speed) is not the belt's; two in a row that agree show the belt changed speed, m/s.
+    pub belt_change_mps: f64,
 }
 
 impl Default for TrackingConfig {
@@ -292,6 +295,7 @@ impl Default for TrackingConfig {
             refine_frames: 3,
             refine_interval_s: 0.1,
             close_lead_s: 0.0,
+            belt_change_mps: 0.02,
         }
     }
 }
@@ -342,6 +346,11 @@ pub struct CellConfig {
     /// With nothing wanted in view, wait this long before the next capture, seconds (watching a
     /// running belt: `tracking.frame_interval_s`).
     pub idle_wait_s: f64,
+    /// A capture that gives no frame (a lost stream, a stalled read) is tried again after this
+    /// long, seconds.
+    pub camera_retry_s: f64,
+    /// The longest the cell waits for frames to come back before it stops, seconds.
+    pub max_camera_outage_s: f64,
 }
 
 impl Default for CellConfig {
@@ -363,6 +372,8 @@ impl Default for CellConfig {
             tracking: TrackingConfig::default(),
             home_joints: twinpick_robot::ur::HOME_JOINTS,
             idle_wait_s: 1.0,
+            camera_retry_s: 0.5,
+            max_camera_outage_s: 30.0,
             max_failures_per_object: 2,
             camera_mount: CameraMount::default(),
             workspace: super::workspace::WorkspaceConfig::default(),

@@ -62,6 +62,9 @@ pub enum CellEvent {
     },
     /// The TCP is at the grasp pose, fingers about to close.
     AtGrasp { time_s: f64 },
+    /// The gripper still reported open after a close: the command was lost, and the cell
+    /// sends it again where the arm stands.
+    CloseIgnored { time_s: f64 },
     /// The gripper says it holds something after the lift.
     Lifted { time_s: f64 },
     /// Released over the bin.
@@ -83,6 +86,17 @@ pub enum CellEvent {
     },
     /// Back home after a pick, with how long it took.
     Home { time_s: f64, cycle_s: f64 },
+    /// Every object in a frame moved at another speed than the belt's tracks before them
+    /// showed: the belt changed speed (m/s in the belt plane).
+    BeltChanged {
+        time_s: f64,
+        from_mps: f64,
+        to_mps: f64,
+    },
+    /// A capture gave no frame; the cell waits and asks again.
+    CameraLost { time_s: f64, reason: String },
+    /// Frames again after a loss, and how long they were gone on the cell's clock.
+    CameraBack { time_s: f64, outage_s: f64 },
 }
 
 impl CellEvent {
@@ -96,12 +110,16 @@ impl CellEvent {
             | CellEvent::AtPreGrasp { time_s }
             | CellEvent::Refined { time_s, .. }
             | CellEvent::AtGrasp { time_s }
+            | CellEvent::CloseIgnored { time_s }
             | CellEvent::Lifted { time_s }
             | CellEvent::Released { time_s }
             | CellEvent::Failed { time_s, .. }
             | CellEvent::Unlocked { time_s, .. }
             | CellEvent::Refused { time_s, .. }
-            | CellEvent::Home { time_s, .. } => *time_s,
+            | CellEvent::Home { time_s, .. }
+            | CellEvent::BeltChanged { time_s, .. }
+            | CellEvent::CameraLost { time_s, .. }
+            | CellEvent::CameraBack { time_s, .. } => *time_s,
         }
     }
 }

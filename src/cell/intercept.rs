@@ -16,6 +16,9 @@ pub struct Belt<'a> {
     pub along: Vector3<f64>,
     /// Objects slower than this are still, m/s.
     pub still_below_mps: f64,
+    /// A track off the belt's velocity by more than this (plus a quarter of it) moves on its
+    /// own, m/s.
+    pub change_mps: f64,
     /// Where a moving object can be met: the belt's region of interest.
     pub region: &'a BaseBox,
     /// Extra time on top of the planned moves before the object's arrival, seconds.
@@ -52,7 +55,8 @@ pub fn leaving_first(tracks: &mut [Track], belt: &Belt<'_>, now_s: f64) {
 
 /// The velocity a track is met with: an object moving with the belt takes the belt's
 /// velocity, which every track so far has measured over seconds where its own spans a
-/// fraction of one; a still object keeps its own.
+/// fraction of one; a still object, and one that moves otherwise than the belt did (sliding,
+/// or the belt changed speed), keeps its own.
 pub fn meeting_velocity(
     track: &Track,
     belt_mean: Option<Vector3<f64>>,
@@ -60,7 +64,12 @@ pub fn meeting_velocity(
 ) -> Vector3<f64> {
     let own = track.velocity_along(&belt.along);
     match belt_mean {
-        Some(mean) if own.norm() >= belt.still_below_mps => mean,
+        Some(mean)
+            if own.norm() >= belt.still_below_mps
+                && super::track::agrees(&own, &mean, belt.change_mps) =>
+        {
+            mean
+        }
         _ => own,
     }
 }
@@ -166,6 +175,7 @@ mod tests {
         Belt {
             along: Vector3::y(),
             still_below_mps: 0.01,
+            change_mps: 0.02,
             region,
             margin_s: 0.5,
             fingers: 3,

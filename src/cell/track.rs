@@ -99,18 +99,69 @@ impl LineFit {
     }
 }
 
+/// Whether two belt-plane velocities agree: within `tolerance_mps` plus a quarter of
+/// `reference`'s speed (a track's slope is good to a few percent).
+pub fn agrees(v: &Vector3<f64>, reference: &Vector3<f64>, tolerance_mps: f64) -> bool {
+    (v - reference).norm() <= tolerance_mps + 0.25 * reference.norm()
+}
+
+/// The belt changed speed: what the tracks before showed, and what the tracks of the frame
+/// that showed the change agree on, m/s in the belt plane.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BeltChange {
+    pub from: Vector3<f64>,
+    pub to: Vector3<f64>,
+}
+
 /// The belt's velocity from every object that rode it: each track's line, weighted by the
 /// square of its span (a slope's error falls with it), the latest fit of a track replacing
-/// its earlier ones.
+/// its earlier ones. The tracks of one frame are taken together: where every one of them
+/// disagrees with the belt's velocity and they agree with each other, the belt itself changed
+/// (stopped, restarted, sped up) and the tracks before are forgotten; where only some
+/// disagree, those are objects moving on their own (sliding, stuck on a rail) and are left
+/// out.
 #[derive(Debug, Clone, Default)]
 pub struct BeltVelocity {
     by_track: BTreeMap<usize, (Vector3<f64>, f64)>,
 }
 
 impl BeltVelocity {
-    pub fn add(&mut self, track_id: usize, fit: &LineFit) {
-        self.by_track
-            .insert(track_id, (fit.velocity, fit.span_s * fit.span_s));
+    /// Adds the lines of the tracks one frame holds, by track id.
+    pub fn add_frame(
+        &mut self,
+        fits: &[(usize, LineFit)],
+        tolerance_mps: f64,
+    ) -> Option<BeltChange> {
+        let entry = |fit: &LineFit| (fit.velocity, fit.span_s * fit.span_s);
+        let Some(before) = self.mean() else {
+            for (id, fit) in fits {
+                self.by_track.insert(*id, entry(fit));
+            }
+            return None;
+        };
+        type Fits = Vec<(usize, LineFit)>;
+        let (odd, even): (Fits, Fits) = fits
+            .iter()
+            .copied()
+            .partition(|(_, fit)| !agrees(&fit.velocity, &before, tolerance_mps));
+        let together = odd.first().is_some_and(|(_, first)| {
+            odd.iter()
+                .all(|(_, f)| agrees(&f.velocity, &first.velocity, tolerance_mps))
+        });
+        if even.is_empty() && together {
+            self.by_track.clear();
+            for (id, fit) in &odd {
+                self.by_track.insert(*id, entry(fit));
+            }
+            return self.mean().map(|to| BeltChange { from: before, to });
+        }
+        for (id, _) in &odd {
+            self.by_track.remove(id);
+        }
+        for (id, fit) in &even {
+            self.by_track.insert(*id, entry(fit));
+        }
+        None
     }
 
     pub fn mean(&self) -> Option<Vector3<f64>> {
@@ -236,6 +287,47 @@ mod tests {
             "the short track alone is worse"
         );
         assert!(LineFit::of(&seen[..1]).is_none());
+    }
+
+    fn line(v: f64, span_s: f64) -> LineFit {
+        LineFit {
+            mean_time_s: 0.0,
+            mean_m: Point3::origin(),
+            velocity: Vector3::new(0.0, v, 0.0),
+            span_s,
+        }
+    }
+
+    #[test]
+    fn an_object_on_its_own_changes_nothing_and_a_whole_frame_shows_the_belt_changed() {
+        let mut belt = BeltVelocity::default();
+        assert_eq!(
+            belt.add_frame(&[(0, line(0.1, 1.0)), (1, line(0.104, 2.0))], 0.02),
+            None
+        );
+        // A can stuck against the rail beside one riding the belt: left out.
+        assert_eq!(
+            belt.add_frame(&[(2, line(0.0, 1.0)), (3, line(0.1, 2.0))], 0.02),
+            None
+        );
+        assert!((belt.mean().expect("mean").y - 0.101_777_777).abs() < 1e-6);
+        // Every object in view stands still: the belt stopped.
+        let change = belt
+            .add_frame(&[(4, line(0.002, 1.0))], 0.02)
+            .expect("the belt stopped");
+        assert!((change.from.y - 0.101_777_777).abs() < 1e-6 && change.to.y.abs() < 0.003);
+        // Restarted, faster.
+        let change = belt
+            .add_frame(&[(5, line(0.2, 1.0)), (6, line(0.19, 1.0))], 0.02)
+            .expect("restarted");
+        assert!((change.to.y - 0.195).abs() < 1e-9, "{change:?}");
+        // Noise within a quarter of the speed is the same belt; two that disagree with each
+        // other are no change.
+        assert_eq!(belt.add_frame(&[(7, line(0.23, 1.0))], 0.02), None);
+        assert_eq!(
+            belt.add_frame(&[(8, line(0.0, 1.0)), (9, line(0.4, 1.0))], 0.02),
+            None
+        );
     }
 
     #[test]

@@ -265,6 +265,24 @@ fn describe(event: &CellEvent) -> Option<(&'static str, String)> {
         CellEvent::Refused { motion, reason, .. } => {
             (L::ERROR, format!("refused to move ({motion}): {reason}"))
         }
+        CellEvent::CloseIgnored { .. } => (
+            L::WARN,
+            "the gripper stayed open after a close: closing again".to_string(),
+        ),
+        CellEvent::BeltChanged {
+            from_mps, to_mps, ..
+        } => (
+            L::WARN,
+            format!("the belt changed speed: {from_mps:.3} to {to_mps:.3} m/s"),
+        ),
+        CellEvent::CameraLost { reason, .. } => (
+            L::WARN,
+            format!("no frame from the camera, waiting for it: {reason}"),
+        ),
+        CellEvent::CameraBack { outage_s, .. } => (
+            L::INFO,
+            format!("frames again after {outage_s:.1} s without"),
+        ),
         other => (
             L::INFO,
             serde_json::to_string(other).unwrap_or_else(|_| format!("{other:?}")),

@@ -138,6 +138,7 @@ mod tests {
             Vec::new(),
             Vec::new(),
             Vec::new(),
+            Vec::new(),
             vec![60.0, 50.0],
         )
     }

@@ -345,6 +345,7 @@ mod tests {
                 attempt(None, 0.0),
             ],
             Vec::new(),
+            Vec::new(),
             events,
             frames.to_vec(),
             Vec::new(),

@@ -51,6 +51,18 @@ pub fn table(r: &RunReport) -> String {
         let _ = writeln!(s, "  {}", rows.join("; "));
         let _ = writeln!(s, "  the cell's time: {}", split(&t.time_split));
     }
+    if let Some(f) = &t.faults {
+        let _ = writeln!(
+            s,
+            "  faults: {} injected, {} met, {} detected, {} recovered from, in {} on average; {:.1} s lost",
+            f.injected,
+            f.met,
+            f.detected,
+            f.recovered,
+            opt(f.mean_recovery_s, "s"),
+            f.time_lost_s
+        );
+    }
     for c in r.checks.iter().filter(|c| !c.passed) {
         let _ = writeln!(
             s,
@@ -193,6 +205,23 @@ pub fn markdown(output: &RunOutput, pictures: &[PathBuf]) -> String {
             let _ = writeln!(s, "| {what} | {value} |");
         }
     }
+    if let Some(f) = &t.faults {
+        let _ = writeln!(
+            s,
+            "| faults injected / met / detected / recovered from | {} / {} / {} / {} |",
+            f.injected, f.met, f.detected, f.recovered
+        );
+        let _ = writeln!(
+            s,
+            "| time from a fault to recovery, mean (sim) | {} |",
+            opt(f.mean_recovery_s, "s")
+        );
+        let _ = writeln!(
+            s,
+            "| time lost to the faults: waiting, ignored closes, failed picks (sim) | {:.1} s |",
+            f.time_lost_s
+        );
+    }
     let _ = writeln!(s, "\n## Pictures\n");
     for p in pictures {
         let name = p
@@ -256,6 +285,32 @@ pub fn markdown(output: &RunOutput, pictures: &[PathBuf]) -> String {
             a.cycle_s.map_or("-".into(), |c| format!("{c:.1}")),
             a.failure.as_deref().unwrap_or("")
         );
+    }
+    if !r.faults.is_empty() {
+        let _ = writeln!(
+            s,
+            "\n## Faults\n\n| trial | fault | at (s) | what it did | detected | after (s) | recovered | after (s) | lost (s) |\n|---|---|---|---|---|---|---|---|---|"
+        );
+        let after = |t: Option<f64>| t.map_or("-".into(), |t| format!("{t:.1}"));
+        for f in &r.faults {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {:.1} | {} | {} | {} | {} | {} | {} |",
+                f.trial,
+                f.kind.name(),
+                f.at_s,
+                f.note,
+                match (&f.detected, f.met) {
+                    (Some(how), _) => how.as_str(),
+                    (None, false) => "not met: the cell did not need what it broke",
+                    (None, true) => "not detected",
+                },
+                after(f.detected_after_s),
+                f.recovered.as_deref().unwrap_or("-"),
+                after(f.recovered_after_s),
+                after(f.time_lost_s)
+            );
+        }
     }
     if !r.skips.is_empty() {
         let _ = writeln!(

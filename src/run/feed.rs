@@ -83,8 +83,9 @@ impl TimeSplit {
             CellEvent::Perceived { .. } | CellEvent::Home { .. } | CellEvent::Skipped { .. } => {
                 &mut self.perception_s
             }
-            CellEvent::Idle { .. } => &mut self.waiting_s,
-            CellEvent::AtGrasp { .. } => &mut self.grasp_s,
+            CellEvent::Idle { .. } | CellEvent::CameraLost { .. } => &mut self.waiting_s,
+            CellEvent::CameraBack { .. } | CellEvent::BeltChanged { .. } => &mut self.perception_s,
+            CellEvent::AtGrasp { .. } | CellEvent::CloseIgnored { .. } => &mut self.grasp_s,
             CellEvent::Chosen { .. }
             | CellEvent::AtPreGrasp { .. }
             | CellEvent::Refined { .. }

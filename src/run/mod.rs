@@ -11,6 +11,7 @@
 //! - `stats.rs`: rates with their intervals.
 
 mod calibration;
+pub mod faults;
 pub mod feed;
 pub mod score;
 pub mod stats;

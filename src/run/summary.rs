@@ -1,6 +1,7 @@
 //! The run's report: how the calibration compares with the truth, the totals over every
 //! trial, and the scenario's thresholds checked against them.
 
+use super::faults::{FaultOutcome, FaultTotals};
 use super::feed::{FeedTotals, TimeSplit};
 use super::score::{Attempt, FrameTiming, ObjectOutcome, Skip};
 use super::stats::Rate;
@@ -94,6 +95,9 @@ pub struct Totals {
     /// Where the cell's sim time went.
     #[serde(default)]
     pub time_split: TimeSplit,
+    /// The injected faults, counted; for scenes with faults.
+    #[serde(default)]
+    pub faults: Option<FaultTotals>,
 }
 
 /// Where a run's wall time went, seconds over every trial (calibration left out): the world
@@ -135,6 +139,9 @@ pub struct RunReport {
     pub attempts: Vec<Attempt>,
     /// Wanted objects the cell left alone, each time, with the reason.
     pub skips: Vec<Skip>,
+    /// Each injected fault, and how the cell met it.
+    #[serde(default)]
+    pub faults: Vec<FaultOutcome>,
     /// Everything the cell reported, trial by trial.
     pub events: Vec<Vec<crate::cell::CellEvent>>,
     /// Trials that ended on an error of the cell (camera, perception, arm unable to go home).
@@ -214,6 +221,7 @@ pub(crate) fn summarise(
     objects: Vec<ObjectOutcome>,
     attempts: Vec<Attempt>,
     skips: Vec<Skip>,
+    faults: Vec<FaultOutcome>,
     events: Vec<Vec<crate::cell::CellEvent>>,
     frames: Vec<FrameTiming>,
     trial_errors: Vec<String>,
@@ -250,6 +258,7 @@ pub(crate) fn summarise(
             .is_some()
             .then(|| FeedTotals::of(&objects, trial_sim_s.iter().sum())),
         time_split: TimeSplit::of(&events),
+        faults: (!scenario.scene.faults.is_empty()).then(|| FaultTotals::of(&faults)),
     };
     let pass = &scenario.pass;
     let at_least = |what: &str, rate: &Rate, wanted: f64| Check {
@@ -299,6 +308,14 @@ pub(crate) fn summarise(
             });
         }
     }
+    if let Some(f) = &totals.faults {
+        checks.push(Check {
+            what: "faults recovered from (of those met)".into(),
+            wanted: format!(">= {:.0} %", 100.0 * pass.min_fault_recovery),
+            got: format!("{} of {}", f.recovered, f.met),
+            passed: f.recovered_share() >= pass.min_fault_recovery,
+        });
+    }
     if let Some(max) = pass.max_attempts {
         checks.push(Check {
             what: "attempts".into(),
@@ -340,6 +357,7 @@ pub(crate) fn summarise(
         objects,
         attempts,
         skips,
+        faults,
         events,
         trial_errors,
         frames,
@@ -424,6 +442,7 @@ mod tests {
             None,
             objects,
             attempts,
+            Vec::new(),
             Vec::new(),
             Vec::new(),
             Vec::new(),
@@ -527,6 +546,7 @@ mod tests {
             None,
             objects.clone(),
             attempts.clone(),
+            Vec::new(),
             Vec::new(),
             Vec::new(),
             Vec::new(),

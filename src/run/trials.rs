@@ -3,6 +3,7 @@
 //! against ground truth as it works.
 
 use super::calibration::calibrate;
+use super::faults::FaultOutcome;
 use super::score::Scorer;
 use super::summary::{FirstFrame, RunOutput, RunReport, WallSplit, summarise};
 use super::watch::{Both, RunWatcher};
@@ -70,6 +71,7 @@ pub fn run_scenario_on(
     let mut objects = Vec::new();
     let mut attempts = Vec::new();
     let mut skips = Vec::new();
+    let mut faults = Vec::new();
     let mut events = Vec::new();
     let mut frames = Vec::new();
     let mut trial_errors = Vec::new();
@@ -180,6 +182,11 @@ pub fn run_scenario_on(
         objects.extend(outcomes);
         attempts.extend(scorer.attempts);
         skips.extend(scorer.skips);
+        faults.extend(FaultOutcome::of_trial(
+            trial,
+            lock(&world).events(),
+            &scorer.events,
+        ));
         events.push(scorer.events);
         frames.extend(scorer.frames);
         progress.trial_done(trial + 1, scenario.trials);
@@ -191,6 +198,7 @@ pub fn run_scenario_on(
         objects,
         attempts,
         skips,
+        faults,
         events,
         frames,
         trial_errors,

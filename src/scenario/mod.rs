@@ -98,6 +98,8 @@ pub struct Thresholds {
     /// off the belt's end.
     pub min_picks_per_min: Option<f64>,
     pub max_missed: Option<usize>,
+    /// With injected faults: least share of those the cell met that it recovered from.
+    pub min_fault_recovery: f64,
     /// Longest mean cycle, sim seconds.
     pub max_cycle_s: f64,
     /// Longest mean frame to decision (segmentation and classification), milliseconds;
@@ -115,6 +117,7 @@ impl Default for Thresholds {
             max_attempts: None,
             min_picks_per_min: None,
             max_missed: None,
+            min_fault_recovery: 1.0,
             max_cycle_s: 20.0,
             max_frame_ms: Some(30.0),
         }
@@ -240,6 +243,19 @@ impl Scenario {
                 s.time_limit_s
             ),
         )?;
+        check(
+            cell.camera_retry_s > 0.0 && cell.camera_retry_s <= 60.0,
+            "cell.camera_retry_s",
+            format!(
+                "expected a wait above 0 and at most 60 s, got {}",
+                cell.camera_retry_s
+            ),
+        )?;
+        check(
+            cell.max_camera_outage_s.is_finite() && cell.max_camera_outage_s >= 0.0,
+            "cell.max_camera_outage_s",
+            format!("expected a time >= 0 s, got {}", cell.max_camera_outage_s),
+        )?;
         for (k, v) in s.belt_speeds_mps.iter().enumerate() {
             check(
                 v.is_finite() && v.abs() <= 2.0,
@@ -252,6 +268,7 @@ impl Scenario {
             ("scenario.pass.positioning", pass.positioning),
             ("scenario.pass.grasp", pass.grasp),
             ("scenario.pass.classification", pass.classification),
+            ("scenario.pass.min_fault_recovery", pass.min_fault_recovery),
         ] {
             check(
                 (0.0..=1.0).contains(&v),
@@ -401,18 +418,19 @@ impl Scenario {
         })
     }
 
-    /// The scene of trial `trial` (from 0) with `seed` applied: every random placement's and
-    /// the sensor noise's seed offset by it, the trial's own objects where re-spawning, its
-    /// belt speed where the scenario cycles them.
     /// The first trial's scene with nothing on the belt: calibration is done with it clear,
-    /// as on the real cell.
+    /// as on the real cell, and before the production run whose faults the scene injects.
     pub fn clear_belt_scene(&self, seed: u64) -> Scene {
         let mut scene = self.trial_scene(seed, 0);
         scene.objects.clear();
         scene.random.clear();
+        scene.faults.clear();
         scene
     }
 
+    /// The scene of trial `trial` (from 0) with `seed` applied: every random placement's, the
+    /// feeder's, each fault's and the sensor noise's seed offset by it, the trial's own objects
+    /// where re-spawning, its belt speed where the scenario cycles them.
     pub fn trial_scene(&self, seed: u64, trial: usize) -> Scene {
         let mut scene = self.scene.clone();
         let offset = seed.wrapping_mul(1_000_003).wrapping_add(trial as u64);
@@ -421,6 +439,9 @@ impl Scenario {
         }
         if let Some(feeder) = &mut scene.feeder {
             feeder.seed = feeder.seed.wrapping_add(offset);
+        }
+        for fault in &mut scene.faults {
+            fault.seed = fault.seed.wrapping_add(offset);
         }
         scene.camera.noise.seed = scene.camera.noise.seed.wrapping_add(offset);
         if let Some(respawn) = &self.respawn {

@@ -16,6 +16,7 @@ mod cli_render;
 mod cli_segmentation;
 mod cli_sim;
 mod deploy;
+mod faults;
 mod hardware_mode;
 mod main_job;
 mod recording;

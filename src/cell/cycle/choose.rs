@@ -155,10 +155,12 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
             last = Some((frame, sight));
         }
         let now = self.clock.now_s();
+        let region = self.config.roi;
         let belt = Belt {
             along: nalgebra::Vector3::from(self.config.roi.x_axis()),
             still_below_mps: t.still_below_mps,
-            region: &self.config.roi,
+            change_mps: t.belt_change_mps,
+            region: &region,
             margin_s: t.intercept_margin_s,
             fingers: self.config.gripper.fingers,
         };
@@ -171,11 +173,13 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
             .collect();
         intercept::leaving_first(&mut candidates, &belt, now);
         let yaw_now = tool_yaw(&self.planner.tcp_of(&q));
-        for track in &candidates {
-            if let Some(fit) = LineFit::of(&track.seen) {
-                self.belt_velocity.add(track.id, &fit.along(&belt.along));
-            }
-        }
+        // The objects the cell may go for show the belt's speed: a ball rolling on it or a
+        // box lying across it would only blur the estimate.
+        let fits: Vec<(usize, LineFit)> = candidates
+            .iter()
+            .filter_map(|tr| Some((tr.id, LineFit::of(&tr.seen)?.along(&belt.along))))
+            .collect();
+        self.learn_belt(&fits, observer);
         for track in candidates {
             let v = intercept::meeting_velocity(&track, self.belt_velocity.mean(), &belt);
             let mut planning_s = 0.0;

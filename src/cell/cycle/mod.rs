@@ -34,6 +34,9 @@ use twinpick_robot::{Arm, ArmError, Gripper, GripperError, MoveSpeed};
 pub enum CellError {
     #[error("camera: {0}")]
     Camera(#[from] CameraError),
+    /// The camera gave no frame for longer than the cell waits for one.
+    #[error("camera: no frame for {outage_s:.1} s; the last capture said: {last}")]
+    CameraGone { outage_s: f64, last: CameraError },
     #[error("perception: {0}")]
     Perception(#[from] twinpick_perception::Error),
     #[error("arm: {0}")]
@@ -186,11 +189,65 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
         }
     }
 
-    fn capture(
-        &mut self,
-        observer: &mut dyn Observer,
-    ) -> Result<(twinpick_perception::RgbdFrame, Sight), CellError> {
+    /// A frame and what perception found in it, waiting out a camera that gives none (a lost
+    /// stream, a stalled read): asked again every `camera_retry_s`, for up to
+    /// `max_camera_outage_s`.
+    fn capture(&mut self, observer: &mut dyn Observer) -> Result<Decided, CellError> {
+        let c = &self.config;
+        // Bounded by count as well as by time, so a clock that stood still could not hang it.
+        let tries = (c.max_camera_outage_s / c.camera_retry_s).ceil() as usize + 1;
+        let mut lost_at: Option<f64> = None;
+        for _ in 0..tries {
+            let result = self.camera.capture();
+            let now = self.clock.now_s();
+            match result {
+                Ok(frame) => {
+                    if let Some(since) = lost_at {
+                        observer.event(&CellEvent::CameraBack {
+                            time_s: now,
+                            outage_s: now - since,
+                        });
+                    }
+                    return self.perceive(frame, observer);
+                }
+                Err(e) => {
+                    let since = *lost_at.get_or_insert_with(|| {
+                        observer.event(&CellEvent::CameraLost {
+                            time_s: now,
+                            reason: e.to_string(),
+                        });
+                        now
+                    });
+                    if now - since >= self.config.max_camera_outage_s {
+                        return Err(CellError::CameraGone {
+                            outage_s: now - since,
+                            last: e,
+                        });
+                    }
+                    self.clock.wait(self.config.camera_retry_s);
+                }
+            }
+        }
+        let now = self.clock.now_s();
+        Err(CellError::CameraGone {
+            outage_s: lost_at.map_or(0.0, |since| now - since),
+            last: CameraError::Timeout {
+                timeout_secs: self.config.max_camera_outage_s,
+            },
+        })
+    }
+
+    /// One try: a frame now, or the camera's error (a last look cannot wait).
+    fn capture_once(&mut self, observer: &mut dyn Observer) -> Result<Decided, CellError> {
         let frame = self.camera.capture()?;
+        self.perceive(frame, observer)
+    }
+
+    fn perceive(
+        &mut self,
+        frame: twinpick_perception::RgbdFrame,
+        observer: &mut dyn Observer,
+    ) -> Result<Decided, CellError> {
         let sight = self.perceiver.look(&frame, observer.wants_detail())?;
         // On a running belt what a frame saw has moved on before the arm could meet it.
         if !self.config.tracking.enabled {
@@ -213,6 +270,19 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
             classification_ms: sight.classification_ms,
         });
         Ok((frame, sight))
+    }
+
+    /// The lines of the tracks a frame holds join the belt's velocity; where they show the
+    /// belt changed speed, the cell says so.
+    fn learn_belt(&mut self, fits: &[(usize, super::track::LineFit)], observer: &mut dyn Observer) {
+        let tolerance = self.config.tracking.belt_change_mps;
+        if let Some(change) = self.belt_velocity.add_frame(fits, tolerance) {
+            observer.event(&CellEvent::BeltChanged {
+                time_s: self.clock.now_s(),
+                from_mps: change.from.norm(),
+                to_mps: change.to.norm(),
+            });
+        }
     }
 
     fn wanted(&self, s: &Sighting) -> bool {
@@ -339,5 +409,34 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
             }
         }
         Ok(cycles)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::fakes::{cell_over_the_belt, perceiver};
+    use super::*;
+    use crate::cell::events::EventLog;
+
+    #[test]
+    fn a_camera_that_never_comes_back_stops_the_cell_after_the_longest_wait() {
+        let p = perceiver();
+        let mut cell = cell_over_the_belt(&p);
+        let mut log = EventLog::default();
+        let err = cell.capture(&mut log).expect_err("no frames");
+        let waited = cell.clock.now_s();
+        let longest = cell.config.max_camera_outage_s;
+        assert!(matches!(err, CellError::CameraGone { .. }), "{err}");
+        assert!(
+            (longest..longest + cell.config.camera_retry_s).contains(&waited),
+            "gave up after {waited} s"
+        );
+        assert!(err.to_string().contains("no frame in this test"), "{err}");
+        let lost: Vec<_> = log
+            .0
+            .iter()
+            .filter(|e| matches!(e, CellEvent::CameraLost { .. }))
+            .collect();
+        assert_eq!(lost.len(), 1, "one loss told, however many tries: {lost:?}");
     }
 }

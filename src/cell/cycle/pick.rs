@@ -89,10 +89,21 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
         observer.event(&CellEvent::AtGrasp {
             time_s: self.clock.now_s(),
         });
-        let state = self
+        let mut state = self
             .gripper
             .close(self.config.grasp.force_n, m.gripper_timeout_s)
             .map_err(gripper_failure(PickStage::Close))?;
+        if state == GripperState::Open {
+            // Fingers that never moved say the command was lost, not that the object was
+            // missed (those close on nothing): once more, where the arm stands.
+            observer.event(&CellEvent::CloseIgnored {
+                time_s: self.clock.now_s(),
+            });
+            state = self
+                .gripper
+                .close(self.config.grasp.force_n, m.gripper_timeout_s)
+                .map_err(gripper_failure(PickStage::Close))?;
+        }
         if state != GripperState::Holding {
             return Err(StepFailure {
                 stage: PickStage::Close,
@@ -140,12 +151,16 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
         let planned = target.sighting.centre_m;
         let (track_id, mut seen) = target.track.clone().unwrap_or_default();
         let watched = seen.len();
+        let last_watched = seen.last().map(|(_, p)| *p);
+        // Something seen on the object's own path but not where its track puts it: the object
+        // lags or leads its prediction (the belt stopped or changed speed, it was knocked).
+        let mut off_its_track = false;
         for k in 0..t.refine_frames {
             if k > 0 {
                 self.clock.wait(t.refine_interval_s);
             }
             let (_, sight) = self
-                .capture(observer)
+                .capture_once(observer)
                 .map_err(|e| failed(format!("last look: {e}")))?;
             let expected = planned - v * (at - sight.time_s);
             let nearest = sight
@@ -157,6 +172,18 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
                 .min_by(|a, b| a.1.total_cmp(&b.1));
             if let Some((centre, _)) = nearest {
                 seen.push((sight.time_s, centre));
+            } else if let Some(from) = last_watched {
+                // Far enough off to be another speed, not a centroid pulled aside by the arm's
+                // shadow or a finger in view: a quarter of the way it was to travel.
+                let travel = (expected - from).xy().norm();
+                let far_m = (2.0 * t.gate_m).max(0.25 * travel);
+                let beyond = expected + (expected - from);
+                off_its_track |= sight
+                    .sightings
+                    .iter()
+                    .filter(|s| !s.at_image_edge)
+                    .filter(|s| (s.centre_m - expected).xy().norm() >= far_m)
+                    .any(|s| distance_to_segment(&s.centre_m, &from, &beyond) <= t.gate_m);
             }
         }
         // The watch and the last look together span seconds, where either alone spans a
@@ -168,12 +195,24 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
         let found = seen.len() - watched;
         let mut grasp = target.grasp;
         let mut moved = [0.0; 2];
+        if found == 0 && off_its_track {
+            // Going down on the prediction would be going down where the object is not.
+            observer.event(&CellEvent::Refined {
+                time_s: self.clock.now_s(),
+                found,
+                shift_m: [0.0; 2],
+            });
+            return Err(failed(
+                "last look: the object was not where its track put it".into(),
+            ));
+        }
         let fit = match found {
+            // Not seen at all (the arm over it, say): the watch's prediction stands.
             0 => None,
             _ => LineFit::of(&seen).map(|f| f.along(&along)),
         };
         if let Some(fit) = fit {
-            self.belt_velocity.add(track_id, &fit);
+            self.learn_belt(&[(track_id, fit)], observer);
             let mut shift = fit.at(at) - planned;
             shift.z = 0.0;
             grasp.tcp_m += shift;
@@ -219,5 +258,37 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
                 protective_stop: false,
             }),
         }
+    }
+}
+
+/// The distance in the belt plane from `p` to the segment from `a` to `b`.
+fn distance_to_segment(
+    p: &nalgebra::Point3<f64>,
+    a: &nalgebra::Point3<f64>,
+    b: &nalgebra::Point3<f64>,
+) -> f64 {
+    let (p, a, b) = (p.xy(), a.xy(), b.xy());
+    let ab = b - a;
+    let along = if ab.norm_squared() > 0.0 {
+        ((p - a).dot(&ab) / ab.norm_squared()).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (p - (a + ab * along)).norm()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::distance_to_segment;
+    use nalgebra::Point3;
+
+    #[test]
+    fn a_point_is_measured_to_the_nearest_place_on_the_segment() {
+        let (a, b) = (Point3::new(0.0, 0.0, 0.0), Point3::new(0.0, 1.0, 0.5));
+        let d = |x: f64, y: f64| distance_to_segment(&Point3::new(x, y, 9.0), &a, &b);
+        assert!((d(0.03, 0.5) - 0.03).abs() < 1e-12);
+        assert!((d(0.0, 1.2) - 0.2).abs() < 1e-12);
+        assert!((d(0.0, -0.1) - 0.1).abs() < 1e-12);
+        assert_eq!(distance_to_segment(&b, &a, &a), 1.0);
     }
 }

@@ -1,0 +1,96 @@
+//! The shipped fault scenarios, run in the twin: each fault the world injects is met by the
+//! cell, noticed, and recovered from, and every wanted object still ends in the bin.
+
+use crate::common::{classifier, scenario};
+use twinpick::cell::{CellEvent, Silent};
+use twinpick::report::table;
+use twinpick::run::RunReport;
+use twinpick::run::faults::FaultOutcome;
+use twinpick::run::run_scenario;
+use twinpick_sim::scene::faults::FaultKind;
+
+fn passes(name: &str) -> RunReport {
+    let scenario = scenario(name);
+    let report = run_scenario(&scenario, None, classifier(), &mut (), &mut Silent)
+        .unwrap_or_else(|e| panic!("{name}: {e}"))
+        .report;
+    assert!(report.passed, "{}", table(&report));
+    report
+}
+
+fn of_kind(r: &RunReport, kind: FaultKind) -> Vec<&FaultOutcome> {
+    r.faults.iter().filter(|f| f.kind == kind).collect()
+}
+
+#[test]
+fn the_cell_waits_out_a_camera_that_gives_no_frames() {
+    let r = passes("faults_camera");
+    let faults = of_kind(&r, FaultKind::CameraDropout);
+    assert_eq!(faults.len(), 2 * r.trials, "{}", table(&r));
+    // The first dropout covers the cell's first look in every trial.
+    for first in faults.iter().filter(|f| f.at_s == 0.0) {
+        assert!(first.met, "{first:?}");
+        let back = first.recovered_after_s.expect("frames again");
+        assert!(
+            (4.0..5.0).contains(&back),
+            "back {back} s after a 4 s dropout"
+        );
+    }
+    assert!(faults.iter().all(|f| f.survived()), "{:?}", r.faults);
+    // The second, drawn over the end of the first cycle, falls on the second cycle's look.
+    assert!(faults.iter().all(|f| f.met), "{:?}", r.faults);
+    assert_eq!(r.totals.grasp.successes, r.totals.grasp.trials);
+    // The waiting shows in the cell's own log, one loss and one return per dropout met.
+    let met = faults.iter().filter(|f| f.met).count();
+    let lost = r
+        .events
+        .iter()
+        .flatten()
+        .filter(|e| matches!(e, CellEvent::CameraLost { .. }))
+        .count();
+    assert_eq!(lost, met);
+}
+
+#[test]
+fn a_lost_close_is_seen_in_the_fingers_that_never_moved_and_sent_again() {
+    let r = passes("faults_gripper");
+    let faults = of_kind(&r, FaultKind::GripperNoClose);
+    assert!(faults.len() >= r.trials, "{:?}", r.faults);
+    for f in &faults {
+        assert!(f.detected.is_some() && f.survived(), "{f:?}");
+        // Found at the close itself, and the same pick went on to the bin: well within the
+        // time a whole new cycle would take.
+        assert!(f.detected_after_s.expect("detected") < 2.0, "{f:?}");
+        assert!(f.recovered_after_s.expect("recovered") < 12.0, "{f:?}");
+    }
+    assert_eq!(r.totals.grasp.successes, r.totals.grasp.trials);
+    // A lost close costs no attempt: the cell closed again in place.
+    let wanted = r.objects.iter().filter(|o| o.wanted).count();
+    assert_eq!(r.totals.attempts, wanted, "{}", table(&r));
+}
+
+#[test]
+fn a_belt_that_stops_and_restarts_faster_is_seen_to_and_picked_on() {
+    let r = passes("faults_belt");
+    let faults = of_kind(&r, FaultKind::BeltSpeed);
+    assert_eq!(faults.len(), 2 * r.trials);
+    for f in &faults {
+        assert!(f.met && f.detected.is_some() && f.survived(), "{f:?}");
+    }
+    // What the cell took the belt to do, in the order the faults did it.
+    for trial in &r.events {
+        let changes: Vec<(f64, f64)> = trial
+            .iter()
+            .filter_map(|e| match e {
+                CellEvent::BeltChanged {
+                    from_mps, to_mps, ..
+                } => Some((*from_mps, *to_mps)),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(changes.len(), 2, "{changes:?}");
+        let [(from, stopped), (_, restarted)] = [changes[0], changes[1]];
+        assert!((from - 0.1).abs() < 0.01 && stopped < 0.01, "{changes:?}");
+        assert!((restarted - 0.15).abs() < 0.01, "{changes:?}");
+    }
+}
