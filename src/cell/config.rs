@@ -278,7 +278,8 @@ pub struct TrackingConfig {
     /// meet its sides, plus this, seconds.
     pub close_lead_s: f64,
     /// A track whose velocity is off the belt's by more than this (plus a quarter of the belt's
-    /// speed) is not the belt's; two in a row that agree show the belt changed speed, m/s.
+    /// speed) moves on its own; when every track of a frame is, and they agree with each
+    /// other, the belt changed speed, m/s.
     pub belt_change_mps: f64,
 }
 

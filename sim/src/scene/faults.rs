@@ -54,6 +54,39 @@ pub struct FaultConfig {
 /// The longest dropout a scene may ask for, seconds.
 const MAX_DROPOUT_S: f64 = 600.0;
 
+/// A field only some kinds read: given, finite and `valid` where `kind` (its name, and whether
+/// it reads the field) reads it, absent where it does not.
+fn kind_field(
+    path: &Path,
+    field: &str,
+    (kind, reads): (&str, bool),
+    value: Option<f64>,
+    valid: impl Fn(f64) -> bool,
+    expected: &str,
+    meaning: &str,
+) -> Result<()> {
+    let name = field.rsplit('.').next().unwrap_or(field);
+    match (value, reads) {
+        (Some(v), true) if v.is_finite() && valid(v) => Ok(()),
+        (Some(v), true) => Err(bad_field(
+            path,
+            field,
+            format!("expected {expected}, got {v}"),
+        )),
+        (None, true) => Err(bad_field(
+            path,
+            field,
+            format!("a {kind} fault needs {name}, {meaning}"),
+        )),
+        (Some(_), false) => Err(bad_field(
+            path,
+            field,
+            format!("a {kind} fault does not read {name}"),
+        )),
+        (None, false) => Ok(()),
+    }
+}
+
 impl FaultConfig {
     /// Checks `fault[index]`: one time given, and exactly the fields its kind reads.
     pub fn validate(&self, path: &Path, index: usize) -> Result<()> {
@@ -93,58 +126,24 @@ impl FaultConfig {
                 ));
             }
         }
-        let needs_duration = self.kind == FaultKind::CameraDropout;
-        match (self.duration_s, needs_duration) {
-            (Some(d), true) if d.is_finite() && d > 0.0 && d <= MAX_DROPOUT_S => {}
-            (Some(d), true) => {
-                return Err(bad_field(
-                    path,
-                    field("duration_s"),
-                    format!("expected a duration above 0 and at most {MAX_DROPOUT_S} s, got {d}"),
-                ));
-            }
-            (None, true) => {
-                return Err(bad_field(
-                    path,
-                    field("duration_s"),
-                    format!("a {kind} fault needs duration_s, how long no frames come"),
-                ));
-            }
-            (Some(_), false) => {
-                return Err(bad_field(
-                    path,
-                    field("duration_s"),
-                    format!("a {kind} fault has no duration"),
-                ));
-            }
-            (None, false) => {}
-        }
-        let needs_speed = self.kind == FaultKind::BeltSpeed;
-        match (self.speed_mps, needs_speed) {
-            (Some(v), true) if v.is_finite() && v.abs() <= 2.0 => {}
-            (Some(v), true) => {
-                return Err(bad_field(
-                    path,
-                    field("speed_mps"),
-                    format!("expected a speed of at most 2 m/s either way, got {v}"),
-                ));
-            }
-            (None, true) => {
-                return Err(bad_field(
-                    path,
-                    field("speed_mps"),
-                    format!("a {kind} fault needs speed_mps, the belt's new speed (0 stops it)"),
-                ));
-            }
-            (Some(_), false) => {
-                return Err(bad_field(
-                    path,
-                    field("speed_mps"),
-                    format!("a {kind} fault sets no belt speed"),
-                ));
-            }
-            (None, false) => {}
-        }
+        kind_field(
+            path,
+            &field("duration_s"),
+            (kind, self.kind == FaultKind::CameraDropout),
+            self.duration_s,
+            |d| d > 0.0 && d <= MAX_DROPOUT_S,
+            &format!("a duration above 0 and at most {MAX_DROPOUT_S} s"),
+            "how long no frames come",
+        )?;
+        kind_field(
+            path,
+            &field("speed_mps"),
+            (kind, self.kind == FaultKind::BeltSpeed),
+            self.speed_mps,
+            |v| v.abs() <= 2.0,
+            "a speed of at most 2 m/s either way",
+            "the belt's new speed (0 stops it)",
+        )?;
         Ok(())
     }
 
@@ -183,7 +182,12 @@ mod tests {
             (
                 "kind = \"gripper_no_close\"\nat_s = 1.0\nduration_s = 2.0",
                 "duration_s",
-                "no duration",
+                "does not read duration_s",
+            ),
+            (
+                "kind = \"camera_dropout\"\nat_s = 1.0\nduration_s = 2.0\nspeed_mps = 0.1",
+                "speed_mps",
+                "does not read speed_mps",
             ),
             (
                 "kind = \"belt_speed\"\nat_s = 1.0",

@@ -21,8 +21,8 @@ pub(super) struct Injector {
     due: Vec<Due>,
     /// Until when the camera sends nothing, sim seconds.
     camera_dark_until_s: Option<f64>,
-    /// The next close command is lost.
-    lose_next_close: bool,
+    /// How many of the next close commands are lost (each gripper fault that came loses one).
+    closes_to_lose: usize,
 }
 
 impl Injector {
@@ -62,7 +62,7 @@ impl World {
                     self.fault_event(config.kind, format!("no frames for {seconds:.1} s"));
                 }
                 // Its event comes when a close is lost, which may be long after.
-                FaultKind::GripperNoClose => self.faults.lose_next_close = true,
+                FaultKind::GripperNoClose => self.faults.closes_to_lose += 1,
                 FaultKind::BeltSpeed => {
                     let from = self.belt_speed();
                     let to = config.speed_mps.unwrap_or(0.0);
@@ -87,10 +87,10 @@ impl World {
     /// Whether `command` is a close that a due gripper fault loses; if so the fault is spent
     /// and its event told.
     pub(super) fn loses(&mut self, command: GripperCommand) -> bool {
-        if !(self.faults.lose_next_close && matches!(command, GripperCommand::Close { .. })) {
+        if !(self.faults.closes_to_lose > 0 && matches!(command, GripperCommand::Close { .. })) {
             return false;
         }
-        self.faults.lose_next_close = false;
+        self.faults.closes_to_lose -= 1;
         self.fault_event(
             FaultKind::GripperNoClose,
             "a close command lost: the fingers stay as they were".into(),
@@ -100,6 +100,6 @@ impl World {
 
     /// Faults still to come.
     pub fn faults_due(&self) -> usize {
-        self.faults.due.len() + usize::from(self.faults.lose_next_close)
+        self.faults.due.len() + self.faults.closes_to_lose
     }
 }

@@ -6,6 +6,7 @@
 //!   controller's encoders would;
 //! - `observe.rs`: each step's contacts turned into protective stops, robot contacts and object
 //!   states, by rules tested on their own;
+//! - `faults.rs`: the scene's injected faults, fired as their times come;
 //! - `query.rs`: ground truth for scoring, which the cell never reads;
 //! - `shared.rs`: the handle through which the backends and the camera share one world.
 

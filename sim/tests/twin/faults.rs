@@ -61,6 +61,19 @@ fn a_lost_close_leaves_the_fingers_open_once() {
 }
 
 #[test]
+fn two_gripper_faults_lose_two_closes() {
+    let shared = share(world(
+        "[[fault]]\nkind = \"gripper_no_close\"\nat_s = 0.0\n\
+         [[fault]]\nkind = \"gripper_no_close\"\nbetween_s = [0.0, 0.01]\n",
+    ));
+    shared.lock().expect("world").run_for(0.05);
+    let mut gripper = SimGripper::new(shared.clone());
+    for expected in [GripperState::Open, GripperState::Open, GripperState::Closed] {
+        assert_eq!(gripper.close(6.0, 2.0).expect("answers"), expected);
+    }
+}
+
+#[test]
 fn a_belt_fault_stops_the_belt_and_what_rides_it() {
     let mut w = world(&format!(
         "[conveyor]\nspeed_mps = 0.2\n{}[[fault]]\nkind = \"belt_speed\"\nbetween_s = [1.0, 2.0]\nseed = 9\nspeed_mps = 0.0\n",
