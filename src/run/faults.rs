@@ -152,6 +152,18 @@ fn outcome(
                 noticed.and_then(|e| released(e.time_s())),
             )
         }
+        FaultKind::ProtectiveStop => {
+            let unlocked = first_after(cell, at_s, |e| matches!(e, CellEvent::Unlocked { .. }));
+            (
+                unlocked.map(|e| {
+                    (
+                        "the arm reported a protective stop; the cell unlocked it".to_string(),
+                        e.time_s(),
+                    )
+                }),
+                unlocked.and_then(|e| released(e.time_s())),
+            )
+        }
         FaultKind::BeltSpeed => {
             let changed = first_after(cell, at_s, |e| matches!(e, CellEvent::BeltChanged { .. }));
             (
@@ -167,7 +179,7 @@ fn outcome(
     };
     let met = match kind {
         FaultKind::CameraDropout => detected.is_some(),
-        FaultKind::GripperNoClose | FaultKind::BeltSpeed => true,
+        FaultKind::GripperNoClose | FaultKind::BeltSpeed | FaultKind::ProtectiveStop => true,
     };
     let (detected, detected_at) = detected.unzip();
     let (recovered, recovered_at) = recovered.unzip();

@@ -94,3 +94,25 @@ fn a_belt_that_stops_and_restarts_faster_is_seen_to_and_picked_on() {
         assert!((restarted - 0.15).abs() < 0.01, "{changes:?}");
     }
 }
+
+#[test]
+fn a_protective_stop_is_unlocked_and_the_pick_resumed_or_made_again() {
+    let r = passes("faults_stop");
+    let faults = of_kind(&r, FaultKind::ProtectiveStop);
+    assert_eq!(faults.len(), 2 * r.trials, "{:?}", r.faults);
+    for f in &faults {
+        assert!(f.detected.is_some() && f.survived(), "{f:?}");
+    }
+    assert_eq!(r.totals.grasp.successes, r.totals.grasp.trials);
+    // The stop on the first approach fails that pick, and the object is picked again; a stop
+    // with an object in hand is resumed, so no other attempt fails.
+    let failed: Vec<_> = r.attempts.iter().filter(|a| a.failure.is_some()).collect();
+    assert_eq!(failed.len(), r.trials, "{}", table(&r));
+    assert!(
+        failed.iter().all(|a| a
+            .failure
+            .as_deref()
+            .is_some_and(|f| f.contains("protective stop"))),
+        "{failed:?}"
+    );
+}

@@ -1,6 +1,6 @@
 //! Faults the twin injects while it runs, as a production cell meets them: the camera stops
 //! sending frames for a while, the gripper's close command is lost once, the belt stops,
-//! restarts or changes speed. Each comes at a set time or at one drawn from its own seed in a
+//! restarts or changes speed, the safety input stops the arm mid-move. Each comes at a set time or at one drawn from its own seed in a
 //! window, so a scenario's trials meet it at different moments of their cycles.
 
 use crate::error::{Result, bad_field};
@@ -17,6 +17,9 @@ pub enum FaultKind {
     GripperNoClose,
     /// The belt is set to `speed_mps` (0 stops it).
     BeltSpeed,
+    /// The safety input trips a protective stop during the first arm motion at or after the
+    /// fault's time (a light curtain, a door), as a controller's wired input would.
+    ProtectiveStop,
 }
 
 impl FaultKind {
@@ -26,6 +29,7 @@ impl FaultKind {
             FaultKind::CameraDropout => "camera_dropout",
             FaultKind::GripperNoClose => "gripper_no_close",
             FaultKind::BeltSpeed => "belt_speed",
+            FaultKind::ProtectiveStop => "protective_stop",
         }
     }
 }

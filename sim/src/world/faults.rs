@@ -1,6 +1,7 @@
 //! The scene's faults as the world meets them: each comes due at its time and takes effect on
-//! what it breaks (the camera's stream, the gripper's next close, the belt's drive), with an
-//! event at the moment it does, which is what a score measures detection and recovery from.
+//! what it breaks (the camera's stream, the gripper's next close, the belt's drive, the arm's
+//! next motion), with an event at the moment it does, which is what a score measures detection
+//! and recovery from.
 
 use super::World;
 use super::drive::GripperCommand;
@@ -23,6 +24,8 @@ pub(super) struct Injector {
     camera_dark_until_s: Option<f64>,
     /// How many of the next close commands are lost (each gripper fault that came loses one).
     closes_to_lose: usize,
+    /// Protective stops that came and wait for the arm to move.
+    stops_to_trip: usize,
 }
 
 impl Injector {
@@ -63,6 +66,8 @@ impl World {
                 }
                 // Its event comes when a close is lost, which may be long after.
                 FaultKind::GripperNoClose => self.faults.closes_to_lose += 1,
+                // It trips once the arm is under way.
+                FaultKind::ProtectiveStop => self.faults.stops_to_trip += 1,
                 FaultKind::BeltSpeed => {
                     let from = self.belt_speed();
                     let to = config.speed_mps.unwrap_or(0.0);
@@ -71,6 +76,22 @@ impl World {
                 }
             }
         }
+    }
+
+    /// Trips a protective stop that came while the arm was still, now that it moves.
+    pub(super) fn trip_waiting_stop(&mut self) {
+        if self.faults.stops_to_trip == 0
+            || self.path_remaining_s() <= 0.0
+            || self.protective_stop().is_some()
+        {
+            return;
+        }
+        self.faults.stops_to_trip -= 1;
+        self.trip_protective_stop("an injected fault");
+        self.fault_event(
+            FaultKind::ProtectiveStop,
+            "the safety input stopped the arm mid-move".into(),
+        );
     }
 
     fn fault_event(&mut self, fault: FaultKind, note: String) {
@@ -100,6 +121,6 @@ impl World {
 
     /// Faults still to come.
     pub fn faults_due(&self) -> usize {
-        self.faults.due.len() + self.faults.closes_to_lose
+        self.faults.due.len() + self.faults.closes_to_lose + self.faults.stops_to_trip
     }
 }

@@ -296,6 +296,7 @@ impl World {
         self.observe();
         self.spawn_due();
         self.fire_due_faults();
+        self.trip_waiting_stop();
         self.physics_wall_s += started.elapsed().as_secs_f64();
         if !self.listeners.is_empty() {
             let mut listeners = std::mem::take(&mut self.listeners);

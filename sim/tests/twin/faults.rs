@@ -3,10 +3,10 @@
 
 use crate::support::{object, world};
 use twinpick_frame::{Camera, CameraError};
-use twinpick_robot::{Gripper, GripperState};
+use twinpick_robot::{Arm, ArmError, Gripper, GripperState, MoveSpeed};
 use twinpick_sim::scene::faults::FaultKind;
 use twinpick_sim::world::share;
-use twinpick_sim::{EventKind, SimGripper, World, XtionSim};
+use twinpick_sim::{EventKind, SimArm, SimGripper, World, XtionSim};
 
 fn fault_times(w: &World, kind: FaultKind) -> Vec<f64> {
     w.events()
@@ -88,4 +88,30 @@ fn a_belt_fault_stops_the_belt_and_what_rides_it() {
     w.run_for(1.0);
     let later = w.object_pose(0).expect("can").translation.y;
     assert!((later - y).abs() < 1e-3, "the can rode on {} m", later - y);
+}
+
+#[test]
+fn a_protective_stop_fault_waits_for_the_arm_to_move() {
+    let shared = share(world("[[fault]]\nkind = \"protective_stop\"\nat_s = 0.1\n"));
+    shared.lock().expect("world").run_for(0.5);
+    assert_eq!(
+        shared.lock().expect("world").protective_stop(),
+        None,
+        "still arm"
+    );
+    let mut arm = SimArm::new(shared.clone());
+    let mut goal = arm.joint_positions().expect("joints");
+    goal[0] += 0.3;
+    let speed = MoveSpeed {
+        scale: 0.3,
+        ..MoveSpeed::default()
+    };
+    let err = arm.move_joints(goal, speed, 10.0).expect_err("stopped");
+    assert!(matches!(err, ArmError::ProtectiveStop(_)), "{err}");
+    arm.unlock_protective_stop().expect("unlocks");
+    arm.move_joints(goal, speed, 10.0)
+        .expect("the same move goes once unlocked");
+    let w = shared.lock().expect("world");
+    assert_eq!(fault_times(&w, FaultKind::ProtectiveStop).len(), 1);
+    assert_eq!(w.faults_due(), 0);
 }

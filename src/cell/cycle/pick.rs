@@ -35,9 +35,9 @@ fn gripper_failure(stage: PickStage) -> impl Fn(GripperError) -> StepFailure {
 }
 
 impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
-    fn make(&mut self, step: &Step, stage: PickStage) -> Result<(), StepFailure> {
+    fn send(&mut self, step: &Step) -> Result<(), ArmError> {
         let timeout = self.config.motion.move_timeout_s;
-        let result = match *step {
+        match *step {
             Step::Joints { goal, .. } => {
                 let speed = self.speed(self.config.motion.linear_speed_mps);
                 self.arm.move_joints(goal, speed, timeout)
@@ -45,8 +45,37 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
             Step::Line { tcp, speed_mps, .. } => {
                 self.arm.move_linear(tcp, self.speed(speed_mps), timeout)
             }
-        };
-        result.map_err(arm_failure(stage))
+        }
+    }
+
+    /// One step of the pick. Stopped by a protective stop once the object is in hand (or let
+    /// go), the cell unlocks and sends the same step again, as an operator resumes a program:
+    /// the rest of the way is part of the path checked before the pick, and going home
+    /// instead would carry the object off and drop it there. Before, the pick fails and the
+    /// cell looks again.
+    fn make(
+        &mut self,
+        step: &Step,
+        stage: PickStage,
+        observer: &mut dyn Observer,
+    ) -> Result<(), StepFailure> {
+        let in_hand = matches!(
+            stage,
+            PickStage::Lift | PickStage::Transfer | PickStage::Release
+        );
+        match self.send(step) {
+            Err(ArmError::ProtectiveStop(reason)) if in_hand => {
+                self.arm
+                    .unlock_protective_stop()
+                    .map_err(arm_failure(stage))?;
+                observer.event(&CellEvent::Unlocked {
+                    time_s: self.clock.now_s(),
+                    reason,
+                });
+                self.send(step).map_err(arm_failure(stage))
+            }
+            result => result.map_err(arm_failure(stage)),
+        }
     }
 
     pub(super) fn pick(
@@ -59,14 +88,14 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
         self.gripper
             .open(m.gripper_timeout_s)
             .map_err(gripper_failure(PickStage::PreGrasp))?;
-        self.make(&plan.to_high, PickStage::PreGrasp)?;
-        self.make(&plan.to_pre_grasp, PickStage::PreGrasp)?;
+        self.make(&plan.to_high, PickStage::PreGrasp, observer)?;
+        self.make(&plan.to_pre_grasp, PickStage::PreGrasp, observer)?;
         observer.event(&CellEvent::AtPreGrasp {
             time_s: self.clock.now_s(),
         });
         match (target.intercept_s, target.velocity) {
             (Some(at), Some(v)) => self.descend_to_meet(target, at, v, observer)?,
-            _ => self.make(&plan.descend, PickStage::Descend)?,
+            _ => self.make(&plan.descend, PickStage::Descend, observer)?,
         }
         if let Some(at) = target.intercept_s {
             let meet = self.config.gripper.time_to_meet_s(
@@ -111,14 +140,14 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
                 protective_stop: false,
             });
         }
-        self.make(&plan.lift, PickStage::Lift)?;
+        self.make(&plan.lift, PickStage::Lift, observer)?;
         self.check_grip(PickStage::Lift)?;
         observer.event(&CellEvent::Lifted {
             time_s: self.clock.now_s(),
         });
-        self.make(&plan.clear, PickStage::Transfer)?;
-        self.make(&plan.to_bin, PickStage::Transfer)?;
-        self.make(&plan.lower, PickStage::Transfer)?;
+        self.make(&plan.clear, PickStage::Transfer, observer)?;
+        self.make(&plan.to_bin, PickStage::Transfer, observer)?;
+        self.make(&plan.lower, PickStage::Transfer, observer)?;
         self.check_grip(PickStage::Transfer)?;
         self.gripper
             .open(m.gripper_timeout_s)
@@ -127,7 +156,7 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
             time_s: self.clock.now_s(),
         });
         self.clock.wait(self.config.bin.settle_s);
-        self.make(&plan.retreat, PickStage::Release)?;
+        self.make(&plan.retreat, PickStage::Release, observer)?;
         Ok(())
     }
 
@@ -245,8 +274,8 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
         if observer.wants_detail() {
             observer.planned(&self.planner.tcp_path(q, [&over, &down]));
         }
-        self.make(&over, PickStage::Descend)?;
-        self.make(&down, PickStage::Descend)
+        self.make(&over, PickStage::Descend, observer)?;
+        self.make(&down, PickStage::Descend, observer)
     }
 
     fn check_grip(&mut self, stage: PickStage) -> Result<(), StepFailure> {
