@@ -470,9 +470,14 @@ fn a_ur_rtde_client_that_dies_mid_servoj_leaves_the_arm_at_rest() {
         .iter()
         .find(|s| s.safety_mode.code() == 3)
         .unwrap_or_else(|| panic!("no protective stop: {:?}", server.log()));
+    // `dropped_at` is the controller time of the last package the client read after its last
+    // command, which the client's receive thread may have got in the period of the command's
+    // arrival or one or two later (8 ms each at 125 Hz): the stop comes 0.5 s after the
+    // arrival, on the controller's tick (once seen 0.4999999999999999 s after the drop).
     let late = stopped.time_s - dropped_at;
+    let period_s = 1.0 / 125.0;
     assert!(
-        (0.5..0.75).contains(&late),
+        (0.5 - 2.0 * period_s - 1e-9..0.75).contains(&late),
         "the watchdog stopped the arm {late} s after the drop"
     );
     let log = server.log().join("\n");
