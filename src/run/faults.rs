@@ -75,14 +75,14 @@ fn time_lost(cell: &[CellEvent], from_s: f64, to_s: f64) -> f64 {
         }
     };
     let mut lost = 0.0;
-    let mut camera_lost_at = None;
     let mut grasp_at = None;
     let mut chosen_at = None;
     let mut failed = false;
     for e in cell.iter().filter(|e| e.time_s() <= to_s + SAME_MOMENT_S) {
         match e {
-            CellEvent::CameraLost { time_s, .. } => camera_lost_at = Some(*time_s),
-            CellEvent::CameraBack { time_s, .. } => lost += span(camera_lost_at.take(), *time_s),
+            CellEvent::CameraBack { time_s, outage_s } => {
+                lost += span(Some(time_s - outage_s), *time_s);
+            }
             CellEvent::AtGrasp { time_s } => grasp_at = Some(*time_s),
             CellEvent::CloseIgnored { time_s } => lost += span(grasp_at, *time_s),
             CellEvent::Chosen { time_s, .. } => {

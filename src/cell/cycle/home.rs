@@ -136,7 +136,7 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
             .move_joints(self.rest_joints, speed, m.move_timeout_s)
     }
 
-    fn unlock_if_stopped(
+    pub(super) fn unlock_if_stopped(
         &mut self,
         e: &ArmError,
         observer: &mut dyn Observer,

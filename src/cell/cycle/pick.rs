@@ -64,14 +64,13 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
             PickStage::Lift | PickStage::Transfer | PickStage::Release
         );
         match self.send(step) {
-            Err(ArmError::ProtectiveStop(reason)) if in_hand => {
-                self.arm
-                    .unlock_protective_stop()
-                    .map_err(arm_failure(stage))?;
-                observer.event(&CellEvent::Unlocked {
-                    time_s: self.clock.now_s(),
-                    reason,
-                });
+            Err(stop @ ArmError::ProtectiveStop(_)) if in_hand => {
+                self.unlock_if_stopped(&stop, observer)
+                    .map_err(|e| StepFailure {
+                        stage,
+                        reason: e.to_string(),
+                        protective_stop: true,
+                    })?;
                 self.send(step).map_err(arm_failure(stage))
             }
             result => result.map_err(arm_failure(stage)),
