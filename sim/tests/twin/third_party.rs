@@ -16,19 +16,36 @@ fn ur_rtde_installed() -> bool {
         .is_ok_and(|o| o.status.success())
 }
 
-/// ur_rtde takes no port for RTDE: each test here serves on the stock ones, one at a time.
-static STOCK_PORTS: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
-fn stock_ports() -> std::sync::MutexGuard<'static, ()> {
-    STOCK_PORTS
-        .lock()
-        .unwrap_or_else(|poisoned| poisoned.into_inner())
+/// ur_rtde takes no port for RTDE, so each twin here serves on the stock ones, each on a
+/// loopback address of its own (Linux answers on all of 127.0.0.0/8): the tests run side by
+/// side, and beside any other twin or robot driver on this machine, which holds 127.0.0.1's.
+fn on_stock_ports(world: twinpick_sim::world::SharedWorld, config: ServerConfig) -> TwinServer {
+    for host in 1..=254u8 {
+        let listen = std::net::IpAddr::V4(std::net::Ipv4Addr::new(127, 0, 2, host));
+        match TwinServer::start(
+            world.clone(),
+            &ServerConfig {
+                listen,
+                ..config.clone()
+            },
+        ) {
+            Ok(server) => return server,
+            Err(twinpick_sim::server::ServerError::Listen { source, .. })
+                if source.kind() == std::io::ErrorKind::AddrInUse => {}
+            Err(e) => panic!("the twin serves on the stock ports of {listen}: {e}"),
+        }
+    }
+    panic!("every address of 127.0.2.0/24 has a twin on its stock ports");
 }
 
 /// An empty belt's twin on the stock ports, which the clients here take no other of.
 fn stock_twin() -> TwinServer {
-    TwinServer::start(share(world("")), &ServerConfig::default())
-        .expect("the twin serves on the stock ports (is another twin or a robot driver running?)")
+    on_stock_ports(share(world("")), ServerConfig::default())
+}
+
+/// Where the clients find `server`.
+fn host(server: &TwinServer) -> String {
+    server.listen.to_string()
 }
 
 /// False (after saying why) when ur_rtde is missing and nothing requires it.
@@ -127,7 +144,6 @@ fn ur_rtde_reads_the_twin_as_a_controller() {
     if !ready() {
         return;
     }
-    let _stock = stock_ports();
     // ur_rtde's receive interface takes no port: the twin must be on RTDE's own, 30004.
     reads_as_a_controller(&stock_twin(), "3.15.8", 0.008);
 }
@@ -137,7 +153,6 @@ fn ur_rtde_reads_an_e_series_twin_at_500_hz() {
     if !ready() {
         return;
     }
-    let _stock = stock_ports();
     // At 5.11 the library asks for 58 outputs, the e-Series' among them (ft_raw_wrench,
     // payload, payload_cog, payload_inertia), at 500 Hz.
     reads_as_a_controller(&stock_e_series_twin(), "5.11.0", 0.002);
@@ -152,7 +167,7 @@ fn reads_as_a_controller(server: &TwinServer, version: &str, period_s: f64) {
     let sent = server.snapshots();
     let got = script(
         "ur_rtde_client.py",
-        &["127.0.0.1", &server.ports.dashboard.to_string()],
+        &[host(server).as_str(), &server.ports.dashboard.to_string()],
     );
     let q: Vec<f64> = serde_json::from_value(got["actual_q"].clone()).expect("six joints");
     let tcp: Vec<f64> = serde_json::from_value(got["actual_tcp_pose"].clone()).expect("pose");
@@ -224,10 +239,9 @@ fn ur_rtde_sets_the_twins_outputs_slider_and_registers() {
     if !ready() {
         return;
     }
-    let _stock = stock_ports();
     let server = stock_twin();
     let fingers_before = lock(&server.world()).finger_positions();
-    let seen = script("ur_rtde_io.py", &["127.0.0.1"]);
+    let seen = script("ur_rtde_io.py", &[host(&server).as_str()]);
     eprintln!("ur_rtde I/O against the twin: {seen}");
     let before = seen["before"].as_array().expect("18 outputs");
     assert!(before.iter().all(|b| b == false), "{seen}");
@@ -302,10 +316,9 @@ fn python_urx_reads_the_real_time_interface() {
         return;
     }
     // urx's monitor takes no port either.
-    let _stock = stock_ports();
     let server = stock_twin();
     let sent = server.snapshots();
-    let got = script("urx_realtime.py", &["127.0.0.1"]);
+    let got = script("urx_realtime.py", &[host(&server).as_str()]);
     let sent: Vec<_> = sent.try_iter().collect();
     let at = got["controller_time"].as_f64().expect("a controller time");
     let same = |a: f64, b: f64| (a - b).abs() <= 1e-12 * a.abs().max(1.0);
@@ -369,7 +382,6 @@ fn ur_rtde_s_dashboard_loads_plays_pauses_and_resumes_a_program_kept_on_the_twin
     if !ready() {
         return;
     }
-    let _stock = stock_ports();
     let programs = std::env::temp_dir().join(format!("twinpick-programs-{}", std::process::id()));
     std::fs::create_dir_all(&programs).expect("a programs folder");
     std::fs::write(programs.join("pick.script"), KEPT_PROGRAM).expect("writes");
@@ -377,9 +389,12 @@ fn ur_rtde_s_dashboard_loads_plays_pauses_and_resumes_a_program_kept_on_the_twin
         programs: Some(programs.clone()),
         ..ServerConfig::default()
     };
-    let server = TwinServer::start(share(world("")), &config).expect("the twin serves");
+    let server = on_stock_ports(share(world("")), config);
     let start = server.snapshot().q;
-    let seen = script("ur_rtde_dashboard.py", &["127.0.0.1", "pick.urp"]);
+    let seen = script(
+        "ur_rtde_dashboard.py",
+        &[host(&server).as_str(), "pick.urp"],
+    );
     let _ = std::fs::remove_dir_all(&programs);
     eprintln!("ur_rtde's dashboard client saw: {seen}");
     assert_eq!(seen["missing_loaded"], false, "{seen}");
@@ -440,11 +455,10 @@ fn a_ur_rtde_client_that_dies_mid_servoj_leaves_the_arm_at_rest() {
     if !ready() {
         return;
     }
-    let _stock = stock_ports();
     // Without a watchdog: ur_rtde's script servos on to the last target it was given, and the
     // arm comes to rest there.
     let server = stock_twin();
-    let seen = script("ur_rtde_drop.py", &["127.0.0.1", "0", "60"]);
+    let seen = script("ur_rtde_drop.py", &[host(&server).as_str(), "0", "60"]);
     let after = until_still(&server, 10.0);
     let last = numbers(&seen, "last_command");
     let rest = after.last().expect("snapshots").q;
@@ -463,7 +477,7 @@ fn a_ur_rtde_client_that_dies_mid_servoj_leaves_the_arm_at_rest() {
     // a client on a loaded machine may miss a period or two before it drops, and must not
     // trip it then.)
     let server = stock_twin();
-    let seen = script("ur_rtde_drop.py", &["127.0.0.1", "2", "60"]);
+    let seen = script("ur_rtde_drop.py", &[host(&server).as_str(), "2", "60"]);
     let dropped_at = seen["dropped_at"].as_f64().expect("a time");
     let after = until_still(&server, 10.0);
     let stopped = after
@@ -495,14 +509,14 @@ fn one_client_reads_while_another_drives() {
     if !ready() {
         return;
     }
-    let _stock = stock_ports();
     let server = stock_twin();
+    let host = host(&server);
     let start = server.snapshot().q[0];
     let (read, drove) = std::thread::scope(|s| {
-        let reader = s.spawn(|| script("ur_rtde_reader.py", &["127.0.0.1", "0.29"]));
+        let reader = s.spawn(|| script("ur_rtde_reader.py", &[&host, "0.29"]));
         // The driver: 125 servoJ commands turn the base 0.3 rad, then it leaves.
         std::thread::sleep(std::time::Duration::from_millis(500));
-        let driver = s.spawn(|| script("ur_rtde_drop.py", &["127.0.0.1", "0", "125"]));
+        let driver = s.spawn(|| script("ur_rtde_drop.py", &[&host, "0", "125"]));
         (
             reader.join().expect("the reader ran"),
             driver.join().expect("the driver ran"),
@@ -530,8 +544,7 @@ fn stock_e_series_twin() -> TwinServer {
         controller: ControllerModel::ESeries,
         ..ServerConfig::default()
     };
-    TwinServer::start(share(world), &config)
-        .expect("the twin serves on the stock ports (is another twin or a robot driver running?)")
+    on_stock_ports(share(world), config)
 }
 
 #[test]
@@ -539,11 +552,10 @@ fn ur_rtde_s_control_interface_moves_an_e_series_twin() {
     if !ready() {
         return;
     }
-    let _stock = stock_ports();
     let server = stock_e_series_twin();
     // The library sees 5.11: it asks for the serial number, runs RTDE at 500 Hz and sends the
     // script with its 5.x lines, which the twin's interpreter runs.
-    let seen = script("ur_rtde_control.py", &["127.0.0.1", "0.002"]);
+    let seen = script("ur_rtde_control.py", &[host(&server).as_str(), "0.002"]);
     let control = check_control_session(&server, &seen, 500);
     assert!(
         control.text.contains("tool_contact("),
@@ -556,9 +568,8 @@ fn ur_rtde_s_control_interface_moves_the_twin() {
     if !ready() {
         return;
     }
-    let _stock = stock_ports();
     let server = stock_twin();
-    let seen = script("ur_rtde_control.py", &["127.0.0.1"]);
+    let seen = script("ur_rtde_control.py", &[host(&server).as_str()]);
     let control = check_control_session(&server, &seen, 125);
     assert!(
         !control.text.contains("tool_contact("),
@@ -678,7 +689,6 @@ fn a_third_party_script_picks_an_object_off_the_twins_belt() {
     if !ready() {
         return;
     }
-    let _stock = stock_ports();
     let shared = share(crate::support::world(&crate::support::object(
         "soda_can",
         "soda_can_1",
@@ -699,8 +709,7 @@ fn a_third_party_script_picks_an_object_off_the_twins_belt() {
         speed: Some(3.0),
         ..ServerConfig::default()
     };
-    let server = TwinServer::start(shared, &config_3x)
-        .expect("the twin serves on the stock ports (is another twin or a robot driver running?)");
+    let server = on_stock_ports(shared, config_3x);
     let pose =
         |p: &nalgebra::Isometry3<f64>| twinpick_robot::ur_client::arm::pose_vector(p).to_vec();
     let request = serde_json::json!({
@@ -709,7 +718,10 @@ fn a_third_party_script_picks_an_object_off_the_twins_belt() {
         "grasp": pose(&plan.grasp),
         "force_fraction": config.grip_force_n / twinpick_robot::ur_client::GripperIo::default().max_force_n,
     });
-    let seen = script("ur_rtde_pick.py", &["127.0.0.1", &request.to_string()]);
+    let seen = script(
+        "ur_rtde_pick.py",
+        &[host(&server).as_str(), &request.to_string()],
+    );
     for step in ["high", "above", "down", "up"] {
         assert_eq!(seen[step], true, "moveL to {step} failed: {seen}");
     }
@@ -734,10 +746,9 @@ fn python_urx_reads_the_secondary_interface_and_moves_the_twin() {
     if !urx_ready() {
         return;
     }
-    let _stock = stock_ports();
     let server = stock_twin();
     let home = lock(&server.world()).joint_positions();
-    let seen = script("urx_secondary.py", &["127.0.0.1"]);
+    let seen = script("urx_secondary.py", &[host(&server).as_str()]);
     eprintln!("python-urx against the twin: {seen}");
     let six = |key: &str| numbers(&seen, key);
     // Read at rest: the joints where the twin holds them, the TCP as RTDE reports it.
