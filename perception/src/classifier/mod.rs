@@ -4,6 +4,7 @@
 pub mod batch;
 pub mod classify;
 pub mod device;
+pub mod draws;
 pub mod eval;
 mod flex;
 pub mod fused;

@@ -176,6 +176,7 @@ impl Stream {
     }
 
     pub fn starting(channels: usize, weights: Weights, device: &Device) -> Self {
+        let _draws = (weights == Weights::Random).then(super::draws::in_order);
         Stream {
             block1: ConvBlock::new(channels, FILTERS[0], weights, device),
             block2: ConvBlock::new(FILTERS[0], FILTERS[1], weights, device),
@@ -275,6 +276,7 @@ impl Fusion {
     }
 
     pub fn starting(classes: usize, weights: Weights, device: &Device) -> Self {
+        let _draws = (weights == Weights::Random).then(super::draws::in_order);
         Fusion {
             fc1: weights.linear(LinearConfig::new(2 * FEATURES, FEATURES), device),
             norm: BatchNormConfig::new(FEATURES).init(device),
@@ -320,6 +322,7 @@ impl TwoStream {
     }
 
     pub fn starting(classes: usize, weights: Weights, device: &Device) -> Self {
+        let _draws = (weights == Weights::Random).then(super::draws::in_order);
         TwoStream {
             rgb: Stream::starting(3, weights, device),
             depth: Stream::starting(1, weights, device),

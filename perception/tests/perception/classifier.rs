@@ -292,3 +292,56 @@ fn an_interrupted_run_resumes_after_its_last_epoch() {
         "{metrics}"
     );
 }
+
+/// The losses and accuracies a run wrote, without its wall times.
+fn learned(run: &RunDir) -> Vec<String> {
+    let metrics = std::fs::read_to_string(&run.metrics).expect("csv");
+    let header: Vec<&str> = metrics
+        .lines()
+        .next()
+        .unwrap_or_default()
+        .split(',')
+        .collect();
+    metrics
+        .lines()
+        .skip(1)
+        .map(|row| {
+            row.split(',')
+                .zip(&header)
+                .filter(|(_, name)| !name.contains("seconds"))
+                .map(|(value, _)| value)
+                .collect::<Vec<_>>()
+                .join(",")
+        })
+        .collect()
+}
+
+#[test]
+fn two_runs_at_once_learn_what_each_learns_alone() {
+    // burn draws every random number from one generator per process; a run beside another,
+    // or beside a network drawn at random, must still draw the sequence its seed gives.
+    let (dir, data) = tiny_set(4);
+    let (train_idx, test_idx) = data.split(&data.trials[0]);
+    let config = quick_config(1);
+    let run = |name: &str| {
+        let run = RunDir::in_folder(&dir.path().join(name));
+        train::train(
+            job(&data, &train_idx, &test_idx, &config, &run, false),
+            &mut Quiet,
+        )
+        .expect("trains");
+        learned(&run)
+    };
+    let alone = run("alone");
+    let (a, b) = std::thread::scope(|s| {
+        let a = s.spawn(|| run("a"));
+        let b = s.spawn(|| run("b"));
+        let device = burn::tensor::Device::flex();
+        for _ in 0..4 {
+            let _ = twinpick_perception::classifier::model::TwoStream::new(3, &device);
+        }
+        (a.join().expect("run a"), b.join().expect("run b"))
+    });
+    assert_eq!(a, alone, "a run beside another learned something else");
+    assert_eq!(b, alone, "a run beside another learned something else");
+}

@@ -418,6 +418,9 @@ pub fn train(job: Job<'_>, progress: &mut dyn Progress) -> Result<Trained> {
         device,
     } = job;
     config.validate()?;
+    // Held to the end: the run's initial weights and every dropout draw come from the
+    // process's one generator, in the order its seed gives.
+    let _draws = super::draws::in_order();
     if train.is_empty() {
         return Err(Error::Mismatch {
             what: "training set",
