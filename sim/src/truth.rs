@@ -109,6 +109,10 @@ pub enum EventKind {
     Fault {
         fault: crate::scene::faults::FaultKind,
         note: String,
+        /// How long it lasts, seconds, for a fault that ends by itself (the camera's
+        /// dropout, a spell of depth holes).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        lasts_s: Option<f64>,
     },
 }
 

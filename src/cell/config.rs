@@ -352,6 +352,12 @@ pub struct CellConfig {
     pub camera_retry_s: f64,
     /// The longest the cell waits for frames to come back before it stops, seconds.
     pub max_camera_outage_s: f64,
+    /// An object whose box in the image has more than this share of its pixels without depth
+    /// is not acted on: its points, and so its place and size, are not all there.
+    pub max_depth_missing: f64,
+    /// A frame with such an object is taken again every `camera_retry_s` for up to this long,
+    /// seconds; then the cell goes on with the rest of what it sees.
+    pub max_holed_wait_s: f64,
 }
 
 impl Default for CellConfig {
@@ -375,6 +381,8 @@ impl Default for CellConfig {
             idle_wait_s: 1.0,
             camera_retry_s: 0.5,
             max_camera_outage_s: 30.0,
+            max_depth_missing: 0.45,
+            max_holed_wait_s: 10.0,
             max_failures_per_object: 2,
             camera_mount: CameraMount::default(),
             workspace: super::workspace::WorkspaceConfig::default(),

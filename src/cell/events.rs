@@ -97,6 +97,15 @@ pub enum CellEvent {
     CameraLost { time_s: f64, reason: String },
     /// Frames again after a loss, and how long they were gone on the cell's clock.
     CameraBack { time_s: f64, outage_s: f64 },
+    /// A frame in which objects' depth has holes past `max_depth_missing`: how many, and the
+    /// worst share missing. The cell takes the frame again.
+    DepthHoles {
+        time_s: f64,
+        objects: usize,
+        worst_missing: f64,
+    },
+    /// A frame without such holes after them, and how long the cell waited for it.
+    DepthWhole { time_s: f64, waited_s: f64 },
 }
 
 impl CellEvent {
@@ -119,7 +128,9 @@ impl CellEvent {
             | CellEvent::Home { time_s, .. }
             | CellEvent::BeltChanged { time_s, .. }
             | CellEvent::CameraLost { time_s, .. }
-            | CellEvent::CameraBack { time_s, .. } => *time_s,
+            | CellEvent::CameraBack { time_s, .. }
+            | CellEvent::DepthHoles { time_s, .. }
+            | CellEvent::DepthWhole { time_s, .. } => *time_s,
         }
     }
 }
@@ -133,6 +144,9 @@ pub struct SeenObject {
     pub position_m: [f64; 3],
     /// Cut by the image's border: the cell does not act on it.
     pub at_image_edge: bool,
+    /// The share of its box in the image without depth.
+    #[serde(default)]
+    pub depth_missing: f64,
 }
 
 /// Who hears the cell's events. A recording also takes the frames and the planned paths,

@@ -37,6 +37,9 @@ pub struct Sighting {
     pub points_m: Vec<Point3<f64>>,
     /// Its pixels reach the image's border: part of it may be out of view.
     pub at_image_edge: bool,
+    /// The share of the pixels of its box in the image that read no depth: a projector's
+    /// shadow beside it is a few percent; holes over it (a dark or shiny patch) far more.
+    pub depth_missing: f64,
 }
 
 impl Sighting {
@@ -193,6 +196,10 @@ impl Perceiver {
                     None => centre,
                 };
                 let size = frame.intrinsics.size();
+                let depth_missing = object
+                    .image_region
+                    .as_ref()
+                    .map_or(0.0, |r| missing_depth_share(frame, r, &perception.plane));
                 let at_image_edge = object.image_region.as_ref().is_some_and(|r| {
                     r.x <= EDGE_PX
                         || r.y <= EDGE_PX
@@ -201,6 +208,7 @@ impl Perceiver {
                 });
                 Some(Sighting {
                     at_image_edge,
+                    depth_missing,
                     class: label.as_ref().map(|l| l.label.clone()),
                     confidence: label.as_ref().map_or(0.0, |l| l.confidence),
                     centre_m: centre,
@@ -226,6 +234,81 @@ impl Perceiver {
             stages,
         })
     }
+}
+
+/// How far round an object's box the cell looks for holes over it, pixels: past the gaps
+/// between the pieces a holed object falls into.
+const HOLE_MARGIN_PX: usize = 24;
+/// A pixel this near the support plane is the belt's, metres.
+const BELT_BAND_M: f64 = 0.01;
+/// A pixel without depth this far from the belt's colour (RGB distance) is over an object.
+const NOT_BELT_RGB: f64 = 60.0;
+
+/// The share of what the camera shows of an object that reads no depth: of its own pixels and
+/// the pixels round it that read none and are not the belt's colour (the colour image is whole
+/// where the depth has holes), those without depth. A projector's shadow falls on the belt
+/// and counts for nothing; a hole over the object, or over the pieces of it that holes cut
+/// apart, counts.
+fn missing_depth_share(
+    frame: &RgbdFrame,
+    region: &twinpick_perception::objects::ImageRegion,
+    plane: &twinpick_perception::geometry::Plane,
+) -> f64 {
+    let Some(rgb) = frame.rgb.as_ref() else {
+        return 0.0;
+    };
+    let size = frame.intrinsics.size();
+    let (width, height) = (size.width as usize, size.height as usize);
+    let u0 = (region.x as usize).saturating_sub(HOLE_MARGIN_PX);
+    let v0 = (region.y as usize).saturating_sub(HOLE_MARGIN_PX);
+    let u1 = (region.x as usize + region.width as usize + HOLE_MARGIN_PX).min(width);
+    let v1 = (region.y as usize + region.height as usize + HOLE_MARGIN_PX).min(height);
+    let k = frame.intrinsics;
+    let mut belt: [Vec<u8>; 3] = Default::default();
+    let mut holes = Vec::new();
+    for v in v0..v1 {
+        for u in u0..u1 {
+            let i = v * width + u;
+            let Some(colour) = rgb.pixels.get(i) else {
+                continue;
+            };
+            match frame.depth.metres_at(i) {
+                Some(z) => {
+                    let p = k.back_project(u as f64, v as f64, f64::from(z));
+                    let on_belt = plane
+                        .signed_distance([p[0] as f32, p[1] as f32, p[2] as f32])
+                        .abs()
+                        < BELT_BAND_M;
+                    if on_belt {
+                        for c in 0..3 {
+                            belt[c].push(colour[c]);
+                        }
+                    }
+                }
+                None => holes.push(*colour),
+            }
+        }
+    }
+    if belt[0].is_empty() || region.pixels == 0 {
+        return 0.0;
+    }
+    let belt_colour: Vec<f64> = belt
+        .iter_mut()
+        .map(|channel| {
+            let mid = channel.len() / 2;
+            f64::from(*channel.select_nth_unstable(mid).1)
+        })
+        .collect();
+    let over_object = holes
+        .iter()
+        .filter(|c| {
+            let d2: f64 = (0..3)
+                .map(|ch| (f64::from(c[ch]) - belt_colour[ch]).powi(2))
+                .sum();
+            d2.sqrt() > NOT_BELT_RGB
+        })
+        .count();
+    over_object as f64 / (over_object + region.pixels) as f64
 }
 
 /// Clusters standing over another's footprint are parts of it the segmentation cut off (a
@@ -367,6 +450,7 @@ pub(crate) fn can_at(x: f64, y: f64) -> Sighting {
         handle_yaw_rad: None,
         convex_yaw_rad: None,
         at_image_edge: false,
+        depth_missing: 0.0,
         points_m: points,
     }
 }
@@ -442,5 +526,86 @@ mod tests {
         let straight: Vec<Point3<f64>> =
             points.iter().map(|p| Point3::new(0.9, p.y, p.z)).collect();
         assert_eq!(convex_side(std::f64::consts::FRAC_PI_2, &straight), None);
+    }
+}
+
+#[cfg(test)]
+mod depth_holes {
+    use super::*;
+    use twinpick_perception::geometry::Plane;
+    use twinpick_perception::objects::ImageRegion;
+    use twinpick_perception::{CameraIntrinsics, DepthImage, RgbImage};
+
+    const BELT: [u8; 3] = [40, 40, 40];
+    const OBJECT: [u8; 3] = [200, 30, 30];
+
+    /// A 64x64 view down on a grey belt 1 m away with a red 20x20 block on it, 10 cm tall;
+    /// `no_depth` says which pixels read nothing.
+    fn view(no_depth: impl Fn(usize, usize) -> bool) -> (RgbdFrame, ImageRegion) {
+        let intrinsics = CameraIntrinsics {
+            fx: 60.0,
+            fy: 60.0,
+            cx: 31.5,
+            cy: 31.5,
+            width: 64,
+            height: 64,
+        };
+        let on_block = |u: usize, v: usize| (22..42).contains(&u) && (22..42).contains(&v);
+        let (mut depth, mut rgb) = (Vec::new(), Vec::new());
+        for v in 0..64 {
+            for u in 0..64 {
+                let block = on_block(u, v);
+                rgb.push(if block { OBJECT } else { BELT });
+                let z_mm = if block { 900 } else { 1000 };
+                depth.push(if no_depth(u, v) { 0 } else { z_mm });
+            }
+        }
+        let mask: Vec<bool> = (22..42)
+            .flat_map(|v| (22..42).map(move |u| (u, v)))
+            .map(|(u, v)| !no_depth(u, v))
+            .collect();
+        let region = ImageRegion {
+            x: 22,
+            y: 22,
+            width: 20,
+            height: 20,
+            pixels: mask.iter().filter(|m| **m).count(),
+            mask,
+        };
+        let frame = RgbdFrame::new(
+            intrinsics,
+            DepthImage::Millimetres(depth),
+            Some(RgbImage {
+                width: 64,
+                height: 64,
+                pixels: rgb,
+            }),
+            0.0,
+        )
+        .expect("frame");
+        (frame, region)
+    }
+
+    fn belt_plane() -> Plane {
+        Plane {
+            normal: [0.0, 0.0, -1.0],
+            offset: 1.0,
+        }
+    }
+
+    #[test]
+    fn a_shadow_on_the_belt_beside_an_object_counts_for_nothing() {
+        // The projector's shadow: a strip of the belt beside the block reads nothing.
+        let (frame, region) = view(|u, v| (42..47).contains(&u) && (22..42).contains(&v));
+        let share = missing_depth_share(&frame, &region, &belt_plane());
+        assert_eq!(share, 0.0);
+    }
+
+    #[test]
+    fn holes_over_an_object_are_its_share_of_missing_depth() {
+        // The block's left half reads nothing: half of what is the object's.
+        let (frame, region) = view(|u, v| (22..32).contains(&u) && (22..42).contains(&v));
+        let share = missing_depth_share(&frame, &region, &belt_plane());
+        assert!((share - 0.5).abs() < 1e-9, "{share}");
     }
 }

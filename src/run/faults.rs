@@ -38,9 +38,20 @@ impl FaultOutcome {
         world
             .iter()
             .filter_map(|e| match &e.kind {
-                EventKind::Fault { fault, note } => {
-                    Some(outcome(trial, *fault, e.time_s, note, cell))
-                }
+                EventKind::Fault {
+                    fault,
+                    note,
+                    lasts_s,
+                } => Some(outcome(
+                    trial,
+                    Injected {
+                        kind: *fault,
+                        at_s: e.time_s,
+                        lasts_s: *lasts_s,
+                        note,
+                    },
+                    cell,
+                )),
                 _ => None,
             })
             .collect()
@@ -62,7 +73,16 @@ fn first_after(
         .find(|e| e.time_s() >= from_s - SAME_MOMENT_S && pick(e))
 }
 
-/// Between `from_s` and `to_s`, the time spent waiting for frames (a loss to frames again),
+/// A fault as the world told it.
+struct Injected<'a> {
+    kind: FaultKind,
+    at_s: f64,
+    lasts_s: Option<f64>,
+    note: &'a str,
+}
+
+/// Between `from_s` and `to_s`, the time spent waiting for frames (a loss to frames again,
+/// holes to whole depth again),
 /// on a close the gripper ignored (the grasp to the close sent again), and on picks that failed
 /// (the choice of the object to home again). A stretch that began before the fault counts
 /// from the fault.
@@ -83,6 +103,9 @@ fn time_lost(cell: &[CellEvent], from_s: f64, to_s: f64) -> f64 {
             CellEvent::CameraBack { time_s, outage_s } => {
                 lost += span(Some(time_s - outage_s), *time_s);
             }
+            CellEvent::DepthWhole { time_s, waited_s } => {
+                lost += span(Some(time_s - waited_s), *time_s);
+            }
             CellEvent::AtGrasp { time_s } => grasp_at = Some(*time_s),
             CellEvent::CloseIgnored { time_s } => lost += span(grasp_at, *time_s),
             CellEvent::Chosen { time_s, .. } => {
@@ -100,13 +123,14 @@ fn time_lost(cell: &[CellEvent], from_s: f64, to_s: f64) -> f64 {
     lost
 }
 
-fn outcome(
-    trial: usize,
-    kind: FaultKind,
-    at_s: f64,
-    note: &str,
-    cell: &[CellEvent],
-) -> FaultOutcome {
+fn outcome(trial: usize, fault: Injected, cell: &[CellEvent]) -> FaultOutcome {
+    let Injected {
+        kind,
+        at_s,
+        lasts_s,
+        note,
+    } = fault;
+    let ends_s = at_s + lasts_s.unwrap_or(0.0);
     let released = |from: f64| {
         first_after(cell, from, |e| matches!(e, CellEvent::Released { .. })).map(|e| {
             (
@@ -164,6 +188,64 @@ fn outcome(
                 unlocked.and_then(|e| released(e.time_s())),
             )
         }
+        FaultKind::DepthHoles => {
+            let holes = first_after(cell, at_s, |e| matches!(e, CellEvent::DepthHoles { .. }))
+                .filter(|e| e.time_s() <= ends_s + SAME_MOMENT_S);
+            let whole = holes.and_then(|h| {
+                first_after(cell, h.time_s(), |e| {
+                    matches!(e, CellEvent::DepthWhole { .. })
+                })
+            });
+            (
+                holes.map(|e| {
+                    (
+                        "objects' boxes in the image read no depth past the limit".to_string(),
+                        e.time_s(),
+                    )
+                }),
+                whole.map(|e| ("whole depth again".to_string(), e.time_s())),
+            )
+        }
+        FaultKind::GraspSlip => {
+            let slipped = first_after(cell, at_s, |e| {
+                matches!(
+                    e,
+                    CellEvent::Failed {
+                        stage: PickStage::Lift | PickStage::Transfer,
+                        ..
+                    }
+                )
+            });
+            (
+                slipped.map(|e| {
+                    (
+                        "the gripper reported closed on nothing mid-transfer".to_string(),
+                        e.time_s(),
+                    )
+                }),
+                slipped.and_then(|e| released(e.time_s())),
+            )
+        }
+        FaultKind::ObjectPushed => {
+            // A push the fingers still catch fails nothing; one past them fails the pick it
+            // came in, which the next release over the bin recovers from.
+            let next_release = released(at_s);
+            let failed = first_after(cell, at_s, |e| matches!(e, CellEvent::Failed { .. }))
+                .filter(|f| next_release.as_ref().is_none_or(|(_, r)| f.time_s() <= *r));
+            (
+                failed.map(|e| {
+                    let how = match e {
+                        CellEvent::Failed {
+                            stage: PickStage::Close,
+                            ..
+                        } => "the fingers closed on nothing where the object had been",
+                        _ => "the pick failed where the object had been",
+                    };
+                    (how.to_string(), e.time_s())
+                }),
+                failed.map_or(next_release.clone(), |f| released(f.time_s())),
+            )
+        }
         FaultKind::BeltSpeed => {
             let changed = first_after(cell, at_s, |e| matches!(e, CellEvent::BeltChanged { .. }));
             (
@@ -179,7 +261,16 @@ fn outcome(
     };
     let met = match kind {
         FaultKind::CameraDropout => detected.is_some(),
-        FaultKind::GripperNoClose | FaultKind::BeltSpeed | FaultKind::ProtectiveStop => true,
+        // Met where the cell looked while the holes lasted, whether or not it saw them.
+        FaultKind::DepthHoles => cell.iter().any(|e| {
+            matches!(e, CellEvent::Perceived { .. })
+                && (at_s - SAME_MOMENT_S..=ends_s).contains(&e.time_s())
+        }),
+        FaultKind::GripperNoClose
+        | FaultKind::BeltSpeed
+        | FaultKind::ProtectiveStop
+        | FaultKind::GraspSlip
+        | FaultKind::ObjectPushed => true,
     };
     let (detected, detected_at) = detected.unzip();
     let (recovered, recovered_at) = recovered.unzip();
@@ -247,6 +338,7 @@ mod tests {
             kind: EventKind::Fault {
                 fault: kind,
                 note: String::new(),
+                lasts_s: None,
             },
         }
     }
@@ -324,5 +416,120 @@ mod tests {
         // The failed pick's time from the fault to home again.
         assert_eq!(recovered[0].time_lost_s, Some(6.0));
         assert_eq!(FaultTotals::of(&unrecovered).recovered_share(), 0.0);
+    }
+
+    fn lasting(kind: FaultKind, time_s: f64, lasts_s: f64) -> WorldEvent {
+        let mut e = fault(kind, time_s);
+        if let EventKind::Fault { lasts_s: l, .. } = &mut e.kind {
+            *l = Some(lasts_s);
+        }
+        e
+    }
+
+    fn perceived(time_s: f64) -> CellEvent {
+        CellEvent::Perceived {
+            time_s,
+            objects: Vec::new(),
+            segmentation_ms: 0.0,
+            classification_ms: 0.0,
+        }
+    }
+
+    #[test]
+    fn holes_are_seen_while_they_last_and_recovered_when_the_depth_is_whole() {
+        let world = [
+            lasting(FaultKind::DepthHoles, 0.0, 5.0),
+            lasting(FaultKind::DepthHoles, 20.0, 6.0),
+        ];
+        let cell = [
+            perceived(1.0),
+            CellEvent::DepthHoles {
+                time_s: 1.0,
+                objects: 2,
+                worst_missing: 0.8,
+            },
+            perceived(5.5),
+            CellEvent::DepthWhole {
+                time_s: 5.5,
+                waited_s: 4.5,
+            },
+            // The second spell begins while the cell carries an object, and a look falls in
+            // it only after it is over: unmet, and the holes the cell sees later are not its.
+            perceived(27.0),
+            CellEvent::DepthHoles {
+                time_s: 27.0,
+                objects: 1,
+                worst_missing: 0.5,
+            },
+        ];
+        let faults = FaultOutcome::of_trial(0, &world, &cell);
+        assert!(faults[0].met && faults[0].survived(), "{:?}", faults[0]);
+        assert_eq!(faults[0].detected_after_s, Some(1.0));
+        assert_eq!(faults[0].recovered_after_s, Some(5.5));
+        assert_eq!(faults[0].time_lost_s, Some(4.5));
+        assert!(
+            !faults[1].met && faults[1].detected.is_none(),
+            "{:?}",
+            faults[1]
+        );
+    }
+
+    #[test]
+    fn a_slip_is_a_transfer_that_failed_and_a_later_release_recovers_it() {
+        let world = [fault(FaultKind::GraspSlip, 10.0)];
+        let slipped = CellEvent::Failed {
+            time_s: 13.0,
+            stage: PickStage::Transfer,
+            reason: "slip".into(),
+        };
+        let cell = [
+            CellEvent::Released { time_s: 8.0 },
+            slipped.clone(),
+            CellEvent::Released { time_s: 30.0 },
+        ];
+        let f = &FaultOutcome::of_trial(0, &world, &cell)[0];
+        assert_eq!(f.detected_after_s, Some(3.0));
+        assert_eq!(f.recovered_after_s, Some(20.0));
+        // A failed close is not a slip: the fault goes undetected.
+        let closed_on_nothing = CellEvent::Failed {
+            time_s: 13.0,
+            stage: PickStage::Close,
+            reason: "empty grip".into(),
+        };
+        let f = &FaultOutcome::of_trial(0, &world, &[closed_on_nothing])[0];
+        assert!(f.detected.is_none() && !f.survived(), "{f:?}");
+    }
+
+    #[test]
+    fn a_push_is_seen_in_the_pick_that_failed_before_the_next_release() {
+        let world = [fault(FaultKind::ObjectPushed, 10.0)];
+        let cell = [
+            CellEvent::Failed {
+                time_s: 12.0,
+                stage: PickStage::Close,
+                reason: "empty grip".into(),
+            },
+            CellEvent::Released { time_s: 25.0 },
+        ];
+        let f = &FaultOutcome::of_trial(0, &world, &cell)[0];
+        assert_eq!(f.detected_after_s, Some(2.0));
+        assert!(
+            f.detected
+                .as_deref()
+                .is_some_and(|d| d.contains("closed on nothing"))
+        );
+        assert_eq!(f.recovered_after_s, Some(15.0));
+        // A failure after the next release is another pick's: the push was caught anyway.
+        let cell = [
+            CellEvent::Released { time_s: 18.0 },
+            CellEvent::Failed {
+                time_s: 40.0,
+                stage: PickStage::Close,
+                reason: "empty grip".into(),
+            },
+        ];
+        let f = &FaultOutcome::of_trial(0, &world, &cell)[0];
+        assert!(f.detected.is_none() && f.survived(), "{f:?}");
+        assert_eq!(f.recovered_after_s, Some(8.0));
     }
 }

@@ -83,8 +83,12 @@ impl TimeSplit {
             CellEvent::Perceived { .. } | CellEvent::Home { .. } | CellEvent::Skipped { .. } => {
                 &mut self.perception_s
             }
-            CellEvent::Idle { .. } | CellEvent::CameraLost { .. } => &mut self.waiting_s,
-            CellEvent::CameraBack { .. } | CellEvent::BeltChanged { .. } => &mut self.perception_s,
+            CellEvent::Idle { .. }
+            | CellEvent::CameraLost { .. }
+            | CellEvent::DepthHoles { .. } => &mut self.waiting_s,
+            CellEvent::CameraBack { .. }
+            | CellEvent::BeltChanged { .. }
+            | CellEvent::DepthWhole { .. } => &mut self.perception_s,
             CellEvent::AtGrasp { .. } | CellEvent::CloseIgnored { .. } => &mut self.grasp_s,
             CellEvent::Chosen { .. }
             | CellEvent::AtPreGrasp { .. }

@@ -7,6 +7,7 @@ use twinpick::report::table;
 use twinpick::run::RunReport;
 use twinpick::run::faults::FaultOutcome;
 use twinpick::run::run_scenario;
+use twinpick_sim::ObjectState;
 use twinpick_sim::scene::faults::FaultKind;
 
 fn passes(name: &str) -> RunReport {
@@ -115,4 +116,89 @@ fn a_protective_stop_is_unlocked_and_the_pick_resumed_or_made_again() {
             .is_some_and(|f| f.contains("protective stop"))),
         "{failed:?}"
     );
+}
+
+/// Every object ends somewhere the report names: nothing moving, nothing lost from the cell.
+fn all_accounted_for(r: &RunReport) {
+    for o in &r.objects {
+        let ended = o.ended.unwrap_or_else(|| panic!("{o:?}"));
+        assert!(
+            !matches!(ended, ObjectState::Moving | ObjectState::Lost),
+            "{} ended {ended:?}",
+            o.instance
+        );
+    }
+}
+
+#[test]
+fn holes_in_the_depth_over_the_objects_are_waited_out_and_never_picked_on() {
+    let r = passes("faults_depth");
+    let faults = of_kind(&r, FaultKind::DepthHoles);
+    assert_eq!(faults.len(), 2 * r.trials, "{:?}", r.faults);
+    // The first holes cover the cell's first look in every trial.
+    for first in faults.iter().filter(|f| f.at_s == 0.0) {
+        assert!(first.met, "{first:?}");
+        // At the first look, after the arm's first move home.
+        assert!(first.detected_after_s.expect("detected") < 2.0, "{first:?}");
+        let whole = first.recovered_after_s.expect("whole again");
+        assert!((5.0..6.5).contains(&whole), "whole {whole} s after 5 s");
+    }
+    assert!(faults.iter().all(|f| f.survived()), "{:?}", r.faults);
+    // A holed view decides no pick: every wanted object binned, none on a bad position.
+    assert_eq!(r.totals.grasp.successes, r.totals.grasp.trials);
+    for trial in &r.events {
+        let holes = trial
+            .iter()
+            .filter(|e| matches!(e, CellEvent::DepthHoles { .. }))
+            .count();
+        let whole = trial
+            .iter()
+            .filter(|e| matches!(e, CellEvent::DepthWhole { .. }))
+            .count();
+        assert!(holes >= 1 && holes == whole, "{holes} holed, {whole} whole");
+    }
+    all_accounted_for(&r);
+}
+
+#[test]
+fn an_object_that_slips_mid_transfer_is_missed_at_once_and_looked_for_again() {
+    let r = passes("faults_slip");
+    let faults = of_kind(&r, FaultKind::GraspSlip);
+    assert_eq!(faults.len(), 2 * r.trials, "{:?}", r.faults);
+    for f in &faults {
+        assert!(f.detected.is_some() && f.survived(), "{f:?}");
+        // The grip is read at the end of every move of the transfer: the slip shows at the
+        // end of the move it came in.
+        assert!(f.detected_after_s.expect("detected") < 6.0, "{f:?}");
+    }
+    // Each slip fails the transfer it came in; a bottle that fell lying and is tried again
+    // slips at the lift, out of the fingers' hold, and is left on the belt after two tries.
+    let slipped = r
+        .attempts
+        .iter()
+        .filter(|a| {
+            a.failure
+                .as_deref()
+                .is_some_and(|f| f.starts_with("transfer: slip"))
+        })
+        .count();
+    assert_eq!(slipped, faults.len(), "{}", table(&r));
+    all_accounted_for(&r);
+}
+
+#[test]
+fn an_object_pushed_from_under_the_tool_is_found_where_it_went_and_binned() {
+    let r = passes("faults_push");
+    let faults = of_kind(&r, FaultKind::ObjectPushed);
+    assert_eq!(faults.len(), 2 * r.trials, "{:?}", r.faults);
+    for f in &faults {
+        assert!(f.detected.is_some() && f.survived(), "{f:?}");
+        assert!(f.detected_after_s.expect("detected") < 5.0, "{f:?}");
+    }
+    // Each push costs the pick it came in, and the next look finds the object again.
+    assert_eq!(r.totals.grasp.successes, r.totals.grasp.trials);
+    for o in r.objects.iter().filter(|o| o.wanted) {
+        assert!(o.in_bin, "{o:?}");
+    }
+    all_accounted_for(&r);
 }

@@ -292,6 +292,7 @@ impl XtionSim {
         let w = lock(&world);
         let items = self.items(&w);
         let time = w.time_s();
+        let holes = w.depth_holes_share();
         drop(w);
         let view = self.view(&self.config.base_from_camera());
         let frame = self.renderer.render(&view, &items)?;
@@ -314,6 +315,10 @@ impl XtionSim {
                 lit: lit.as_deref(),
             },
         );
+        let mut depth = depth;
+        if let Some(share) = holes {
+            punch_holes(&mut depth, &frame.ids, k.width as usize, share, self.frames);
+        }
         let depth_mm: Vec<u16> = depth
             .iter()
             .map(|z| (f64::from(*z) * 1000.0).round().clamp(0.0, 65535.0) as u16)
@@ -330,6 +335,33 @@ impl XtionSim {
         let rgbd = RgbdFrame::new(k, DepthImage::Millimetres(depth_mm), Some(rgb), time)
             .map_err(|e| RenderError::Readback(e.to_string()))?;
         Ok((rgbd, frame.ids))
+    }
+}
+
+/// Side of the square blocks an injected fault takes an object's depth away in, pixels: holes
+/// as a dark or shiny patch gives them, not a salt of single pixels a filter would fill.
+const HOLE_BLOCK_PX: usize = 8;
+
+/// Takes the depth away from `share` of the blocks over the objects' pixels (drawn afresh each
+/// frame), leaving the belt's and the robot's.
+fn punch_holes(depth_m: &mut [f32], ids: &[u32], width: usize, share: f64, frame: u64) {
+    if width == 0 {
+        return;
+    }
+    let blocks_across = width.div_ceil(HOLE_BLOCK_PX) as u64;
+    for (i, (z, id)) in depth_m.iter_mut().zip(ids).enumerate() {
+        if *id < ID_FIRST_OBJECT {
+            continue;
+        }
+        let (u, v) = (
+            (i % width / HOLE_BLOCK_PX) as u64,
+            (i / width / HOLE_BLOCK_PX) as u64,
+        );
+        let block = v * blocks_across + u;
+        let draw = twinpick_rng::SplitMix64::new(frame.wrapping_mul(0x9e37_79b9) ^ block).unit();
+        if draw < share {
+            *z = 0.0;
+        }
     }
 }
 

@@ -1,7 +1,9 @@
 //! Faults the twin injects while it runs, as a production cell meets them: the camera stops
-//! sending frames for a while, the gripper's close command is lost once, the belt stops,
-//! restarts or changes speed, the safety input stops the arm mid-move. Each comes at a set time or at one drawn from its own seed in a
-//! window, so a scenario's trials meet it at different moments of their cycles.
+//! sending frames for a while, its depth has holes over the objects, the gripper's close
+//! command is lost once, a held object slips out, an object is pushed after the cell saw it,
+//! the belt stops, restarts or changes speed, the safety input stops the arm mid-move. Each
+//! comes at a set time or at one drawn from its own seed in a window, so a scenario's trials
+//! meet it at different moments of their cycles.
 
 use crate::error::{Result, bad_field};
 use serde::{Deserialize, Serialize};
@@ -20,6 +22,16 @@ pub enum FaultKind {
     /// The safety input trips a protective stop during the first arm motion at or after the
     /// fault's time (a light curtain, a door), as a controller's wired input would.
     ProtectiveStop,
+    /// For `duration_s`, the depth image has holes over the objects: `share` of each object's
+    /// pixels, in blocks, read no depth (a dark or shiny surface, sunlight on the belt).
+    DepthHoles,
+    /// The first object held for a second while the arm moves, at or after the fault's time,
+    /// slips out: the fingers' grip gives for a moment (a pressure drop), then closes on
+    /// nothing.
+    GraspSlip,
+    /// The first object the tool comes over at or after the fault's time (the cell about to go
+    /// down to it) is pushed `distance_m` across the belt, as a jam or a hand would.
+    ObjectPushed,
 }
 
 impl FaultKind {
@@ -30,6 +42,9 @@ impl FaultKind {
             FaultKind::GripperNoClose => "gripper_no_close",
             FaultKind::BeltSpeed => "belt_speed",
             FaultKind::ProtectiveStop => "protective_stop",
+            FaultKind::DepthHoles => "depth_holes",
+            FaultKind::GraspSlip => "grasp_slip",
+            FaultKind::ObjectPushed => "object_pushed",
         }
     }
 }
@@ -47,16 +62,24 @@ pub struct FaultConfig {
     pub between_s: Option<[f64; 2]>,
     #[serde(default)]
     pub seed: u64,
-    /// `camera_dropout`: how long no frames come, seconds.
+    /// `camera_dropout`, `depth_holes`: how long it lasts, seconds.
     #[serde(default)]
     pub duration_s: Option<f64>,
     /// `belt_speed`: the belt's speed from then on, m/s.
     #[serde(default)]
     pub speed_mps: Option<f64>,
+    /// `depth_holes`: the share of each object's pixels that read no depth, above 0, at most 1.
+    #[serde(default)]
+    pub share: Option<f64>,
+    /// `object_pushed`: how far the object is pushed, metres.
+    #[serde(default)]
+    pub distance_m: Option<f64>,
 }
 
-/// The longest dropout a scene may ask for, seconds.
+/// The longest dropout or spell of holes a scene may ask for, seconds.
 const MAX_DROPOUT_S: f64 = 600.0;
+/// The farthest push: about the belt's half width.
+const MAX_PUSH_M: f64 = 0.3;
 
 /// A field only some kinds read: given, finite and `valid` where `kind` (its name, and whether
 /// it reads the field) reads it, absent where it does not.
@@ -133,11 +156,32 @@ impl FaultConfig {
         kind_field(
             path,
             &field("duration_s"),
-            (kind, self.kind == FaultKind::CameraDropout),
+            (
+                kind,
+                matches!(self.kind, FaultKind::CameraDropout | FaultKind::DepthHoles),
+            ),
             self.duration_s,
             |d| d > 0.0 && d <= MAX_DROPOUT_S,
             &format!("a duration above 0 and at most {MAX_DROPOUT_S} s"),
-            "how long no frames come",
+            "how long it lasts",
+        )?;
+        kind_field(
+            path,
+            &field("share"),
+            (kind, self.kind == FaultKind::DepthHoles),
+            self.share,
+            |s| s > 0.0 && s <= 1.0,
+            "a share above 0 and at most 1",
+            "the share of each object's pixels that read no depth",
+        )?;
+        kind_field(
+            path,
+            &field("distance_m"),
+            (kind, self.kind == FaultKind::ObjectPushed),
+            self.distance_m,
+            |d| d > 0.0 && d <= MAX_PUSH_M,
+            &format!("a distance above 0 and at most {MAX_PUSH_M} m"),
+            "how far the object is pushed",
         )?;
         kind_field(
             path,
@@ -159,6 +203,13 @@ impl FaultConfig {
             (None, None) => 0.0,
         }
     }
+
+    /// `object_pushed`: which way, radians about the vertical, drawn from the seed apart from
+    /// the time (a fault at a set time still pushes the way its seed says).
+    pub fn push_direction_rad(&self) -> f64 {
+        let mut draw = SplitMix64::new(self.seed ^ 0x7075_7368);
+        draw.between(-std::f64::consts::PI, std::f64::consts::PI)
+    }
 }
 
 #[cfg(test)]
@@ -177,6 +228,9 @@ mod tests {
         assert_eq!(ok.time_s(), 3.0);
         parse("kind = \"belt_speed\"\nat_s = 3.0\nspeed_mps = 0.0").unwrap();
         parse("kind = \"gripper_no_close\"\nat_s = 0.0").unwrap();
+        parse("kind = \"depth_holes\"\nat_s = 1.0\nduration_s = 2.0\nshare = 0.5").unwrap();
+        parse("kind = \"grasp_slip\"\nat_s = 1.0").unwrap();
+        parse("kind = \"object_pushed\"\nat_s = 1.0\ndistance_m = 0.1").unwrap();
         for (text, field, says) in [
             (
                 "kind = \"camera_dropout\"\nat_s = 3.0",
@@ -202,6 +256,31 @@ mod tests {
                 "kind = \"belt_speed\"\nat_s = 1.0\nspeed_mps = 3.0",
                 "speed_mps",
                 "at most 2",
+            ),
+            (
+                "kind = \"depth_holes\"\nat_s = 1.0\nduration_s = 2.0",
+                "share",
+                "needs share",
+            ),
+            (
+                "kind = \"depth_holes\"\nat_s = 1.0\nduration_s = 2.0\nshare = 1.5",
+                "share",
+                "at most 1",
+            ),
+            (
+                "kind = \"object_pushed\"\nat_s = 1.0",
+                "distance_m",
+                "needs distance_m",
+            ),
+            (
+                "kind = \"object_pushed\"\nat_s = 1.0\ndistance_m = 2.0",
+                "distance_m",
+                "at most 0.3",
+            ),
+            (
+                "kind = \"grasp_slip\"\nat_s = 1.0\nshare = 0.5",
+                "share",
+                "does not read share",
             ),
             ("kind = \"gripper_no_close\"", "at_s", "needs a time"),
             ("kind = \"gripper_no_close\"\nat_s = -1.0", "at_s", ">= 0"),

@@ -222,6 +222,11 @@ impl World {
             return;
         }
         self.gripper = command;
+        self.drive_fingers(command);
+    }
+
+    /// Sets the fingers' servos as `command` asks.
+    pub(super) fn drive_fingers(&mut self, command: GripperCommand) {
         for &f in &self.rig.fingers.clone() {
             let dof = &self.rig.dofs[f];
             let drive = match command {

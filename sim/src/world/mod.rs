@@ -297,6 +297,8 @@ impl World {
         self.spawn_due();
         self.fire_due_faults();
         self.trip_waiting_stop();
+        self.slip_waiting_grip();
+        self.push_waiting_object();
         self.physics_wall_s += started.elapsed().as_secs_f64();
         if !self.listeners.is_empty() {
             let mut listeners = std::mem::take(&mut self.listeners);

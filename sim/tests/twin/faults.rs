@@ -1,12 +1,15 @@
-//! A scene's faults as the world injects them: the camera's stream down for a while, a close
-//! command lost once, the belt's speed changed; each told as an event when it takes effect.
+//! A scene's faults as the world injects them: the camera's stream down for a while, holes in
+//! its depth over the objects, a close command lost once, a grip that gives mid-transfer, an
+//! object pushed from under the tool, the belt's speed changed; each told as an event when it
+//! takes effect.
 
 use crate::support::{object, world};
 use twinpick_frame::{Camera, CameraError};
 use twinpick_robot::{Arm, ArmError, Gripper, GripperState, MoveSpeed};
 use twinpick_sim::scene::faults::FaultKind;
+use twinpick_sim::scripted::{ScriptedPickConfig, pick_all};
 use twinpick_sim::world::share;
-use twinpick_sim::{EventKind, SimArm, SimGripper, World, XtionSim};
+use twinpick_sim::{EventKind, ObjectState, SimArm, SimGripper, World, XtionSim};
 
 fn fault_times(w: &World, kind: FaultKind) -> Vec<f64> {
     w.events()
@@ -113,5 +116,95 @@ fn a_protective_stop_fault_waits_for_the_arm_to_move() {
         .expect("the same move goes once unlocked");
     let w = shared.lock().expect("world");
     assert_eq!(fault_times(&w, FaultKind::ProtectiveStop).len(), 1);
+    assert_eq!(w.faults_due(), 0);
+}
+
+/// Of the pixels the render gives to objects, the share with a depth reading; and of the
+/// others, the same.
+fn depth_read(camera: &mut XtionSim) -> (f64, f64) {
+    let (frame, ids) = camera.capture_with_ids().expect("frame");
+    let (mut object, mut object_read, mut rest, mut rest_read) = (0, 0, 0, 0);
+    for (i, id) in ids.iter().enumerate() {
+        let read = frame.depth.metres_at(i).is_some();
+        if *id >= twinpick_sim::camera::ID_FIRST_OBJECT {
+            object += 1;
+            object_read += usize::from(read);
+        } else {
+            rest += 1;
+            rest_read += usize::from(read);
+        }
+    }
+    assert!(object > 500, "the can covers {object} pixels");
+    (
+        object_read as f64 / object as f64,
+        rest_read as f64 / rest as f64,
+    )
+}
+
+#[test]
+fn depth_holes_take_the_share_asked_of_the_objects_depth_and_nothing_else() {
+    let shared = share(world(&format!(
+        "{}[[fault]]\nkind = \"depth_holes\"\nat_s = 0.5\nduration_s = 1.0\nshare = 0.6\n",
+        object("soda_can", "soda_can_1", [0.7, 0.0], 0.0)
+    )));
+    let mut camera = XtionSim::new(shared.clone()).expect("camera");
+    let (can_before, rest_before) = depth_read(&mut camera);
+    assert!(can_before > 0.9, "{can_before}");
+    shared.lock().expect("world").run_for(0.6);
+    let (can_holed, rest_holed) = depth_read(&mut camera);
+    // Blocks of 8 pixels, each drawn: about the share asked, give or take the blocks' draw.
+    assert!(
+        (0.25..0.55).contains(&(can_holed / can_before)),
+        "{can_holed} of the can read, {can_before} before"
+    );
+    assert!(
+        (rest_holed - rest_before).abs() < 0.005,
+        "{rest_holed} vs {rest_before}"
+    );
+    shared.lock().expect("world").run_for(1.0);
+    let (can_after, _) = depth_read(&mut camera);
+    assert!(can_after > 0.9, "{can_after}");
+    let w = shared.lock().expect("world");
+    assert_eq!(fault_times(&w, FaultKind::DepthHoles).len(), 1);
+}
+
+#[test]
+fn a_grip_that_gives_mid_transfer_drops_the_object_and_closes_on_nothing() {
+    let shared = share(world(&format!(
+        "{}[[fault]]\nkind = \"grasp_slip\"\nat_s = 0.0\n",
+        object("soda_can", "soda_can_1", [0.7, 0.0], 0.0)
+    )));
+    shared.lock().expect("world").run_for(0.5);
+    let outcome = pick_all(&shared, &ScriptedPickConfig::default()).remove(0);
+    assert!(
+        outcome.grasped && outcome.slipped && !outcome.in_bin,
+        "{outcome:?}"
+    );
+    let w = shared.lock().expect("world");
+    assert_eq!(fault_times(&w, FaultKind::GraspSlip).len(), 1);
+    assert_eq!(w.faults_due(), 0);
+    // Nothing joined the can to the fingers: it lies where it fell, not in the gripper.
+    assert_ne!(w.object_state(0), Some(ObjectState::Held));
+}
+
+#[test]
+fn a_push_moves_the_object_the_tool_came_over_and_leaves_it_standing() {
+    let shared = share(world(&format!(
+        "{}[[fault]]\nkind = \"object_pushed\"\nat_s = 0.0\ndistance_m = 0.2\nseed = 4\n",
+        object("soda_can", "soda_can_1", [0.7, 0.0], 0.0)
+    )));
+    shared.lock().expect("world").run_for(0.5);
+    let before = shared.lock().expect("world").object_pose(0).expect("can");
+    let outcome = pick_all(&shared, &ScriptedPickConfig::default()).remove(0);
+    assert!(outcome.reached && !outcome.grasped, "{outcome:?}");
+    let w = shared.lock().expect("world");
+    let after = w.object_pose(0).expect("can");
+    let moved = (after.translation.vector - before.translation.vector)
+        .xy()
+        .norm();
+    assert!((moved - 0.2).abs() < 0.01, "moved {moved} m");
+    let up = after.rotation * nalgebra::Vector3::z();
+    assert!(up.z > 0.99, "tilted: {up:?}");
+    assert_eq!(fault_times(&w, FaultKind::ObjectPushed).len(), 1);
     assert_eq!(w.faults_due(), 0);
 }

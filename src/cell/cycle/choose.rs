@@ -143,12 +143,13 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
             if k > 0 {
                 self.clock.wait(t.frame_interval_s);
             }
-            let (frame, sight) = self.capture(observer)?;
+            // A running belt does not wait for whole depth: a holed object is not tracked.
+            let (frame, sight) = self.capture_frame(observer)?;
             // An object entering the view grows as it comes in: its centre would lag.
             let whole: Vec<Sighting> = sight
                 .sightings
                 .iter()
-                .filter(|s| !s.at_image_edge)
+                .filter(|s| self.whole(s))
                 .cloned()
                 .collect();
             self.tracker.update(sight.time_s, &whole, t.gate_m);

@@ -114,6 +114,9 @@ pub struct Cell<'p, C, A, G, K> {
     /// Where the TCP went down to the current pick (base x, y): the straight way up from
     /// there retraces a descent the grasp's own check cleared with the fingers' real shapes.
     descent_xy: Option<nalgebra::Point2<f64>>,
+    /// Since when the frames decided on from home have had objects with holes in their depth,
+    /// and how long the cell has waited in that spell for whole ones.
+    holed_since: Option<(f64, f64)>,
 }
 
 impl<C, A, G, K> std::fmt::Debug for Cell<'_, C, A, G, K> {
@@ -174,6 +177,7 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
             workspace,
             seen: None,
             descent_xy: None,
+            holed_since: None,
         })
     }
 
@@ -189,10 +193,76 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
         }
     }
 
+    /// A frame to decide on: one whose objects' depth is whole, asked for again every
+    /// `camera_retry_s` for up to `max_holed_wait_s` while holes cover objects (then the last
+    /// one, whose holed objects the cell leaves alone). Only these frames, taken from home,
+    /// begin and end a spell of holes: a frame on the way to an object may have the arm in it.
+    fn capture(&mut self, observer: &mut dyn Observer) -> Result<Decided, CellError> {
+        let mut decided = self.capture_frame(observer)?;
+        let holed = self.holed(&decided.1);
+        if holed.is_empty() {
+            self.depth_whole_again(observer);
+            return Ok(decided);
+        }
+        let now = self.clock.now_s();
+        if self.holed_since.is_none() {
+            observer.event(&CellEvent::DepthHoles {
+                time_s: now,
+                objects: holed.len(),
+                worst_missing: holed.iter().copied().fold(0.0, f64::max),
+            });
+            self.holed_since = Some((now, 0.0));
+        }
+        let c = &self.config;
+        let tries = (c.max_holed_wait_s / c.camera_retry_s).ceil() as usize;
+        for _ in 0..tries {
+            let Some((since, waited_s)) = self.holed_since else {
+                break;
+            };
+            if self.clock.now_s() - since >= self.config.max_holed_wait_s {
+                break;
+            }
+            let before = self.clock.now_s();
+            self.clock.wait(self.config.camera_retry_s);
+            decided = self.capture_frame(observer)?;
+            self.holed_since = Some((since, waited_s + self.clock.now_s() - before));
+            if self.holed(&decided.1).is_empty() {
+                self.depth_whole_again(observer);
+            }
+        }
+        Ok(decided)
+    }
+
+    /// How much depth each object with holes over it lacks.
+    fn holed(&self, sight: &Sight) -> Vec<f64> {
+        sight
+            .sightings
+            .iter()
+            .map(|s| s.depth_missing)
+            .filter(|m| *m > self.config.max_depth_missing)
+            .collect()
+    }
+
+    /// Ends a spell of holes, if one was on, telling how long the cell waited in it.
+    fn depth_whole_again(&mut self, observer: &mut dyn Observer) {
+        if let Some((_, waited_s)) = self.holed_since.take() {
+            observer.event(&CellEvent::DepthWhole {
+                time_s: self.clock.now_s(),
+                waited_s,
+            });
+        }
+    }
+
+    /// Whether the cell may act on what it saw of this object: all of it in view, with its
+    /// depth whole.
+    fn whole(&self, s: &Sighting) -> bool {
+        !s.at_image_edge && s.depth_missing <= self.config.max_depth_missing
+    }
+
     /// A frame and what perception found in it, waiting out a camera that gives none (a lost
     /// stream, a stalled read): asked again every `camera_retry_s`, for up to
     /// `max_camera_outage_s`.
-    fn capture(&mut self, observer: &mut dyn Observer) -> Result<Decided, CellError> {
+    fn capture_frame(&mut self, observer: &mut dyn Observer) -> Result<Decided, CellError> {
         let c = &self.config;
         // Bounded by count as well as by time, so a clock that stood still could not hang it.
         let tries = (c.max_camera_outage_s / c.camera_retry_s).ceil() as usize + 1;
@@ -264,6 +334,7 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
                     confidence: s.confidence,
                     position_m: s.centre_m.coords.into(),
                     at_image_edge: s.at_image_edge,
+                    depth_missing: s.depth_missing,
                 })
                 .collect(),
             segmentation_ms: sight.segmentation_ms,
@@ -287,7 +358,8 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
 
     fn wanted(&self, s: &Sighting) -> bool {
         let c = &self.config;
-        s.confidence >= c.min_confidence
+        s.depth_missing <= c.max_depth_missing
+            && s.confidence >= c.min_confidence
             && s.class
                 .as_ref()
                 .is_some_and(|class| c.wanted.is_empty() || c.wanted.contains(class))

@@ -144,10 +144,12 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
         observer.event(&CellEvent::Lifted {
             time_s: self.clock.now_s(),
         });
-        self.make(&plan.clear, PickStage::Transfer, observer)?;
-        self.make(&plan.to_bin, PickStage::Transfer, observer)?;
-        self.make(&plan.lower, PickStage::Transfer, observer)?;
-        self.check_grip(PickStage::Transfer)?;
+        // The grip is checked after each move of the transfer: what slipped out is looked for
+        // again from home at once, not after the rest of the way to the bin.
+        for step in [&plan.clear, &plan.to_bin, &plan.lower] {
+            self.make(step, PickStage::Transfer, observer)?;
+            self.check_grip(PickStage::Transfer)?;
+        }
         self.gripper
             .open(m.gripper_timeout_s)
             .map_err(gripper_failure(PickStage::Release))?;
@@ -194,7 +196,7 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
             let nearest = sight
                 .sightings
                 .iter()
-                .filter(|s| !s.at_image_edge)
+                .filter(|s| self.whole(s))
                 .map(|s| (s.centre_m, (s.centre_m - expected).xy().norm()))
                 .filter(|(_, d)| *d <= t.gate_m)
                 .min_by(|a, b| a.1.total_cmp(&b.1));
@@ -209,7 +211,7 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
                 off_its_track |= sight
                     .sightings
                     .iter()
-                    .filter(|s| !s.at_image_edge)
+                    .filter(|s| self.whole(s))
                     .filter(|s| (s.centre_m - expected).xy().norm() >= far_m)
                     .any(|s| distance_to_segment(&s.centre_m, &from, &beyond) <= t.gate_m);
             }
