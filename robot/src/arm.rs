@@ -2,7 +2,9 @@
 //! traits, so the cell never knows which one it has. Calls block until the motion ends, fails
 //! or runs out of time, as a controller's `movej`/`movel` do.
 
+pub use crate::dashboard::SafetyMode;
 use nalgebra::Isometry3;
+use std::sync::{Arc, Mutex};
 
 /// How fast a move may go, as the controller's speed slider and move arguments do.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -106,6 +108,54 @@ pub trait Arm: Send {
     fn unlock_protective_stop(&mut self) -> Result<(), ArmError>;
     fn joint_positions(&self) -> Result<[f64; 6], ArmError>;
     fn tcp_pose(&self) -> Result<Isometry3<f64>, ArmError>;
+    /// What the controller's safety system did since the last reading: `Reduced` (someone in
+    /// a safety scanner's warning field: moves run slower), `SafeguardStop` (someone in its
+    /// protective field: the arm halts on its path and goes on by itself when they leave, a
+    /// move under way included), a protective stop; the mode now and the most restrictive
+    /// one since, so that a move the scanner held shows though the mode is normal again.
+    fn safety(&mut self) -> Result<SafetyReading, ArmError>;
+}
+
+/// One reading of the controller's safety mode.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SafetyReading {
+    pub now: SafetyMode,
+    /// The most restrictive mode since the last reading, now's included.
+    pub worst: SafetyMode,
+}
+
+impl SafetyReading {
+    /// A controller that has been and is in `mode`.
+    pub fn steady(mode: SafetyMode) -> SafetyReading {
+        SafetyReading {
+            now: mode,
+            worst: mode,
+        }
+    }
+}
+
+/// The most restrictive safety mode an arm's backend saw while it followed the controller
+/// (every state of a move, not only its end), until a reading takes it; shared by the clones
+/// of one handle.
+#[derive(Debug, Clone, Default)]
+pub struct SafetyLatch(Arc<Mutex<Option<SafetyMode>>>);
+
+impl SafetyLatch {
+    pub fn note(&self, mode: SafetyMode) {
+        let mut seen = self.0.lock().unwrap_or_else(|e| e.into_inner());
+        if seen.is_none_or(|m| mode.restriction() > m.restriction()) {
+            *seen = Some(mode);
+        }
+    }
+
+    /// The reading with `now`, and the latch emptied.
+    pub fn take(&self, now: SafetyMode) -> SafetyReading {
+        let seen = self.0.lock().unwrap_or_else(|e| e.into_inner()).take();
+        let worst = seen
+            .filter(|m| m.restriction() > now.restriction())
+            .unwrap_or(now);
+        SafetyReading { now, worst }
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -138,6 +188,31 @@ pub trait Gripper: Send {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_latch_keeps_the_most_restrictive_mode_until_a_reading_takes_it() {
+        let latch = SafetyLatch::default();
+        for mode in [
+            SafetyMode::Reduced,
+            SafetyMode::SafeguardStop,
+            SafetyMode::Normal,
+        ] {
+            latch.note(mode);
+        }
+        let reading = latch.take(SafetyMode::Normal);
+        assert_eq!(reading.worst, SafetyMode::SafeguardStop);
+        assert_eq!(reading.now, SafetyMode::Normal);
+        // Taken: the next reading is of what came since, and now's mode counts.
+        assert_eq!(
+            latch.take(SafetyMode::Reduced),
+            SafetyReading::steady(SafetyMode::Reduced)
+        );
+        latch.note(SafetyMode::ProtectiveStop);
+        assert_eq!(
+            latch.clone().take(SafetyMode::Normal).worst,
+            SafetyMode::ProtectiveStop
+        );
+    }
 
     #[test]
     fn the_default_speed_is_one_every_arm_takes() {

@@ -69,6 +69,21 @@ modes!(
     }
 );
 
+impl SafetyMode {
+    /// How much it holds the arm back: normal, reduced, then the stops, then the faults.
+    pub fn restriction(self) -> u8 {
+        match self {
+            SafetyMode::Normal => 0,
+            SafetyMode::Reduced => 1,
+            SafetyMode::SafeguardStop => 2,
+            SafetyMode::Recovery => 3,
+            SafetyMode::ProtectiveStop => 4,
+            SafetyMode::Violation | SafetyMode::Fault => 5,
+            SafetyMode::SystemEmergencyStop | SafetyMode::RobotEmergencyStop => 6,
+        }
+    }
+}
+
 /// The commands a cell or a client library sends.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Command {

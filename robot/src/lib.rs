@@ -54,6 +54,9 @@ pub mod ur;
 pub mod ur_client;
 pub mod urscript;
 
-pub use arm::{Arm, ArmError, Gripper, GripperError, GripperState, MoveSpeed};
+pub use arm::{
+    Arm, ArmError, Gripper, GripperError, GripperState, MoveSpeed, SafetyLatch, SafetyMode,
+    SafetyReading,
+};
 pub use calibration::{Calibration, CalibrationMethod, PointPair};
 pub use error::{Error, Result};

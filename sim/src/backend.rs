@@ -7,7 +7,10 @@ use nalgebra::Isometry3;
 use twinpick_robot::cartesian::LinearMove;
 use twinpick_robot::planner::MotionModel;
 use twinpick_robot::ur::forward;
-use twinpick_robot::{Arm, ArmError, Gripper, GripperError, GripperState, MoveSpeed};
+use twinpick_robot::{
+    Arm, ArmError, Gripper, GripperError, GripperState, MoveSpeed, SafetyLatch, SafetyMode,
+    SafetyReading,
+};
 
 /// A move has arrived when every joint is this close to its goal and this slow.
 pub(crate) const ARRIVED_RAD: f64 = 1e-3;
@@ -19,6 +22,17 @@ pub struct SimArm {
     pub model: MotionModel,
     /// From the URDF: where the TCP link is relative to `tool0`.
     pub tool0_from_tcp: Isometry3<f64>,
+    /// The safety modes the world passed through during moves, for the next reading.
+    safety_seen: SafetyLatch,
+}
+
+/// The safety mode a controller of the world reports: a protective stop over the scanner's.
+fn safety_mode(world: &World) -> SafetyMode {
+    if world.protective_stop().is_some() {
+        SafetyMode::ProtectiveStop
+    } else {
+        world.scanner_mode()
+    }
 }
 
 impl SimArm {
@@ -28,12 +42,13 @@ impl SimArm {
             world,
             model: MotionModel::UR10,
             tool0_from_tcp,
+            safety_seen: SafetyLatch::default(),
         }
     }
 
     fn run(&self, world: &mut World, path: ArmPath, timeout_secs: f64) -> Result<(), ArmError> {
         let goal = path.end();
-        let deadline = world.time_s() + timeout_secs;
+        let mut deadline = world.time_s() + timeout_secs;
         world.follow(path);
         loop {
             if let Some(stop) = world.protective_stop() {
@@ -55,7 +70,12 @@ impl SimArm {
                 world.hold();
                 return Err(ArmError::Timeout { timeout_secs });
             }
+            let slowed = world.slowed_s();
             world.step();
+            // Time the safety scanner held the arm back is not the move's: a controller's
+            // program paused by a safeguard stop does not time out.
+            deadline += world.slowed_s() - slowed;
+            self.safety_seen.note(safety_mode(world));
         }
     }
 }
@@ -124,6 +144,11 @@ impl Arm for SimArm {
 
     fn joint_positions(&self) -> Result<[f64; 6], ArmError> {
         Ok(lock(&self.world).joint_positions())
+    }
+
+    fn safety(&mut self) -> Result<SafetyReading, ArmError> {
+        let now = safety_mode(&lock(&self.world));
+        Ok(self.safety_seen.take(now))
     }
 
     fn tcp_pose(&self) -> Result<Isometry3<f64>, ArmError> {

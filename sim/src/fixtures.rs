@@ -21,6 +21,8 @@ pub enum Role {
     Robot(usize),
     /// An object, by id.
     Object(usize),
+    /// A person walking in the cell.
+    Person,
 }
 
 impl Role {
@@ -33,6 +35,7 @@ impl Role {
             Role::Robot(i) => (5, i),
             Role::Object(i) => (6, i),
             Role::RejectBin => (7, 0),
+            Role::Person => (8, 0),
         };
         (kind << 64) | index as u128
     }
@@ -47,6 +50,7 @@ impl Role {
             5 => Role::Robot(index),
             6 => Role::Object(index),
             7 => Role::RejectBin,
+            8 => Role::Person,
             _ => return None,
         })
     }

@@ -114,6 +114,14 @@ pub enum EventKind {
         #[serde(default, skip_serializing_if = "Option::is_none")]
         lasts_s: Option<f64>,
     },
+    /// The safety scanner's fields put the controller in another safety mode (RTDE's names:
+    /// `NORMAL`, `REDUCED`, `SAFEGUARD_STOP`), with the nearest person's distance from the
+    /// base's axis, and the path time the arm has lost to the scanner so far.
+    SafetyMode {
+        mode: String,
+        separation_m: Option<f64>,
+        slowed_s: f64,
+    },
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -358,6 +358,10 @@ pub struct CellConfig {
     /// A frame with such an object is taken again every `camera_retry_s` for up to this long,
     /// seconds; then the cell goes on with the rest of what it sees.
     pub max_holed_wait_s: f64,
+    /// The longest the cell waits, before a move, for a safeguard stop to clear (someone in
+    /// the scanner's protective field), asking every `camera_retry_s`; then the move is sent
+    /// and meets the stop itself, seconds.
+    pub max_safeguard_wait_s: f64,
 }
 
 impl Default for CellConfig {
@@ -383,6 +387,7 @@ impl Default for CellConfig {
             max_camera_outage_s: 30.0,
             max_depth_missing: 0.45,
             max_holed_wait_s: 10.0,
+            max_safeguard_wait_s: 600.0,
             max_failures_per_object: 2,
             camera_mount: CameraMount::default(),
             workspace: super::workspace::WorkspaceConfig::default(),

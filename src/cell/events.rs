@@ -106,6 +106,17 @@ pub enum CellEvent {
     },
     /// A frame without such holes after them, and how long the cell waited for it.
     DepthWhole { time_s: f64, waited_s: f64 },
+    /// The controller's safety system slowed or held the arm (RTDE's names: `REDUCED`,
+    /// `SAFEGUARD_STOP`): someone in the safety scanner's fields. Told as the cell reads it,
+    /// before its next move, and again where a reading is more restrictive than the last told.
+    Safeguarded { time_s: f64, mode: String },
+    /// The fields clear again: how long after the cell first saw them taken, and how long of
+    /// that it waited at a standstill for a safeguard stop to clear before a move.
+    SafetyClear {
+        time_s: f64,
+        after_s: f64,
+        waited_s: f64,
+    },
 }
 
 impl CellEvent {
@@ -130,7 +141,9 @@ impl CellEvent {
             | CellEvent::CameraLost { time_s, .. }
             | CellEvent::CameraBack { time_s, .. }
             | CellEvent::DepthHoles { time_s, .. }
-            | CellEvent::DepthWhole { time_s, .. } => *time_s,
+            | CellEvent::DepthWhole { time_s, .. }
+            | CellEvent::Safeguarded { time_s, .. }
+            | CellEvent::SafetyClear { time_s, .. } => *time_s,
         }
     }
 }

@@ -49,6 +49,7 @@ impl FaultOutcome {
                         at_s: e.time_s,
                         lasts_s: *lasts_s,
                         note,
+                        held_back_s: held_back(world, e.time_s, e.time_s + lasts_s.unwrap_or(0.0)),
                     },
                     cell,
                 )),
@@ -79,6 +80,32 @@ struct Injected<'a> {
     at_s: f64,
     lasts_s: Option<f64>,
     note: &'a str,
+    /// Path time the safety scanner cost the arm while the fault lasted, where it slowed or
+    /// held the arm at all.
+    held_back_s: Option<f64>,
+}
+
+/// The path time the world's safety scanner cost the arm from the first time it slowed or
+/// held it within `[from_s, to_s]` to its fields' clearing after.
+fn held_back(world: &[WorldEvent], from_s: f64, to_s: f64) -> Option<f64> {
+    let modes = world.iter().filter_map(|e| match &e.kind {
+        EventKind::SafetyMode { mode, slowed_s, .. } => Some((e.time_s, mode.as_str(), *slowed_s)),
+        _ => None,
+    });
+    let mut began = None;
+    let mut last = 0.0;
+    for (t, mode, slowed_s) in modes.filter(|(t, ..)| *t >= from_s - SAME_MOMENT_S) {
+        last = slowed_s;
+        match (began, mode) {
+            (None, "NORMAL") => {}
+            (None, _) if t <= to_s + SAME_MOMENT_S => began = Some(slowed_s),
+            (None, _) => return None,
+            (Some(start), "NORMAL") => return Some(slowed_s - start),
+            (Some(_), _) => {}
+        }
+    }
+    // The trial ended with someone still in the fields: what it cost until its last change.
+    began.map(|start| last - start)
 }
 
 /// Between `from_s` and `to_s`, the time spent waiting for frames (a loss to frames again,
@@ -129,6 +156,7 @@ fn outcome(trial: usize, fault: Injected, cell: &[CellEvent]) -> FaultOutcome {
         at_s,
         lasts_s,
         note,
+        held_back_s,
     } = fault;
     let ends_s = at_s + lasts_s.unwrap_or(0.0);
     let released = |from: f64| {
@@ -246,6 +274,41 @@ fn outcome(trial: usize, fault: Injected, cell: &[CellEvent]) -> FaultOutcome {
                 failed.map_or(next_release.clone(), |f| released(f.time_s())),
             )
         }
+        FaultKind::PersonEnters => {
+            let seen = first_after(cell, at_s, |e| matches!(e, CellEvent::Safeguarded { .. }));
+            let clear = seen.and_then(|s| {
+                first_after(cell, s.time_s(), |e| {
+                    matches!(e, CellEvent::SafetyClear { .. })
+                })
+            });
+            // Every mode the cell was told of until the fields cleared, in turn.
+            let until = clear.map_or(f64::INFINITY, |c| c.time_s());
+            let modes: Vec<&str> = cell
+                .iter()
+                .filter(|e| seen.is_some_and(|s| e.time_s() >= s.time_s()) && e.time_s() <= until)
+                .filter_map(|e| match e {
+                    CellEvent::Safeguarded { mode, .. } => Some(mode.as_str()),
+                    _ => None,
+                })
+                .collect();
+            (
+                seen.map(|e| {
+                    (
+                        format!(
+                            "the controller reported {}: someone in the scanner's fields",
+                            modes.join(", then ")
+                        ),
+                        e.time_s(),
+                    )
+                }),
+                clear.map(|e| {
+                    (
+                        "the scanner's fields clear: moves at full speed again".to_string(),
+                        e.time_s(),
+                    )
+                }),
+            )
+        }
         FaultKind::BeltSpeed => {
             let changed = first_after(cell, at_s, |e| matches!(e, CellEvent::BeltChanged { .. }));
             (
@@ -271,6 +334,24 @@ fn outcome(trial: usize, fault: Injected, cell: &[CellEvent]) -> FaultOutcome {
         | FaultKind::ProtectiveStop
         | FaultKind::GraspSlip
         | FaultKind::ObjectPushed => true,
+        // Met where the scanner slowed or held the arm while the person was in the cell.
+        FaultKind::PersonEnters => held_back_s.is_some(),
+    };
+    // What a person cost: the path time the arm ran short of, and the cell's waits for a
+    // safeguard stop to clear before a move.
+    let time_lost_s = match kind {
+        FaultKind::PersonEnters => recovered.as_ref().map(|(_, t)| {
+            let waited: f64 = cell
+                .iter()
+                .filter(|e| (at_s - SAME_MOMENT_S..=*t + SAME_MOMENT_S).contains(&e.time_s()))
+                .filter_map(|e| match e {
+                    CellEvent::SafetyClear { waited_s, .. } => Some(*waited_s),
+                    _ => None,
+                })
+                .sum();
+            held_back_s.unwrap_or(0.0) + waited
+        }),
+        _ => recovered.as_ref().map(|(_, t)| time_lost(cell, at_s, *t)),
     };
     let (detected, detected_at) = detected.unzip();
     let (recovered, recovered_at) = recovered.unzip();
@@ -284,7 +365,7 @@ fn outcome(trial: usize, fault: Injected, cell: &[CellEvent]) -> FaultOutcome {
         detected_after_s: detected_at.map(|t| t - at_s),
         recovered,
         recovered_after_s: recovered_at.map(|t| t - at_s),
-        time_lost_s: recovered_at.map(|t| time_lost(cell, at_s, t)),
+        time_lost_s,
     }
 }
 
@@ -531,5 +612,53 @@ mod tests {
         let f = &FaultOutcome::of_trial(0, &world, &cell)[0];
         assert!(f.detected.is_none() && f.survived(), "{f:?}");
         assert_eq!(f.recovered_after_s, Some(8.0));
+    }
+
+    fn safety(time_s: f64, mode: &str, slowed_s: f64) -> WorldEvent {
+        WorldEvent {
+            time_s,
+            object: None,
+            kind: EventKind::SafetyMode {
+                mode: mode.into(),
+                separation_m: None,
+                slowed_s,
+            },
+        }
+    }
+
+    #[test]
+    fn a_person_costs_the_path_time_the_scanner_held_back_and_the_waits_for_it() {
+        let world = [
+            lasting(FaultKind::PersonEnters, 10.0, 12.0),
+            safety(11.4, "REDUCED", 2.0),
+            safety(12.0, "SAFEGUARD_STOP", 2.3),
+            safety(20.7, "REDUCED", 9.0),
+            safety(21.3, "NORMAL", 9.4),
+            // A later person who keeps out of both fields is not met.
+            lasting(FaultKind::PersonEnters, 40.0, 6.0),
+        ];
+        let cell = [
+            CellEvent::Safeguarded {
+                time_s: 21.0,
+                mode: "SAFEGUARD_STOP".into(),
+            },
+            CellEvent::SafetyClear {
+                time_s: 22.0,
+                after_s: 1.0,
+                waited_s: 0.5,
+            },
+        ];
+        let faults = FaultOutcome::of_trial(0, &world, &cell);
+        let f = &faults[0];
+        assert!(f.met && f.survived(), "{f:?}");
+        assert_eq!(f.detected_after_s, Some(11.0));
+        assert!(
+            f.detected
+                .as_deref()
+                .is_some_and(|d| d.contains("SAFEGUARD_STOP"))
+        );
+        assert_eq!(f.recovered_after_s, Some(12.0));
+        assert!((f.time_lost_s.expect("lost") - 7.9).abs() < 1e-9, "{f:?}");
+        assert!(!faults[1].met && faults[1].survived(), "{:?}", faults[1]);
     }
 }

@@ -85,7 +85,8 @@ impl TimeSplit {
             }
             CellEvent::Idle { .. }
             | CellEvent::CameraLost { .. }
-            | CellEvent::DepthHoles { .. } => &mut self.waiting_s,
+            | CellEvent::DepthHoles { .. }
+            | CellEvent::Safeguarded { .. } => &mut self.waiting_s,
             CellEvent::CameraBack { .. }
             | CellEvent::BeltChanged { .. }
             | CellEvent::DepthWhole { .. } => &mut self.perception_s,
@@ -97,7 +98,8 @@ impl TimeSplit {
             | CellEvent::Released { .. }
             | CellEvent::Failed { .. }
             | CellEvent::Unlocked { .. }
-            | CellEvent::Refused { .. } => &mut self.motion_s,
+            | CellEvent::Refused { .. }
+            | CellEvent::SafetyClear { .. } => &mut self.motion_s,
         }
     }
 

@@ -202,3 +202,43 @@ fn an_object_pushed_from_under_the_tool_is_found_where_it_went_and_binned() {
     }
     all_accounted_for(&r);
 }
+
+#[test]
+fn a_person_in_the_cell_halts_or_slows_the_arm_until_they_leave_and_the_picks_go_on() {
+    let r = passes("faults_person");
+    let faults = of_kind(&r, FaultKind::PersonEnters);
+    assert_eq!(faults.len(), 2 * r.trials, "{:?}", r.faults);
+    for f in &faults {
+        assert!(f.met && f.detected.is_some() && f.survived(), "{f:?}");
+    }
+    // Into the protective field, through the warning field: the arm slowed, then held about
+    // as long as they stood there.
+    for first in faults.iter().filter(|f| f.at_s == 3.0) {
+        assert!(
+            first
+                .detected
+                .as_deref()
+                .is_some_and(|d| d.contains("REDUCED, then SAFEGUARD_STOP")),
+            "{first:?}"
+        );
+        let lost = first.time_lost_s.expect("lost");
+        assert!((8.0..14.0).contains(&lost), "{lost} s lost to an 8 s stay");
+    }
+    // Kept to the warning field: slowed, never held.
+    for second in faults.iter().filter(|f| f.at_s != 3.0) {
+        assert!(
+            second
+                .detected
+                .as_deref()
+                .is_some_and(|d| d.contains("REDUCED") && !d.contains("SAFEGUARD_STOP")),
+            "{second:?}"
+        );
+    }
+    assert_eq!(r.totals.grasp.successes, r.totals.grasp.trials);
+    assert!(
+        r.attempts.iter().all(|a| a.failure.is_none()),
+        "{}",
+        table(&r)
+    );
+    all_accounted_for(&r);
+}

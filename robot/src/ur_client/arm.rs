@@ -4,7 +4,7 @@
 //! says why not.
 
 use super::link::{LinkError, PLAYING, RobotState, UrLink};
-use crate::arm::{Arm, ArmError, MoveSpeed};
+use crate::arm::{Arm, ArmError, MoveSpeed, SafetyLatch, SafetyReading};
 use crate::cartesian::LinearMove;
 use crate::dashboard::{Command as DashboardCommand, RobotMode, SafetyMode};
 use crate::motion::{movej_arguments, plan_movej};
@@ -74,6 +74,8 @@ enum Goal {
 pub struct UrArm {
     link: Arc<UrLink>,
     pub model: MotionModel,
+    /// The safety modes the controller passed through during moves, for the next reading.
+    safety_seen: SafetyLatch,
 }
 
 impl UrArm {
@@ -81,6 +83,7 @@ impl UrArm {
         UrArm {
             link,
             model: MotionModel::UR10,
+            safety_seen: SafetyLatch::default(),
         }
     }
 
@@ -142,7 +145,8 @@ impl UrArm {
         };
         let exceptions = self.link.exceptions_seen();
         self.link.send_script(&program.to_script()).map_err(lost)?;
-        let deadline = sent.timestamp_s + timeout_secs;
+        let mut deadline = sent.timestamp_s + timeout_secs;
+        let mut last_s = sent.timestamp_s;
         // A state that shows the program running: until then an "arrived" arm may still be
         // standing where it was before the program reached the controller.
         let mut started = false;
@@ -159,7 +163,18 @@ impl UrArm {
                     "the controller stopped the program: {e}"
                 )));
             }
-            ready(&state)?;
+            if SafetyMode::from_code(state.safety_mode) == Some(SafetyMode::SafeguardStop) {
+                // A safeguard stop pauses the program, which goes on by itself when the
+                // protective field clears (automatic reset): the time it holds the arm is not
+                // the move's.
+                deadline += state.timestamp_s - last_s;
+            } else {
+                ready(&state)?;
+            }
+            last_s = state.timestamp_s;
+            if let Some(mode) = SafetyMode::from_code(state.safety_mode) {
+                self.safety_seen.note(mode);
+            }
             started |= state.runtime_state == PLAYING;
             let settled = started || state.timestamp_s >= sent.timestamp_s + 0.05;
             if settled && state.runtime_state != PLAYING && self.arrived(&goal, &state) {
@@ -270,6 +285,17 @@ impl Arm for UrArm {
         self.link.ensure_connected().map_err(lost)?;
         self.brake();
         Ok(())
+    }
+
+    fn safety(&mut self) -> Result<SafetyReading, ArmError> {
+        let state = self.link.state().map_err(lost)?;
+        let now = SafetyMode::from_code(state.safety_mode).ok_or_else(|| {
+            ArmError::NotReady(format!(
+                "the controller reports safety mode {}, which RTDE does not define",
+                state.safety_mode
+            ))
+        })?;
+        Ok(self.safety_seen.take(now))
     }
 
     fn unlock_protective_stop(&mut self) -> Result<(), ArmError> {

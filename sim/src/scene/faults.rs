@@ -1,7 +1,8 @@
 //! Faults the twin injects while it runs, as a production cell meets them: the camera stops
 //! sending frames for a while, its depth has holes over the objects, the gripper's close
 //! command is lost once, a held object slips out, an object is pushed after the cell saw it,
-//! the belt stops, restarts or changes speed, the safety input stops the arm mid-move. Each
+//! the belt stops, restarts or changes speed, the safety input stops the arm mid-move, a
+//! person walks into the cell's protective zone and out again. Each
 //! comes at a set time or at one drawn from its own seed in a window, so a scenario's trials
 //! meet it at different moments of their cycles.
 
@@ -25,13 +26,17 @@ pub enum FaultKind {
     /// For `duration_s`, the depth image has holes over the objects: `share` of each object's
     /// pixels, in blocks, read no depth (a dark or shiny surface, sunlight on the belt).
     DepthHoles,
-    /// The first object held for a second while the arm moves, at or after the fault's time,
+    /// The first object held 2.5 s while the arm moves, at or after the fault's time,
     /// slips out: the fingers' grip gives for a moment (a pressure drop), then closes on
     /// nothing.
     GraspSlip,
     /// The first object the tool comes over at or after the fault's time (the cell about to go
     /// down to it) is pushed `distance_m` across the belt, as a jam or a hand would.
     ObjectPushed,
+    /// A person walks from outside the cell toward the robot's base, to `closest_m` from it,
+    /// stays there `duration_s` and walks back out, at a walking speed; the safety scanner
+    /// round the base sees them (the scene's `[robot.scanner]`).
+    PersonEnters,
 }
 
 impl FaultKind {
@@ -45,6 +50,7 @@ impl FaultKind {
             FaultKind::DepthHoles => "depth_holes",
             FaultKind::GraspSlip => "grasp_slip",
             FaultKind::ObjectPushed => "object_pushed",
+            FaultKind::PersonEnters => "person_enters",
         }
     }
 }
@@ -62,7 +68,8 @@ pub struct FaultConfig {
     pub between_s: Option<[f64; 2]>,
     #[serde(default)]
     pub seed: u64,
-    /// `camera_dropout`, `depth_holes`: how long it lasts, seconds.
+    /// `camera_dropout`, `depth_holes`: how long it lasts; `person_enters`: how long the
+    /// person stays at their closest, seconds.
     #[serde(default)]
     pub duration_s: Option<f64>,
     /// `belt_speed`: the belt's speed from then on, m/s.
@@ -74,12 +81,18 @@ pub struct FaultConfig {
     /// `object_pushed`: how far the object is pushed, metres.
     #[serde(default)]
     pub distance_m: Option<f64>,
+    /// `person_enters`: how near the robot's base the person comes, metres (their nearest
+    /// side, in the floor's plane).
+    #[serde(default)]
+    pub closest_m: Option<f64>,
 }
 
 /// The longest dropout or spell of holes a scene may ask for, seconds.
 const MAX_DROPOUT_S: f64 = 600.0;
 /// The farthest push: about the belt's half width.
 const MAX_PUSH_M: f64 = 0.3;
+/// How near a person may come, metres: from beside the base to the scanner's reach.
+const CLOSEST_PERSON_M: [f64; 2] = [0.3, 4.0];
 
 /// A field only some kinds read: given, finite and `valid` where `kind` (its name, and whether
 /// it reads the field) reads it, absent where it does not.
@@ -158,7 +171,10 @@ impl FaultConfig {
             &field("duration_s"),
             (
                 kind,
-                matches!(self.kind, FaultKind::CameraDropout | FaultKind::DepthHoles),
+                matches!(
+                    self.kind,
+                    FaultKind::CameraDropout | FaultKind::DepthHoles | FaultKind::PersonEnters
+                ),
             ),
             self.duration_s,
             |d| d > 0.0 && d <= MAX_DROPOUT_S,
@@ -182,6 +198,16 @@ impl FaultConfig {
             |d| d > 0.0 && d <= MAX_PUSH_M,
             &format!("a distance above 0 and at most {MAX_PUSH_M} m"),
             "how far the object is pushed",
+        )?;
+        let [nearest, farthest] = CLOSEST_PERSON_M;
+        kind_field(
+            path,
+            &field("closest_m"),
+            (kind, self.kind == FaultKind::PersonEnters),
+            self.closest_m,
+            |d| (nearest..=farthest).contains(&d),
+            &format!("a distance from {nearest} to {farthest} m"),
+            "how near the robot's base the person comes",
         )?;
         kind_field(
             path,
@@ -210,6 +236,14 @@ impl FaultConfig {
         let mut draw = SplitMix64::new(self.seed ^ 0x7075_7368);
         draw.between(-std::f64::consts::PI, std::f64::consts::PI)
     }
+
+    /// `person_enters`: from which way the person comes, radians about the vertical from the
+    /// base's +x (toward the belt): drawn from the seed within 60 degrees of straight behind
+    /// the base, the side a cell leaves open for people.
+    pub fn approach_direction_rad(&self) -> f64 {
+        let mut draw = SplitMix64::new(self.seed ^ 0x7061_7468);
+        std::f64::consts::PI + draw.between(-1.0, 1.0) * std::f64::consts::FRAC_PI_3
+    }
 }
 
 #[cfg(test)]
@@ -231,6 +265,7 @@ mod tests {
         parse("kind = \"depth_holes\"\nat_s = 1.0\nduration_s = 2.0\nshare = 0.5").unwrap();
         parse("kind = \"grasp_slip\"\nat_s = 1.0").unwrap();
         parse("kind = \"object_pushed\"\nat_s = 1.0\ndistance_m = 0.1").unwrap();
+        parse("kind = \"person_enters\"\nat_s = 1.0\nduration_s = 5.0\nclosest_m = 1.0").unwrap();
         for (text, field, says) in [
             (
                 "kind = \"camera_dropout\"\nat_s = 3.0",
@@ -276,6 +311,16 @@ mod tests {
                 "kind = \"object_pushed\"\nat_s = 1.0\ndistance_m = 2.0",
                 "distance_m",
                 "at most 0.3",
+            ),
+            (
+                "kind = \"person_enters\"\nat_s = 1.0\nduration_s = 5.0",
+                "closest_m",
+                "needs closest_m",
+            ),
+            (
+                "kind = \"person_enters\"\nat_s = 1.0\nduration_s = 5.0\nclosest_m = 0.1",
+                "closest_m",
+                "from 0.3 to 4",
             ),
             (
                 "kind = \"grasp_slip\"\nat_s = 1.0\nshare = 0.5",

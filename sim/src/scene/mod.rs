@@ -101,6 +101,33 @@ pub struct RobotConfig {
     /// Contact force on the arm above which it stops itself, newtons (a UR's default
     /// protective-stop force limit is 150 N).
     pub protective_stop_force_n: f64,
+    /// The safety scanner round the base, wired to the controller's safety inputs.
+    pub scanner: ScannerConfig,
+}
+
+/// A safety laser scanner's two fields round the robot's base, as a cell with speed and
+/// separation monitoring wires them to a UR's safety inputs (reduced mode, safeguard stop,
+/// automatic reset): anyone nearer than `reduced_within_m` runs the arm at `reduced_speed`
+/// of its planned speed, nearer than `stop_within_m` halts it on its path, and it goes on as
+/// they step back out. Distances in the floor's plane, from the base's axis to the person's
+/// nearest side.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ScannerConfig {
+    pub reduced_within_m: f64,
+    /// The UR10's reach (1.3 m) and a margin for the stopping distance.
+    pub stop_within_m: f64,
+    pub reduced_speed: f64,
+}
+
+impl Default for ScannerConfig {
+    fn default() -> Self {
+        ScannerConfig {
+            reduced_within_m: 2.5,
+            stop_within_m: 1.6,
+            reduced_speed: 0.3,
+        }
+    }
 }
 
 impl Default for RobotConfig {
@@ -112,6 +139,7 @@ impl Default for RobotConfig {
             tcp_link: "gripper_tcp".into(),
             home_joints: twinpick_robot::ur::HOME_JOINTS,
             protective_stop_force_n: 150.0,
+            scanner: ScannerConfig::default(),
         }
     }
 }
@@ -357,6 +385,32 @@ impl Scene {
             "robot.protective_stop_force_n",
             &[r.protective_stop_force_n],
         )?;
+        let sc = &r.scanner;
+        if !(sc.stop_within_m.is_finite()
+            && sc.reduced_within_m.is_finite()
+            && 0.0 < sc.stop_within_m
+            && sc.stop_within_m <= sc.reduced_within_m
+            && sc.reduced_within_m <= 10.0)
+        {
+            return Err(bad_field(
+                path,
+                "robot.scanner",
+                format!(
+                    "expected 0 < stop_within_m <= reduced_within_m <= 10 m, got {} and {}",
+                    sc.stop_within_m, sc.reduced_within_m
+                ),
+            ));
+        }
+        if !(sc.reduced_speed > 0.0 && sc.reduced_speed <= 1.0) {
+            return Err(bad_field(
+                path,
+                "robot.scanner.reduced_speed",
+                format!(
+                    "expected a fraction above 0 and at most 1, got {}",
+                    sc.reduced_speed
+                ),
+            ));
+        }
         let cam = &raw.camera;
         finite(path, "camera.position_m", &cam.position_m)?;
         finite(path, "camera.look_at_m", &cam.look_at_m)?;

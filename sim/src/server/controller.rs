@@ -510,7 +510,9 @@ impl Controller {
 
     /// The dashboard's `play`: resumes a paused program, or runs the loaded one.
     pub fn play(&mut self) -> Result<(), Refusal> {
-        if self.robot_mode != RobotMode::Running || self.safety_mode != SafetyMode::Normal {
+        if self.robot_mode != RobotMode::Running
+            || !matches!(self.safety_mode, SafetyMode::Normal | SafetyMode::Reduced)
+        {
             return Err(Refusal::CannotExecute);
         }
         if self.paused {
@@ -829,7 +831,7 @@ impl Controller {
         }
         self.check_watchdogs(&mut w);
         if let Some(stop) = w.protective_stop() {
-            if self.safety_mode == SafetyMode::Normal {
+            if self.safety_mode != SafetyMode::ProtectiveStop {
                 let stop = stop.to_string();
                 self.safety_mode = SafetyMode::ProtectiveStop;
                 self.log.push(format!("protective stop: {stop}"));
@@ -857,8 +859,23 @@ impl Controller {
                 mode: SafetyMode::Normal.code() as u8,
             });
         }
-        let may_run =
-            self.robot_mode == RobotMode::Running && self.safety_mode == SafetyMode::Normal;
+        // The scanner's fields, wired to the safety inputs: reduced mode and safeguard stop,
+        // both reset by themselves when the person leaves, under a protective stop's priority.
+        let scanner = w.scanner_mode();
+        if self.safety_mode != SafetyMode::ProtectiveStop && self.safety_mode != scanner {
+            self.safety_mode = scanner;
+            self.log.push(format!("safety mode {}", scanner.name()));
+            self.broadcast(&Message::SafetyMode {
+                code: 0,
+                argument: 0,
+                mode: scanner.code() as u8,
+            });
+        }
+        let may_run = self.robot_mode == RobotMode::Running
+            && matches!(
+                self.safety_mode,
+                SafetyMode::Normal | SafetyMode::Reduced | SafetyMode::SafeguardStop
+            );
         if !may_run && let Some(name) = self.program.as_ref().map(|p| p.machine.name().to_string())
         {
             let text = format!(
@@ -867,8 +884,10 @@ impl Controller {
             );
             self.runtime_error(&mut w, &name, 0, text);
         }
-        // The programs' threads run up to what takes time, before the step.
+        // The programs' threads run up to what takes time, before the step; a safeguard stop
+        // holds them where they are, as it holds the arm on its path.
         if !self.paused
+            && self.safety_mode != SafetyMode::SafeguardStop
             && let Some(mut running) = self.program.take()
         {
             {

@@ -114,6 +114,21 @@ impl World {
                     self.last_fault_lasts(seconds);
                 }
                 FaultKind::GraspSlip => self.faults.slips_to_make += 1,
+                FaultKind::PersonEnters => {
+                    let closest = config.closest_m.unwrap_or(1.0);
+                    let stay = config.duration_s.unwrap_or(0.0);
+                    let direction = config.approach_direction_rad();
+                    let in_cell_s = self.send_person(direction, closest, stay);
+                    self.fault_event(
+                        config.kind,
+                        format!(
+                            "a person walks in from {:.0} deg to {closest:.2} m from the base, \
+                             stays {stay:.1} s",
+                            direction.to_degrees()
+                        ),
+                    );
+                    self.last_fault_lasts(in_cell_s);
+                }
                 FaultKind::ObjectPushed => self.faults.pushes.push((
                     config.distance_m.unwrap_or(0.0),
                     config.push_direction_rad(),

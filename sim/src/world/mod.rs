@@ -7,6 +7,7 @@
 //! - `observe.rs`: each step's contacts turned into protective stops, robot contacts and object
 //!   states, by rules tested on their own;
 //! - `faults.rs`: the scene's injected faults, fired as their times come;
+//! - `safety.rs`: people in the cell and the safety scanner that slows or halts the arm;
 //! - `query.rs`: ground truth for scoring, which the cell never reads;
 //! - `shared.rs`: the handle through which the backends and the camera share one world.
 
@@ -14,6 +15,7 @@ mod drive;
 mod faults;
 mod observe;
 mod query;
+mod safety;
 mod shared;
 
 pub use drive::{ArmPath, GripperCommand};
@@ -72,6 +74,7 @@ pub struct World {
     listeners: Vec<Box<dyn StepListener>>,
     physics_wall_s: f64,
     faults: faults::Injector,
+    safety: safety::Zone,
 }
 
 /// Told of every step once it is done: a recording of the run, a monitor. It runs while the
@@ -144,6 +147,7 @@ impl World {
             listeners: Vec::new(),
             physics_wall_s: 0.0,
             faults,
+            safety: safety::Zone::new(),
         };
         world.finger_velocity = vec![0.0; world.rig.fingers.len()];
         world.command_gripper(GripperCommand::Open);
@@ -251,6 +255,8 @@ impl World {
     /// Advances the world by one step.
     pub fn step(&mut self) {
         let started = std::time::Instant::now();
+        self.walk_people();
+        let rate = self.speed_fraction.now * self.safety.fraction();
         let (q, qd) = match &self.arm {
             ArmCommand::Hold(q) => (*q, [0.0; 6]),
             // The solver applies one set point over its substeps; the joints pass through it
@@ -261,7 +267,6 @@ impl World {
                 elapsed_steps,
             } => {
                 let n = self.scene.world.substeps as f64;
-                let rate = self.speed_fraction.now;
                 let into_step = (n - 1.0) / (2.0 * n) * rate;
                 let (q, qd) = path.at((*elapsed_steps + into_step) * self.dt());
                 (q, qd.map(|v| v * rate))
@@ -278,9 +283,10 @@ impl World {
         self.steps += 1;
         let dt = self.dt();
         if let ArmCommand::Follow { elapsed_steps, .. } = &mut self.arm {
-            *elapsed_steps += self.speed_fraction.now;
+            *elapsed_steps += rate;
         }
         self.speed_fraction.ramp(dt);
+        self.watch_zone();
         let arm_after = self.joint_positions();
         for k in 0..6 {
             self.arm_velocity[k] = (arm_after[k] - arm_before[k]) / dt;

@@ -105,7 +105,7 @@ pub(super) fn is_slip(from: ObjectState, to: ObjectState, gripper_closed: bool) 
 /// press on objects; anything else pressing on the robot, and a finger pressing on a fixture,
 /// is a collision.
 pub(super) fn counts_for_stop(on_finger: bool, other: Role) -> bool {
-    other.is_fixture() || !on_finger
+    other.is_fixture() || other == Role::Person || !on_finger
 }
 
 impl World {
@@ -123,6 +123,7 @@ impl World {
             Role::Bin => "bin".into(),
             Role::RejectBin => "reject bin".into(),
             Role::Floor => "floor".into(),
+            Role::Person => "person".into(),
             Role::Robot(i) => self.rig.model.bodies[i].link.clone(),
             Role::Object(i) => format!("object {i} ({})", self.objects[i].model.instance),
         }

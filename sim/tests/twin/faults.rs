@@ -5,7 +5,7 @@
 
 use crate::support::{object, world};
 use twinpick_frame::{Camera, CameraError};
-use twinpick_robot::{Arm, ArmError, Gripper, GripperState, MoveSpeed};
+use twinpick_robot::{Arm, ArmError, Gripper, GripperState, MoveSpeed, SafetyMode};
 use twinpick_sim::scene::faults::FaultKind;
 use twinpick_sim::scripted::{ScriptedPickConfig, pick_all};
 use twinpick_sim::world::share;
@@ -207,4 +207,80 @@ fn a_push_moves_the_object_the_tool_came_over_and_leaves_it_standing() {
     assert!(up.z > 0.99, "tilted: {up:?}");
     assert_eq!(fault_times(&w, FaultKind::ObjectPushed).len(), 1);
     assert_eq!(w.faults_due(), 0);
+}
+
+#[test]
+fn a_person_in_the_protective_field_holds_the_arm_on_its_path_until_they_leave() {
+    let shared = share(world(
+        "[[fault]]\nkind = \"person_enters\"\nat_s = 0.0\nclosest_m = 1.0\nduration_s = 3.0\n",
+    ));
+    let mut arm = SimArm::new(shared.clone());
+    let start = arm.joint_positions().expect("joints");
+    let mut goal = start;
+    goal[0] += 1.0;
+    let planned = arm
+        .model
+        .joint_move(start, goal, 0.1)
+        .expect("plans")
+        .duration_secs;
+    let speed = MoveSpeed {
+        scale: 0.1,
+        ..MoveSpeed::default()
+    };
+    // A timeout a second past the plan: the time the scanner held the arm is not the move's.
+    arm.move_joints(goal, speed, planned + 1.0)
+        .expect("the move goes on when the person leaves, and arrives");
+    let reading = arm.safety().expect("reads");
+    assert_eq!(reading.worst, SafetyMode::SafeguardStop);
+    assert_ne!(reading.now, SafetyMode::SafeguardStop);
+    let w = shared.lock().expect("world");
+    // From the reduced field in, to the protective field, and back out through both.
+    let modes: Vec<String> = w
+        .events()
+        .iter()
+        .filter_map(|e| match &e.kind {
+            EventKind::SafetyMode { mode, .. } => Some(mode.clone()),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(
+        modes[..3],
+        ["REDUCED", "SAFEGUARD_STOP", "REDUCED"].map(String::from),
+        "{modes:?}"
+    );
+    // Held at least as long as the person stood in the protective field.
+    assert!(w.slowed_s() > 3.0, "held back {} s", w.slowed_s());
+    assert!(
+        w.time_s() > planned + 3.0,
+        "{} s for a {planned} s move",
+        w.time_s()
+    );
+    assert!(w.protective_stop().is_none(), "{:?}", w.protective_stop());
+}
+
+#[test]
+fn a_person_who_keeps_to_the_warning_field_only_slows_the_arm() {
+    let shared = share(world(
+        "[[fault]]\nkind = \"person_enters\"\nat_s = 0.0\nclosest_m = 2.0\nduration_s = 20.0\n",
+    ));
+    shared.lock().expect("world").run_for(3.0);
+    let mut arm = SimArm::new(shared.clone());
+    assert_eq!(arm.safety().expect("reads").now, SafetyMode::Reduced);
+    let start = arm.joint_positions().expect("joints");
+    let mut goal = start;
+    goal[0] += 0.5;
+    let planned = arm
+        .model
+        .joint_move(start, goal, 0.3)
+        .expect("plans")
+        .duration_secs;
+    let before = shared.lock().expect("world").time_s();
+    arm.move_joints(goal, MoveSpeed::default(), planned + 1.0)
+        .expect("arrives, slowly");
+    let took = shared.lock().expect("world").time_s() - before;
+    // At the scanner's 30 % the move takes about three times its plan.
+    assert!(
+        (2.8 * planned..3.8 * planned).contains(&took),
+        "{took} s for a {planned} s move"
+    );
 }

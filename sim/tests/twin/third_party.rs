@@ -784,3 +784,23 @@ fn python_urx_reads_the_secondary_interface_and_moves_the_twin() {
     // urx's own reading of a 3.5+ robot mode: its wait=True gives up on a CB3 3.15.
     assert_eq!(seen["movej_wait"], "Robot stopped", "{seen}");
 }
+
+#[test]
+fn ur_rtde_reads_the_safety_modes_a_person_in_the_cell_puts_the_twin_in() {
+    if !ready() {
+        return;
+    }
+    // Late enough that the client is reading before the person comes, on a loaded machine.
+    let scene =
+        "[[fault]]\nkind = \"person_enters\"\nat_s = 6.0\nclosest_m = 1.0\nduration_s = 1.0\n";
+    let server = on_stock_ports(share(world(scene)), ServerConfig::default());
+    let seen = script("ur_rtde_safety.py", &[&host(&server)]);
+    // In through the warning field to the protective one, and back out: RTDE's NORMAL,
+    // REDUCED, SAFEGUARD_STOP, REDUCED, NORMAL.
+    assert_eq!(numbers(&seen, "modes"), [1.0, 2.0, 5.0, 2.0, 1.0], "{seen}");
+    let names: Vec<String> = serde_json::from_value(seen["names"].clone()).expect("names");
+    assert!(
+        names.iter().any(|n| n.contains("SAFEGUARD_STOP")),
+        "the dashboard said {names:?}"
+    );
+}

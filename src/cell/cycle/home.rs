@@ -28,6 +28,7 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
         // unlocked and the way tried again, twice, before the cell gives up.
         let mut last = None;
         for _ in 0..3 {
+            self.heed_safety(observer)?;
             match self.up_and_rest(via_z) {
                 Ok(()) => {
                     self.descent_xy = None;

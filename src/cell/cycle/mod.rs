@@ -25,7 +25,7 @@ use super::workspace::{Obstacle, Workspace};
 use nalgebra::Point3;
 use twinpick_perception::{Camera, CameraError};
 use twinpick_robot::ur::{UrParameters, forward};
-use twinpick_robot::{Arm, ArmError, Gripper, GripperError, MoveSpeed};
+use twinpick_robot::{Arm, ArmError, Gripper, GripperError, MoveSpeed, SafetyMode};
 
 /// What stops the cell altogether: the camera or perception failing, or the arm unable to get
 /// home.
@@ -117,6 +117,10 @@ pub struct Cell<'p, C, A, G, K> {
     /// Since when the frames decided on from home have had objects with holes in their depth,
     /// and how long the cell has waited in that spell for whole ones.
     holed_since: Option<(f64, f64)>,
+    /// Since when the cell has seen the controller slowed or held by its safety scanner, how
+    /// long it has waited since for a safeguard stop to clear, and the most restrictive mode
+    /// it has told of.
+    safeguarded_since: Option<(f64, f64, SafetyMode)>,
 }
 
 impl<C, A, G, K> std::fmt::Debug for Cell<'_, C, A, G, K> {
@@ -178,6 +182,7 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
             seen: None,
             descent_xy: None,
             holed_since: None,
+            safeguarded_since: None,
         })
     }
 
@@ -231,6 +236,54 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
             }
         }
         Ok(decided)
+    }
+
+    /// Reads what the controller's safety system did since the last reading, tells where a
+    /// spell of it begins and ends, and waits, asking every `camera_retry_s` for up to
+    /// `max_safeguard_wait_s`, while a safeguard stop holds the arm: a UR refuses a program
+    /// sent then, and the twin would only hold it at its start.
+    fn heed_safety(&mut self, observer: &mut dyn Observer) -> Result<(), CellError> {
+        let scanner = |m: SafetyMode| matches!(m, SafetyMode::Reduced | SafetyMode::SafeguardStop);
+        let c = &self.config;
+        let tries = (c.max_safeguard_wait_s / c.camera_retry_s).ceil() as usize;
+        for _ in 0..=tries {
+            let reading = self.arm.safety()?;
+            let now = self.clock.now_s();
+            let told = self.safeguarded_since.map(|(.., told)| told.restriction());
+            if let Some(mode) = [reading.worst, reading.now]
+                .into_iter()
+                .filter(|m| scanner(*m))
+                .max_by_key(|m| m.restriction())
+                && told.is_none_or(|t| mode.restriction() > t)
+            {
+                observer.event(&CellEvent::Safeguarded {
+                    time_s: now,
+                    mode: mode.name().to_string(),
+                });
+                let (since, waited_s) = self
+                    .safeguarded_since
+                    .map_or((now, 0.0), |(since, waited, _)| (since, waited));
+                self.safeguarded_since = Some((since, waited_s, mode));
+            }
+            if let Some((since, waited_s, _)) = self.safeguarded_since
+                && !scanner(reading.now)
+            {
+                observer.event(&CellEvent::SafetyClear {
+                    time_s: now,
+                    after_s: now - since,
+                    waited_s,
+                });
+                self.safeguarded_since = None;
+            }
+            if reading.now != SafetyMode::SafeguardStop {
+                break;
+            }
+            self.clock.wait(self.config.camera_retry_s);
+            if let Some((_, waited_s, _)) = self.safeguarded_since.as_mut() {
+                *waited_s += self.config.camera_retry_s;
+            }
+        }
+        Ok(())
     }
 
     /// How much depth each object with holes over it lacks.
@@ -373,6 +426,7 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
 
     /// One cycle from home: capture, decide, pick (or wait).
     pub fn cycle(&mut self, observer: &mut dyn Observer) -> Result<Cycle, CellError> {
+        self.heed_safety(observer)?;
         let started = self.clock.now_s();
         let q = self.arm.joint_positions()?;
         let (target, decided_on) = if self.config.tracking.enabled {

@@ -63,6 +63,11 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
             stage,
             PickStage::Lift | PickStage::Transfer | PickStage::Release
         );
+        self.heed_safety(observer).map_err(|e| StepFailure {
+            stage,
+            reason: e.to_string(),
+            protective_stop: false,
+        })?;
         match self.send(step) {
             Err(stop @ ArmError::ProtectiveStop(_)) if in_hand => {
                 self.unlock_if_stopped(&stop, observer)
