@@ -114,6 +114,10 @@ pub trait Arm: Send {
     /// move under way included), a protective stop; the mode now and the most restrictive
     /// one since, so that a move the scanner held shows though the mode is normal again.
     fn safety(&mut self) -> Result<SafetyReading, ArmError>;
+    /// One of the controller's digital inputs (0 to 7 standard, 8 to 15 configurable, 16 and
+    /// 17 the tool's), as RTDE's `actual_digital_input_bits` gives them: a cell's sensors
+    /// wired to the controller (a bin's fill level, say).
+    fn digital_input(&mut self, index: u8) -> Result<bool, ArmError>;
 }
 
 /// One reading of the controller's safety mode.

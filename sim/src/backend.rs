@@ -146,6 +146,15 @@ impl Arm for SimArm {
         Ok(lock(&self.world).joint_positions())
     }
 
+    fn digital_input(&mut self, index: u8) -> Result<bool, ArmError> {
+        if index > 17 {
+            return Err(ArmError::LimitViolation(format!(
+                "digital input {index}: a UR has inputs 0 to 17"
+            )));
+        }
+        Ok(lock(&self.world).digital_inputs() >> index & 1 == 1)
+    }
+
     fn safety(&mut self) -> Result<SafetyReading, ArmError> {
         let now = safety_mode(&lock(&self.world));
         Ok(self.safety_seen.take(now))

@@ -238,6 +238,9 @@ pub struct BinConfig {
     pub release_above_rim_m: f64,
     /// Time given to a released object to fall before the next capture, seconds.
     pub settle_s: f64,
+    /// The controller's digital input the bin's fill-level sensor is wired to, high when
+    /// full; none: the cell has no sensor and does not look.
+    pub full_input: Option<u8>,
 }
 
 impl Default for BinConfig {
@@ -247,6 +250,7 @@ impl Default for BinConfig {
             rim_z_m: -0.1,
             release_above_rim_m: 0.05,
             settle_s: 0.3,
+            full_input: None,
         }
     }
 }
@@ -362,6 +366,8 @@ pub struct CellConfig {
     /// the scanner's protective field), asking every `camera_retry_s`; then the move is sent
     /// and meets the stop itself, seconds.
     pub max_safeguard_wait_s: f64,
+    /// The longest the cell waits for a full bin to be emptied, seconds; then it stops.
+    pub max_bin_wait_s: f64,
 }
 
 impl Default for CellConfig {
@@ -388,6 +394,7 @@ impl Default for CellConfig {
             max_depth_missing: 0.45,
             max_holed_wait_s: 10.0,
             max_safeguard_wait_s: 600.0,
+            max_bin_wait_s: 600.0,
             max_failures_per_object: 2,
             camera_mount: CameraMount::default(),
             workspace: super::workspace::WorkspaceConfig::default(),

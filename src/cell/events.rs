@@ -110,6 +110,11 @@ pub enum CellEvent {
     /// `SAFEGUARD_STOP`): someone in the safety scanner's fields. Told as the cell reads it,
     /// before its next move, and again where a reading is more restrictive than the last told.
     Safeguarded { time_s: f64, mode: String },
+    /// The bin's fill-level sensor says full: the cell waits before it begins a pick, or over
+    /// the bin with the object in hand.
+    BinFull { time_s: f64, input: u8 },
+    /// The sensor clear again (the bin emptied), and how long the cell waited for it.
+    BinEmptied { time_s: f64, waited_s: f64 },
     /// The fields clear again: how long after the cell first saw them taken, and how long of
     /// that it waited at a standstill for a safeguard stop to clear before a move.
     SafetyClear {
@@ -143,6 +148,8 @@ impl CellEvent {
             | CellEvent::DepthHoles { time_s, .. }
             | CellEvent::DepthWhole { time_s, .. }
             | CellEvent::Safeguarded { time_s, .. }
+            | CellEvent::BinFull { time_s, .. }
+            | CellEvent::BinEmptied { time_s, .. }
             | CellEvent::SafetyClear { time_s, .. } => *time_s,
         }
     }

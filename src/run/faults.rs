@@ -130,7 +130,8 @@ fn time_lost(cell: &[CellEvent], from_s: f64, to_s: f64) -> f64 {
             CellEvent::CameraBack { time_s, outage_s } => {
                 lost += span(Some(time_s - outage_s), *time_s);
             }
-            CellEvent::DepthWhole { time_s, waited_s } => {
+            CellEvent::DepthWhole { time_s, waited_s }
+            | CellEvent::BinEmptied { time_s, waited_s } => {
                 lost += span(Some(time_s - waited_s), *time_s);
             }
             CellEvent::AtGrasp { time_s } => grasp_at = Some(*time_s),
@@ -274,6 +275,28 @@ fn outcome(trial: usize, fault: Injected, cell: &[CellEvent]) -> FaultOutcome {
                 failed.map_or(next_release.clone(), |f| released(f.time_s())),
             )
         }
+        FaultKind::BinFull => {
+            let full = first_after(cell, at_s, |e| matches!(e, CellEvent::BinFull { .. }))
+                .filter(|e| e.time_s() <= ends_s + SAME_MOMENT_S);
+            let emptied = full.and_then(|f| {
+                first_after(cell, f.time_s(), |e| {
+                    matches!(e, CellEvent::BinEmptied { .. })
+                })
+            });
+            (
+                full.map(|e| {
+                    let input = match e {
+                        CellEvent::BinFull { input, .. } => *input,
+                        _ => 0,
+                    };
+                    (
+                        format!("the bin's fill-level sensor said full (digital input {input})"),
+                        e.time_s(),
+                    )
+                }),
+                emptied.and_then(|e| released(e.time_s())),
+            )
+        }
         FaultKind::PersonEnters => {
             let seen = first_after(cell, at_s, |e| matches!(e, CellEvent::Safeguarded { .. }));
             let clear = seen.and_then(|s| {
@@ -334,6 +357,8 @@ fn outcome(trial: usize, fault: Injected, cell: &[CellEvent]) -> FaultOutcome {
         | FaultKind::ProtectiveStop
         | FaultKind::GraspSlip
         | FaultKind::ObjectPushed => true,
+        // Met where the cell looked at the sensor while the bin was full.
+        FaultKind::BinFull => detected.is_some(),
         // Met where the scanner slowed or held the arm while the person was in the cell.
         FaultKind::PersonEnters => held_back_s.is_some(),
     };
@@ -659,6 +684,35 @@ mod tests {
         );
         assert_eq!(f.recovered_after_s, Some(12.0));
         assert!((f.time_lost_s.expect("lost") - 7.9).abs() < 1e-9, "{f:?}");
+        assert!(!faults[1].met && faults[1].survived(), "{:?}", faults[1]);
+    }
+
+    #[test]
+    fn a_full_bin_is_seen_on_its_sensor_and_recovered_by_the_release_after_it_is_emptied() {
+        let world = [
+            lasting(FaultKind::BinFull, 10.0, 15.0),
+            lasting(FaultKind::BinFull, 60.0, 5.0),
+        ];
+        let cell = [
+            CellEvent::BinFull {
+                time_s: 13.0,
+                input: 0,
+            },
+            CellEvent::BinEmptied {
+                time_s: 25.0,
+                waited_s: 12.0,
+            },
+            CellEvent::Released { time_s: 27.0 },
+            // The second bin was full and emptied while the cell was in a pick that never
+            // came over the bin: it went unmet.
+            CellEvent::Released { time_s: 70.0 },
+        ];
+        let faults = FaultOutcome::of_trial(0, &world, &cell);
+        let f = &faults[0];
+        assert!(f.met && f.survived(), "{f:?}");
+        assert_eq!(f.detected_after_s, Some(3.0));
+        assert_eq!(f.recovered_after_s, Some(17.0));
+        assert_eq!(f.time_lost_s, Some(12.0));
         assert!(!faults[1].met && faults[1].survived(), "{:?}", faults[1]);
     }
 }

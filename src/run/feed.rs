@@ -86,7 +86,8 @@ impl TimeSplit {
             CellEvent::Idle { .. }
             | CellEvent::CameraLost { .. }
             | CellEvent::DepthHoles { .. }
-            | CellEvent::Safeguarded { .. } => &mut self.waiting_s,
+            | CellEvent::Safeguarded { .. }
+            | CellEvent::BinFull { .. } => &mut self.waiting_s,
             CellEvent::CameraBack { .. }
             | CellEvent::BeltChanged { .. }
             | CellEvent::DepthWhole { .. } => &mut self.perception_s,
@@ -99,7 +100,8 @@ impl TimeSplit {
             | CellEvent::Failed { .. }
             | CellEvent::Unlocked { .. }
             | CellEvent::Refused { .. }
-            | CellEvent::SafetyClear { .. } => &mut self.motion_s,
+            | CellEvent::SafetyClear { .. }
+            | CellEvent::BinEmptied { .. } => &mut self.motion_s,
         }
     }
 

@@ -553,6 +553,7 @@ pub fn cell_for_scene(scene: &Scene) -> CellConfig {
     let bin = &scene.bin;
     cell.bin.over_m = [bin.centre_m[0], bin.centre_m[1], cell.motion.clearance_z_m];
     cell.bin.rim_z_m = bin.centre_m[2] + bin.size_m[2];
+    cell.bin.full_input = bin.full_input;
     cell.envelope.min_tcp_height_m = cell.bin.rim_z_m.min(0.0);
     cell.home_joints = scene.robot.home_joints;
     cell.arm_urdf = scene.robot.urdf.clone();

@@ -67,6 +67,9 @@ impl Arm for OnlyArm {
     fn tcp_pose(&self) -> Result<Isometry3<f64>, ArmError> {
         self.0.tcp_pose()
     }
+    fn digital_input(&mut self, index: u8) -> Result<bool, ArmError> {
+        self.0.digital_input(index)
+    }
     fn safety(&mut self) -> Result<twinpick_robot::SafetyReading, ArmError> {
         self.0.safety()
     }

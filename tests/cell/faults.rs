@@ -242,3 +242,33 @@ fn a_person_in_the_cell_halts_or_slows_the_arm_until_they_leave_and_the_picks_go
     );
     all_accounted_for(&r);
 }
+
+#[test]
+fn nothing_goes_into_a_full_bin_and_the_picks_go_on_once_it_is_emptied() {
+    let r = passes("faults_bin");
+    let faults = of_kind(&r, FaultKind::BinFull);
+    assert_eq!(faults.len(), 2 * r.trials, "{:?}", r.faults);
+    for f in &faults {
+        assert!(f.met && f.detected.is_some() && f.survived(), "{f:?}");
+    }
+    // Every object the cell let go of went into an empty bin: none on the full one's top.
+    assert_eq!(r.totals.grasp.successes, r.totals.grasp.trials);
+    for o in r.objects.iter().filter(|o| o.wanted) {
+        assert_eq!(o.ended, Some(ObjectState::InBin), "{o:?}");
+    }
+    // The cell waited as long as the bin was full from when it first looked.
+    for trial in &r.events {
+        let waits: Vec<f64> = trial
+            .iter()
+            .filter_map(|e| match e {
+                CellEvent::BinEmptied { waited_s, .. } => Some(*waited_s),
+                _ => None,
+            })
+            .collect();
+        assert!(
+            !waits.is_empty() && waits.iter().all(|w| *w <= 20.5),
+            "{waits:?}"
+        );
+    }
+    all_accounted_for(&r);
+}

@@ -298,6 +298,16 @@ impl Arm for UrArm {
         Ok(self.safety_seen.take(now))
     }
 
+    fn digital_input(&mut self, index: u8) -> Result<bool, ArmError> {
+        if index > 17 {
+            return Err(ArmError::LimitViolation(format!(
+                "digital input {index}: a UR has inputs 0 to 17"
+            )));
+        }
+        let state = self.link.state().map_err(lost)?;
+        Ok(state.digital_inputs >> index & 1 == 1)
+    }
+
     fn unlock_protective_stop(&mut self) -> Result<(), ArmError> {
         let state = self.link.state().map_err(lost)?;
         if SafetyMode::from_code(state.safety_mode) != Some(SafetyMode::ProtectiveStop) {

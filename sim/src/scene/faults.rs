@@ -37,6 +37,9 @@ pub enum FaultKind {
     /// stays there `duration_s` and walks back out, at a walking speed; the safety scanner
     /// round the base sees them (the scene's `[robot.scanner]`).
     PersonEnters,
+    /// The bin fills to its rim for `duration_s` (other parts of the line, a bin not
+    /// emptied), then an operator empties it; its fill-level sensor says so meanwhile.
+    BinFull,
 }
 
 impl FaultKind {
@@ -51,6 +54,7 @@ impl FaultKind {
             FaultKind::GraspSlip => "grasp_slip",
             FaultKind::ObjectPushed => "object_pushed",
             FaultKind::PersonEnters => "person_enters",
+            FaultKind::BinFull => "bin_full",
         }
     }
 }
@@ -68,8 +72,8 @@ pub struct FaultConfig {
     pub between_s: Option<[f64; 2]>,
     #[serde(default)]
     pub seed: u64,
-    /// `camera_dropout`, `depth_holes`: how long it lasts; `person_enters`: how long the
-    /// person stays at their closest, seconds.
+    /// `camera_dropout`, `depth_holes`, `bin_full`: how long it lasts; `person_enters`: how
+    /// long the person stays at their closest, seconds.
     #[serde(default)]
     pub duration_s: Option<f64>,
     /// `belt_speed`: the belt's speed from then on, m/s.
@@ -173,7 +177,10 @@ impl FaultConfig {
                 kind,
                 matches!(
                     self.kind,
-                    FaultKind::CameraDropout | FaultKind::DepthHoles | FaultKind::PersonEnters
+                    FaultKind::CameraDropout
+                        | FaultKind::DepthHoles
+                        | FaultKind::PersonEnters
+                        | FaultKind::BinFull
                 ),
             ),
             self.duration_s,
@@ -264,6 +271,7 @@ mod tests {
         parse("kind = \"gripper_no_close\"\nat_s = 0.0").unwrap();
         parse("kind = \"depth_holes\"\nat_s = 1.0\nduration_s = 2.0\nshare = 0.5").unwrap();
         parse("kind = \"grasp_slip\"\nat_s = 1.0").unwrap();
+        parse("kind = \"bin_full\"\nat_s = 1.0\nduration_s = 9.0").unwrap();
         parse("kind = \"object_pushed\"\nat_s = 1.0\ndistance_m = 0.1").unwrap();
         parse("kind = \"person_enters\"\nat_s = 1.0\nduration_s = 5.0\nclosest_m = 1.0").unwrap();
         for (text, field, says) in [

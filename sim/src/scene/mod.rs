@@ -73,6 +73,9 @@ pub struct BinConfig {
     /// Inside size, metres.
     pub size_m: [f64; 3],
     pub wall_m: f64,
+    /// The standard digital input (0 to 7) its fill-level sensor is wired to, if it has one:
+    /// a beam across the bin along its rim, high while something sticks out over it.
+    pub full_input: Option<u8>,
 }
 
 impl Default for BinConfig {
@@ -82,6 +85,7 @@ impl Default for BinConfig {
             centre_m: [-0.4, 0.6, -0.45],
             size_m: [0.6, 0.6, 0.35],
             wall_m: 0.01,
+            full_input: None,
         }
     }
 }
@@ -370,6 +374,15 @@ impl Scene {
         finite(path, "bin.centre_m", &raw.bin.centre_m)?;
         positive(path, "bin.size_m", &raw.bin.size_m)?;
         positive(path, "bin.wall_m", &[raw.bin.wall_m])?;
+        if let Some(input) = raw.bin.full_input
+            && input > 7
+        {
+            return Err(bad_field(
+                path,
+                "bin.full_input",
+                format!("expected a standard digital input, 0 to 7, got {input}"),
+            ));
+        }
         if let Some(reject) = &raw.reject_bin {
             finite(path, "reject_bin.centre_m", &reject.centre_m)?;
             positive(path, "reject_bin.size_m", &reject.size_m)?;

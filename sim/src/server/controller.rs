@@ -1054,7 +1054,7 @@ impl Controller {
                 .iter()
                 .zip(w.finger_limits())
                 .any(|(q, (_, closed))| closed - q > HOLDING_MARGIN_RAD);
-        let mut inputs = 0u64;
+        let mut inputs = w.digital_inputs();
         if settled {
             inputs |= 1 << self.io.settled_input_bit;
         }
@@ -1079,7 +1079,8 @@ impl Controller {
             digital_outputs: self.digital_outputs,
             analog_outputs: self.analog_outputs,
             speed_slider: self.speed_slider,
-            speed_scaling: self.speed_scaling,
+            // The controller's own scaling, and the scanner's reduced mode or stop on top.
+            speed_scaling: self.speed_scaling * w.scanner_speed(),
             registers: self.registers,
         }
     }

@@ -114,6 +114,15 @@ impl World {
                     self.last_fault_lasts(seconds);
                 }
                 FaultKind::GraspSlip => self.faults.slips_to_make += 1,
+                FaultKind::BinFull => {
+                    let seconds = config.duration_s.unwrap_or(0.0);
+                    self.fill_bin(seconds);
+                    self.fault_event(
+                        config.kind,
+                        format!("the bin full to its rim for {seconds:.1} s"),
+                    );
+                    self.last_fault_lasts(seconds);
+                }
                 FaultKind::PersonEnters => {
                     let closest = config.closest_m.unwrap_or(1.0);
                     let stay = config.duration_s.unwrap_or(0.0);

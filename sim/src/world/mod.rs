@@ -8,9 +8,11 @@
 //!   states, by rules tested on their own;
 //! - `faults.rs`: the scene's injected faults, fired as their times come;
 //! - `safety.rs`: people in the cell and the safety scanner that slows or halts the arm;
+//! - `bin_fill.rs`: the bin's fill-level sensor, and a bin filled to its rim;
 //! - `query.rs`: ground truth for scoring, which the cell never reads;
 //! - `shared.rs`: the handle through which the backends and the camera share one world.
 
+mod bin_fill;
 mod drive;
 mod faults;
 mod observe;
@@ -75,6 +77,7 @@ pub struct World {
     physics_wall_s: f64,
     faults: faults::Injector,
     safety: safety::Zone,
+    bin_fill: Option<bin_fill::Fill>,
 }
 
 /// Told of every step once it is done: a recording of the run, a monitor. It runs while the
@@ -148,6 +151,7 @@ impl World {
             physics_wall_s: 0.0,
             faults,
             safety: safety::Zone::new(),
+            bin_fill: None,
         };
         world.finger_velocity = vec![0.0; world.rig.fingers.len()];
         world.command_gripper(GripperCommand::Open);
@@ -302,6 +306,7 @@ impl World {
         self.observe();
         self.spawn_due();
         self.fire_due_faults();
+        self.empty_bin_due();
         self.trip_waiting_stop();
         self.slip_waiting_grip();
         self.push_waiting_object();

@@ -184,6 +184,12 @@ impl World {
         self.safety.mode
     }
 
+    /// The share of their planned speed the scanner lets paths run at now: 1, the reduced
+    /// speed, or 0 in a safeguard stop, ramped between.
+    pub fn scanner_speed(&self) -> f64 {
+        self.safety.fraction()
+    }
+
     /// Path time the arm has lost to the scanner so far, seconds.
     pub fn slowed_s(&self) -> f64 {
         self.safety.slowed_s

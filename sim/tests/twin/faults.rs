@@ -284,3 +284,42 @@ fn a_person_who_keeps_to_the_warning_field_only_slows_the_arm() {
         "{took} s for a {planned} s move"
     );
 }
+
+#[test]
+fn a_full_bin_breaks_its_sensor_beam_until_it_is_emptied() {
+    let mut w = world(
+        "[bin]\nfull_input = 2\n[[fault]]\nkind = \"bin_full\"\nat_s = 0.5\nduration_s = 1.0\n",
+    );
+    assert!(!w.bin_full() && w.digital_inputs() == 0);
+    w.run_for(0.6);
+    assert!(w.bin_full());
+    assert_eq!(w.digital_inputs(), 1 << 2);
+    w.run_for(1.0);
+    assert!(!w.bin_full() && w.digital_inputs() == 0);
+    assert_eq!(fault_times(&w, FaultKind::BinFull).len(), 1);
+}
+
+#[test]
+fn an_object_reaching_the_beam_inside_the_bin_breaks_it_and_others_do_not() {
+    // A bin laid round a stretch of the belt, so that objects stand in it as they are
+    // placed: a standing can is 0.12 m tall, the beam runs along the rim.
+    // Its floor 7 cm under the belt's surface, its rim as high as asked.
+    let bin = |rim_z: f64| {
+        format!(
+            "[bin]\ncentre_m = [0.7, -0.6, -0.07]\nsize_m = [0.3, 0.3, {}]\n",
+            rim_z + 0.07
+        )
+    };
+    let can = |xy: [f64; 2]| object("soda_can", "soda_can_1", xy, 0.0);
+    let settled = |text: String| {
+        let mut w = world(&text);
+        w.run_for(0.5);
+        w
+    };
+    // The beam at 0.08 m crosses the can.
+    assert!(settled(format!("{}{}", bin(0.08), can([0.7, -0.6]))).bin_full());
+    // The beam at 0.23 m passes over it.
+    assert!(!settled(format!("{}{}", bin(0.23), can([0.7, -0.6]))).bin_full());
+    // A can beside the bin is not in it.
+    assert!(!settled(format!("{}{}", bin(0.08), can([0.7, 0.3]))).bin_full());
+}

@@ -803,4 +803,20 @@ fn ur_rtde_reads_the_safety_modes_a_person_in_the_cell_puts_the_twin_in() {
         names.iter().any(|n| n.contains("SAFEGUARD_STOP")),
         "the dashboard said {names:?}"
     );
+    // Held on its path: RTDE's speed scaling falls to nothing.
+    let least = seen["least_stopped_scaling"].as_f64().expect("a scaling");
+    assert!(least < 0.01, "speed scaling {least} in a safeguard stop");
+}
+
+#[test]
+fn ur_rtde_reads_the_bins_fill_level_sensor_on_its_digital_input() {
+    if !ready() {
+        return;
+    }
+    let scene =
+        "[bin]\nfull_input = 3\n[[fault]]\nkind = \"bin_full\"\nat_s = 6.0\nduration_s = 1.0\n";
+    let server = on_stock_ports(share(world(scene)), ServerConfig::default());
+    let seen = script("ur_rtde_inputs.py", &[&host(&server), "3"]);
+    // Low, high while the bin is full, low once it is emptied.
+    assert_eq!(numbers(&seen, "levels"), [0.0, 1.0, 0.0], "{seen}");
 }

@@ -45,6 +45,9 @@ impl Arm for Puppet {
     fn tcp_pose(&self) -> Result<Isometry3<f64>, ArmError> {
         Ok(forward(&UrParameters::UR10, &self.q) * self.tool0_from_tcp)
     }
+    fn digital_input(&mut self, _: u8) -> Result<bool, ArmError> {
+        Ok(false)
+    }
     fn safety(&mut self) -> Result<twinpick_robot::SafetyReading, ArmError> {
         Ok(twinpick_robot::SafetyReading::steady(
             twinpick_robot::SafetyMode::Normal,

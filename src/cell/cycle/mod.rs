@@ -39,6 +39,10 @@ pub enum CellError {
     CameraGone { outage_s: f64, last: CameraError },
     #[error("perception: {0}")]
     Perception(#[from] twinpick_perception::Error),
+    #[error(
+        "the bin's fill-level sensor (digital input {input}) still says full after {waited_s:.0} s: empty the bin"
+    )]
+    BinFull { input: u8, waited_s: f64 },
     #[error("arm: {0}")]
     Arm(#[from] ArmError),
     #[error("gripper: {0}")]
@@ -286,6 +290,40 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
         Ok(())
     }
 
+    /// Waits while the bin's fill-level sensor says full, asking every `camera_retry_s` for up
+    /// to `max_bin_wait_s`: nothing goes into a full bin, and a pick with nowhere to go is not
+    /// begun. A cell given no sensor (`bin.full_input`) does not look.
+    fn wait_for_bin(&mut self, observer: &mut dyn Observer) -> Result<(), CellError> {
+        let Some(input) = self.config.bin.full_input else {
+            return Ok(());
+        };
+        if !self.arm.digital_input(input)? {
+            return Ok(());
+        }
+        let since = self.clock.now_s();
+        observer.event(&CellEvent::BinFull {
+            time_s: since,
+            input,
+        });
+        let c = &self.config;
+        let tries = (c.max_bin_wait_s / c.camera_retry_s).ceil() as usize;
+        for _ in 0..tries {
+            self.clock.wait(self.config.camera_retry_s);
+            if !self.arm.digital_input(input)? {
+                let now = self.clock.now_s();
+                observer.event(&CellEvent::BinEmptied {
+                    time_s: now,
+                    waited_s: now - since,
+                });
+                return Ok(());
+            }
+        }
+        Err(CellError::BinFull {
+            input,
+            waited_s: self.clock.now_s() - since,
+        })
+    }
+
     /// How much depth each object with holes over it lacks.
     fn holed(&self, sight: &Sight) -> Vec<f64> {
         sight
@@ -427,6 +465,7 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
     /// One cycle from home: capture, decide, pick (or wait).
     pub fn cycle(&mut self, observer: &mut dyn Observer) -> Result<Cycle, CellError> {
         self.heed_safety(observer)?;
+        self.wait_for_bin(observer)?;
         let started = self.clock.now_s();
         let q = self.arm.joint_positions()?;
         let (target, decided_on) = if self.config.tracking.enabled {

@@ -151,7 +151,18 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
         });
         // The grip is checked after each move of the transfer: what slipped out is looked for
         // again from home at once, not after the rest of the way to the bin.
-        for step in [&plan.clear, &plan.to_bin, &plan.lower] {
+        for (k, step) in [&plan.clear, &plan.to_bin, &plan.lower]
+            .into_iter()
+            .enumerate()
+        {
+            if k == 2 {
+                // Over the bin, with the object in hand: it goes in only once there is room.
+                self.wait_for_bin(observer).map_err(|e| StepFailure {
+                    stage: PickStage::Transfer,
+                    reason: e.to_string(),
+                    protective_stop: false,
+                })?;
+            }
             self.make(step, PickStage::Transfer, observer)?;
             self.check_grip(PickStage::Transfer)?;
         }
