@@ -108,11 +108,10 @@ fn held_back(world: &[WorldEvent], from_s: f64, to_s: f64) -> Option<f64> {
     began.map(|start| last - start)
 }
 
-/// Between `from_s` and `to_s`, the time spent waiting for frames (a loss to frames again,
-/// holes to whole depth again),
-/// on a close the gripper ignored (the grasp to the close sent again), and on picks that failed
-/// (the choice of the object to home again). A stretch that began before the fault counts
-/// from the fault.
+/// Between `from_s` and `to_s`, the time spent waiting (for frames, for whole depth, for an
+/// empty bin, for a safeguard stop to clear), on a close the gripper ignored (the grasp to the
+/// close sent again), and on picks that failed (the choice of the object to home again). A
+/// stretch that began before the fault counts from the fault.
 fn time_lost(cell: &[CellEvent], from_s: f64, to_s: f64) -> f64 {
     let span = |start: Option<f64>, end: f64| {
         if end < from_s {
@@ -131,7 +130,10 @@ fn time_lost(cell: &[CellEvent], from_s: f64, to_s: f64) -> f64 {
                 lost += span(Some(time_s - outage_s), *time_s);
             }
             CellEvent::DepthWhole { time_s, waited_s }
-            | CellEvent::BinEmptied { time_s, waited_s } => {
+            | CellEvent::BinEmptied { time_s, waited_s }
+            | CellEvent::SafetyClear {
+                time_s, waited_s, ..
+            } => {
                 lost += span(Some(time_s - waited_s), *time_s);
             }
             CellEvent::AtGrasp { time_s } => grasp_at = Some(*time_s),
@@ -362,22 +364,10 @@ fn outcome(trial: usize, fault: Injected, cell: &[CellEvent]) -> FaultOutcome {
         // Met where the scanner slowed or held the arm while the person was in the cell.
         FaultKind::PersonEnters => held_back_s.is_some(),
     };
-    // What a person cost: the path time the arm ran short of, and the cell's waits for a
-    // safeguard stop to clear before a move.
-    let time_lost_s = match kind {
-        FaultKind::PersonEnters => recovered.as_ref().map(|(_, t)| {
-            let waited: f64 = cell
-                .iter()
-                .filter(|e| (at_s - SAME_MOMENT_S..=*t + SAME_MOMENT_S).contains(&e.time_s()))
-                .filter_map(|e| match e {
-                    CellEvent::SafetyClear { waited_s, .. } => Some(*waited_s),
-                    _ => None,
-                })
-                .sum();
-            held_back_s.unwrap_or(0.0) + waited
-        }),
-        _ => recovered.as_ref().map(|(_, t)| time_lost(cell, at_s, *t)),
-    };
+    // Of a person, also the path time the arm ran short of while the scanner held it back.
+    let time_lost_s = recovered
+        .as_ref()
+        .map(|(_, t)| time_lost(cell, at_s, *t) + held_back_s.unwrap_or(0.0));
     let (detected, detected_at) = detected.unzip();
     let (recovered, recovered_at) = recovered.unzip();
     FaultOutcome {

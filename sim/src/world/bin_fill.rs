@@ -56,12 +56,11 @@ impl World {
 
     /// Empties the bin of what filled it, once its time has come, as an operator does.
     pub(super) fn empty_bin_due(&mut self) {
-        if let Some(fill) = self.bin_fill.take() {
-            if self.time_s() + 1e-9 >= fill.until_s {
-                self.physics.remove_body(fill.body);
-            } else {
-                self.bin_fill = Some(fill);
-            }
+        let now = self.time_s() + 1e-9;
+        if self.bin_fill.as_ref().is_some_and(|f| now >= f.until_s)
+            && let Some(fill) = self.bin_fill.take()
+        {
+            self.physics.remove_body(fill.body);
         }
     }
 

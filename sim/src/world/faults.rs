@@ -93,8 +93,11 @@ impl World {
                         .camera_dark_until_s
                         .map_or(until, |u| u.max(until));
                     self.faults.camera_dark_until_s = Some(dark);
-                    self.fault_event(config.kind, format!("no frames for {seconds:.1} s"));
-                    self.last_fault_lasts(seconds);
+                    self.lasting_fault_event(
+                        config.kind,
+                        format!("no frames for {seconds:.1} s"),
+                        seconds,
+                    );
                 }
                 // Its event comes when a close is lost, which may be long after.
                 FaultKind::GripperNoClose => self.faults.closes_to_lose += 1,
@@ -104,39 +107,39 @@ impl World {
                     let seconds = config.duration_s.unwrap_or(0.0);
                     let share = config.share.unwrap_or(1.0);
                     self.faults.depth_holes = Some((self.time_s() + seconds, share));
-                    self.fault_event(
+                    self.lasting_fault_event(
                         config.kind,
                         format!(
                             "{:.0} % of each object's depth missing for {seconds:.1} s",
                             100.0 * share
                         ),
+                        seconds,
                     );
-                    self.last_fault_lasts(seconds);
                 }
                 FaultKind::GraspSlip => self.faults.slips_to_make += 1,
                 FaultKind::BinFull => {
                     let seconds = config.duration_s.unwrap_or(0.0);
                     self.fill_bin(seconds);
-                    self.fault_event(
+                    self.lasting_fault_event(
                         config.kind,
-                        format!("the bin full to its rim for {seconds:.1} s"),
+                        format!("the bin heaped over its rim for {seconds:.1} s"),
+                        seconds,
                     );
-                    self.last_fault_lasts(seconds);
                 }
                 FaultKind::PersonEnters => {
                     let closest = config.closest_m.unwrap_or(1.0);
                     let stay = config.duration_s.unwrap_or(0.0);
                     let direction = config.approach_direction_rad();
                     let in_cell_s = self.send_person(direction, closest, stay);
-                    self.fault_event(
+                    self.lasting_fault_event(
                         config.kind,
                         format!(
                             "a person walks in from {:.0} deg to {closest:.2} m from the base, \
                              stays {stay:.1} s",
                             direction.to_degrees()
                         ),
+                        in_cell_s,
                     );
-                    self.last_fault_lasts(in_cell_s);
                 }
                 FaultKind::ObjectPushed => self.faults.pushes.push((
                     config.distance_m.unwrap_or(0.0),
@@ -222,21 +225,9 @@ impl World {
 
     /// Whether object `id` touches a link of the robot (the fingers, say).
     fn touches_robot(&self, id: usize) -> bool {
-        let Some(obj) = self.objects.get(id) else {
-            return false;
-        };
-        self.physics
-            .narrow_phase
-            .contact_pairs_with(obj.collider)
-            .filter(|pair| pair.has_any_active_contact())
-            .any(|pair| {
-                let other = if pair.collider1 == obj.collider {
-                    pair.collider2
-                } else {
-                    pair.collider1
-                };
-                matches!(self.role(other), Some(crate::fixtures::Role::Robot(_)))
-            })
+        self.touching(id)
+            .into_iter()
+            .any(|(other, _)| matches!(self.role(other), Some(crate::fixtures::Role::Robot(_))))
     }
 
     /// Pushes the object the open tool has come to a stop over, the way its fault drew, or the
@@ -341,12 +332,16 @@ impl World {
         );
     }
 
-    /// Gives the fault event just told how long the fault lasts.
-    fn last_fault_lasts(&mut self, seconds: f64) {
-        if let Some(EventKind::Fault { lasts_s, .. }) = self.events.last_mut().map(|e| &mut e.kind)
-        {
-            *lasts_s = Some(seconds);
-        }
+    /// The event of a fault that ends by itself, `seconds` after it took effect.
+    fn lasting_fault_event(&mut self, fault: FaultKind, note: String, seconds: f64) {
+        self.event(
+            None,
+            EventKind::Fault {
+                fault,
+                note,
+                lasts_s: Some(seconds),
+            },
+        );
     }
 
     /// Whether the camera's stream is down now (an injected dropout), and until when.

@@ -8,6 +8,7 @@ use crate::error::{Error, Result};
 use crate::objects::ObjectModel;
 use crate::truth::{GroundTruth, ObjectState, ObjectTruth, PoseRecord};
 use nalgebra::Isometry3;
+use rapier3d::prelude::ColliderHandle;
 
 impl World {
     pub fn object_count(&self) -> usize {
@@ -96,6 +97,18 @@ impl World {
 
     /// What object `id` touches now, and the contact force of each pair, newtons.
     pub fn contacts_of(&self, id: usize) -> Vec<(String, f64)> {
+        self.touching(id)
+            .into_iter()
+            .filter_map(|(other, impulse)| {
+                let role = self.role(other)?;
+                Some((self.describe(role), impulse / self.dt()))
+            })
+            .collect()
+    }
+
+    /// What object `id` is in contact with now: each other collider, with the pair's impulse
+    /// over the last step.
+    pub(super) fn touching(&self, id: usize) -> Vec<(ColliderHandle, f64)> {
         let Some(obj) = self.objects.get(id) else {
             return Vec::new();
         };
@@ -103,15 +116,13 @@ impl World {
             .narrow_phase
             .contact_pairs_with(obj.collider)
             .filter(|pair| pair.has_any_active_contact())
-            .filter_map(|pair| {
+            .map(|pair| {
                 let other = if pair.collider1 == obj.collider {
                     pair.collider2
                 } else {
                     pair.collider1
                 };
-                let role = self.role(other)?;
-                let force = f64::from(pair.total_impulse_magnitude()) / self.dt();
-                Some((self.describe(role), force))
+                (other, f64::from(pair.total_impulse_magnitude()))
             })
             .collect()
     }

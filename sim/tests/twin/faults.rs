@@ -209,20 +209,23 @@ fn a_push_moves_the_object_the_tool_came_over_and_leaves_it_standing() {
     assert_eq!(w.faults_due(), 0);
 }
 
+/// The joints with the base turned `by_rad` from where the arm is, and how long the twin's
+/// plan of that move takes at speed `scale`.
+fn base_turn(arm: &SimArm, by_rad: f64, scale: f64) -> ([f64; 6], f64) {
+    let start = arm.joint_positions().expect("joints");
+    let mut goal = start;
+    goal[0] += by_rad;
+    let planned = arm.model.joint_move(start, goal, scale).expect("plans");
+    (goal, planned.duration_secs)
+}
+
 #[test]
 fn a_person_in_the_protective_field_holds_the_arm_on_its_path_until_they_leave() {
     let shared = share(world(
         "[[fault]]\nkind = \"person_enters\"\nat_s = 0.0\nclosest_m = 1.0\nduration_s = 3.0\n",
     ));
     let mut arm = SimArm::new(shared.clone());
-    let start = arm.joint_positions().expect("joints");
-    let mut goal = start;
-    goal[0] += 1.0;
-    let planned = arm
-        .model
-        .joint_move(start, goal, 0.1)
-        .expect("plans")
-        .duration_secs;
+    let (goal, planned) = base_turn(&arm, 1.0, 0.1);
     let speed = MoveSpeed {
         scale: 0.1,
         ..MoveSpeed::default()
@@ -266,14 +269,7 @@ fn a_person_who_keeps_to_the_warning_field_only_slows_the_arm() {
     shared.lock().expect("world").run_for(3.0);
     let mut arm = SimArm::new(shared.clone());
     assert_eq!(arm.safety().expect("reads").now, SafetyMode::Reduced);
-    let start = arm.joint_positions().expect("joints");
-    let mut goal = start;
-    goal[0] += 0.5;
-    let planned = arm
-        .model
-        .joint_move(start, goal, 0.3)
-        .expect("plans")
-        .duration_secs;
+    let (goal, planned) = base_turn(&arm, 0.5, 0.3);
     let before = shared.lock().expect("world").time_s();
     arm.move_joints(goal, MoveSpeed::default(), planned + 1.0)
         .expect("arrives, slowly");
