@@ -3,6 +3,7 @@
 //! or runs out of time, as a controller's `movej`/`movel` do.
 
 pub use crate::dashboard::SafetyMode;
+pub use crate::path::{PathMove, PathTarget};
 use nalgebra::Isometry3;
 use std::sync::{Arc, Mutex};
 
@@ -76,6 +77,25 @@ pub enum ArmError {
     Rejected(String),
 }
 
+impl MoveSpeed {
+    /// `moves` with every line's speed capped at `max_tool_speed_mps`.
+    pub fn cap_lines(&self, moves: &[PathMove]) -> Vec<PathMove> {
+        moves
+            .iter()
+            .map(|m| match m.target {
+                PathTarget::Line { tcp, max_speed_mps } => PathMove {
+                    target: PathTarget::Line {
+                        tcp,
+                        max_speed_mps: max_speed_mps.min(self.max_tool_speed_mps),
+                    },
+                    ..*m
+                },
+                PathTarget::Joints(_) => *m,
+            })
+            .collect()
+    }
+}
+
 impl ArmError {
     /// A planning failure as a move reports it: no reach, or a limit it would break.
     pub fn from_planning(e: crate::Error) -> ArmError {
@@ -98,6 +118,16 @@ pub trait Arm: Send {
     fn move_linear(
         &mut self,
         base_from_tcp: Isometry3<f64>,
+        speed: MoveSpeed,
+        timeout_secs: f64,
+    ) -> Result<(), ArmError>;
+    /// Moves along `moves` as one path, each blended into the next within its radius (a
+    /// program of `movej`/`movel` with `r`), stopping only on the last target: joint moves
+    /// at `speed.scale`, lines no faster than their own speed or `speed.max_tool_speed_mps`.
+    /// The whole path is planned and checked before the arm moves.
+    fn move_path(
+        &mut self,
+        moves: &[PathMove],
         speed: MoveSpeed,
         timeout_secs: f64,
     ) -> Result<(), ArmError>;
@@ -184,6 +214,12 @@ pub enum GripperError {
 
 pub trait Gripper: Send {
     fn open(&mut self, timeout_secs: f64) -> Result<GripperState, GripperError>;
+    /// Commands the fingers open and returns at once, as setting a controller's output does:
+    /// the arm may leave while they open. `open` waits for them.
+    fn start_open(&mut self) -> Result<(), GripperError>;
+    /// Commands the fingers closed with at most `force_n` newtons and returns at once: the arm
+    /// may finish its descent while they swing in. `close` waits for them.
+    fn start_close(&mut self, force_n: f64) -> Result<(), GripperError>;
     /// Closes with at most `force_n` newtons; returns `Holding` when it stopped on an object.
     fn close(&mut self, force_n: f64, timeout_secs: f64) -> Result<GripperState, GripperError>;
     fn state(&self) -> Result<GripperState, GripperError>;

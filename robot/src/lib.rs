@@ -42,6 +42,7 @@ pub mod description;
 pub mod error;
 pub mod mesh;
 pub mod motion;
+pub mod path;
 pub mod planner;
 pub mod realtime;
 pub mod robot_state;
@@ -55,8 +56,8 @@ pub mod ur_client;
 pub mod urscript;
 
 pub use arm::{
-    Arm, ArmError, Gripper, GripperError, GripperState, MoveSpeed, SafetyLatch, SafetyMode,
-    SafetyReading,
+    Arm, ArmError, Gripper, GripperError, GripperState, MoveSpeed, PathMove, PathTarget,
+    SafetyLatch, SafetyMode, SafetyReading,
 };
 pub use calibration::{Calibration, CalibrationMethod, PointPair};
 pub use error::{Error, Result};

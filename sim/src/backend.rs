@@ -5,11 +5,12 @@
 use crate::world::{ArmPath, GripperCommand, SharedWorld, World, lock};
 use nalgebra::Isometry3;
 use twinpick_robot::cartesian::LinearMove;
+use twinpick_robot::path::plan_path;
 use twinpick_robot::planner::MotionModel;
 use twinpick_robot::ur::forward;
 use twinpick_robot::{
-    Arm, ArmError, Gripper, GripperError, GripperState, MoveSpeed, SafetyLatch, SafetyMode,
-    SafetyReading,
+    Arm, ArmError, Gripper, GripperError, GripperState, MoveSpeed, PathMove, PathTarget,
+    SafetyLatch, SafetyMode, SafetyReading,
 };
 
 /// A move has arrived when every joint is this close to its goal and this slow.
@@ -44,6 +45,19 @@ impl SimArm {
             tool0_from_tcp,
             safety_seen: SafetyLatch::default(),
         }
+    }
+
+    fn within_limits(&self, goal: &[f64; 6]) -> Result<(), ArmError> {
+        for (j, &q) in goal.iter().enumerate() {
+            let (lo, hi) = (self.model.limits.lower[j], self.model.limits.upper[j]);
+            if !(lo..=hi).contains(&q) {
+                return Err(ArmError::LimitViolation(format!(
+                    "joint {} goal {q:.4} rad outside [{lo:.4}, {hi:.4}]",
+                    j + 1
+                )));
+            }
+        }
+        Ok(())
     }
 
     fn run(&self, world: &mut World, path: ArmPath, timeout_secs: f64) -> Result<(), ArmError> {
@@ -88,15 +102,7 @@ impl Arm for SimArm {
         timeout_secs: f64,
     ) -> Result<(), ArmError> {
         speed.check()?;
-        for (j, &q) in goal.iter().enumerate() {
-            let (lo, hi) = (self.model.limits.lower[j], self.model.limits.upper[j]);
-            if !(lo..=hi).contains(&q) {
-                return Err(ArmError::LimitViolation(format!(
-                    "joint {} goal {q:.4} rad outside [{lo:.4}, {hi:.4}]",
-                    j + 1
-                )));
-            }
-        }
+        self.within_limits(&goal)?;
         let world = self.world.clone();
         let mut w = lock(&world);
         if let Some(stop) = w.protective_stop() {
@@ -130,6 +136,35 @@ impl Arm for SimArm {
             .straight_line(start, &goal, &motion)
             .map_err(ArmError::from_planning)?;
         self.run(&mut w, ArmPath::Samples(path), timeout_secs)
+    }
+
+    fn move_path(
+        &mut self,
+        moves: &[PathMove],
+        speed: MoveSpeed,
+        timeout_secs: f64,
+    ) -> Result<(), ArmError> {
+        speed.check()?;
+        for m in moves {
+            if let PathTarget::Joints(goal) = m.target {
+                self.within_limits(&goal)?;
+            }
+        }
+        let world = self.world.clone();
+        let mut w = lock(&world);
+        if let Some(stop) = w.protective_stop() {
+            return Err(ArmError::ProtectiveStop(stop.to_string()));
+        }
+        let path = plan_path(
+            &self.model,
+            &self.tool0_from_tcp,
+            w.joint_positions(),
+            &speed.cap_lines(moves),
+            speed.scale,
+            speed.tool_acceleration_mps2,
+        )
+        .map_err(ArmError::from_planning)?;
+        self.run(&mut w, ArmPath::Samples(path.samples), timeout_secs)
     }
 
     fn stop(&mut self) -> Result<(), ArmError> {
@@ -177,6 +212,16 @@ pub fn tool0_from_tcp(w: &World) -> Isometry3<f64> {
             body_from_tool0.inverse() * body_from_tcp
         }
         _ => Isometry3::translation(0.0, 0.0, 0.16),
+    }
+}
+
+fn check_force(force_n: f64) -> Result<(), GripperError> {
+    if force_n.is_finite() && force_n > 0.0 {
+        Ok(())
+    } else {
+        Err(GripperError::Fault(format!(
+            "grip force {force_n} N: expected > 0"
+        )))
     }
 }
 
@@ -270,12 +315,21 @@ impl Gripper for SimGripper {
         Ok(GripperState::Open)
     }
 
+    fn start_open(&mut self) -> Result<(), GripperError> {
+        lock(&self.world).command_gripper(GripperCommand::Open);
+        Ok(())
+    }
+
+    fn start_close(&mut self, force_n: f64) -> Result<(), GripperError> {
+        check_force(force_n)?;
+        lock(&self.world).command_gripper(GripperCommand::Close {
+            torque_nm: force_n * self.finger_length_m,
+        });
+        Ok(())
+    }
+
     fn close(&mut self, force_n: f64, timeout_secs: f64) -> Result<GripperState, GripperError> {
-        if !(force_n.is_finite() && force_n > 0.0) {
-            return Err(GripperError::Fault(format!(
-                "grip force {force_n} N: expected > 0"
-            )));
-        }
+        check_force(force_n)?;
         let mut w = lock(&self.world);
         w.command_gripper(GripperCommand::Close {
             torque_nm: force_n * self.finger_length_m,

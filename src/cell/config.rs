@@ -209,6 +209,27 @@ pub struct MotionConfig {
     pub clearance_z_m: f64,
     pub move_timeout_s: f64,
     pub gripper_timeout_s: f64,
+    /// Blend radius at the pick's corners, metres of TCP way (0: every move stops on its
+    /// target, as the reference cell's did): over the object at the clearance height, at the
+    /// pre-grasp, at the top of the lift, over the bin, and where the arm rises out of the bin.
+    /// Each is cut to half the moves it joins and to what keeps a held object over the ones
+    /// on the belt; a corner whose blended way would pass through an object seen is not
+    /// blended. On a running belt the approach is not blended (the last look is taken at the
+    /// pre-grasp), the transfer is.
+    pub blend_m: f64,
+    /// After a pick the arm stays in the bin where it let go, out of the camera's view: the
+    /// next frame is taken and decided there, and the next pick starts from there (up out of
+    /// the bin and on over the belt) instead of by way of home. Home is where the arm waits
+    /// when there is nothing to pick, and where it goes after a failed pick.
+    pub next_from_bin: bool,
+    /// The arm leaves the bin as soon as the fingers are told to open (the object drops as
+    /// they part) instead of once they are open; they are open before the next descent.
+    pub leave_while_opening: bool,
+    /// On a still belt the fingers start closing as the descent begins, where they take
+    /// longer to reach the object's widest extent than the descent takes (by
+    /// `close_margin_s`), so that they meet it only once the TCP is down.
+    pub close_during_descent: bool,
+    pub close_margin_s: f64,
 }
 
 impl Default for MotionConfig {
@@ -222,6 +243,11 @@ impl Default for MotionConfig {
             clearance_z_m: 0.5,
             move_timeout_s: 30.0,
             gripper_timeout_s: 3.0,
+            blend_m: 0.0,
+            next_from_bin: false,
+            leave_while_opening: false,
+            close_during_descent: false,
+            close_margin_s: 0.05,
         }
     }
 }

@@ -86,6 +86,15 @@ pub enum CellEvent {
     },
     /// Back home after a pick, with how long it took.
     Home { time_s: f64, cycle_s: f64 },
+    /// A path of the pick chosen runs unblended: its blended way failed a check.
+    Unblended {
+        time_s: f64,
+        path: String,
+        reason: String,
+    },
+    /// A pick's cycle ended in the bin, where the object was let go and where the next one
+    /// starts (`motion.next_from_bin`), with how long it took.
+    InBin { time_s: f64, cycle_s: f64 },
     /// Every object in a frame moved at another speed than the belt's tracks before them
     /// showed: the belt changed speed (m/s in the belt plane).
     BeltChanged {
@@ -142,6 +151,8 @@ impl CellEvent {
             | CellEvent::Unlocked { time_s, .. }
             | CellEvent::Refused { time_s, .. }
             | CellEvent::Home { time_s, .. }
+            | CellEvent::InBin { time_s, .. }
+            | CellEvent::Unblended { time_s, .. }
             | CellEvent::BeltChanged { time_s, .. }
             | CellEvent::CameraLost { time_s, .. }
             | CellEvent::CameraBack { time_s, .. }

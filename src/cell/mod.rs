@@ -16,6 +16,7 @@
 //! - `events.rs`, `clock.rs`: what it reports, and the time it runs on.
 
 pub mod arm_body;
+pub mod blends;
 pub mod calibrate;
 pub mod clock;
 pub mod config;

@@ -3,12 +3,14 @@
 //! The plan's durations are what a moving object's intercept is timed with.
 
 use super::arm_body::{ArmBody, fixture_shape};
+use super::blends::{BlendInput, Corners};
 use super::config::CellConfig;
 use super::grasp::Grasp;
 use super::refusal::{MoveRefusal, PickRefusal, PlanStage};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use std::f64::consts::PI;
 use twinpick_robot::cartesian::LinearMove;
+use twinpick_robot::path::BlendedPath;
 use twinpick_robot::planner::MotionModel;
 use twinpick_robot::safety::SafetyEnvelope;
 use twinpick_robot::ur::{forward, inverse_on_branch};
@@ -53,6 +55,9 @@ impl Step {
 /// The pick's moves, in the order the cycle makes them.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PickPlan {
+    /// Straight up out of the bin to the clearance height, when the pick starts where the
+    /// last one let go.
+    pub rise: Option<Step>,
     /// Over the object at the clearance height.
     pub to_high: Step,
     /// Down to the pre-grasp pose, the approach height over the grasp.
@@ -68,6 +73,15 @@ pub struct PickPlan {
     /// height) and the way home starts from (over the bin).
     pub transfer_from: [f64; 6],
     pub home_from: [f64; 6],
+    /// The joints at the top of the lift, where the carry starts.
+    pub lifted_at: [f64; 6],
+    /// Where the moves blend into each other, and the blended paths as planned and checked
+    /// (none: unblended).
+    pub corners: Corners,
+    pub approach: Option<BlendedPath>,
+    pub carry: Option<BlendedPath>,
+    /// The paths asked to blend that run unblended instead, and why.
+    pub unblended: Vec<(&'static str, String)>,
 }
 
 impl PickPlan {
@@ -88,7 +102,10 @@ impl PickPlan {
 
     /// From the start to the grasp pose, seconds.
     pub fn time_to_grasp_s(&self) -> f64 {
-        self.to_high.duration_s() + self.to_pre_grasp.duration_s() + self.descend.duration_s()
+        self.rise.as_ref().map_or(0.0, Step::duration_s)
+            + self.to_high.duration_s()
+            + self.to_pre_grasp.duration_s()
+            + self.descend.duration_s()
     }
 }
 
@@ -175,7 +192,7 @@ impl Planner {
         path
     }
 
-    fn check(&self, path: &[(f64, [f64; 6])]) -> Result<(), MoveRefusal> {
+    pub(super) fn check(&self, path: &[(f64, [f64; 6])]) -> Result<(), MoveRefusal> {
         self.envelope
             .check(&self.model.params, &self.tool0_from_tcp, path)?;
         if let Some(body) = &self.body {
@@ -247,18 +264,32 @@ impl Planner {
     }
 
     /// Every move of a pick of `grasp` from joints `q0`, with `release_z` where the TCP lets go
-    /// over the bin.
+    /// over the bin; blended as `blends` asks (none: every move stops on its target).
     pub fn pick(
         &self,
         q0: [f64; 6],
         grasp: &Grasp,
         release_z: f64,
         config: &CellConfig,
+        blends: Option<&BlendInput>,
     ) -> Result<PickPlan, PickRefusal> {
         let m = &config.motion;
         let at = |p: Point3<f64>| tool_down(p, grasp.yaw_rad);
         let pre = grasp.tcp_m + Vector3::z() * m.approach_height_m;
         let at_stage = |stage| move |refusal| PickRefusal { stage, refusal };
+        let start_joints = q0;
+        // Where the last pick let go, in the bin: straight up out of it first.
+        let start = self.tcp_of(&q0);
+        let (rise, q0) = if m.next_from_bin && start.translation.z < m.clearance_z_m - 1e-3 {
+            let mut top = start;
+            top.translation.z = m.clearance_z_m;
+            let (step, q_top) = self
+                .line(q0, &top, m.fast_linear_speed_mps)
+                .map_err(at_stage(PlanStage::Retreat))?;
+            (Some(step), q_top)
+        } else {
+            (None, q0)
+        };
         // Over the object at the clearance height, or as high as the arm reaches there: at the
         // far end of the belt the clearance height is out of reach, the pre-grasp is not.
         let mut high = Point3::new(pre.x, pre.y, pre.z.max(m.clearance_z_m));
@@ -300,7 +331,8 @@ impl Planner {
         let home = self
             .joints(q_up, config.home_joints, m.speed_scale)
             .map_err(at_stage(PlanStage::Home))?;
-        Ok(PickPlan {
+        let mut plan = PickPlan {
+            rise,
             to_high,
             to_pre_grasp,
             descend,
@@ -312,7 +344,16 @@ impl Planner {
             home,
             transfer_from: q_clear,
             home_from: q_up,
-        })
+            lifted_at: q_lift,
+            corners: Corners::default(),
+            approach: None,
+            carry: None,
+            unblended: Vec::new(),
+        };
+        if let Some(input) = blends {
+            self.blend(&mut plan, start_joints, input);
+        }
+        Ok(plan)
     }
 }
 
@@ -350,7 +391,7 @@ mod tests {
             yaw_rad: 0.3,
         };
         let plan = planner
-            .pick(config.home_joints, &grasp, 0.2, &config)
+            .pick(config.home_joints, &grasp, 0.2, &config, None)
             .expect("a plan");
         let m = config.motion;
         let pre = grasp.tcp_m + Vector3::z() * m.approach_height_m;
@@ -379,7 +420,7 @@ mod tests {
             yaw_rad: -1.0,
         };
         let plan = planner(&config)
-            .pick(config.home_joints, &grasp, 0.2, &config)
+            .pick(config.home_joints, &grasp, 0.2, &config, None)
             .expect("a plan");
         let before = [&plan.to_high, &plan.to_pre_grasp, &plan.descend];
         assert!(before.iter().all(|s| s.duration_s() > 0.0), "{before:?}");
@@ -397,7 +438,7 @@ mod tests {
             yaw_rad: 0.0,
         };
         let plan = planner(&config)
-            .pick(config.home_joints, &grasp, 5.0, &config)
+            .pick(config.home_joints, &grasp, 5.0, &config, None)
             .expect("a plan");
         let over = Point3::from(config.bin.over_m);
         assert!((line_end(&plan.lower).translation.vector - over.coords).norm() < 1e-9);
@@ -412,7 +453,7 @@ mod tests {
             yaw_rad: 0.0,
         };
         let reason = planner(&config)
-            .pick(config.home_joints, &grasp, 0.2, &config)
+            .pick(config.home_joints, &grasp, 0.2, &config, None)
             .expect_err("below the floor");
         assert_eq!(reason.stage, PlanStage::Descend, "{reason}");
         assert!(reason.to_string().starts_with("descend: "), "{reason}");
@@ -426,7 +467,7 @@ mod tests {
             yaw_rad: 0.0,
         };
         let reason = planner(&config)
-            .pick(config.home_joints, &grasp, 0.2, &config)
+            .pick(config.home_joints, &grasp, 0.2, &config, None)
             .expect_err("out of reach");
         assert_eq!(reason.stage, PlanStage::PreGrasp, "{reason}");
         assert!(reason.to_string().starts_with("pre-grasp: "), "{reason}");

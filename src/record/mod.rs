@@ -336,7 +336,10 @@ impl Observer for Recorder {
                 );
                 c.executed.clear();
             }
-            CellEvent::Home { .. } | CellEvent::Failed { .. } | CellEvent::Released { .. } => {
+            CellEvent::Home { .. }
+            | CellEvent::InBin { .. }
+            | CellEvent::Failed { .. }
+            | CellEvent::Released { .. } => {
                 let strip = c.executed.clone();
                 if strip.len() >= 2 {
                     log(

@@ -158,11 +158,13 @@ pub fn cycles(report: &RunReport) -> Vec<CyclePhases> {
                     marks.clear();
                     continue;
                 }
-                CellEvent::Home { time_s, cycle_s } => {
+                CellEvent::Home { time_s, cycle_s } | CellEvent::InBin { time_s, cycle_s } => {
                     let start = time_s - cycle_s;
                     let mut phases: Vec<(&'static str, f64)> =
                         marks.iter().map(|&(p, t)| (p, t - start)).collect();
-                    phases.push(("home", *cycle_s));
+                    if matches!(e, CellEvent::Home { .. }) {
+                        phases.push(("home", *cycle_s));
+                    }
                     out.push(CyclePhases {
                         trial,
                         start_s: start,

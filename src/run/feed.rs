@@ -80,9 +80,10 @@ impl TimeSplit {
     /// What the time after `event` until the next one was spent on.
     fn slot(&mut self, event: &CellEvent) -> &mut f64 {
         match event {
-            CellEvent::Perceived { .. } | CellEvent::Home { .. } | CellEvent::Skipped { .. } => {
-                &mut self.perception_s
-            }
+            CellEvent::Perceived { .. }
+            | CellEvent::Home { .. }
+            | CellEvent::InBin { .. }
+            | CellEvent::Skipped { .. } => &mut self.perception_s,
             CellEvent::Idle { .. }
             | CellEvent::CameraLost { .. }
             | CellEvent::DepthHoles { .. }
@@ -95,6 +96,7 @@ impl TimeSplit {
             CellEvent::Chosen { .. }
             | CellEvent::AtPreGrasp { .. }
             | CellEvent::Refined { .. }
+            | CellEvent::Unblended { .. }
             | CellEvent::Lifted { .. }
             | CellEvent::Released { .. }
             | CellEvent::Failed { .. }

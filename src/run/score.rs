@@ -371,7 +371,7 @@ impl Observer for Scorer {
                     a.failure = Some(format!("{}: {reason}", format!("{stage:?}").to_lowercase()));
                 }
             }
-            CellEvent::Home { cycle_s, .. } => {
+            CellEvent::Home { cycle_s, .. } | CellEvent::InBin { cycle_s, .. } => {
                 if let Some(a) = self.attempts.last_mut()
                     && a.cycle_s.is_none()
                 {

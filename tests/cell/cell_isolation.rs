@@ -8,7 +8,7 @@ use twinpick::cell::{Cell, Clock, Cycle, EventLog};
 use twinpick::scenario::Scenario;
 use twinpick::twin::TwinParts;
 use twinpick_perception::{Camera, CameraError, RgbdFrame};
-use twinpick_robot::{Arm, ArmError, Gripper, GripperError, GripperState, MoveSpeed};
+use twinpick_robot::{Arm, ArmError, Gripper, GripperError, GripperState, MoveSpeed, PathMove};
 use twinpick_sim::world::{lock, share};
 use twinpick_sim::{ObjectState, World};
 
@@ -55,6 +55,9 @@ impl Arm for OnlyArm {
     ) -> Result<(), ArmError> {
         self.0.move_linear(pose, speed, t)
     }
+    fn move_path(&mut self, moves: &[PathMove], s: MoveSpeed, t: f64) -> Result<(), ArmError> {
+        self.0.move_path(moves, s, t)
+    }
     fn stop(&mut self) -> Result<(), ArmError> {
         self.0.stop()
     }
@@ -78,6 +81,12 @@ impl Arm for OnlyArm {
 impl Gripper for OnlyGripper {
     fn open(&mut self, t: f64) -> Result<GripperState, GripperError> {
         self.0.open(t)
+    }
+    fn start_open(&mut self) -> Result<(), GripperError> {
+        self.0.start_open()
+    }
+    fn start_close(&mut self, force_n: f64) -> Result<(), GripperError> {
+        self.0.start_close(force_n)
     }
     fn close(&mut self, force_n: f64, t: f64) -> Result<GripperState, GripperError> {
         self.0.close(force_n, t)

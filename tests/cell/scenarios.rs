@@ -7,7 +7,7 @@
 use crate::common::{classifier, scenario};
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex, OnceLock, PoisonError};
-use twinpick::cell::Silent;
+use twinpick::cell::{CellEvent, Silent};
 use twinpick::report::table;
 use twinpick::run::{Backend, Faults, RunReport, run_scenario_on};
 use twinpick::scenario::Scenario;
@@ -126,13 +126,21 @@ fn empty_belt_never_leaves_home() {
 }
 
 #[test]
-fn full_speed_cycles_under_eight_seconds() {
+fn full_speed_cycles_under_five_seconds() {
     let r = passes("full_speed");
     assert!(
-        r.totals.mean_cycle_s.is_some_and(|c| c <= 8.0),
+        r.totals.mean_cycle_s.is_some_and(|c| c < 5.0),
         "{}",
         table(&r)
     );
+    // Every pick ran its corners blended and went on from the bin, never by way of home.
+    let events = &r.events[0];
+    let count = |f: fn(&CellEvent) -> bool| events.iter().filter(|e| f(e)).count();
+    let picks = count(|e| matches!(e, CellEvent::Released { .. }));
+    assert_eq!(picks, r.totals.grasp.successes, "{}", table(&r));
+    assert_eq!(count(|e| matches!(e, CellEvent::InBin { .. })), picks);
+    assert_eq!(count(|e| matches!(e, CellEvent::Home { .. })), 0);
+    assert_eq!(count(|e| matches!(e, CellEvent::Unblended { .. })), 0);
 }
 
 #[test]

@@ -4,10 +4,11 @@
 //! says why not.
 
 use super::link::{LinkError, PLAYING, RobotState, UrLink};
-use crate::arm::{Arm, ArmError, MoveSpeed, SafetyLatch, SafetyReading};
+use crate::arm::{Arm, ArmError, MoveSpeed, PathMove, PathTarget, SafetyLatch, SafetyReading};
 use crate::cartesian::LinearMove;
 use crate::dashboard::{Command as DashboardCommand, RobotMode, SafetyMode};
 use crate::motion::{movej_arguments, plan_movej};
+use crate::path::plan_path;
 use crate::planner::MotionModel;
 use crate::ur::forward;
 use crate::urscript::{Instruction, Program, Target};
@@ -131,17 +132,21 @@ impl UrArm {
         let _ = self.link.send_script(&program.to_script());
     }
 
-    /// Sends `instruction` as a program of its own and follows it to `goal`.
+    /// Sends `instructions` as a program of their own and follows it to `goal`.
     fn execute(
         &self,
-        instruction: Instruction,
+        instructions: Vec<Instruction>,
         goal: Goal,
         sent: &RobotState,
         timeout_secs: f64,
     ) -> Result<(), ArmError> {
         let program = Program {
             name: Some("twinpick_move".into()),
-            body: vec![(2, instruction)],
+            body: instructions
+                .into_iter()
+                .enumerate()
+                .map(|(k, i)| (k + 2, i))
+                .collect(),
         };
         let exceptions = self.link.exceptions_seen();
         self.link.send_script(&program.to_script()).map_err(lost)?;
@@ -253,7 +258,7 @@ impl Arm for UrArm {
             t: 0.0,
             r: 0.0,
         };
-        self.execute(instruction, Goal::Joints(goal), &state, timeout_secs)
+        self.execute(vec![instruction], Goal::Joints(goal), &state, timeout_secs)
     }
 
     fn move_linear(
@@ -278,7 +283,64 @@ impl Arm for UrArm {
             t: 0.0,
             r: 0.0,
         };
-        self.execute(instruction, Goal::Tcp(base_from_tcp), &state, timeout_secs)
+        self.execute(
+            vec![instruction],
+            Goal::Tcp(base_from_tcp),
+            &state,
+            timeout_secs,
+        )
+    }
+
+    fn move_path(
+        &mut self,
+        moves: &[PathMove],
+        speed: MoveSpeed,
+        timeout_secs: f64,
+    ) -> Result<(), ArmError> {
+        speed.check()?;
+        let Some(last) = moves.last() else {
+            return Ok(());
+        };
+        let state = self.ready_state()?;
+        let scale = speed.scale * self.link.config.speed_scale;
+        let path = plan_path(
+            &self.model,
+            &self.tool0_from_tcp(&state),
+            state.q,
+            &speed.cap_lines(moves),
+            scale,
+            speed.tool_acceleration_mps2,
+        )
+        .map_err(ArmError::from_planning)?;
+        self.check_envelope(&state, &path.samples)?;
+        let instructions = path
+            .moves
+            .iter()
+            .map(|m| {
+                if m.linear {
+                    Instruction::MoveL {
+                        target: Target::Pose(pose_vector(&m.tcp)),
+                        a: m.a,
+                        v: m.v,
+                        t: 0.0,
+                        r: m.blend_m,
+                    }
+                } else {
+                    Instruction::MoveJ {
+                        target: Target::Joints(m.joints),
+                        a: m.a,
+                        v: m.v,
+                        t: 0.0,
+                        r: m.blend_m,
+                    }
+                }
+            })
+            .collect();
+        let goal = match last.target {
+            PathTarget::Joints(q) => Goal::Joints(q),
+            PathTarget::Line { tcp, .. } => Goal::Tcp(tcp),
+        };
+        self.execute(instructions, goal, &state, timeout_secs)
     }
 
     fn stop(&mut self) -> Result<(), ArmError> {

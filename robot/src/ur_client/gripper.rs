@@ -7,6 +7,10 @@ use crate::arm::{Gripper, GripperError, GripperState};
 use crate::urscript::{Instruction, OutputBank, Program};
 use std::sync::Arc;
 
+/// A controller shows a program's output within a few of its cycles; this long without it,
+/// the command was lost.
+const OUTPUT_SHOWN_S: f64 = 2.0;
+
 fn lost(e: LinkError) -> GripperError {
     GripperError::ConnectionLost(e.0)
 }
@@ -19,6 +23,16 @@ pub struct UrGripper {
 impl UrGripper {
     pub fn new(link: Arc<UrLink>) -> Self {
         UrGripper { link }
+    }
+
+    fn check_force(&self, force_n: f64) -> Result<(), GripperError> {
+        let max = self.link.config.gripper.max_force_n;
+        if !(force_n.is_finite() && force_n > 0.0 && force_n <= max) {
+            return Err(GripperError::Fault(format!(
+                "grip force {force_n} N: expected above 0 and at most the gripper's {max} N"
+            )));
+        }
+        Ok(())
     }
 
     fn bit(bits: u64, bit: u8) -> bool {
@@ -44,10 +58,13 @@ impl UrGripper {
         }
     }
 
+    /// Sets the outputs and waits until the controller shows them, and, when `settle`, until
+    /// the fingers have stopped.
     fn command(
         &self,
         close: bool,
         force_n: f64,
+        settle: bool,
         timeout_secs: f64,
     ) -> Result<GripperState, GripperError> {
         let io = self.link.config.gripper.clone();
@@ -86,7 +103,7 @@ impl UrGripper {
             }
             // The inputs mean the new command only once the output shows it.
             if self.closing(&state) == close
-                && Self::bit(state.digital_inputs, io.settled_input_bit)
+                && (!settle || Self::bit(state.digital_inputs, io.settled_input_bit))
             {
                 return Ok(self.state_of(&state));
             }
@@ -99,17 +116,24 @@ impl UrGripper {
 
 impl Gripper for UrGripper {
     fn open(&mut self, timeout_secs: f64) -> Result<GripperState, GripperError> {
-        self.command(false, 0.0, timeout_secs)
+        self.command(false, 0.0, true, timeout_secs)
+    }
+
+    /// Returns once the controller shows the output off: a program sent before it ran would
+    /// replace the one that sets it.
+    fn start_open(&mut self) -> Result<(), GripperError> {
+        self.command(false, 0.0, false, OUTPUT_SHOWN_S).map(|_| ())
     }
 
     fn close(&mut self, force_n: f64, timeout_secs: f64) -> Result<GripperState, GripperError> {
-        let max = self.link.config.gripper.max_force_n;
-        if !(force_n.is_finite() && force_n > 0.0 && force_n <= max) {
-            return Err(GripperError::Fault(format!(
-                "grip force {force_n} N: expected above 0 and at most the gripper's {max} N"
-            )));
-        }
-        self.command(true, force_n, timeout_secs)
+        self.check_force(force_n)?;
+        self.command(true, force_n, true, timeout_secs)
+    }
+
+    fn start_close(&mut self, force_n: f64) -> Result<(), GripperError> {
+        self.check_force(force_n)?;
+        self.command(true, force_n, false, OUTPUT_SHOWN_S)
+            .map(|_| ())
     }
 
     fn state(&self) -> Result<GripperState, GripperError> {

@@ -6,9 +6,9 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use std::f64::consts::PI;
 use twinpick_robot::motion::{DynamicLimits, plan_joint_move};
 use twinpick_robot::ur::{JointLimits, UrParameters, forward, inverse_on_branch};
-use twinpick_robot::{Arm, ArmError, MoveSpeed};
+use twinpick_robot::{Arm, ArmError, MoveSpeed, PathMove, PathTarget};
 use twinpick_sim::world::ArmPath;
-use twinpick_sim::world::share;
+use twinpick_sim::world::{lock, share};
 use twinpick_sim::{EventKind, SimArm};
 
 fn tcp_of(q: &[f64; 6]) -> Isometry3<f64> {
@@ -260,4 +260,80 @@ fn the_speed_slider_slows_the_move_along_the_same_path() {
     assert!(still, "the arm moved at speed 0");
     w.set_speed_fraction(1.0);
     assert!(time_to_arrive(&mut w) < planned + 1.0);
+}
+
+/// A joint move over the belt and a line down from there, blended within `blend_m` into each
+/// other.
+fn over_and_down(blend_m: f64) -> ([f64; 6], Isometry3<f64>, Vec<PathMove>) {
+    let over = [0.4, -1.2, 1.5, -1.87, -PI / 2.0, 0.0];
+    let mut below = tcp_of(&over);
+    below.translation.vector.z -= 0.3;
+    let moves = vec![
+        PathMove {
+            target: PathTarget::Joints(over),
+            blend_m,
+        },
+        PathMove {
+            target: PathTarget::Line {
+                tcp: below,
+                max_speed_mps: 1.0,
+            },
+            blend_m: 0.0,
+        },
+    ];
+    (over, below, moves)
+}
+
+fn quick() -> MoveSpeed {
+    MoveSpeed {
+        scale: 1.0,
+        max_tool_speed_mps: 1.0,
+        tool_acceleration_mps2: 4.0,
+    }
+}
+
+#[test]
+fn a_blended_path_ends_on_its_target_sooner_than_its_moves_one_by_one() {
+    let (over, below, moves) = over_and_down(0.1);
+    let one_by_one = {
+        let shared = share(world(""));
+        let mut arm = SimArm::new(shared.clone());
+        arm.move_joints(over, quick(), 30.0).expect("over");
+        arm.move_linear(below, quick(), 30.0).expect("down");
+        lock(&shared).time_s()
+    };
+    let shared = share(world(""));
+    let mut arm = SimArm::new(shared.clone());
+    arm.move_path(&moves, quick(), 30.0).expect("the path runs");
+    let blended = lock(&shared).time_s();
+    let at = arm.tcp_pose().expect("tcp");
+    let off = (at.translation.vector - below.translation.vector).norm();
+    assert!(off < 2e-3, "ended {:.1} mm off its target", off * 1e3);
+    assert!(
+        blended < one_by_one - 0.1,
+        "blended {blended:.2} s, one by one {one_by_one:.2} s"
+    );
+}
+
+#[test]
+fn a_path_with_a_goal_beyond_a_joint_limit_is_refused_before_it_moves() {
+    let shared = share(world(""));
+    let mut arm = SimArm::new(shared.clone());
+    let (mut over, _, mut moves) = over_and_down(0.1);
+    over[3] = 7.0;
+    moves[0].target = PathTarget::Joints(over);
+    let start = arm.joint_positions().expect("joints");
+    let err = arm
+        .move_path(&moves, quick(), 30.0)
+        .expect_err("beyond joint 4's limit");
+    assert!(
+        matches!(err, ArmError::LimitViolation(ref m) if m.contains("joint 4")),
+        "{err}"
+    );
+    assert_eq!(arm.joint_positions().expect("joints"), start);
+    // Overlapping blends are the planner's refusal, named as such.
+    let (_, _, mut moves) = over_and_down(0.1);
+    moves[0].blend_m = 5.0;
+    let err = arm.move_path(&moves, quick(), 30.0).expect_err("overlap");
+    assert!(err.to_string().contains("would overlap"), "{err}");
 }

@@ -10,9 +10,11 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 use twinpick_frame::Camera;
 use twinpick_robot::secondary::{Message, split_message};
+use twinpick_robot::ur::{UrParameters, forward};
 use twinpick_robot::ur_client::{UrConfig, UrRobot};
-use twinpick_robot::{Arm, ArmError, Gripper, GripperState, MoveSpeed};
+use twinpick_robot::{Arm, ArmError, Gripper, GripperState, MoveSpeed, PathMove, PathTarget};
 use twinpick_sim::server::camera::TwinCamera;
+use twinpick_sim::server::controller::PLAYING;
 use twinpick_sim::server::{ServerConfig, TwinServer};
 use twinpick_sim::world::{lock, share};
 
@@ -571,4 +573,93 @@ fn safety_mode_changes_are_robot_messages() {
     assert_eq!(read_line(&mut d).trim_end(), "Protective stop releasing");
     let got = messages_until(&mut s, |m| !modes(m).is_empty());
     assert_eq!(modes(&got), [1], "normal again");
+}
+
+#[test]
+fn a_blended_path_goes_as_one_program_and_arrives_sooner_than_its_moves_one_by_one() {
+    let server = serve(true);
+    let robot = connect(&server);
+    let mut arm = robot.arm();
+    let start = robot.link.state().expect("state").q;
+    let mut over = start;
+    over[0] += 0.4;
+    let tool0 = forward(&UrParameters::UR10, &start);
+    let tool0_from_tcp = tool0.inverse() * arm.tcp_pose().expect("tcp");
+    let mut target = forward(&UrParameters::UR10, &over) * tool0_from_tcp;
+    target.translation.vector.z -= 0.15;
+    let moves = |blend_m| {
+        vec![
+            PathMove {
+                target: PathTarget::Joints(over),
+                blend_m,
+            },
+            PathMove {
+                target: PathTarget::Line {
+                    tcp: target,
+                    max_speed_mps: 0.5,
+                },
+                blend_m: 0.0,
+            },
+        ]
+    };
+    // Timed and watched by the controller's own clock, from its snapshots while the program
+    // plays: what the client's polling adds on a loaded machine does not count.
+    let mut took = Vec::new();
+    let mut slowest = Vec::new();
+    for blend_m in [0.0, 0.05] {
+        arm.move_joints(start, fast(), 20.0)
+            .expect("back to the start");
+        let snapshots = server.snapshots();
+        arm.move_path(&moves(blend_m), fast(), 20.0)
+            .expect("the path runs");
+        let playing: Vec<_> = snapshots
+            .try_iter()
+            .filter(|s| s.runtime_state == PLAYING)
+            .collect();
+        let (first, last) = (
+            playing.first().expect("played"),
+            playing.last().expect("played"),
+        );
+        took.push(last.time_s - first.time_s);
+        let n = playing.len();
+        slowest.push(
+            playing[n / 5..n * 4 / 5]
+                .iter()
+                .map(|s| s.qd.iter().fold(0.0_f64, |m, v| m.max(v.abs())))
+                .fold(f64::INFINITY, f64::min),
+        );
+        let at = lock(&server.world()).tcp_pose();
+        let off = (at.translation.vector - target.translation.vector).norm();
+        assert!(off < 2e-3, "r = {blend_m}: TCP {:.1} mm off", off * 1e3);
+    }
+    eprintln!("played {took:?} s, slowest joint rates {slowest:?} rad/s");
+    assert!(
+        took[1] < took[0] - 0.05,
+        "blended {:.2} s, stopping at the corner {:.2} s",
+        took[1],
+        took[0]
+    );
+    // Stopping at the corner, the joints stand still there; blended, never.
+    assert!(slowest[0] < 0.02 && slowest[1] > 0.05, "{slowest:?}");
+}
+
+#[test]
+fn the_fingers_told_to_close_or_open_go_on_while_the_client_does_something_else() {
+    let server = serve(true);
+    let robot = connect(&server);
+    let mut gripper = robot.gripper();
+    gripper.start_close(40.0).expect("told to close");
+    // The output is on before the call returns; the fingers are still on their way.
+    assert_ne!(gripper.state().expect("state"), GripperState::Open);
+    assert_eq!(
+        gripper.close(40.0, 5.0).expect("closed"),
+        GripperState::Closed
+    );
+    gripper.start_open().expect("told to open");
+    assert_eq!(gripper.state().expect("state"), GripperState::Open);
+    assert_eq!(gripper.open(5.0).expect("open"), GripperState::Open);
+    assert!(
+        gripper.start_close(1e4).is_err(),
+        "more than the gripper's force"
+    );
 }

@@ -3,6 +3,7 @@
 //! belt the tracked one the arm can meet first, at the intercept.
 
 use super::{Cell, CellError, Decided, FAILED_HERE_M, Target};
+use crate::cell::blends::BlendInput;
 use crate::cell::clock::Clock;
 use crate::cell::events::{CellEvent, Observer};
 use crate::cell::grasp::{Grasp, plan_grasp_among};
@@ -67,8 +68,8 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
                 .collect();
             let planned =
                 self.plan_pick(q, target, &others, yaw_now, None)
-                    .and_then(|(grasp, plan)| {
-                        self.transfer_clears(&plan, &neighbours)?;
+                    .and_then(|(grasp, mut plan)| {
+                        self.transfer_clears(&mut plan, &neighbours)?;
                         Ok((grasp, plan))
                     });
             self.planning_s += started.elapsed().as_secs_f64();
@@ -106,13 +107,47 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
     ) -> Result<(Grasp, PickPlan), Unpickable> {
         let grasp = plan_grasp_among(target, others, &self.config, yaw_now, fixed_yaw)?;
         let release = self.release_z(&grasp, target);
-        let plan = self.planner.pick(q, &grasp, release, &self.config)?;
+        let m = &self.config.motion;
+        // On a running belt the approach ends in a last look at the pre-grasp, timed by the
+        // unblended moves; the carry may blend.
+        let blends = BlendInput {
+            blend_m: m.blend_m,
+            speed_scale: m.speed_scale,
+            held_below_tcp_m: (grasp.tcp_m.z - target.centre_m.z).max(0.0),
+            others_top_z_m: others
+                .iter()
+                .map(|s| s.top_z_m())
+                .fold(target.top_z_m(), f64::max),
+        };
+        let mut plan = self
+            .planner
+            .pick(q, &grasp, release, &self.config, Some(&blends))?;
+        if self.config.tracking.enabled {
+            plan.unblend_approach(None);
+        }
         Ok((grasp, plan))
     }
 
     /// The transfer to the bin and the way home from it, held to the objects that stay on a
     /// still belt: the pick's other moves are the grasp's, checked among its neighbours there.
-    fn transfer_clears(&self, plan: &PickPlan, neighbours: &[Obstacle]) -> Result<(), Unpickable> {
+    /// A blended path that would pass through a neighbour is made unblended instead.
+    fn transfer_clears(
+        &self,
+        plan: &mut PickPlan,
+        neighbours: &[Obstacle],
+    ) -> Result<(), Unpickable> {
+        let blocked = |path: &Option<twinpick_robot::path::BlendedPath>| {
+            path.as_ref().and_then(|p| {
+                let joints: Vec<[f64; 6]> = p.samples.iter().map(|s| s.1).collect();
+                self.workspace.check_path(&joints, neighbours).err()
+            })
+        };
+        if let Some(b) = blocked(&plan.approach) {
+            plan.unblend_approach(Some(b.to_string()));
+        }
+        if let Some(b) = blocked(&plan.carry) {
+            plan.unblend_carry(b.to_string());
+        }
         let moves = [
             (PlanStage::Transfer, plan.transfer_from, &plan.to_bin),
             (PlanStage::Home, plan.home_from, &plan.home),

@@ -10,7 +10,9 @@ use crate::cell::workspace::Obstacle;
 use nalgebra::{Isometry3, Point3};
 use twinpick_perception::{Camera, CameraError};
 use twinpick_robot::ur::{JointLimits, UrParameters, forward, inverse_on_branch};
-use twinpick_robot::{Arm, ArmError, Gripper, GripperError, GripperState, MoveSpeed};
+use twinpick_robot::{
+    Arm, ArmError, Gripper, GripperError, GripperState, MoveSpeed, PathMove, PathTarget,
+};
 
 /// An arm that is where it was last sent, and tells which moves it was sent.
 pub(super) struct Puppet {
@@ -31,6 +33,15 @@ impl Arm for Puppet {
         let tool0 = tcp * self.tool0_from_tcp.inverse();
         self.q = inverse_on_branch(&UrParameters::UR10, &JointLimits::UR10, &tool0, &self.q)
             .map_err(|e| ArmError::Unreachable(e.to_string()))?;
+        Ok(())
+    }
+    fn move_path(&mut self, moves: &[PathMove], s: MoveSpeed, t: f64) -> Result<(), ArmError> {
+        for m in moves {
+            match m.target {
+                PathTarget::Joints(goal) => self.move_joints(goal, s, t)?,
+                PathTarget::Line { tcp, .. } => self.move_linear(tcp, s, t)?,
+            }
+        }
         Ok(())
     }
     fn stop(&mut self) -> Result<(), ArmError> {
@@ -60,6 +71,12 @@ pub(super) struct Hand;
 impl Gripper for Hand {
     fn open(&mut self, _: f64) -> Result<GripperState, GripperError> {
         Ok(GripperState::Open)
+    }
+    fn start_open(&mut self) -> Result<(), GripperError> {
+        Ok(())
+    }
+    fn start_close(&mut self, _: f64) -> Result<(), GripperError> {
+        Ok(())
     }
     fn close(&mut self, _: f64, _: f64) -> Result<GripperState, GripperError> {
         Ok(GripperState::Closed)

@@ -190,6 +190,14 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
         })
     }
 
+    /// Whether the arm is where it waits between picks.
+    fn at_rest(&self) -> Result<bool, CellError> {
+        let q = self.arm.joint_positions()?;
+        Ok(q.iter()
+            .zip(&self.rest_joints)
+            .all(|(a, b)| (a - b).abs() < 1e-3))
+    }
+
     pub fn config(&self) -> &CellConfig {
         &self.config
     }
@@ -485,6 +493,10 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
             observer.event(&CellEvent::Idle {
                 time_s: self.clock.now_s(),
             });
+            // Nothing to pick from the bin: the arm waits at home, as ever.
+            if self.config.motion.next_from_bin && !self.at_rest()? {
+                self.go_home(observer)?;
+            }
             // Watching a running belt, the next look comes as soon as the next frame.
             let wait = if self.config.tracking.enabled {
                 self.config.tracking.frame_interval_s
@@ -506,6 +518,13 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
             yaw_rad: target.grasp.yaw_rad,
             intercept_s: target.intercept_s,
         });
+        for (path, reason) in &target.plan.unblended {
+            observer.event(&CellEvent::Unblended {
+                time_s: self.clock.now_s(),
+                path: (*path).to_string(),
+                reason: reason.clone(),
+            });
+        }
         // The target goes into the gripper, or is where the pick failed: the way home is
         // checked against the others.
         if let Some(seen) = self.seen.as_mut() {
@@ -539,6 +558,14 @@ impl<'p, C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'p, C, A, G, K> {
                 }
             }
         };
+        if outcome == Cycle::Picked && self.config.motion.next_from_bin {
+            self.descent_xy = None;
+            observer.event(&CellEvent::InBin {
+                time_s: self.clock.now_s(),
+                cycle_s: self.clock.now_s() - started,
+            });
+            return Ok(outcome);
+        }
         self.go_home(observer)?;
         observer.event(&CellEvent::Home {
             time_s: self.clock.now_s(),

@@ -9,7 +9,8 @@ use crate::cell::plan::{Step, tool_down};
 use crate::cell::track::LineFit;
 use std::time::Instant;
 use twinpick_perception::Camera;
-use twinpick_robot::{Arm, ArmError, Gripper, GripperError, GripperState};
+use twinpick_robot::path::BlendedPath;
+use twinpick_robot::{Arm, ArmError, Gripper, GripperError, GripperState, PathMove};
 
 /// A failed step: where, why, and whether the arm stopped itself.
 pub(super) struct StepFailure {
@@ -82,6 +83,66 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
         }
     }
 
+    /// Moves along `moves` as one path (see [`make`](Self::make)); stopped with the object in
+    /// hand, the cell unlocks and sends the moves still ahead, from the one it stopped on.
+    fn make_path(
+        &mut self,
+        moves: &[PathMove],
+        planned: Option<&BlendedPath>,
+        stage: PickStage,
+        observer: &mut dyn Observer,
+    ) -> Result<(), StepFailure> {
+        let in_hand = matches!(stage, PickStage::Transfer);
+        self.heed_safety(observer).map_err(|e| StepFailure {
+            stage,
+            reason: e.to_string(),
+            protective_stop: false,
+        })?;
+        let m = self.config.motion;
+        let speed = self.speed(m.fast_linear_speed_mps);
+        match self.arm.move_path(moves, speed, m.move_timeout_s) {
+            Err(stop @ ArmError::ProtectiveStop(_)) if in_hand => {
+                self.unlock_if_stopped(&stop, observer)
+                    .map_err(|e| StepFailure {
+                        stage,
+                        reason: e.to_string(),
+                        protective_stop: true,
+                    })?;
+                let q = self.arm.joint_positions().map_err(arm_failure(stage))?;
+                let from = planned.map_or(0, |p| p.ahead_of(&q));
+                self.arm
+                    .move_path(&moves[from..], speed, m.move_timeout_s)
+                    .map_err(arm_failure(stage))
+            }
+            result => result.map_err(arm_failure(stage)),
+        }
+    }
+
+    /// Whether the fingers, told to close as the descent begins, would still be short of the
+    /// object's widest extent when the TCP is down.
+    fn closes_on_the_way_down(&self, target: &Target) -> bool {
+        let m = self.config.motion;
+        let s = &target.sighting;
+        let widest = s
+            .sphere_radius_m
+            .unwrap_or_else(|| s.half_long_m.hypot(s.half_across_m));
+        m.close_during_descent
+            && self.config.gripper.time_to_meet_s(widest) - m.close_margin_s
+                >= target.plan.descend.duration_s()
+    }
+
+    /// The fingers open: at once, or told to and left to it when the arm may leave meanwhile.
+    fn release_grip(&mut self, stage: PickStage) -> Result<(), StepFailure> {
+        if self.config.motion.leave_while_opening {
+            self.gripper.start_open().map_err(gripper_failure(stage))
+        } else {
+            self.gripper
+                .open(self.config.motion.gripper_timeout_s)
+                .map(|_| ())
+                .map_err(gripper_failure(stage))
+        }
+    }
+
     pub(super) fn pick(
         &mut self,
         target: &Target,
@@ -89,17 +150,42 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
     ) -> Result<(), StepFailure> {
         let m = self.config.motion;
         let plan = &target.plan;
-        self.gripper
-            .open(m.gripper_timeout_s)
-            .map_err(gripper_failure(PickStage::PreGrasp))?;
-        self.make(&plan.to_high, PickStage::PreGrasp, observer)?;
-        self.make(&plan.to_pre_grasp, PickStage::PreGrasp, observer)?;
+        self.release_grip(PickStage::PreGrasp)?;
+        if plan.approach_is_a_path() && !self.config.tracking.enabled {
+            let moves = plan.approach_moves();
+            self.make_path(
+                &moves,
+                plan.approach.as_ref(),
+                PickStage::PreGrasp,
+                observer,
+            )?;
+        } else {
+            if let Some(rise) = &plan.rise {
+                self.make(rise, PickStage::PreGrasp, observer)?;
+            }
+            self.make(&plan.to_high, PickStage::PreGrasp, observer)?;
+            self.make(&plan.to_pre_grasp, PickStage::PreGrasp, observer)?;
+        }
+        // Told to open as the arm left the bin, the fingers are open by now; not down on an
+        // object before they are.
+        if m.leave_while_opening {
+            self.gripper
+                .open(m.gripper_timeout_s)
+                .map_err(gripper_failure(PickStage::PreGrasp))?;
+        }
         observer.event(&CellEvent::AtPreGrasp {
             time_s: self.clock.now_s(),
         });
         match (target.intercept_s, target.velocity) {
             (Some(at), Some(v)) => self.descend_to_meet(target, at, v, observer)?,
-            _ => self.make(&plan.descend, PickStage::Descend, observer)?,
+            _ => {
+                if self.closes_on_the_way_down(target) {
+                    self.gripper
+                        .start_close(self.config.grasp.force_n)
+                        .map_err(gripper_failure(PickStage::Descend))?;
+                }
+                self.make(&plan.descend, PickStage::Descend, observer)?
+            }
         }
         if let Some(at) = target.intercept_s {
             let meet = self.config.gripper.time_to_meet_s(
@@ -149,12 +235,25 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
         observer.event(&CellEvent::Lifted {
             time_s: self.clock.now_s(),
         });
+        if plan.carry_is_blended() {
+            // One path to the bin: its sensor is read before it leaves, with the object lifted.
+            self.wait_for_bin(observer).map_err(|e| StepFailure {
+                stage: PickStage::Transfer,
+                reason: e.to_string(),
+                protective_stop: false,
+            })?;
+            let moves = plan.carry_moves();
+            self.make_path(&moves, plan.carry.as_ref(), PickStage::Transfer, observer)?;
+            self.check_grip(PickStage::Transfer)?;
+        }
         // The grip is checked after each move of the transfer: what slipped out is looked for
         // again from home at once, not after the rest of the way to the bin.
-        for (k, step) in [&plan.clear, &plan.to_bin, &plan.lower]
-            .into_iter()
-            .enumerate()
-        {
+        let steps = if plan.carry_is_blended() {
+            Vec::new()
+        } else {
+            vec![&plan.clear, &plan.to_bin, &plan.lower]
+        };
+        for (k, step) in steps.into_iter().enumerate() {
             if k == 2 {
                 // Over the bin, with the object in hand: it goes in only once there is room.
                 self.wait_for_bin(observer).map_err(|e| StepFailure {
@@ -166,14 +265,15 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
             self.make(step, PickStage::Transfer, observer)?;
             self.check_grip(PickStage::Transfer)?;
         }
-        self.gripper
-            .open(m.gripper_timeout_s)
-            .map_err(gripper_failure(PickStage::Release))?;
+        self.release_grip(PickStage::Release)?;
         observer.event(&CellEvent::Released {
             time_s: self.clock.now_s(),
         });
         self.clock.wait(self.config.bin.settle_s);
-        self.make(&plan.retreat, PickStage::Release, observer)?;
+        // Staying in the bin, the arm rises out of it as the next pick's first move.
+        if !m.next_from_bin {
+            self.make(&plan.retreat, PickStage::Release, observer)?;
+        }
         Ok(())
     }
 
