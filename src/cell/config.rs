@@ -292,6 +292,9 @@ pub struct TrackingConfig {
     pub watch_m: Option<[f64; 3]>,
     /// A sighting joins a track when it lies this close to the track's prediction, metres.
     pub gate_m: f64,
+    /// The fastest the belt runs, m/s: a track seen once may have gone on downstream by as
+    /// much as this allows (its gate stretched along the belt), since it has no velocity yet.
+    pub max_belt_speed_mps: f64,
     /// Frames a track needs before its velocity is trusted.
     pub min_frames: usize,
     /// Time between the frames that estimate velocities, seconds.
@@ -319,6 +322,7 @@ impl Default for TrackingConfig {
             enabled: false,
             watch_m: None,
             gate_m: 0.05,
+            max_belt_speed_mps: 0.35,
             min_frames: 3,
             frame_interval_s: 0.25,
             still_below_mps: 0.01,

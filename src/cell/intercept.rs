@@ -195,6 +195,7 @@ mod tests {
             id,
             seen,
             last: can_at(last_at.x, last_at.y),
+            votes: Default::default(),
         }
     }
 

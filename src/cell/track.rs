@@ -15,11 +15,40 @@ pub struct Track {
     pub id: usize,
     /// When it was seen and where (its support centre), oldest first.
     pub seen: TimedPositions,
-    /// The latest sighting, for its class and shape.
+    /// The latest sighting, for its shape, named as the track's frames add up to: the class
+    /// whose confidences sum highest over them, with their mean over every frame.
     pub last: Sighting,
+    /// Each class's confidences summed over the track's frames.
+    pub votes: BTreeMap<String, f64>,
 }
 
 impl Track {
+    fn new(id: usize, time_s: f64, s: &Sighting) -> Track {
+        let mut track = Track {
+            id,
+            seen: Vec::new(),
+            last: s.clone(),
+            votes: BTreeMap::new(),
+        };
+        track.join(time_s, s);
+        track
+    }
+
+    /// `s`, seen at `time_s`, joins the track: one frame is one view, and a view that names the
+    /// object wrongly (half turned away, a glint) is outvoted by the others.
+    fn join(&mut self, time_s: f64, s: &Sighting) {
+        self.seen.push((time_s, s.centre_m));
+        if let Some(class) = &s.class {
+            *self.votes.entry(class.clone()).or_default() += f64::from(s.confidence);
+        }
+        let mut last = s.clone();
+        if let Some((class, sum)) = self.votes.iter().max_by(|a, b| a.1.total_cmp(b.1)) {
+            last.class = Some(class.clone());
+            last.confidence = (sum / self.seen.len() as f64) as f32;
+        }
+        self.last = last;
+    }
+
     /// Velocity along `direction` (the belt's, a unit vector), m/s: the belt moves objects
     /// only that way, so the noise across it is left out.
     pub fn velocity_along(&self, direction: &Vector3<f64>) -> Vector3<f64> {
@@ -181,16 +210,50 @@ pub struct Tracker {
     next_id: usize,
 }
 
+/// How far from a track's prediction a sighting may lie and still join it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gate {
+    pub radius_m: f64,
+    /// The belt's direction (a unit vector) and the fastest it runs, m/s: a track seen once
+    /// has no velocity yet, and may have gone on downstream by as much as that since.
+    pub along: Vector3<f64>,
+    pub max_speed_mps: f64,
+}
+
+impl Gate {
+    /// How far `p`, seen at `time_s`, lies from where `track` may be then.
+    fn distance(&self, track: &Track, p: &Point3<f64>, time_s: f64) -> f64 {
+        match track.seen.as_slice() {
+            [(t, last)] => {
+                let furthest = last + self.along * self.max_speed_mps * (time_s - t).max(0.0);
+                distance_to_segment(p, last, &furthest)
+            }
+            _ => (p - track.predict(time_s)).xy().norm(),
+        }
+    }
+}
+
+/// The distance in the belt plane from `p` to the segment from `a` to `b`.
+pub fn distance_to_segment(p: &Point3<f64>, a: &Point3<f64>, b: &Point3<f64>) -> f64 {
+    let (p, a, b) = (p.xy(), a.xy(), b.xy());
+    let ab = b - a;
+    let along = if ab.norm_squared() > 0.0 {
+        ((p - a).dot(&ab) / ab.norm_squared()).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (p - (a + ab * along)).norm()
+}
+
 impl Tracker {
-    /// Joins one frame's sightings to the tracks (nearest prediction first, within `gate_m`);
-    /// tracks not seen in this frame are dropped, as they left the view or were picked.
-    pub fn update(&mut self, time_s: f64, sightings: &[Sighting], gate_m: f64) {
+    /// Joins one frame's sightings to the tracks (nearest prediction first, within the
+    /// gate); tracks not seen in this frame are dropped, as they left the view or were picked.
+    pub fn update(&mut self, time_s: f64, sightings: &[Sighting], gate: &Gate) {
         let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
         for (ti, track) in self.tracks.iter().enumerate() {
-            let at = track.predict(time_s);
             for (si, s) in sightings.iter().enumerate() {
-                let d = (s.centre_m - at).xy().norm();
-                if d <= gate_m {
+                let d = gate.distance(track, &s.centre_m, time_s);
+                if d <= gate.radius_m {
                     pairs.push((d, ti, si));
                 }
             }
@@ -204,9 +267,7 @@ impl Tracker {
             }
             track_taken[ti] = true;
             sighting_taken[si] = true;
-            let track = &mut self.tracks[ti];
-            track.seen.push((time_s, sightings[si].centre_m));
-            track.last = sightings[si].clone();
+            self.tracks[ti].join(time_s, &sightings[si]);
         }
         let mut kept: Vec<Track> = self
             .tracks
@@ -216,11 +277,7 @@ impl Tracker {
             .collect();
         for (s, taken) in sightings.iter().zip(sighting_taken) {
             if !taken {
-                kept.push(Track {
-                    id: self.next_id,
-                    seen: vec![(time_s, s.centre_m)],
-                    last: s.clone(),
-                });
+                kept.push(Track::new(self.next_id, time_s, s));
                 self.next_id += 1;
             }
         }
@@ -233,6 +290,15 @@ mod tests {
     use super::*;
     use crate::cell::sight::can_at as at;
 
+    /// The shipped belt's gate: 5 cm, the belt along +y at up to 0.35 m/s.
+    fn gate() -> Gate {
+        Gate {
+            radius_m: 0.05,
+            along: Vector3::y(),
+            max_speed_mps: 0.35,
+        }
+    }
+
     #[test]
     fn two_objects_keep_their_tracks_and_velocities() {
         let mut tracker = Tracker::default();
@@ -243,7 +309,7 @@ mod tests {
             if k % 2 == 1 {
                 frame.reverse();
             }
-            tracker.update(t, &frame, 0.05);
+            tracker.update(t, &frame, &gate());
         }
         assert_eq!(tracker.tracks.len(), 2);
         for track in &tracker.tracks {
@@ -333,10 +399,63 @@ mod tests {
     #[test]
     fn a_sighting_beyond_the_gate_starts_a_new_track() {
         let mut tracker = Tracker::default();
-        tracker.update(0.0, &[at(0.7, 0.0)], 0.05);
-        tracker.update(0.25, &[at(0.7, 0.2)], 0.05);
+        tracker.update(0.0, &[at(0.7, 0.0)], &gate());
+        // Faster than the belt runs.
+        tracker.update(0.25, &[at(0.7, 0.2)], &gate());
         assert_eq!(tracker.tracks.len(), 1);
         assert_eq!(tracker.tracks[0].id, 1);
         assert_eq!(tracker.tracks[0].seen.len(), 1);
+        // Upstream, or across the belt, beyond the gate.
+        for moved_to in [at(0.7, 0.14), at(0.78, 0.2)] {
+            let before = tracker.tracks[0].id;
+            tracker.update(0.5, &[moved_to], &gate());
+            assert_ne!(tracker.tracks[0].id, before);
+        }
+    }
+
+    #[test]
+    fn a_track_is_named_as_its_frames_add_up_and_a_stray_view_is_outvoted() {
+        let named = |class: &str, confidence: f32, y: f64| {
+            let mut s = at(0.7, y);
+            s.class = Some(class.into());
+            s.confidence = confidence;
+            s
+        };
+        let mut tracker = Tracker::default();
+        let views = [
+            ("apple", 0.9),
+            ("ball", 0.95),
+            ("apple", 0.8),
+            ("apple", 0.7),
+        ];
+        for (k, (class, confidence)) in views.into_iter().enumerate() {
+            let t = 0.25 * k as f64;
+            tracker.update(t, &[named(class, confidence, 0.1 * t)], &gate());
+            let last = &tracker.tracks[0].last;
+            let want = if k == 1 { "ball" } else { "apple" };
+            assert_eq!(last.class.as_deref(), Some(want), "after frame {k}");
+        }
+        let last = &tracker.tracks[0].last;
+        // The apple's confidences over all four frames: 2.4 / 4.
+        assert!(
+            (f64::from(last.confidence) - 0.6).abs() < 1e-6,
+            "{}",
+            last.confidence
+        );
+        assert_eq!(tracker.tracks.len(), 1);
+    }
+
+    #[test]
+    fn an_object_at_a_third_of_a_metre_a_second_keeps_its_track_from_its_second_frame() {
+        // 7.5 cm a frame apart: beyond the gate of where it was, within what the belt allows.
+        let mut tracker = Tracker::default();
+        for k in 0..4 {
+            let t = 0.25 * f64::from(k);
+            tracker.update(t, &[at(0.7, -0.3 + 0.3 * t)], &gate());
+        }
+        assert_eq!(tracker.tracks.len(), 1);
+        let track = &tracker.tracks[0];
+        assert_eq!(track.seen.len(), 4);
+        assert!((track.velocity().y - 0.3).abs() < 1e-9);
     }
 }

@@ -307,6 +307,7 @@ mod tests {
             released: true,
             failure: None,
             cycle_s: Some(19.0),
+            knocked_over: false,
         }
     }
 

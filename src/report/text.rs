@@ -32,12 +32,14 @@ pub fn table(r: &RunReport) -> String {
     let _ = writeln!(s, "  positioning     {}", t.positioning);
     let _ = writeln!(s, "  grasp (in bin)  {}", t.grasp);
     let _ = writeln!(s, "  classification  {}", t.classification);
+    let _ = writeln!(s, "  decisions       {}", t.decisions);
     let _ = writeln!(s, "  detection       {}", t.detection);
     let _ = writeln!(
         s,
-        "  attempts {}, wrong picks {}, cycle mean {} (max {}), frame to decision mean {} (p95 {})",
+        "  attempts {}, wrong picks {}, knocked over {}, cycle mean {} (max {}), frame to decision mean {} (p95 {})",
         t.attempts,
         t.wrong_picks,
+        t.knocked_over,
         opt(t.mean_cycle_s, "s"),
         opt(t.max_cycle_s, "s"),
         opt(t.mean_frame_ms, "ms"),
@@ -175,12 +177,18 @@ pub fn markdown(output: &RunOutput, pictures: &[PathBuf]) -> String {
         ),
         ("grasp (wanted objects in the bin)", &t.grasp),
         ("classification (sightings, every frame)", &t.classification),
+        ("decisions (picks decided on the true class)", &t.decisions),
         ("detection (wanted objects seen)", &t.detection),
     ] {
         let _ = writeln!(s, "| {name} | {rate} |");
     }
     let _ = writeln!(s, "| attempts | {} |", t.attempts);
     let _ = writeln!(s, "| wrong picks | {} |", t.wrong_picks);
+    let _ = writeln!(
+        s,
+        "| standing objects knocked over by the approach | {} |",
+        t.knocked_over
+    );
     let _ = writeln!(
         s,
         "| cycle, mean / max (sim) | {} / {} |",

@@ -2,7 +2,7 @@
 //! events and looks into the world at each of them to see what they meant, which object the
 //! cell went for, how far the TCP was from it, where it ended.
 
-use crate::cell::{CellEvent, Observer};
+use crate::cell::{CellEvent, Observer, PickStage};
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 use twinpick_sim::world::{SharedWorld, World, lock};
@@ -42,7 +42,17 @@ pub struct Attempt {
     pub failure: Option<String>,
     /// Sim seconds from the capture to home again.
     pub cycle_s: Option<f64>,
+    /// Standing as modelled when the cell chose it (tipped under 20°), the object lay tipped
+    /// over 45° when the pick failed on the way down or at the close: the approach knocked it
+    /// over.
+    #[serde(default)]
+    pub knocked_over: bool,
 }
+
+/// Tipped less than this, an object stands as it was modelled to, degrees.
+const STANDING_DEG: f64 = 20.0;
+/// Tipped more than this, it was knocked over, degrees.
+const KNOCKED_DEG: f64 = 45.0;
 
 /// A wanted object the cell left alone, and why.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -123,6 +133,17 @@ pub struct Scorer {
     /// Where each object stood when the trial began, to see which ones the cell moved.
     start_xy: Vec<Option<Vector2<f64>>>,
     pub events: Vec<CellEvent>,
+    /// Whether the object of the latest attempt stood as modelled when it was chosen.
+    chosen_standing: bool,
+}
+
+/// How far object `id` is tipped from how it was modelled to stand, degrees.
+fn tilt_of(w: &World, id: usize) -> Option<f64> {
+    w.truth()
+        .objects
+        .iter()
+        .find(|o| o.id == id)
+        .map(|o| o.pose.tilt_deg())
 }
 
 /// Object `id`'s velocity in the belt plane.
@@ -158,6 +179,7 @@ impl Scorer {
             seen: Vec::new(),
             start_xy: Vec::new(),
             events: Vec::new(),
+            chosen_standing: false,
         }
     }
 
@@ -318,6 +340,9 @@ impl Observer for Scorer {
                 // A grasp where no object stands has no family and no instance: the empty
                 // names, with `wanted` false, are how the report shows a pick at nothing.
                 let family = model.map(|m| m.family.clone()).unwrap_or_default();
+                self.chosen_standing = object
+                    .and_then(|id| tilt_of(&w, id))
+                    .is_some_and(|t| t < STANDING_DEG);
                 let attempt = Attempt {
                     trial: self.trial,
                     object,
@@ -335,6 +360,7 @@ impl Observer for Scorer {
                     released: false,
                     failure: None,
                     cycle_s: None,
+                    knocked_over: false,
                 };
                 drop(w);
                 self.attempts.push(attempt);
@@ -364,11 +390,22 @@ impl Observer for Scorer {
                 }
             }
             CellEvent::Failed { stage, reason, .. } => {
+                let on_the_way_down = matches!(
+                    stage,
+                    PickStage::PreGrasp | PickStage::Descend | PickStage::Close
+                );
+                let tilt = match self.attempts.last().and_then(|a| a.object) {
+                    Some(id) if on_the_way_down && self.chosen_standing => {
+                        tilt_of(&lock(&self.world), id)
+                    }
+                    _ => None,
+                };
                 if let Some(a) = self.attempts.last_mut()
                     && a.failure.is_none()
                     && a.cycle_s.is_none()
                 {
                     a.failure = Some(format!("{}: {reason}", format!("{stage:?}").to_lowercase()));
+                    a.knocked_over = tilt.is_some_and(|t| t > KNOCKED_DEG);
                 }
             }
             CellEvent::Home { cycle_s, .. } | CellEvent::InBin { cycle_s, .. } => {

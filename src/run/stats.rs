@@ -16,6 +16,13 @@ pub struct Rate {
 /// z for a two-sided 95 % interval.
 const Z95: f64 = 1.959_963_984_540_054;
 
+impl Default for Rate {
+    /// None of none: what a report written before a measure existed reads as.
+    fn default() -> Rate {
+        Rate::new(0, 0)
+    }
+}
+
 impl Rate {
     pub fn new(successes: usize, trials: usize) -> Rate {
         if trials == 0 {

@@ -77,6 +77,13 @@ pub struct Totals {
     pub grasp: Rate,
     /// Object sightings classified as their true family, over every frame.
     pub classification: Rate,
+    /// Picks decided on the class of their object's true family: on a running belt, the
+    /// class its track's frames add up to.
+    #[serde(default)]
+    pub decisions: Rate,
+    /// Picks whose approach knocked a standing object over.
+    #[serde(default)]
+    pub knocked_over: usize,
     /// Wanted objects seen at all.
     pub detection: Rate,
     pub attempts: usize,
@@ -243,6 +250,14 @@ pub(crate) fn summarise(
         positioning: Rate::new(count(&|o| o.positioned), wanted.len()),
         grasp: Rate::new(count(&|o| o.in_bin), wanted.len()),
         classification: Rate::new(right, seen),
+        decisions: Rate::new(
+            attempts
+                .iter()
+                .filter(|a| a.object.is_some() && a.class_seen == a.family)
+                .count(),
+            attempts.iter().filter(|a| a.object.is_some()).count(),
+        ),
+        knocked_over: attempts.iter().filter(|a| a.knocked_over).count(),
         detection: Rate::new(count(&|o| o.detected), wanted.len()),
         attempts: attempts.len(),
         wrong_picks: objects.iter().filter(|o| o.wrongly_moved).count(),
@@ -428,6 +443,7 @@ mod tests {
             released,
             failure: (!released).then(|| "close: empty grip".into()),
             cycle_s: Some(cycle_s),
+            knocked_over: false,
         }
     }
 
@@ -482,6 +498,31 @@ mod tests {
         assert!(report.passed, "{:?}", report.checks);
         assert_eq!(report.totals.mean_cycle_s, Some(13.0));
         assert_eq!(report.totals.max_cycle_s, Some(14.0));
+    }
+
+    #[test]
+    fn decisions_count_the_picks_on_an_object_named_as_its_family() {
+        let misnamed = Attempt {
+            class_seen: "soda_can".into(),
+            ..attempt(1, true, 12.0)
+        };
+        let at_nothing = Attempt {
+            object: None,
+            family: String::new(),
+            ..attempt(2, false, 12.0)
+        };
+        let knocked = Attempt {
+            knocked_over: true,
+            ..attempt(0, false, 12.0)
+        };
+        let report = summary(
+            vec![picked(0), picked(1)],
+            vec![knocked, attempt(0, true, 12.0), misnamed, at_nothing],
+            Vec::new(),
+        );
+        let d = report.totals.decisions;
+        assert_eq!((d.successes, d.trials), (2, 3), "{d:?}");
+        assert_eq!(report.totals.knocked_over, 1);
     }
 
     #[test]

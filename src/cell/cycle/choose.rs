@@ -11,7 +11,7 @@ use crate::cell::intercept::{self, Belt, Meeting};
 use crate::cell::plan::{PickPlan, Step, tool_yaw};
 use crate::cell::refusal::{PlanStage, Unpickable};
 use crate::cell::sight::{Sight, Sighting};
-use crate::cell::track::LineFit;
+use crate::cell::track::{Gate, LineFit};
 use crate::cell::workspace::Obstacle;
 use std::time::Instant;
 use twinpick_perception::Camera;
@@ -187,7 +187,12 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
                 .filter(|s| self.whole(s))
                 .cloned()
                 .collect();
-            self.tracker.update(sight.time_s, &whole, t.gate_m);
+            let gate = Gate {
+                radius_m: t.gate_m,
+                along: nalgebra::Vector3::from(self.config.roi.x_axis()),
+                max_speed_mps: t.max_belt_speed_mps,
+            };
+            self.tracker.update(sight.time_s, &whole, &gate);
             last = Some((frame, sight));
         }
         let now = self.clock.now_s();

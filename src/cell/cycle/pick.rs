@@ -6,7 +6,7 @@ use super::{Cell, Target};
 use crate::cell::clock::Clock;
 use crate::cell::events::{CellEvent, Observer, PickStage};
 use crate::cell::plan::{Step, tool_down};
-use crate::cell::track::LineFit;
+use crate::cell::track::{LineFit, distance_to_segment};
 use std::time::Instant;
 use twinpick_perception::Camera;
 use twinpick_robot::path::BlendedPath;
@@ -309,10 +309,14 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
                 .capture_once(observer)
                 .map_err(|e| failed(format!("last look: {e}")))?;
             let expected = planned - v * (at - sight.time_s);
+            // Not held to whole depth as a decision is: the arm hovers over the intercept and
+            // its depth shadow falls about the object, so the share of its box without depth
+            // tells of the arm, not of holes over the object, which the gate around where its
+            // track puts it keeps apart from anything else.
             let nearest = sight
                 .sightings
                 .iter()
-                .filter(|s| self.whole(s))
+                .filter(|s| !s.at_image_edge)
                 .map(|s| (s.centre_m, (s.centre_m - expected).xy().norm()))
                 .filter(|(_, d)| *d <= t.gate_m)
                 .min_by(|a, b| a.1.total_cmp(&b.1));
@@ -327,7 +331,7 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
                 off_its_track |= sight
                     .sightings
                     .iter()
-                    .filter(|s| self.whole(s))
+                    .filter(|s| !s.at_image_edge)
                     .filter(|s| (s.centre_m - expected).xy().norm() >= far_m)
                     .any(|s| distance_to_segment(&s.centre_m, &from, &beyond) <= t.gate_m);
             }
@@ -407,25 +411,9 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
     }
 }
 
-/// The distance in the belt plane from `p` to the segment from `a` to `b`.
-fn distance_to_segment(
-    p: &nalgebra::Point3<f64>,
-    a: &nalgebra::Point3<f64>,
-    b: &nalgebra::Point3<f64>,
-) -> f64 {
-    let (p, a, b) = (p.xy(), a.xy(), b.xy());
-    let ab = b - a;
-    let along = if ab.norm_squared() > 0.0 {
-        ((p - a).dot(&ab) / ab.norm_squared()).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (p - (a + ab * along)).norm()
-}
-
 #[cfg(test)]
 mod tests {
-    use super::distance_to_segment;
+    use crate::cell::track::distance_to_segment;
     use nalgebra::Point3;
 
     #[test]
