@@ -353,6 +353,17 @@ mod tests {
     }
 
     #[test]
+    fn an_arm_stopped_on_the_path_has_the_moves_from_the_one_it_stopped_on_ahead() {
+        let path = plan(&down_and_across(HOME_JOINTS, 0.05));
+        let second = path.moves[1].first_sample;
+        assert!(second > 0 && second < path.samples.len() - 1);
+        assert_eq!(path.ahead_of(&path.samples[1].1), 0);
+        assert_eq!(path.ahead_of(&path.samples[second - 1].1), 0);
+        assert_eq!(path.ahead_of(&path.samples[second + 1].1), 1);
+        assert_eq!(path.ahead_of(&path.end_joints().expect("samples")), 1);
+    }
+
+    #[test]
     fn a_radius_longer_than_half_a_move_is_refused() {
         let err = plan_path(
             &MotionModel::UR10,

@@ -49,16 +49,16 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
         }
     }
 
-    /// One step of the pick. Stopped by a protective stop once the object is in hand (or let
-    /// go), the cell unlocks and sends the same step again, as an operator resumes a program:
-    /// the rest of the way is part of the path checked before the pick, and going home
-    /// instead would carry the object off and drop it there. Before, the pick fails and the
-    /// cell looks again.
-    fn make(
+    /// A move of the pick, `go` sending it (`true`: again, after a protective stop). Stopped
+    /// by a protective stop once the object is in hand (or let go), the cell unlocks and sends
+    /// it again, as an operator resumes a program: the rest of the way is part of the path
+    /// checked before the pick, and going home instead would carry the object off and drop it
+    /// there. Before, the pick fails and the cell looks again.
+    fn go(
         &mut self,
-        step: &Step,
         stage: PickStage,
         observer: &mut dyn Observer,
+        mut go: impl FnMut(&mut Self, bool) -> Result<(), ArmError>,
     ) -> Result<(), StepFailure> {
         let in_hand = matches!(
             stage,
@@ -69,7 +69,7 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
             reason: e.to_string(),
             protective_stop: false,
         })?;
-        match self.send(step) {
+        match go(self, false) {
             Err(stop @ ArmError::ProtectiveStop(_)) if in_hand => {
                 self.unlock_if_stopped(&stop, observer)
                     .map_err(|e| StepFailure {
@@ -77,14 +77,24 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
                         reason: e.to_string(),
                         protective_stop: true,
                     })?;
-                self.send(step).map_err(arm_failure(stage))
+                go(self, true).map_err(arm_failure(stage))
             }
             result => result.map_err(arm_failure(stage)),
         }
     }
 
-    /// Moves along `moves` as one path (see [`make`](Self::make)); stopped with the object in
-    /// hand, the cell unlocks and sends the moves still ahead, from the one it stopped on.
+    /// One step of the pick, sent again whole after a protective stop (see [`go`](Self::go)).
+    fn make(
+        &mut self,
+        step: &Step,
+        stage: PickStage,
+        observer: &mut dyn Observer,
+    ) -> Result<(), StepFailure> {
+        self.go(stage, observer, |cell, _| cell.send(step))
+    }
+
+    /// Moves along `moves` as one path; after a protective stop with the object in hand, the
+    /// moves still ahead, from the one whose stretch of `planned` the arm stopped on.
     fn make_path(
         &mut self,
         moves: &[PathMove],
@@ -92,30 +102,17 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
         stage: PickStage,
         observer: &mut dyn Observer,
     ) -> Result<(), StepFailure> {
-        let in_hand = matches!(stage, PickStage::Transfer);
-        self.heed_safety(observer).map_err(|e| StepFailure {
-            stage,
-            reason: e.to_string(),
-            protective_stop: false,
-        })?;
         let m = self.config.motion;
         let speed = self.speed(m.fast_linear_speed_mps);
-        match self.arm.move_path(moves, speed, m.move_timeout_s) {
-            Err(stop @ ArmError::ProtectiveStop(_)) if in_hand => {
-                self.unlock_if_stopped(&stop, observer)
-                    .map_err(|e| StepFailure {
-                        stage,
-                        reason: e.to_string(),
-                        protective_stop: true,
-                    })?;
-                let q = self.arm.joint_positions().map_err(arm_failure(stage))?;
-                let from = planned.map_or(0, |p| p.ahead_of(&q));
-                self.arm
-                    .move_path(&moves[from..], speed, m.move_timeout_s)
-                    .map_err(arm_failure(stage))
-            }
-            result => result.map_err(arm_failure(stage)),
-        }
+        self.go(stage, observer, |cell, again| {
+            let from = if again {
+                let q = cell.arm.joint_positions()?;
+                planned.map_or(0, |p| p.ahead_of(&q))
+            } else {
+                0
+            };
+            cell.arm.move_path(&moves[from..], speed, m.move_timeout_s)
+        })
     }
 
     /// Whether the fingers, told to close as the descent begins, would still be short of the
