@@ -73,6 +73,26 @@ fn moving_belt_picks_at_the_intercept() {
         "{}",
         table(&r)
     );
+    // Every pick decided on what its track's frames added up to, the true class on this
+    // seed, and none of its standing objects knocked over on the way down.
+    let d = r.totals.decisions;
+    assert_eq!((d.successes, d.trials), (9, 9), "{}", table(&r));
+    assert_eq!(r.totals.knocked_over, 0, "{}", table(&r));
+    // The last look finds tall objects too, beside the arm's depth shadow.
+    let looks: Vec<usize> = r
+        .events
+        .iter()
+        .flatten()
+        .filter_map(|e| match e {
+            CellEvent::Refined { found, .. } => Some(*found),
+            _ => None,
+        })
+        .collect();
+    assert!(
+        looks.iter().all(|f| *f > 0),
+        "last looks found {looks:?}\n{}",
+        table(&r)
+    );
 }
 
 #[test]
