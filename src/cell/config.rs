@@ -295,6 +295,11 @@ pub struct TrackingConfig {
     /// The fastest the belt runs, m/s: a track seen once may have gone on downstream by as
     /// much as this allows (its gate stretched along the belt), since it has no velocity yet.
     pub max_belt_speed_mps: f64,
+    /// Go down with the object instead of waiting for it at the intercept: down along its way
+    /// to be over it at the meeting time, then on with it at the belt's speed for `follow_s`
+    /// while the fingers close.
+    pub follow_belt: bool,
+    pub follow_s: f64,
     /// Frames a track needs before its velocity is trusted.
     pub min_frames: usize,
     /// Time between the frames that estimate velocities, seconds.
@@ -323,6 +328,8 @@ impl Default for TrackingConfig {
             watch_m: None,
             gate_m: 0.05,
             max_belt_speed_mps: 0.35,
+            follow_belt: false,
+            follow_s: 0.4,
             min_frames: 3,
             frame_interval_s: 0.25,
             still_below_mps: 0.01,

@@ -61,7 +61,13 @@ pub enum CellEvent {
         shift_m: [f64; 2],
     },
     /// The TCP is at the grasp pose, fingers about to close.
-    AtGrasp { time_s: f64 },
+    /// Down at the grasp; `riding`: gone down with a moving object and riding on with it while
+    /// the fingers close.
+    AtGrasp {
+        time_s: f64,
+        #[serde(default)]
+        riding: bool,
+    },
     /// The gripper still reported open after a close: the command was lost, and the cell
     /// sends it again where the arm stands.
     CloseIgnored { time_s: f64 },
@@ -143,7 +149,7 @@ impl CellEvent {
             | CellEvent::Skipped { time_s, .. }
             | CellEvent::AtPreGrasp { time_s }
             | CellEvent::Refined { time_s, .. }
-            | CellEvent::AtGrasp { time_s }
+            | CellEvent::AtGrasp { time_s, .. }
             | CellEvent::CloseIgnored { time_s }
             | CellEvent::Lifted { time_s }
             | CellEvent::Released { time_s }

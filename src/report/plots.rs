@@ -318,7 +318,10 @@ mod tests {
         let scenario = Scenario::from_file(&path).unwrap_or_else(|e| panic!("{e}"));
         let events = vec![vec![
             CellEvent::AtPreGrasp { time_s: 6.0 },
-            CellEvent::AtGrasp { time_s: 7.0 },
+            CellEvent::AtGrasp {
+                time_s: 7.0,
+                riding: false,
+            },
             CellEvent::Lifted { time_s: 9.0 },
             CellEvent::Released { time_s: 15.0 },
             CellEvent::Home {

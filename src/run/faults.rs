@@ -136,7 +136,7 @@ fn time_lost(cell: &[CellEvent], from_s: f64, to_s: f64) -> f64 {
             } => {
                 lost += span(Some(time_s - waited_s), *time_s);
             }
-            CellEvent::AtGrasp { time_s } => grasp_at = Some(*time_s),
+            CellEvent::AtGrasp { time_s, .. } => grasp_at = Some(*time_s),
             CellEvent::CloseIgnored { time_s } => lost += span(grasp_at, *time_s),
             CellEvent::Chosen { time_s, .. } => {
                 chosen_at = Some(*time_s);
@@ -471,7 +471,10 @@ mod tests {
     fn a_close_sent_again_is_how_a_lost_one_is_noticed() {
         let world = [fault(FaultKind::GripperNoClose, 8.0)];
         let cell = [
-            CellEvent::AtGrasp { time_s: 7.9 },
+            CellEvent::AtGrasp {
+                time_s: 7.9,
+                riding: false,
+            },
             CellEvent::CloseIgnored { time_s: 8.5 },
             CellEvent::Released { time_s: 15.0 },
         ];

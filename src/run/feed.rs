@@ -186,7 +186,10 @@ mod tests {
                 intercept_s: None,
             },
             CellEvent::AtPreGrasp { time_s: 4.0 },
-            CellEvent::AtGrasp { time_s: 5.0 },
+            CellEvent::AtGrasp {
+                time_s: 5.0,
+                riding: false,
+            },
             CellEvent::Lifted { time_s: 6.5 },
             CellEvent::Released { time_s: 9.0 },
             CellEvent::Home {

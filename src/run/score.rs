@@ -209,7 +209,7 @@ impl Scorer {
 
     /// The TCP against the object: where it is, or for a moving object where it will be at
     /// the moment the cell planned to meet it (the fingers close a little before).
-    fn position_error(&mut self) {
+    fn position_error(&mut self, riding: bool) {
         let w = lock(&self.world);
         let tcp = w.tcp_pose().translation.vector.xy();
         let now = w.time_s();
@@ -219,7 +219,12 @@ impl Scorer {
             && let Some(id) = a.object
             && let Some(xy) = xy_of(&w, id)
         {
-            let ahead = a.intercept_s.map_or(0.0, |t| t - now);
+            // A tool that went down with the object and rides with it is over it now.
+            let ahead = if riding {
+                0.0
+            } else {
+                a.intercept_s.map_or(0.0, |t| t - now)
+            };
             let v = truth.objects.get(id).map_or(Vector2::zeros(), |o| {
                 Vector2::new(o.linvel_mps[0], o.linvel_mps[1])
             });
@@ -377,8 +382,8 @@ impl Observer for Scorer {
                 position_m: *position_m,
                 reason: reason.clone(),
             }),
-            CellEvent::AtPreGrasp { .. } if !self.at_close => self.position_error(),
-            CellEvent::AtGrasp { .. } if self.at_close => self.position_error(),
+            CellEvent::AtPreGrasp { .. } if !self.at_close => self.position_error(false),
+            CellEvent::AtGrasp { riding, .. } if self.at_close => self.position_error(*riding),
             CellEvent::Lifted { .. } => {
                 if let Some(a) = self.attempts.last_mut() {
                     a.lifted = true;

@@ -96,6 +96,28 @@ fn moving_belt_picks_at_the_intercept() {
 }
 
 #[test]
+fn a_faster_belt_is_met_by_a_tool_that_goes_down_with_each_object() {
+    let r = passes("moving_belt_fast");
+    let rode = r
+        .events
+        .iter()
+        .flatten()
+        .filter(|e| matches!(e, CellEvent::AtGrasp { riding: true, .. }))
+        .count();
+    assert_eq!(rode, r.totals.attempts, "{}", table(&r));
+    assert_eq!(r.totals.knocked_over, 0, "{}", table(&r));
+    // At 0.3 m/s too, most objects are binned (before the tool went down with them, 2 of 6).
+    let fastest = r.objects.iter().filter(|o| o.trial == 2);
+    let binned = fastest.clone().filter(|o| o.in_bin).count();
+    assert!(
+        binned >= 4,
+        "{binned} of {}\n{}",
+        fastest.count(),
+        table(&r)
+    );
+}
+
+#[test]
 fn a_fed_belt_is_picked_and_every_object_accounted_for() {
     let r = passes("feeder");
     let feed = r.totals.feed.expect("a fed belt's figures");

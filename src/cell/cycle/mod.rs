@@ -10,6 +10,7 @@
 mod choose;
 #[cfg(test)]
 mod fakes;
+mod follow;
 mod home;
 mod pick;
 

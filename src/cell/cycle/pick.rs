@@ -84,7 +84,7 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
     }
 
     /// One step of the pick, sent again whole after a protective stop (see [`go`](Self::go)).
-    fn make(
+    pub(super) fn make(
         &mut self,
         step: &Step,
         stage: PickStage,
@@ -95,7 +95,7 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
 
     /// Moves along `moves` as one path; after a protective stop with the object in hand, the
     /// moves still ahead, from the one whose stretch of `planned` the arm stopped on.
-    fn make_path(
+    pub(super) fn make_path(
         &mut self,
         moves: &[PathMove],
         planned: Option<&BlendedPath>,
@@ -173,8 +173,9 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
         observer.event(&CellEvent::AtPreGrasp {
             time_s: self.clock.now_s(),
         });
+        let mut followed = false;
         match (target.intercept_s, target.velocity) {
-            (Some(at), Some(v)) => self.descend_to_meet(target, at, v, observer)?,
+            (Some(at), Some(v)) => followed = self.descend_to_meet(target, at, v, observer)?,
             _ => {
                 if self.closes_on_the_way_down(target) {
                     self.gripper
@@ -184,7 +185,7 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
                 self.make(&plan.descend, PickStage::Descend, observer)?
             }
         }
-        if let Some(at) = target.intercept_s {
+        if let Some(at) = target.intercept_s.filter(|_| !followed) {
             let meet = self.config.gripper.time_to_meet_s(
                 target
                     .sighting
@@ -204,6 +205,7 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
         }
         observer.event(&CellEvent::AtGrasp {
             time_s: self.clock.now_s(),
+            riding: followed,
         });
         let mut state = self
             .gripper
@@ -227,7 +229,14 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
                 protective_stop: false,
             });
         }
-        self.make(&plan.lift, PickStage::Lift, observer)?;
+        if followed {
+            // Gone down with the object, the fingers hold it downstream of where the plan met
+            // it: straight up from there.
+            let lift = self.lift_from_here()?;
+            self.make(&lift, PickStage::Lift, observer)?;
+        } else {
+            self.make(&plan.lift, PickStage::Lift, observer)?;
+        }
         self.check_grip(PickStage::Lift)?;
         observer.event(&CellEvent::Lifted {
             time_s: self.clock.now_s(),
@@ -283,7 +292,7 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
         at: f64,
         v: nalgebra::Vector3<f64>,
         observer: &mut dyn Observer,
-    ) -> Result<(), StepFailure> {
+    ) -> Result<bool, StepFailure> {
         let t = self.config.tracking;
         let m = self.config.motion;
         let failed = |reason: String| StepFailure {
@@ -370,6 +379,11 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
             found,
             shift_m: moved,
         });
+        if t.follow_belt {
+            let velocity = fit.map_or(v, |f| f.velocity);
+            self.follow_down(&target.sighting, &grasp, at, velocity, observer)?;
+            return Ok(true);
+        }
         let q = self
             .arm
             .joint_positions()
@@ -393,7 +407,8 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
             observer.planned(&self.planner.tcp_path(q, [&over, &down]));
         }
         self.make(&over, PickStage::Descend, observer)?;
-        self.make(&down, PickStage::Descend, observer)
+        self.make(&down, PickStage::Descend, observer)?;
+        Ok(false)
     }
 
     fn check_grip(&mut self, stage: PickStage) -> Result<(), StepFailure> {
