@@ -186,13 +186,7 @@ mod tests {
     use super::*;
     use crate::cell::config::CellConfig;
     use crate::cell::grasp::Grasp;
-    use nalgebra::Isometry3;
-
-    fn planner(config: &CellConfig) -> Planner {
-        let mut planner = Planner::ur10(Isometry3::translation(0.0, 0.0, 0.16));
-        planner.envelope = config.envelope;
-        planner
-    }
+    use crate::cell::plan::test_planner as planner;
 
     fn input(blend_m: f64, held_below_tcp_m: f64, others_top_z_m: f64) -> BlendInput {
         BlendInput {

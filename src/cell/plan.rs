@@ -357,15 +357,22 @@ impl Planner {
     }
 }
 
+/// The shipped gripper's TCP on the UR10, held to `config`'s envelope, with no arm body or
+/// fixtures: the planner the unit tests plan with.
+#[cfg(test)]
+pub(crate) fn test_planner(config: &CellConfig) -> Planner {
+    let mut planner = Planner::ur10(Isometry3::translation(0.0, 0.0, 0.16));
+    planner.envelope = config.envelope;
+    planner
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use proptest::prelude::*;
 
     fn planner(config: &CellConfig) -> Planner {
-        let mut planner = Planner::ur10(Isometry3::translation(0.0, 0.0, 0.16));
-        planner.envelope = config.envelope;
-        planner
+        test_planner(config)
     }
 
     fn line_end(step: &Step) -> Isometry3<f64> {
