@@ -23,12 +23,8 @@ fn line_time(length: f64, v: f64, a: f64) -> f64 {
     }
 }
 
-fn descend_failure(reason: String) -> StepFailure {
-    StepFailure {
-        stage: PickStage::Descend,
-        reason,
-        protective_stop: false,
-    }
+fn descend_failure(reason: impl ToString) -> StepFailure {
+    StepFailure::at(PickStage::Descend, reason)
 }
 
 impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
@@ -55,10 +51,7 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
         let down_at = grasp.tcp_m;
         let hover = down_at - velocity * descent_s + Vector3::z() * h;
         let ride_to = down_at + velocity * t.follow_s;
-        let q = self
-            .arm
-            .joint_positions()
-            .map_err(|e| descend_failure(e.to_string()))?;
+        let q = self.arm.joint_positions().map_err(descend_failure)?;
         let (over, q_over) = self
             .planner
             .line(q, &tool_down(hover, grasp.yaw_rad), m.fast_linear_speed_mps)
@@ -103,7 +96,7 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
         self.clock.wait(close_at - self.clock.now_s());
         self.gripper
             .start_close(self.config.grasp.force_n)
-            .map_err(|e| descend_failure(e.to_string()))?;
+            .map_err(descend_failure)?;
         self.clock.wait(start_at - self.clock.now_s());
         self.make_path(&moves, Some(&path), PickStage::Descend, observer)
     }
@@ -111,11 +104,7 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
     /// A line straight up by the approach height from where the TCP is.
     pub(super) fn lift_from_here(&mut self) -> Result<Step, StepFailure> {
         let m = self.config.motion;
-        let failure = |reason: String| StepFailure {
-            stage: PickStage::Lift,
-            reason,
-            protective_stop: false,
-        };
+        let failure = |reason: String| StepFailure::at(PickStage::Lift, reason);
         let q = self
             .arm
             .joint_positions()

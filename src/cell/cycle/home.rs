@@ -84,11 +84,7 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
             return Ok(clearance);
         }
         let q = self.arm.joint_positions()?;
-        let home = q
-            .iter()
-            .zip(&self.rest_joints)
-            .all(|(a, b)| (a - b).abs() < 1e-3);
-        if home {
+        if self.at_rest()? {
             return Ok(clearance);
         }
         if self.seen.is_none() {

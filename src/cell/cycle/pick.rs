@@ -19,6 +19,17 @@ pub(super) struct StepFailure {
     pub(super) protective_stop: bool,
 }
 
+impl StepFailure {
+    /// A failure the arm did not stop itself for.
+    pub(super) fn at(stage: PickStage, reason: impl ToString) -> StepFailure {
+        StepFailure {
+            stage,
+            reason: reason.to_string(),
+            protective_stop: false,
+        }
+    }
+}
+
 fn arm_failure(stage: PickStage) -> impl Fn(ArmError) -> StepFailure {
     move |e| StepFailure {
         stage,
@@ -28,11 +39,7 @@ fn arm_failure(stage: PickStage) -> impl Fn(ArmError) -> StepFailure {
 }
 
 fn gripper_failure(stage: PickStage) -> impl Fn(GripperError) -> StepFailure {
-    move |e| StepFailure {
-        stage,
-        protective_stop: false,
-        reason: e.to_string(),
-    }
+    move |e| StepFailure::at(stage, e)
 }
 
 impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
@@ -241,35 +248,30 @@ impl<C: Camera, A: Arm, G: Gripper, K: Clock> Cell<'_, C, A, G, K> {
         observer.event(&CellEvent::Lifted {
             time_s: self.clock.now_s(),
         });
+        let room_in_bin = |cell: &mut Self, observer: &mut dyn Observer| {
+            cell.wait_for_bin(observer)
+                .map_err(|e| StepFailure::at(PickStage::Transfer, e))
+        };
         if plan.carry_is_blended() {
             // One path to the bin: its sensor is read before it leaves, with the object lifted.
-            self.wait_for_bin(observer).map_err(|e| StepFailure {
-                stage: PickStage::Transfer,
-                reason: e.to_string(),
-                protective_stop: false,
-            })?;
+            room_in_bin(self, observer)?;
             let moves = plan.carry_moves();
             self.make_path(&moves, plan.carry.as_ref(), PickStage::Transfer, observer)?;
             self.check_grip(PickStage::Transfer)?;
-        }
-        // The grip is checked after each move of the transfer: what slipped out is looked for
-        // again from home at once, not after the rest of the way to the bin.
-        let steps = if plan.carry_is_blended() {
-            Vec::new()
         } else {
-            vec![&plan.clear, &plan.to_bin, &plan.lower]
-        };
-        for (k, step) in steps.into_iter().enumerate() {
-            if k == 2 {
-                // Over the bin, with the object in hand: it goes in only once there is room.
-                self.wait_for_bin(observer).map_err(|e| StepFailure {
-                    stage: PickStage::Transfer,
-                    reason: e.to_string(),
-                    protective_stop: false,
-                })?;
+            // The grip is checked after each move of the transfer: what slipped out is looked
+            // for again from home at once, not after the rest of the way to the bin.
+            for (k, step) in [&plan.clear, &plan.to_bin, &plan.lower]
+                .into_iter()
+                .enumerate()
+            {
+                if k == 2 {
+                    // Over the bin, with the object in hand: it goes in only once there is room.
+                    room_in_bin(self, observer)?;
+                }
+                self.make(step, PickStage::Transfer, observer)?;
+                self.check_grip(PickStage::Transfer)?;
             }
-            self.make(step, PickStage::Transfer, observer)?;
-            self.check_grip(PickStage::Transfer)?;
         }
         self.release_grip(PickStage::Release)?;
         observer.event(&CellEvent::Released {
