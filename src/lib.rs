@@ -30,6 +30,7 @@ pub mod hardware;
 pub mod perception_report;
 pub mod record;
 pub mod report;
+pub mod ros2;
 pub mod run;
 pub mod scenario;
 pub mod scene_run;

@@ -8,12 +8,15 @@ use std::path::PathBuf;
 use twinpick::cell::Silent;
 use twinpick::record::{RecordConfig, RecordTarget, Recorder};
 use twinpick::report::{table, write_report};
-use twinpick::run::{Backend, Faults, Progress, run_scenario_on};
+use twinpick::ros2::BagRecorder;
+use twinpick::run::{Backend, Faults, Progress, RunWatcher, Watchers, run_scenario_on};
 use twinpick::scenario::Scenario;
+use twinpick_ros2::TopicsConfig;
+use twinpick_ros2::camera::DepthEncoding;
 
 #[derive(Debug, Args)]
 #[command(
-    after_help = "Examples:\n  twinpick run scenarios/mixed_static.toml\n  twinpick run scenarios/trials_50.toml --seed 3 --report out/trials\n  twinpick run scenarios/moving_belt.toml --json > report.json\n  twinpick run scenarios/mixed_static.toml --rerun run.rrd   (then: rerun run.rrd)\n  twinpick run scenarios/moving_belt.toml --rerun-connect   (to a viewer started with: rerun)"
+    after_help = "Examples:\n  twinpick run scenarios/mixed_static.toml\n  twinpick run scenarios/trials_50.toml --seed 3 --report out/trials\n  twinpick run scenarios/moving_belt.toml --json > report.json\n  twinpick run scenarios/mixed_static.toml --rerun run.rrd   (then: rerun run.rrd)\n  twinpick run scenarios/mixed_static.toml --mcap run.mcap   (then: ros2 bag play run.mcap)\n  twinpick run scenarios/moving_belt.toml --rerun-connect   (to a viewer started with: rerun)"
 )]
 pub struct RunArgs {
     /// Scenario file (format: scenarios/README.md).
@@ -44,6 +47,16 @@ pub struct RunArgs {
         default_missing_value = "rerun+http://127.0.0.1:9876/proxy"
     )]
     pub rerun_connect: Option<String>,
+    /// Write the run as a ROS 2 bag too (MCAP, CDR): the topics `twinpick twin --ros2`
+    /// publishes (docs/ros2.md), for `ros2 bag play`, Foxglove or rerun.
+    #[arg(long, value_name = "FILE.mcap")]
+    pub mcap: Option<PathBuf>,
+    /// The bag's joint states, transforms, clock and ground truth, per sim second.
+    #[arg(long, value_name = "HZ", default_value_t = 125.0)]
+    pub mcap_state_hz: f64,
+    /// The bag's depth images in metres (32FC1) instead of millimetres (16UC1).
+    #[arg(long)]
+    pub mcap_depth_metres: bool,
     /// How often a recording poses the arm, the gripper and the objects, per sim second (240
     /// poses them at every physics step).
     #[arg(long, value_name = "HZ", default_value_t = 30.0)]
@@ -110,7 +123,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
         (None, Some(url)) => Some(RecordTarget::Connect(url.clone())),
         (None, None) => None,
     };
-    let output = match &target {
+    let mut recorder = match &target {
         Some(target) => {
             anyhow::ensure!(
                 args.rerun_pose_hz.is_finite() && args.rerun_pose_hz > 0.0,
@@ -121,27 +134,57 @@ pub fn run(args: &RunArgs) -> Result<()> {
                 pose_every_s: 1.0 / args.rerun_pose_hz,
                 ..RecordConfig::default()
             };
-            let mut recorder = Recorder::new(&scenario.name, target, config)?;
-            let output = run_scenario_on(
-                backend,
-                &scenario,
-                args.seed,
-                classifier,
-                &mut progress,
-                &mut recorder,
-            )?;
-            recorder.finish()?;
-            output
+            Some(Recorder::new(&scenario.name, target, config)?)
         }
-        None => run_scenario_on(
-            backend,
-            &scenario,
-            args.seed,
-            classifier,
-            &mut progress,
-            &mut Silent,
-        )?,
+        None => None,
     };
+    let mut bag = match &args.mcap {
+        Some(path) => {
+            anyhow::ensure!(
+                args.mcap_state_hz.is_finite() && args.mcap_state_hz > 0.0,
+                "--mcap-state-hz: expected a rate above 0, got {}",
+                args.mcap_state_hz
+            );
+            let depth = if args.mcap_depth_metres {
+                DepthEncoding::Metres
+            } else {
+                DepthEncoding::Millimetres
+            };
+            Some(BagRecorder::create(
+                path,
+                TopicsConfig::default(),
+                depth,
+                1.0 / args.mcap_state_hz,
+            )?)
+        }
+        None => None,
+    };
+    let mut silent = Silent;
+    let mut pair;
+    let watcher: &mut dyn RunWatcher = match (recorder.as_mut(), bag.as_mut()) {
+        (Some(r), Some(b)) => {
+            pair = Watchers {
+                first: r,
+                second: b,
+            };
+            &mut pair
+        }
+        (Some(r), None) => r,
+        (None, Some(b)) => b,
+        (None, None) => &mut silent,
+    };
+    let output = run_scenario_on(
+        backend,
+        &scenario,
+        args.seed,
+        classifier,
+        &mut progress,
+        watcher,
+    )?;
+    if let Some(recorder) = recorder {
+        recorder.finish()?;
+    }
+    let bag_written = bag.map(BagRecorder::finish).transpose()?;
     progress.0.finish_and_clear();
     let dir = args
         .report
@@ -157,6 +200,12 @@ pub fn run(args: &RunArgs) -> Result<()> {
             super::emit(&format!(
                 "  recording: {} (rerun {})\n",
                 path.display(),
+                path.display()
+            ))?;
+        }
+        if let Some((path, messages)) = &bag_written {
+            super::emit(&format!(
+                "  bag: {} ({messages} messages, ROS 2 MCAP)\n",
                 path.display()
             ))?;
         }

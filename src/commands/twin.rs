@@ -6,16 +6,20 @@ use anyhow::{Context, Result};
 use clap::Args;
 use std::net::IpAddr;
 use std::path::PathBuf;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
+use twinpick::ros2::{Ros2Options, Ros2Server};
 use twinpick::scenario::Scenario;
 use twinpick_robot::controller_model::ControllerModel;
+use twinpick_ros2::camera::DepthEncoding;
+use twinpick_ros2::{ParticipantConfig, TopicsConfig};
 use twinpick_sim::World;
 use twinpick_sim::server::{ServerConfig, TwinServer, scene_for};
 use twinpick_sim::world::share;
 
 #[derive(Debug, Args)]
 #[command(
-    after_help = "Examples:\n  twinpick twin scenarios/mixed_static.toml\n  twinpick twin scenarios/clutter.toml --port-offset 100 --speed 4\n  (then: twinpick cell --robot 127.0.0.1 --port-offset 100 --scenario scenarios/clutter.toml)"
+    after_help = "Examples:\n  twinpick twin scenarios/mixed_static.toml\n  twinpick twin scenarios/clutter.toml --port-offset 100 --speed 4\n  (then: twinpick cell --robot 127.0.0.1 --port-offset 100 --scenario scenarios/clutter.toml)\n  twinpick twin scenarios/mixed_static.toml --ros2   (then, with ROS 2: ros2 topic list)"
 )]
 pub struct TwinArgs {
     /// Scenario file: the scene of the world served (its first trial's).
@@ -53,6 +57,63 @@ pub struct TwinArgs {
     /// Stop after this many wall seconds.
     #[arg(long = "for", value_name = "SECONDS")]
     pub run_for: Option<f64>,
+    /// Be a ROS 2 node too: the camera, joints, transforms, clock and robot description as
+    /// topics, joint trajectories and gripper commands taken (docs/ros2.md). Pure Rust DDS:
+    /// no ROS installation needed.
+    #[arg(long)]
+    pub ros2: bool,
+    /// With --ros2: the DDS domain (`ROS_DOMAIN_ID`).
+    #[arg(long, value_name = "ID", default_value_t = 0, requires = "ros2")]
+    pub ros2_domain: u16,
+    /// With --ros2: be seen on every network of this machine, not on loopback only.
+    #[arg(long, requires = "ros2")]
+    pub ros2_everywhere: bool,
+    /// With --ros2: camera frames per sim second.
+    #[arg(long, value_name = "HZ", default_value_t = 5.0, requires = "ros2")]
+    pub ros2_camera_hz: f64,
+    /// With --ros2: joint states, /tf and /clock per sim second (default: the controller's
+    /// rate, 125 Hz on a CB3, 500 Hz on an e-Series).
+    #[arg(long, value_name = "HZ", requires = "ros2")]
+    pub ros2_state_hz: Option<f64>,
+    /// With --ros2: depth images in metres (32FC1) instead of millimetres (16UC1).
+    #[arg(long, requires = "ros2")]
+    pub ros2_depth_metres: bool,
+    /// With --ros2: the camera's namespace and frame prefix.
+    #[arg(long, value_name = "NAME", default_value = "camera", requires = "ros2")]
+    pub ros2_camera: String,
+}
+
+fn ros2_options(args: &TwinArgs, scenario: &Scenario) -> Result<Ros2Options> {
+    for (flag, hz) in [
+        ("--ros2-camera-hz", Some(args.ros2_camera_hz)),
+        ("--ros2-state-hz", args.ros2_state_hz),
+    ] {
+        if let Some(hz) = hz {
+            anyhow::ensure!(
+                hz.is_finite() && hz > 0.0,
+                "{flag}: expected a rate above 0, got {hz}"
+            );
+        }
+    }
+    Ok(Ros2Options {
+        participant: ParticipantConfig {
+            domain_id: args.ros2_domain,
+            localhost_only: !args.ros2_everywhere,
+            ..ParticipantConfig::default()
+        },
+        topics: TopicsConfig {
+            camera: args.ros2_camera.clone(),
+            ..TopicsConfig::default()
+        },
+        depth: if args.ros2_depth_metres {
+            DepthEncoding::Metres
+        } else {
+            DepthEncoding::Millimetres
+        },
+        state_hz: args.ros2_state_hz,
+        camera_hz: args.ros2_camera_hz,
+        envelope: scenario.cell.envelope,
+    })
 }
 
 fn parse_controller(name: &str) -> Result<ControllerModel, String> {
@@ -90,7 +151,7 @@ pub fn run(args: &TwinArgs) -> Result<()> {
         controller: args.controller,
         ..ServerConfig::default()
     };
-    let server = TwinServer::start(world, &config)?;
+    let server = Arc::new(TwinServer::start(world, &config)?);
     let p = server.ports;
     super::emit(&format!(
         "twin of {}, a {} controller ({}, {}), on {}: primary {}, secondary {}, real-time {}, RTDE {}, dashboard {}, camera {} ({})\n",
@@ -109,14 +170,42 @@ pub fn run(args: &TwinArgs) -> Result<()> {
             "{s}x real time"
         ))
     ))?;
+    let ros2 = match args.ros2 {
+        true => {
+            let node = Ros2Server::start(
+                server.clone(),
+                args.controller,
+                ros2_options(args, &scenario)?,
+            )?;
+            super::emit(&format!(
+                "  ROS 2: node /twinpick on domain {} ({}), camera under /{}\n",
+                args.ros2_domain,
+                if args.ros2_everywhere {
+                    "every network"
+                } else {
+                    "loopback only"
+                },
+                args.ros2_camera.trim_matches('/')
+            ))?;
+            Some(node)
+        }
+        false => None,
+    };
     let started = Instant::now();
-    let mut printed = 0;
+    let (mut printed, mut printed_ros2) = (0, 0);
     loop {
         let log = server.log();
         for line in &log[printed.min(log.len())..] {
             super::emit(&format!("  {line}\n"))?;
         }
         printed = log.len();
+        if let Some(node) = &ros2 {
+            let log = node.log();
+            for line in &log[printed_ros2.min(log.len())..] {
+                super::emit(&format!("  ROS 2: {line}\n"))?;
+            }
+            printed_ros2 = log.len();
+        }
         if args
             .run_for
             .is_some_and(|s| started.elapsed().as_secs_f64() >= s)

@@ -24,4 +24,4 @@ pub use calibration::{calibrate_with_marker_in, calibrate_with_marker_in_twin};
 pub(crate) use summary::summarise;
 pub use summary::{CalibrationReport, Check, FirstFrame, RunOutput, RunReport, Totals, WallSplit};
 pub use trials::{Backend, Faults, Progress, run_scenario, run_scenario_on};
-pub use watch::RunWatcher;
+pub use watch::{RunWatcher, Watchers};

@@ -62,3 +62,64 @@ impl Observer for Both<'_> {
         self.second.planned(tcp_path_m);
     }
 }
+
+/// Two watchers of one run (a rerun recording and a bag, say), each hearing everything.
+pub struct Watchers<'a> {
+    pub first: &'a mut dyn RunWatcher,
+    pub second: &'a mut dyn RunWatcher,
+}
+
+impl std::fmt::Debug for Watchers<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Watchers").finish_non_exhaustive()
+    }
+}
+
+impl Observer for Watchers<'_> {
+    fn event(&mut self, event: &CellEvent) {
+        self.first.event(event);
+        self.second.event(event);
+    }
+
+    fn wants_detail(&self) -> bool {
+        self.first.wants_detail() || self.second.wants_detail()
+    }
+
+    fn frame(&mut self, frame: &RgbdFrame, sight: &Sight, base_from_camera: &Isometry3<f64>) {
+        self.first.frame(frame, sight, base_from_camera);
+        self.second.frame(frame, sight, base_from_camera);
+    }
+
+    fn planned(&mut self, tcp_path_m: &[Point3<f64>]) {
+        self.first.planned(tcp_path_m);
+        self.second.planned(tcp_path_m);
+    }
+}
+
+impl RunWatcher for Watchers<'_> {
+    fn calibrated(
+        &mut self,
+        estimate: &Isometry3<f64>,
+        truth: &Isometry3<f64>,
+        report: &CalibrationReport,
+    ) {
+        self.first.calibrated(estimate, truth, report);
+        self.second.calibrated(estimate, truth, report);
+    }
+
+    fn trial_started(&mut self, trial: usize, world: &SharedWorld) {
+        self.first.trial_started(trial, world);
+        self.second.trial_started(trial, world);
+    }
+
+    fn trial_ended(
+        &mut self,
+        trial: usize,
+        outcomes: &[ObjectOutcome],
+        attempts: &[Attempt],
+        error: Option<&str>,
+    ) {
+        self.first.trial_ended(trial, outcomes, attempts, error);
+        self.second.trial_ended(trial, outcomes, attempts, error);
+    }
+}

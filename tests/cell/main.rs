@@ -20,6 +20,8 @@ mod faults;
 mod hardware_mode;
 mod main_job;
 mod recording;
+mod ros2_bag;
+mod ros2_live;
 mod scenario_files;
 mod scenarios;
 mod scripted_picks;

@@ -743,6 +743,17 @@ impl Controller {
         Ok((best, slow))
     }
 
+    /// Whether a main program runs now.
+    pub fn program_running(&self) -> bool {
+        self.program.is_some()
+    }
+
+    /// The gripper's close output set or cleared.
+    pub fn set_gripper_output(&mut self, w: &mut World, closed: bool) {
+        let bit = TOOL_OUTPUT_BIT + u32::from(self.io.close_tool_output);
+        self.set_output_bit(w, bit, closed);
+    }
+
     /// Sets or clears one of `actual_digital_output_bits` (standard 0-7, configurable 8-15,
     /// tool 16-17); the gripper's close output drives the gripper.
     pub(super) fn set_output_bit(&mut self, w: &mut World, bit: u32, on: bool) {

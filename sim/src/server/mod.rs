@@ -366,6 +366,35 @@ impl TwinServer {
         crate::world::lock(c.world()).trip_protective_stop(cause);
     }
 
+    /// Runs `path` on the arm as a trajectory controller beside the controller's programs
+    /// does (the ROS 2 bridge's joint trajectories): refused, with why, while a program runs
+    /// or the arm is not running (powered off, brakes on, a protective stop). The path starts
+    /// where the arm is; the caller has checked it against the envelope.
+    pub fn follow_path(&self, path: crate::world::ArmPath) -> Result<(), String> {
+        let c = self.shared.controller();
+        if c.program_running() {
+            return Err("a program is running on the controller".into());
+        }
+        let mode = c.robot_mode();
+        if mode != twinpick_robot::dashboard::RobotMode::Running {
+            return Err(format!("the robot is {mode:?}, not running"));
+        }
+        let mut w = crate::world::lock(c.world());
+        if let Some(cause) = w.protective_stop() {
+            return Err(format!("protective stop: {cause}"));
+        }
+        w.follow(path);
+        Ok(())
+    }
+
+    /// Closes or opens the gripper through its tool output, as `set_tool_digital_out` does.
+    pub fn set_gripper_closed(&self, closed: bool) {
+        let mut c = self.shared.controller();
+        let world = c.world().clone();
+        let mut w = crate::world::lock(&world);
+        c.set_gripper_output(&mut w, closed);
+    }
+
     /// The controller as of its last step: what RTDE streams.
     pub fn snapshot(&self) -> controller::Snapshot {
         self.shared.snapshot()
