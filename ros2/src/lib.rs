@@ -9,10 +9,12 @@
 //! - `robot`: joint states and transforms;
 //! - `participant`: the live side, a node on a DDS domain;
 //! - `bag`: the recorded side, an MCAP file;
+//! - `action`: the FollowJointTrajectory action's server (and a client of it);
 //! - `sink`: what both take.
 
 #![forbid(unsafe_code)]
 
+pub mod action;
 mod bag;
 pub mod camera;
 mod error;
@@ -25,5 +27,6 @@ pub mod topics;
 pub use bag::Bag;
 pub use error::Ros2Error;
 pub use participant::{Participant, ParticipantConfig};
+pub use ros2_client::action::{GoalId, GoalStatusEnum};
 pub use sink::Sink;
 pub use topics::{Delivery, Topic, Topics, TopicsConfig};

@@ -4,7 +4,7 @@ use crate::Ros2Error;
 use crate::msg::{Bool, JointTrajectory, RosMessage, Time};
 use crate::sink::Sink;
 use crate::topics::{Delivery, Topic, Topics};
-use ros2_client::dds::rustdds::DomainParticipantBuilder;
+use ros2_client::dds::rustdds::{DomainParticipant, DomainParticipantBuilder};
 use ros2_client::qos::{Durability, History, WhenFull};
 use ros2_client::{
     Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, QosProfile,
@@ -40,6 +40,7 @@ impl Default for ParticipantConfig {
 
 /// The twin's node: publishes what it is given, and takes trajectories and gripper commands.
 pub struct Participant {
+    domain: DomainParticipant,
     node: Node,
     publishers: HashMap<String, Box<dyn Any + Send>>,
     trajectories: Subscription<JointTrajectory>,
@@ -123,7 +124,7 @@ impl Participant {
         }
         let domain = builder.build().map_err(|e| join(format!("{e:?}")))?;
         let context =
-            Context::from_domain_participant(domain).map_err(|e| join(format!("{e:?}")))?;
+            Context::from_domain_participant(domain.clone()).map_err(|e| join(format!("{e:?}")))?;
         let name = NodeName::new("/", &config.node_name)
             .map_err(|e| join(format!("node name {:?}: {e:?}", config.node_name)))?;
         let mut node = context
@@ -139,12 +140,34 @@ impl Participant {
             .create_subscription(&gripper_topic, None)
             .map_err(|e| topic_error(&topics.gripper_command, format!("{e:?}")))?;
         Ok(Participant {
+            domain,
             node,
             publishers: HashMap::new(),
             trajectories,
             gripper,
             topics,
         })
+    }
+
+    /// Whether another participant has a reader (`reader` true) or a writer on the DDS topic
+    /// `dds_name` (`rq/.../send_goalRequest`, say): what a request needs before it is sent,
+    /// since a request sent before its service is discovered reaches no one.
+    pub(crate) fn discovered(&self, dds_name: &str, reader: bool) -> bool {
+        if reader {
+            self.domain
+                .discovered_readers()
+                .iter()
+                .any(|r| r.subscription_topic_data.topic_name == dds_name)
+        } else {
+            self.domain
+                .discovered_writers()
+                .iter()
+                .any(|w| w.publication_topic_data.topic_name == dds_name)
+        }
+    }
+
+    pub(crate) fn node_mut(&mut self) -> &mut Node {
+        &mut self.node
     }
 
     pub fn topics(&self) -> &Topics {

@@ -76,6 +76,8 @@ pub struct Topics {
     pub truth: Topic,
     /// Taken: a joint trajectory to run.
     pub joint_trajectory: Topic,
+    /// Served: the FollowJointTrajectory action (its services and topics under this name).
+    pub follow_joint_trajectory: String,
     /// Taken: `true` closes the gripper, `false` opens it.
     pub gripper_command: Topic,
 }
@@ -100,6 +102,7 @@ impl Topics {
             cloud: Topic::new(format!("{camera}/depth_registered/points"), SensorData),
             truth: Topic::new(format!("{truth}/ground_truth"), State),
             joint_trajectory: Topic::new(format!("{controller}/joint_trajectory"), State),
+            follow_joint_trajectory: format!("{controller}/follow_joint_trajectory"),
             gripper_command: Topic::new(format!("{gripper}/command"), State),
         }
     }

@@ -6,10 +6,12 @@
 //!
 //! - `state.rs`: the robot's joint states and transforms, and the objects' true poses;
 //! - `trajectory.rs`: a joint trajectory taken from ROS 2, checked and made a path to follow;
+//! - `goal.rs`: a FollowJointTrajectory goal watched as it runs;
 //! - `serve.rs`: the twin's live node;
 //! - `bag.rs`: a run as a bag.
 
 mod bag;
+mod goal;
 mod serve;
 mod state;
 mod trajectory;

@@ -4,6 +4,7 @@
 //! trajectories and gripper commands, each run through the controller (so a program and a
 //! trajectory never drive the arm at once).
 
+use super::goal::{RunningGoal, Verdict};
 use super::{BridgeError, Broadcaster, camera_frames, trajectory_path};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, PoisonError};
@@ -12,8 +13,11 @@ use std::time::Duration;
 use twinpick_frame::Camera;
 use twinpick_robot::controller_model::ControllerModel;
 use twinpick_robot::safety::SafetyEnvelope;
+use twinpick_ros2::GoalId;
+use twinpick_ros2::action::{ActionRequest, GoalEnd, TrajectoryActionServer};
 use twinpick_ros2::camera::DepthEncoding;
 use twinpick_ros2::msg::Time;
+use twinpick_ros2::msg::{FollowJointTrajectoryGoal, FollowJointTrajectoryResult as Code};
 use twinpick_ros2::{Participant, ParticipantConfig, Topics, TopicsConfig};
 use twinpick_sim::camera::XtionSim;
 use twinpick_sim::server::TwinServer;
@@ -75,7 +79,13 @@ struct StateLoop {
     options: Ros2Options,
     controller: ControllerModel,
     log: Log,
+    action: TrajectoryActionServer,
+    /// The action's goal the arm is running, and when it last had feedback.
+    running: Option<(GoalId, RunningGoal, f64)>,
 }
+
+/// Feedback on a running goal this often, sim seconds.
+const FEEDBACK_PERIOD_S: f64 = 0.05;
 
 /// The camera: renders a frame when one is due and publishes it.
 struct CameraLoop {
@@ -105,7 +115,8 @@ impl Ros2Server {
                 options.depth,
             )?
         };
-        let mut node = Participant::new(&options.participant, topics)?;
+        let mut node = Participant::new(&options.participant, topics.clone())?;
+        let action = TrajectoryActionServer::new(&mut node, &topics.follow_joint_trajectory)?;
         {
             let w = lock(&world);
             broadcaster.statics(&mut node, &w, Time::default())?;
@@ -129,6 +140,8 @@ impl Ros2Server {
             options,
             controller,
             log: log.clone(),
+            action,
+            running: None,
         };
         let threads = vec![
             {
@@ -214,7 +227,7 @@ impl StateLoop {
                 .state_hz
                 .unwrap_or(1.0 / self.controller.control_period_s());
         let mut next_state = 0.0;
-        let mut failing = Failing::default();
+        let (mut failing, mut action_failing) = (Failing::default(), Failing::default());
         while !stop.load(Ordering::Relaxed) {
             let now = self.twin.controller_time_s();
             if now >= next_state {
@@ -231,8 +244,159 @@ impl StateLoop {
                 next_state = (next_state + period).max(now);
             }
             self.take_commands();
+            let served = self.serve_action(now).map_err(BridgeError::from);
+            action_failing.after(&self.log, "the trajectory action", served);
             std::thread::sleep(Duration::from_millis(1));
         }
+    }
+
+    /// The arm's joints and the path planning's inputs, now.
+    fn arm_now(&self) -> ([f64; 6], [f64; 6], nalgebra::Isometry3<f64>, f64) {
+        let world = self.twin.world();
+        let w = lock(&world);
+        (
+            w.joint_positions(),
+            w.joint_velocities(),
+            twinpick_sim::backend::tool0_from_tcp(&w),
+            w.dt(),
+        )
+    }
+
+    fn serve_action(&mut self, now: f64) -> Result<(), twinpick_ros2::Ros2Error> {
+        let stamp = Time::from_secs(now);
+        for request in self.action.poll(stamp)? {
+            match request {
+                ActionRequest::Goal { id, goal } => self.start_goal(id, &goal, now)?,
+                ActionRequest::Cancel { ids } => {
+                    if let Some((running, ..)) = &self.running
+                        && ids.contains(running)
+                    {
+                        self.twin.hold_arm();
+                        self.running = None;
+                    }
+                    for id in ids {
+                        note(
+                            &self.log,
+                            format!("trajectory goal {id:?}: canceled, the arm stopped"),
+                        );
+                        self.action.finish(
+                            id,
+                            GoalEnd::Canceled,
+                            Code {
+                                error_code: Code::SUCCESSFUL,
+                                error_string: "canceled".into(),
+                            },
+                        )?;
+                    }
+                }
+            }
+        }
+        let Some((id, goal, last_feedback)) = self.running.take() else {
+            return Ok(());
+        };
+        let (q, qd, ..) = self.arm_now();
+        let stopped = lock(&self.twin.world())
+            .protective_stop()
+            .map(str::to_string);
+        let verdict = match stopped {
+            Some(cause) => Verdict::Abort(Code {
+                error_code: Code::PATH_TOLERANCE_VIOLATED,
+                error_string: format!("protective stop: {cause}"),
+            }),
+            None => goal.watch(q, now),
+        };
+        match verdict {
+            Verdict::Running => {
+                let mut last = last_feedback;
+                if now - last_feedback >= FEEDBACK_PERIOD_S {
+                    self.action.feedback(id, goal.feedback(q, qd, now))?;
+                    last = now;
+                }
+                self.running = Some((id, goal, last));
+            }
+            Verdict::Done(result) => {
+                note(&self.log, format!("trajectory goal {id:?}: succeeded"));
+                self.action.finish(id, GoalEnd::Succeeded, result)?;
+            }
+            Verdict::Abort(result) => {
+                self.twin.hold_arm();
+                note(
+                    &self.log,
+                    format!(
+                        "trajectory goal {id:?}: aborted (error code {}): {}",
+                        result.error_code, result.error_string
+                    ),
+                );
+                self.action.finish(id, GoalEnd::Aborted, result)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// A new goal preempts the one running, as the trajectory controller's do; one that
+    /// cannot run is accepted and aborted at once, so that its result carries the code and
+    /// the reason.
+    fn start_goal(
+        &mut self,
+        id: GoalId,
+        goal: &FollowJointTrajectoryGoal,
+        now: f64,
+    ) -> Result<(), twinpick_ros2::Ros2Error> {
+        let stamp = Time::from_secs(now);
+        if let Some((old, ..)) = self.running.take() {
+            self.action.finish(
+                old,
+                GoalEnd::Aborted,
+                Code {
+                    error_code: Code::INVALID_GOAL,
+                    error_string: "preempted by a newer goal".into(),
+                },
+            )?;
+        }
+        let (q, _, tool0_from_tcp, period) = self.arm_now();
+        let planned = RunningGoal::plan(
+            goal,
+            q,
+            &self.controller.motion_model(),
+            &self.options.envelope,
+            &tool0_from_tcp,
+            period,
+            now,
+        )
+        .and_then(|running| {
+            self.twin
+                .follow_path(ArmPath::Samples(running.samples.clone()))
+                .map(|()| running)
+                .map_err(|why| Code {
+                    error_code: Code::INVALID_GOAL,
+                    error_string: why,
+                })
+        });
+        self.action.accept(id, stamp)?;
+        match planned {
+            Ok(running) => {
+                note(
+                    &self.log,
+                    format!(
+                        "trajectory goal {id:?}: {} points, {:.2} s: running",
+                        goal.trajectory.points.len(),
+                        running.duration_s()
+                    ),
+                );
+                self.running = Some((id, running, now));
+            }
+            Err(result) => {
+                note(
+                    &self.log,
+                    format!(
+                        "trajectory goal {id:?}: refused (error code {}): {}",
+                        result.error_code, result.error_string
+                    ),
+                );
+                self.action.finish(id, GoalEnd::Aborted, result)?;
+            }
+        }
+        Ok(())
     }
 
     fn take_commands(&mut self) {

@@ -8,10 +8,17 @@ use crate::common;
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::sync::Arc;
+use std::time::Duration;
 use twinpick::ros2::{Ros2Options, Ros2Server};
 use twinpick_frame::Camera;
 use twinpick_robot::controller_model::ControllerModel;
-use twinpick_ros2::ParticipantConfig;
+use twinpick_ros2::action::TrajectoryActionClient;
+use twinpick_ros2::msg::{
+    Duration as RosDuration, FollowJointTrajectoryGoal, JointTolerance, JointTrajectory,
+    JointTrajectoryPoint,
+};
+use twinpick_ros2::robot::UR_JOINT_NAMES;
+use twinpick_ros2::{GoalStatusEnum, Participant, ParticipantConfig};
 use twinpick_sim::server::{ServerConfig, TwinServer, scene_for};
 use twinpick_sim::world::{lock, share};
 use twinpick_sim::{World, XtionSim};
@@ -60,34 +67,7 @@ fn a_ros_2_node_sees_the_twin_and_drives_its_arm() {
     if !rclpy_or_skip() {
         return;
     }
-    let scenario = common::scenario("mixed_static");
-    let scene = scene_for(scenario.trial_scene(scenario.seed, 0), ControllerModel::Cb3);
-    let world = share(World::new(scene).unwrap_or_else(|e| panic!("{e}")));
-    let twin = Arc::new(
-        TwinServer::start(
-            world.clone(),
-            &ServerConfig {
-                port_offset: None,
-                speed: Some(1.0),
-                ..ServerConfig::default()
-            },
-        )
-        .unwrap_or_else(|e| panic!("{e}")),
-    );
-    let domain = test_domain(11);
-    let node = Ros2Server::start(
-        twin.clone(),
-        ControllerModel::Cb3,
-        Ros2Options {
-            participant: ParticipantConfig {
-                domain_id: domain,
-                ..ParticipantConfig::default()
-            },
-            envelope: scenario.cell.envelope,
-            ..Ros2Options::default()
-        },
-    )
-    .unwrap_or_else(|e| panic!("{e}"));
+    let (_twin, node, domain, world) = served_twin(11);
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/cell/ros2/live.py");
     let run = ros2_env(Command::new("python3").arg(script).arg("120"), domain)
         .output()
@@ -165,4 +145,170 @@ fn a_ros_2_node_sees_the_twin_and_drives_its_arm() {
         log.contains("refused (error code -1)") && log.contains("shoulder_lift_joint"),
         "{log}"
     );
+}
+
+/// The twin served with its ROS 2 node, on a domain of the test's own.
+fn served_twin(salt: u32) -> (Arc<TwinServer>, Ros2Server, u16, twinpick_sim::SharedWorld) {
+    let scenario = common::scenario("mixed_static");
+    let scene = scene_for(scenario.trial_scene(scenario.seed, 0), ControllerModel::Cb3);
+    let world = share(World::new(scene).unwrap_or_else(|e| panic!("{e}")));
+    let twin = Arc::new(
+        TwinServer::start(
+            world.clone(),
+            &ServerConfig {
+                port_offset: None,
+                speed: Some(1.0),
+                ..ServerConfig::default()
+            },
+        )
+        .unwrap_or_else(|e| panic!("{e}")),
+    );
+    let domain = test_domain(salt);
+    let node = Ros2Server::start(
+        twin.clone(),
+        ControllerModel::Cb3,
+        Ros2Options {
+            participant: ParticipantConfig {
+                domain_id: domain,
+                ..ParticipantConfig::default()
+            },
+            envelope: scenario.cell.envelope,
+            ..Ros2Options::default()
+        },
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    (twin, node, domain, world)
+}
+
+fn goal_to(q: [f64; 6], seconds: f64) -> FollowJointTrajectoryGoal {
+    FollowJointTrajectoryGoal {
+        trajectory: JointTrajectory {
+            joint_names: UR_JOINT_NAMES.iter().map(|s| s.to_string()).collect(),
+            points: vec![JointTrajectoryPoint {
+                positions: q.to_vec(),
+                time_from_start: RosDuration::from_secs(seconds),
+                ..JointTrajectoryPoint::default()
+            }],
+            ..JointTrajectory::default()
+        },
+        goal_tolerance: vec![JointTolerance {
+            name: "shoulder_pan_joint".into(),
+            position: 1e-3,
+            ..JointTolerance::default()
+        }],
+        ..FollowJointTrajectoryGoal::default()
+    }
+}
+
+/// The FollowJointTrajectory action from a client of this project's (ros2-client's action
+/// client under it): no third-party client of this action installs from the registries here,
+/// so rclpy cannot be the other side; what the client sees is the action's wire protocol all
+/// the same (goal, result and cancel services, feedback and status topics over DDS).
+#[test]
+fn the_trajectory_action_runs_reports_refuses_and_cancels() {
+    let (_twin, node, domain, world) = served_twin(23);
+    let mut participant = Participant::new(
+        &ParticipantConfig {
+            domain_id: domain,
+            node_name: "trajectory_client".into(),
+            ..ParticipantConfig::default()
+        },
+        twinpick_ros2::Topics::new(&twinpick_ros2::TopicsConfig {
+            camera: "client_camera".into(),
+            ..twinpick_ros2::TopicsConfig::default()
+        }),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let client = TrajectoryActionClient::new(
+        &mut participant,
+        "/scaled_joint_trajectory_controller/follow_joint_trajectory",
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let wait = Duration::from_secs(60);
+    assert!(
+        client.wait_for_server(&participant, wait),
+        "the action server was never discovered"
+    );
+    let arm = || lock(&world).joint_positions();
+    let send = |goal| {
+        let (id, answer) = client.send(goal, wait).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(answer, Some(true), "the goal was answered and accepted");
+        id
+    };
+    let log = || node.log().join("\n");
+
+    // A goal run to its end: feedback on the way, success within its tolerance.
+    let start = arm();
+    let mut goal = start;
+    goal[0] += 0.2;
+    let id = send(goal_to(goal, 2.0));
+    let (status, result) = client
+        .result(id, wait)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .unwrap_or_else(|| panic!("no result: {}", log()));
+    assert_eq!(status, GoalStatusEnum::Succeeded, "{result:?} {}", log());
+    assert_eq!(result.error_code, 0);
+    let feedback = client.feedback(id);
+    assert!(!feedback.is_empty(), "feedback while it ran");
+    assert_eq!(feedback[0].joint_names[0], "shoulder_pan_joint");
+    assert_eq!(feedback[0].desired.positions.len(), 6);
+    assert!((arm()[0] - goal[0]).abs() < 1e-3, "{:?}", arm());
+
+    // Past a joint limit: refused with its code and reason, the arm where it was.
+    let here = arm();
+    let mut beyond = here;
+    beyond[1] = -7.0;
+    let id = send(goal_to(beyond, 2.0));
+    let (status, result) = client
+        .result(id, wait)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .unwrap_or_else(|| panic!("no result: {}", log()));
+    assert_eq!(status, GoalStatusEnum::Aborted);
+    assert_eq!(result.error_code, -1, "INVALID_GOAL");
+    assert!(
+        result.error_string.contains("shoulder_lift_joint"),
+        "{}",
+        result.error_string
+    );
+    let mut unknown = goal_to(here, 1.0);
+    unknown.trajectory.joint_names[2] = "knee_joint".into();
+    let id = send(unknown);
+    let (_, result) = client
+        .result(id, wait)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .unwrap_or_else(|| panic!("no result: {}", log()));
+    assert_eq!(
+        result.error_code, -2,
+        "INVALID_JOINTS: {}",
+        result.error_string
+    );
+    std::thread::sleep(Duration::from_millis(300));
+    assert!(
+        (0..6).all(|j| (arm()[j] - here[j]).abs() < 1e-3),
+        "the refused goals moved nothing"
+    );
+
+    // Canceled on the way: the arm stops short of the goal and stays there.
+    let mut far = here;
+    far[0] -= 0.6;
+    let id = send(goal_to(far, 6.0));
+    let t0 = lock(&world).time_s();
+    while lock(&world).time_s() < t0 + 1.0 {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    client.cancel(id).unwrap_or_else(|e| panic!("{e}"));
+    let (status, _) = client
+        .result(id, wait)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .unwrap_or_else(|| panic!("no result: {}", log()));
+    assert_eq!(status, GoalStatusEnum::Canceled, "{}", log());
+    let stopped = arm()[0];
+    std::thread::sleep(Duration::from_millis(500));
+    assert!(
+        stopped < here[0] - 0.01 && stopped > far[0] + 0.1,
+        "stopped at {stopped} between {} and {}",
+        here[0],
+        far[0]
+    );
+    assert!((arm()[0] - stopped).abs() < 1e-3, "and stays");
 }

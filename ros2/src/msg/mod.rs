@@ -2,11 +2,17 @@
 //! (fields in declaration order, fixed arrays without a length, sequences and strings with
 //! one), each with its `.msg` definition so that a bag can carry its schema.
 
+mod control;
 mod geometry;
 mod sensor;
 mod std_msgs;
 mod trajectory;
 
+pub use control::{
+    FollowJointTrajectoryFeedback, FollowJointTrajectoryGoal, FollowJointTrajectoryResult,
+    JointComponentTolerance, JointTolerance, MultiDofJointTrajectory, MultiDofJointTrajectoryPoint,
+    Twist,
+};
 pub use geometry::{Quaternion, TfMessage, Transform, TransformStamped, Vector3};
 pub use sensor::{CameraInfo, Image, JointState, PointCloud2, PointField, RegionOfInterest};
 pub use std_msgs::{Bool, Clock, StringMsg};

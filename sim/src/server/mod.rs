@@ -387,6 +387,12 @@ impl TwinServer {
         Ok(())
     }
 
+    /// Stops the arm where it is, as a trajectory controller stops a goal it cancels or aborts.
+    pub fn hold_arm(&self) {
+        let c = self.shared.controller();
+        crate::world::lock(c.world()).hold();
+    }
+
     /// Closes or opens the gripper through its tool output, as `set_tool_digital_out` does.
     pub fn set_gripper_closed(&self, closed: bool) {
         let mut c = self.shared.controller();
