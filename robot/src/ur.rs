@@ -18,6 +18,16 @@ use nalgebra::{Isometry3, Matrix4, Rotation3, Translation3, UnitQuaternion, Vect
 use serde::{Deserialize, Serialize};
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
+/// The arm's joints as every UR description and the UR ROS 2 driver name them, base to wrist.
+pub const JOINT_NAMES: [&str; 6] = [
+    "shoulder_pan_joint",
+    "shoulder_lift_joint",
+    "elbow_joint",
+    "wrist_1_joint",
+    "wrist_2_joint",
+    "wrist_3_joint",
+];
+
 /// The UR10's home in the shipped scenes and the cell's default: upper arm up, forearm out
 /// towards -y beside the belt, tool down, out of the camera's view of the belt; radians.
 pub const HOME_JOINTS: [f64; 6] = [

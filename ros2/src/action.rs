@@ -90,6 +90,28 @@ fn service_qos() -> QosProfile {
         .history(History::KeepLast { depth: 10 })
 }
 
+/// Goal statuses: the last kept for a client that joins late.
+fn status_qos() -> QosProfile {
+    QosProfile::publisher_default()
+        .durability(Durability::TransientLocal)
+        .history(History::KeepLast { depth: 1 })
+}
+
+/// The action's name and its type, control_msgs/FollowJointTrajectory.
+fn action_names(name: &str) -> Result<(Name, ActionTypeName), Ros2Error> {
+    Ok((
+        action_name(name)?,
+        ActionTypeName::new("control_msgs", "FollowJointTrajectory"),
+    ))
+}
+
+fn action_error(name: &str, e: impl std::fmt::Debug) -> Ros2Error {
+    Ros2Error::Topic {
+        topic: name.to_string(),
+        reason: format!("{e:?}"),
+    }
+}
+
 fn stamp(t: Time) -> builtin_interfaces::Time {
     builtin_interfaces::Time::new(t.sec, t.nanosec)
 }
@@ -126,22 +148,13 @@ impl TrajectoryActionServer {
             result_service: service_qos(),
             cancel_service: service_qos(),
             feedback_publisher: service_qos(),
-            status_publisher: QosProfile::publisher_default()
-                .durability(Durability::TransientLocal)
-                .history(History::KeepLast { depth: 1 }),
+            status_publisher: status_qos(),
         };
+        let (action, kind) = action_names(name)?;
         let server = participant
             .node_mut()
-            .create_action_server(
-                ServiceMapping::Enhanced,
-                &action_name(name)?,
-                &ActionTypeName::new("control_msgs", "FollowJointTrajectory"),
-                qos,
-            )
-            .map_err(|e| Ros2Error::Topic {
-                topic: name.to_string(),
-                reason: format!("{e:?}"),
-            })?;
+            .create_action_server(ServiceMapping::Enhanced, &action, &kind, qos)
+            .map_err(|e| action_error(name, e))?;
         Ok(TrajectoryActionServer {
             server,
             goals: BTreeMap::new(),
@@ -380,22 +393,13 @@ impl TrajectoryActionClient {
             result_service: service_qos(),
             cancel_service: service_qos(),
             feedback_subscription: service_qos(),
-            status_subscription: QosProfile::subscription_default()
-                .durability(Durability::TransientLocal)
-                .history(History::KeepLast { depth: 1 }),
+            status_subscription: status_qos(),
         };
+        let (action, kind) = action_names(name)?;
         let client = participant
             .node_mut()
-            .create_action_client(
-                ServiceMapping::Enhanced,
-                &action_name(name)?,
-                &ActionTypeName::new("control_msgs", "FollowJointTrajectory"),
-                qos,
-            )
-            .map_err(|e| Ros2Error::Topic {
-                topic: name.to_string(),
-                reason: format!("{e:?}"),
-            })?;
+            .create_action_client(ServiceMapping::Enhanced, &action, &kind, qos)
+            .map_err(|e| action_error(name, e))?;
         let base = format!("{}/_action", name.trim_end_matches('/'));
         let services = ["send_goal", "get_result", "cancel_goal"]
             .iter()

@@ -3,16 +3,6 @@
 use crate::msg::{Header, JointState, Quaternion, Time, Transform, TransformStamped, Vector3};
 use nalgebra::Isometry3;
 
-/// The UR10's arm joints, as the UR ROS 2 driver names them (the twin's URDF names them so).
-pub const UR_JOINT_NAMES: [&str; 6] = [
-    "shoulder_pan_joint",
-    "shoulder_lift_joint",
-    "elbow_joint",
-    "wrist_1_joint",
-    "wrist_2_joint",
-    "wrist_3_joint",
-];
-
 /// Positions and velocities by name; efforts are not modelled, so none are sent (an empty
 /// array is how `sensor_msgs/JointState` says so).
 pub fn joint_state(

@@ -82,15 +82,6 @@ pub struct Rig {
     pub world_from_root: Isometry3<f64>,
 }
 
-const ARM_JOINTS: [&str; 6] = [
-    "shoulder_pan_joint",
-    "shoulder_lift_joint",
-    "elbow_joint",
-    "wrist_1_joint",
-    "wrist_2_joint",
-    "wrist_3_joint",
-];
-
 /// The rapier shape of a collision primitive (the model refuses meshes).
 fn shape_of(shape: &Geometry) -> (SharedShape, Pose) {
     match *shape {
@@ -200,7 +191,7 @@ impl Rig {
             let is_finger = spec
                 .joint
                 .as_ref()
-                .is_some_and(|j| !ARM_JOINTS.contains(&j.joint.name.as_str()));
+                .is_some_and(|j| !twinpick_robot::ur::JOINT_NAMES.contains(&j.joint.name.as_str()));
             let mut these = Vec::new();
             for (at, shape) in &spec.colliders {
                 let (shape, fix) = shape_of(shape);
@@ -262,7 +253,7 @@ impl Rig {
                 .ok_or_else(|| robot_err(format!("no joint {name}")))
         };
         let mut arm = [0; 6];
-        for (slot, name) in arm.iter_mut().zip(ARM_JOINTS) {
+        for (slot, name) in arm.iter_mut().zip(twinpick_robot::ur::JOINT_NAMES) {
             *slot = find(name)?;
         }
         let fingers: Vec<usize> = (0..dofs.len()).filter(|d| !arm.contains(d)).collect();

@@ -230,19 +230,10 @@ mod tests {
         )
         .expect("loads");
         let names: Vec<&str> = model.joints().map(|(_, j)| j.joint.name.as_str()).collect();
+        assert_eq!(names[..6], twinpick_robot::ur::JOINT_NAMES);
         assert_eq!(
-            names,
-            [
-                "shoulder_pan_joint",
-                "shoulder_lift_joint",
-                "elbow_joint",
-                "wrist_1_joint",
-                "wrist_2_joint",
-                "wrist_3_joint",
-                "finger_0_joint",
-                "finger_1_joint",
-                "finger_2_joint"
-            ]
+            names[6..],
+            ["finger_0_joint", "finger_1_joint", "finger_2_joint"]
         );
         assert_eq!(model.bodies.len(), 10);
         // The palm rides on wrist 3, with its mass.

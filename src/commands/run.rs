@@ -5,14 +5,13 @@ use super::classify::load_classifier;
 use anyhow::{Context, Result};
 use clap::Args;
 use std::path::PathBuf;
-use twinpick::cell::Silent;
 use twinpick::record::{RecordConfig, RecordTarget, Recorder};
 use twinpick::report::{table, write_report};
-use twinpick::ros2::BagRecorder;
-use twinpick::run::{Backend, Faults, Progress, RunWatcher, Watchers, run_scenario_on};
+use twinpick::ros2::{BagRecorder, TopicWatcher};
+use twinpick::run::{Backend, Faults, Progress, Watchers, run_scenario_on};
 use twinpick::scenario::Scenario;
-use twinpick_ros2::TopicsConfig;
 use twinpick_ros2::camera::DepthEncoding;
+use twinpick_ros2::{Participant, ParticipantConfig, Topics, TopicsConfig};
 
 #[derive(Debug, Args)]
 #[command(
@@ -51,9 +50,17 @@ pub struct RunArgs {
     /// publishes (docs/ros2.md), for `ros2 bag play`, Foxglove or rerun.
     #[arg(long, value_name = "FILE.mcap")]
     pub mcap: Option<PathBuf>,
-    /// The bag's joint states, transforms, clock and ground truth, per sim second.
+    /// The bag's (and --ros2's) joint states, transforms, clock and ground truth, per sim
+    /// second.
     #[arg(long, value_name = "HZ", default_value_t = 125.0)]
     pub mcap_state_hz: f64,
+    /// Publish the run's topics on ROS 2 as it goes (those of `twinpick twin --ros2`, and the
+    /// camera's calibrated pose), loopback only (docs/ros2.md).
+    #[arg(long)]
+    pub ros2: bool,
+    /// With --ros2: the DDS domain (`ROS_DOMAIN_ID`).
+    #[arg(long, value_name = "ID", default_value_t = 0, requires = "ros2")]
+    pub ros2_domain: u16,
     /// The bag's depth images in metres (32FC1) instead of millimetres (16UC1).
     #[arg(long)]
     pub mcap_depth_metres: bool,
@@ -159,32 +166,50 @@ pub fn run(args: &RunArgs) -> Result<()> {
         }
         None => None,
     };
-    let mut silent = Silent;
-    let mut pair;
-    let watcher: &mut dyn RunWatcher = match (recorder.as_mut(), bag.as_mut()) {
-        (Some(r), Some(b)) => {
-            pair = Watchers {
-                first: r,
-                second: b,
-            };
-            &mut pair
+    let mut live = match args.ros2 {
+        true => {
+            let participant = Participant::new(
+                &ParticipantConfig {
+                    domain_id: args.ros2_domain,
+                    ..ParticipantConfig::default()
+                },
+                Topics::default(),
+            )?;
+            Some(TopicWatcher::new(
+                participant,
+                TopicsConfig::default(),
+                DepthEncoding::Millimetres,
+                1.0 / args.mcap_state_hz,
+            ))
         }
-        (Some(r), None) => r,
-        (None, Some(b)) => b,
-        (None, None) => &mut silent,
+        false => None,
     };
+    let mut watchers = Watchers(Vec::new());
+    if let Some(r) = recorder.as_mut() {
+        watchers.0.push(r);
+    }
+    if let Some(b) = bag.as_mut() {
+        watchers.0.push(b);
+    }
+    if let Some(l) = live.as_mut() {
+        watchers.0.push(l);
+    }
     let output = run_scenario_on(
         backend,
         &scenario,
         args.seed,
         classifier,
         &mut progress,
-        watcher,
+        &mut watchers,
     )?;
+    drop(watchers);
     if let Some(recorder) = recorder {
         recorder.finish()?;
     }
-    let bag_written = bag.map(BagRecorder::finish).transpose()?;
+    if let Some(live) = live {
+        live.finish()?;
+    }
+    let bag_written = bag.map(BagRecorder::close).transpose()?;
     progress.0.finish_and_clear();
     let dir = args
         .report

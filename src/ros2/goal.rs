@@ -5,11 +5,11 @@
 use super::trajectory::{TrajectoryError, trajectory_path};
 use twinpick_robot::planner::MotionModel;
 use twinpick_robot::safety::SafetyEnvelope;
+use twinpick_robot::ur::JOINT_NAMES;
 use twinpick_ros2::msg::{
     FollowJointTrajectoryFeedback, FollowJointTrajectoryGoal, FollowJointTrajectoryResult as Code,
     Header, JointTolerance, JointTrajectoryPoint, Time,
 };
-use twinpick_ros2::robot::UR_JOINT_NAMES;
 
 /// A goal's position tolerance at its end where it gives none, rad.
 pub const DEFAULT_GOAL_TOLERANCE_RAD: f64 = 1e-3;
@@ -51,11 +51,11 @@ fn tolerances(
 ) -> Result<[Option<f64>; 6], Code> {
     let mut by_joint = [default; 6];
     for t in given {
-        let Some(j) = UR_JOINT_NAMES.iter().position(|n| *n == t.name) else {
+        let Some(j) = JOINT_NAMES.iter().position(|n| *n == t.name) else {
             return Err(refused(
                 Code::INVALID_JOINTS,
                 format!(
-                    "{what}: no joint {:?}; expected one of {UR_JOINT_NAMES:?}",
+                    "{what}: no joint {:?}; expected one of {JOINT_NAMES:?}",
                     t.name
                 ),
             ));
@@ -138,7 +138,7 @@ impl RunningGoal {
                     Code::PATH_TOLERANCE_VIOLATED,
                     format!(
                         "{} {:.4} rad off its path at {elapsed:.2} s, past its tolerance {tol:.4} rad",
-                        UR_JOINT_NAMES[j],
+                        JOINT_NAMES[j],
                         (q[j] - desired[j]).abs()
                     ),
                 ));
@@ -158,7 +158,7 @@ impl RunningGoal {
                 Code::GOAL_TOLERANCE_VIOLATED,
                 format!(
                     "{} {:.4} rad from its goal {:.2} s after the trajectory's end, past its tolerance {:.4} rad",
-                    UR_JOINT_NAMES[j],
+                    JOINT_NAMES[j],
                     (q[j] - end[j]).abs(),
                     elapsed - self.duration_s(),
                     self.goal_tolerance[j]
@@ -180,7 +180,7 @@ impl RunningGoal {
         };
         FollowJointTrajectoryFeedback {
             header: Header::new(Time::from_secs(now_s), ""),
-            joint_names: UR_JOINT_NAMES.iter().map(|s| s.to_string()).collect(),
+            joint_names: JOINT_NAMES.iter().map(|s| s.to_string()).collect(),
             desired: point(desired.to_vec(), Vec::new()),
             actual: point(q.to_vec(), qd.to_vec()),
             error: point((0..6).map(|j| desired[j] - q[j]).collect(), Vec::new()),
@@ -200,7 +200,7 @@ mod tests {
     fn goal(to: [f64; 6], seconds: f64) -> FollowJointTrajectoryGoal {
         FollowJointTrajectoryGoal {
             trajectory: JointTrajectory {
-                joint_names: UR_JOINT_NAMES.iter().map(|s| s.to_string()).collect(),
+                joint_names: JOINT_NAMES.iter().map(|s| s.to_string()).collect(),
                 points: vec![JointTrajectoryPoint {
                     positions: to.to_vec(),
                     time_from_start: Duration::from_secs(seconds),

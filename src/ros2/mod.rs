@@ -8,18 +8,18 @@
 //! - `trajectory.rs`: a joint trajectory taken from ROS 2, checked and made a path to follow;
 //! - `goal.rs`: a FollowJointTrajectory goal watched as it runs;
 //! - `serve.rs`: the twin's live node;
-//! - `bag.rs`: a run as a bag.
+//! - `watch.rs`: a run's topics into a bag (`run --mcap`) or onto the domain (`run --ros2`).
 
-mod bag;
 mod goal;
 mod serve;
 mod state;
 mod trajectory;
+mod watch;
 
-pub use bag::BagRecorder;
 pub use serve::{Ros2Options, Ros2Server};
 pub use state::{RobotFrames, WORLD_FRAME};
 pub use trajectory::{TrajectoryError, trajectory_path};
+pub use watch::{BagRecorder, TopicWatcher};
 
 use nalgebra::Isometry3;
 use twinpick_frame::RgbdFrame;
@@ -45,8 +45,8 @@ pub enum BridgeError {
     },
     #[error("robot description: {0}")]
     Urdf(String),
-    #[error("bag {path}: {reason}")]
-    Bag { path: String, reason: String },
+    #[error("{0}")]
+    Sink(String),
 }
 
 /// The name the camera's frames are given, from its namespace.

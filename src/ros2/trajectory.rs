@@ -6,13 +6,13 @@
 
 use twinpick_robot::planner::MotionModel;
 use twinpick_robot::safety::SafetyEnvelope;
+use twinpick_robot::ur::JOINT_NAMES;
 use twinpick_ros2::msg::JointTrajectory;
-use twinpick_ros2::robot::UR_JOINT_NAMES;
 
 /// Why a trajectory was refused. `code` is control_msgs/FollowJointTrajectory's result code.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum TrajectoryError {
-    #[error("joint_names: expected the six arm joints {UR_JOINT_NAMES:?} in any order, got {0:?}")]
+    #[error("joint_names: expected the six arm joints {JOINT_NAMES:?} in any order, got {0:?}")]
     Joints(Vec<String>),
     #[error("points: empty, nothing to run")]
     Empty,
@@ -59,7 +59,7 @@ pub fn trajectory_path(
     tool0_from_tcp: &nalgebra::Isometry3<f64>,
     period_s: f64,
 ) -> Result<Vec<(f64, [f64; 6])>, TrajectoryError> {
-    let order: Vec<usize> = UR_JOINT_NAMES
+    let order: Vec<usize> = JOINT_NAMES
         .iter()
         .map(|name| message.joint_names.iter().position(|n| n == name))
         .collect::<Option<_>>()
@@ -128,7 +128,7 @@ pub fn trajectory_path(
             if q[j] < lo || q[j] > hi {
                 return Err(TrajectoryError::Envelope(format!(
                     "{} at {:.4} rad at t = {t:.3} s, outside its limits [{lo:.4}, {hi:.4}]",
-                    UR_JOINT_NAMES[j], q[j]
+                    JOINT_NAMES[j], q[j]
                 )));
             }
         }
@@ -213,7 +213,7 @@ mod tests {
         goal[0] = 0.3;
         goal[5] = -0.2;
         // The names reversed: the values follow their names.
-        let names: Vec<&str> = UR_JOINT_NAMES.iter().rev().copied().collect();
+        let names: Vec<&str> = JOINT_NAMES.iter().rev().copied().collect();
         let reversed: [f64; 6] = std::array::from_fn(|j| goal[5 - j]);
         let samples = path(&message(&names, &[(2.0, reversed)])).expect("runs");
         let (t, q) = samples.last().copied().expect("samples");
@@ -229,7 +229,7 @@ mod tests {
     #[test]
     fn velocities_make_the_segments_cubic() {
         let mut m = message(
-            &UR_JOINT_NAMES,
+            &JOINT_NAMES,
             &[(1.0, {
                 let mut q = HOME;
                 q[0] = 0.2;
@@ -248,22 +248,21 @@ mod tests {
     fn what_cannot_run_is_refused_with_its_reason() {
         let mut far = HOME;
         far[1] = -7.0;
-        let e = path(&message(&UR_JOINT_NAMES, &[(2.0, far)])).expect_err("past a limit");
+        let e = path(&message(&JOINT_NAMES, &[(2.0, far)])).expect_err("past a limit");
         assert!(e.to_string().contains("shoulder_lift_joint"), "{e}");
         assert_eq!(e.code(), -1);
-        let e = path(&message(&UR_JOINT_NAMES[..5], &[(1.0, HOME)])).expect_err("five names");
+        let e = path(&message(&JOINT_NAMES[..5], &[(1.0, HOME)])).expect_err("five names");
         assert_eq!(e.code(), -2);
         let mut quick = HOME;
         quick[0] = 2.0;
-        let e = path(&message(&UR_JOINT_NAMES, &[(0.1, quick)])).expect_err("too fast");
+        let e = path(&message(&JOINT_NAMES, &[(0.1, quick)])).expect_err("too fast");
         assert!(e.to_string().contains("speed"), "{e}");
-        let e =
-            path(&message(&UR_JOINT_NAMES, &[(1.0, HOME), (1.0, HOME)])).expect_err("same time");
+        let e = path(&message(&JOINT_NAMES, &[(1.0, HOME), (1.0, HOME)])).expect_err("same time");
         assert!(e.to_string().contains("points[1].time_from_start"), "{e}");
-        let e = path(&message(&UR_JOINT_NAMES, &[(0.0, quick)])).expect_err("a jump");
+        let e = path(&message(&JOINT_NAMES, &[(0.0, quick)])).expect_err("a jump");
         assert!(matches!(e, TrajectoryError::Jump { .. }), "{e}");
         assert_eq!(
-            path(&message(&UR_JOINT_NAMES, &[])),
+            path(&message(&JOINT_NAMES, &[])),
             Err(TrajectoryError::Empty)
         );
     }

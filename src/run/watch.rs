@@ -63,36 +63,33 @@ impl Observer for Both<'_> {
     }
 }
 
-/// Two watchers of one run (a rerun recording and a bag, say), each hearing everything.
-pub struct Watchers<'a> {
-    pub first: &'a mut dyn RunWatcher,
-    pub second: &'a mut dyn RunWatcher,
-}
+/// Several watchers of one run (a rerun recording, a bag, the live topics), each hearing
+/// everything, in order.
+pub struct Watchers<'a>(pub Vec<&'a mut dyn RunWatcher>);
 
 impl std::fmt::Debug for Watchers<'_> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Watchers").finish_non_exhaustive()
+        f.debug_tuple("Watchers").field(&self.0.len()).finish()
     }
 }
 
 impl Observer for Watchers<'_> {
     fn event(&mut self, event: &CellEvent) {
-        self.first.event(event);
-        self.second.event(event);
+        self.0.iter_mut().for_each(|w| w.event(event));
     }
 
     fn wants_detail(&self) -> bool {
-        self.first.wants_detail() || self.second.wants_detail()
+        self.0.iter().any(|w| w.wants_detail())
     }
 
     fn frame(&mut self, frame: &RgbdFrame, sight: &Sight, base_from_camera: &Isometry3<f64>) {
-        self.first.frame(frame, sight, base_from_camera);
-        self.second.frame(frame, sight, base_from_camera);
+        self.0
+            .iter_mut()
+            .for_each(|w| w.frame(frame, sight, base_from_camera));
     }
 
     fn planned(&mut self, tcp_path_m: &[Point3<f64>]) {
-        self.first.planned(tcp_path_m);
-        self.second.planned(tcp_path_m);
+        self.0.iter_mut().for_each(|w| w.planned(tcp_path_m));
     }
 }
 
@@ -103,13 +100,15 @@ impl RunWatcher for Watchers<'_> {
         truth: &Isometry3<f64>,
         report: &CalibrationReport,
     ) {
-        self.first.calibrated(estimate, truth, report);
-        self.second.calibrated(estimate, truth, report);
+        self.0
+            .iter_mut()
+            .for_each(|w| w.calibrated(estimate, truth, report));
     }
 
     fn trial_started(&mut self, trial: usize, world: &SharedWorld) {
-        self.first.trial_started(trial, world);
-        self.second.trial_started(trial, world);
+        self.0
+            .iter_mut()
+            .for_each(|w| w.trial_started(trial, world));
     }
 
     fn trial_ended(
@@ -119,7 +118,8 @@ impl RunWatcher for Watchers<'_> {
         attempts: &[Attempt],
         error: Option<&str>,
     ) {
-        self.first.trial_ended(trial, outcomes, attempts, error);
-        self.second.trial_ended(trial, outcomes, attempts, error);
+        self.0
+            .iter_mut()
+            .for_each(|w| w.trial_ended(trial, outcomes, attempts, error));
     }
 }

@@ -8,7 +8,7 @@ use crate::common;
 use crate::rerun_check::rerun_cli;
 use nalgebra::Isometry3;
 use std::path::Path;
-use std::process::{Command, Stdio};
+use std::process::Command;
 use twinpick::cell::sight::Sight;
 use twinpick::cell::{CellEvent, Observer};
 use twinpick::ros2::BagRecorder;
@@ -18,20 +18,11 @@ use twinpick_ros2::TopicsConfig;
 use twinpick_ros2::camera::DepthEncoding;
 
 fn mcap_or_skip() -> bool {
-    let found = Command::new("python3")
-        .args(["-c", "import mcap, mcap_ros2.decoder"])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .status()
-        .is_ok_and(|s| s.success());
-    assert!(
-        found || std::env::var_os("TWINPICK_REQUIRE_MCAP").is_none(),
-        "TWINPICK_REQUIRE_MCAP is set but mcap and mcap-ros2-support do not import"
-    );
-    if !found {
-        eprintln!("skipped: the mcap Python packages are not installed");
-    }
-    found
+    common::python_has(
+        "import mcap, mcap_ros2.decoder",
+        "TWINPICK_REQUIRE_MCAP",
+        "pip install mcap mcap-ros2-support",
+    )
 }
 
 /// The frames the cell took, as it took them.
@@ -71,13 +62,10 @@ fn a_run_as_a_bag_reads_back_with_the_frames_the_cell_took() {
         None,
         common::classifier(),
         &mut (),
-        &mut Watchers {
-            first: &mut bag,
-            second: &mut frames,
-        },
+        &mut Watchers(vec![&mut bag, &mut frames]),
     )
     .unwrap_or_else(|e| panic!("{e}"));
-    let (_, written) = bag.finish().unwrap_or_else(|e| panic!("{e}"));
+    let (_, written) = bag.close().unwrap_or_else(|e| panic!("{e}"));
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/cell/ros2/read_bag.py");
     let (color_file, depth_file) = (out.path().join("color.bin"), out.path().join("depth.bin"));
     let read = Command::new("python3")

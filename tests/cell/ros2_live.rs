@@ -12,36 +12,24 @@ use std::time::Duration;
 use twinpick::ros2::{Ros2Options, Ros2Server};
 use twinpick_frame::Camera;
 use twinpick_robot::controller_model::ControllerModel;
+use twinpick_robot::ur::JOINT_NAMES;
 use twinpick_ros2::action::TrajectoryActionClient;
 use twinpick_ros2::msg::{
     Duration as RosDuration, FollowJointTrajectoryGoal, JointTolerance, JointTrajectory,
     JointTrajectoryPoint,
 };
-use twinpick_ros2::robot::UR_JOINT_NAMES;
 use twinpick_ros2::{GoalStatusEnum, Participant, ParticipantConfig};
 use twinpick_sim::server::{ServerConfig, TwinServer, scene_for};
 use twinpick_sim::world::{lock, share};
 use twinpick_sim::{World, XtionSim};
 
-/// Whether rclpy and the messages the tests use import; panics where CI requires them.
+/// Whether rclpy and the messages the tests use import.
 pub fn rclpy_or_skip() -> bool {
-    let found = Command::new("python3")
-        .args([
-            "-c",
-            "import rclpy, sensor_msgs.msg, std_msgs.msg, trajectory_msgs.msg, rosgraph_msgs.msg",
-        ])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .status()
-        .is_ok_and(|s| s.success());
-    assert!(
-        found || std::env::var_os("TWINPICK_REQUIRE_RCLPY").is_none(),
-        "TWINPICK_REQUIRE_RCLPY is set but rclpy does not import (.ci/run installs it)"
-    );
-    if !found {
-        eprintln!("skipped: rclpy is not installed");
-    }
-    found
+    common::python_has(
+        "import rclpy, sensor_msgs.msg, std_msgs.msg, trajectory_msgs.msg, rosgraph_msgs.msg",
+        "TWINPICK_REQUIRE_RCLPY",
+        ".ci/run installs them",
+    )
 }
 
 /// A domain id of this test's own (ids 100 to 199, by process), so that test runs side by
@@ -183,7 +171,7 @@ fn served_twin(salt: u32) -> (Arc<TwinServer>, Ros2Server, u16, twinpick_sim::Sh
 fn goal_to(q: [f64; 6], seconds: f64) -> FollowJointTrajectoryGoal {
     FollowJointTrajectoryGoal {
         trajectory: JointTrajectory {
-            joint_names: UR_JOINT_NAMES.iter().map(|s| s.to_string()).collect(),
+            joint_names: JOINT_NAMES.iter().map(|s| s.to_string()).collect(),
             points: vec![JointTrajectoryPoint {
                 positions: q.to_vec(),
                 time_from_start: RosDuration::from_secs(seconds),
@@ -311,4 +299,59 @@ fn the_trajectory_action_runs_reports_refuses_and_cancels() {
         far[0]
     );
     assert!((arm()[0] - stopped).abs() < 1e-3, "and stays");
+}
+
+/// `twinpick run --ros2`: the cell's run in the twin, published as it goes, seen by rclpy.
+#[test]
+fn a_run_publishes_its_topics_as_it_goes() {
+    if !rclpy_or_skip() {
+        return;
+    }
+    let domain = test_domain(37);
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut listener = ros2_env(
+        Command::new("python3")
+            .arg(root.join("tests/cell/ros2/listen_run.py"))
+            .arg("120")
+            .stdout(Stdio::piped()),
+        domain,
+    )
+    .spawn()
+    .unwrap_or_else(|e| panic!("{e}"));
+    // Subscribed before the run starts: the run's first messages are not missed.
+    let mut ready = String::new();
+    if let Some(out) = listener.stdout.as_mut() {
+        use std::io::BufRead;
+        let _ = std::io::BufReader::new(out).read_line(&mut ready);
+    }
+    assert_eq!(ready.trim(), "listening");
+    let out = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let run = Command::new(env!("CARGO_BIN_EXE_twinpick"))
+        .arg("run")
+        .arg(root.join("scenarios/static_two_bottles.toml"))
+        .arg("--report")
+        .arg(out.path())
+        .args(["--ros2", "--ros2-domain", &domain.to_string()])
+        .output()
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert!(
+        run.status.success(),
+        "{}{}",
+        String::from_utf8_lossy(&run.stdout),
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let heard = listener
+        .wait_with_output()
+        .unwrap_or_else(|e| panic!("{e}"));
+    let stdout = String::from_utf8_lossy(&heard.stdout);
+    let seen: serde_json::Value = stdout
+        .lines()
+        .rev()
+        .find_map(|l| serde_json::from_str(l).ok())
+        .unwrap_or_else(|| panic!("no JSON from the listener: {stdout}"));
+    for topic in ["clock", "joints", "color"] {
+        assert!(seen["counts"][topic].as_u64() >= Some(3), "{topic}: {seen}");
+    }
+    assert_eq!(seen["color_bytes"], 640 * 480 * 3);
+    assert!(seen["clock"].as_f64() > Some(0.0), "{seen}");
 }

@@ -37,3 +37,23 @@ pub fn twinpick(args: &[&str]) -> (i32, String, String) {
         String::from_utf8_lossy(&out.stderr).into_owned(),
     )
 }
+
+/// Whether `python3 -c IMPORTS` succeeds; where it does not, panics if `required_by` is set in
+/// the environment (CI sets it, so a missing package fails there) and otherwise says the test
+/// is skipped.
+pub fn python_has(imports: &str, required_by: &str, install: &str) -> bool {
+    let found = Command::new("python3")
+        .args(["-c", imports])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    assert!(
+        found || std::env::var_os(required_by).is_none(),
+        "{required_by} is set but `{imports}` fails ({install})"
+    );
+    if !found {
+        eprintln!("skipped: `{imports}` fails ({install})");
+    }
+    found
+}
