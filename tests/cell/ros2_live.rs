@@ -133,6 +133,8 @@ fn a_ros_2_node_sees_the_twin_and_drives_its_arm() {
         log.contains("refused (error code -1)") && log.contains("shoulder_lift_joint"),
         "{log}"
     );
+    assert_eq!(seen["gripper_closed"], true, "{seen}\n{log}");
+    assert!(log.contains("gripper: close"), "{log}");
 }
 
 /// The twin served with its ROS 2 node, on a domain of the test's own.

@@ -18,7 +18,7 @@ from rclpy.qos import (DurabilityPolicy, QoSProfile, ReliabilityPolicy,
 from builtin_interfaces.msg import Duration
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, JointState, PointCloud2
-from std_msgs.msg import String
+from std_msgs.msg import Bool, String
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 ARM = ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint",
@@ -54,6 +54,7 @@ def main():
     node.create_subscription(String, "/robot_description", keep("description"), latched)
     trajectories = node.create_publisher(
         JointTrajectory, "/scaled_joint_trajectory_controller/joint_trajectory", 10)
+    gripper = node.create_publisher(Bool, "/gripper/command", 10)
 
     def spin_until(done, seconds):
         end = time.monotonic() + seconds
@@ -125,6 +126,17 @@ def main():
     trajectories.publish(msg)
     spin_until(lambda: False, 3.0)
     out["after_refused"] = arm_now()
+
+    # The gripper closes on its command topic: its fingers turn in /joint_states.
+    def fingers():
+        msg = got["joints"]
+        return [msg.position[i] for i, n in enumerate(msg.name) if n.startswith("finger_")]
+
+    open_fingers = fingers()
+    gripper.publish(Bool(data=True))
+    out["gripper_closed"] = spin_until(
+        lambda: max(abs(a - b) for a, b in zip(fingers(), open_fingers)) > 0.2, 30.0)
+    out["fingers"] = {"open": open_fingers, "closed": fingers()}
     print(json.dumps(out), flush=True)
     node.destroy_node()
     rclpy.shutdown()
