@@ -202,6 +202,7 @@ impl CameraLoop {
                 continue;
             }
             next_frame = (next_frame + self.period_s).max(now);
+            let started = std::time::Instant::now();
             match self.camera.capture() {
                 Ok(frame) => {
                     let stamp = Time::from_secs(frame.timestamp_secs);
@@ -214,6 +215,12 @@ impl CameraLoop {
                     failing.after(&self.log, "a camera frame", result);
                 }
                 Err(e) => note(&self.log, format!("camera: no frame: {e}")),
+            }
+            // Asked for more frames than the machine renders, the camera would take every
+            // core and starve DDS's own threads (discovery included) and the state: behind,
+            // it waits as long as the frame took, half the time at most.
+            if self.twin.controller_time_s() >= next_frame {
+                std::thread::sleep(started.elapsed());
             }
         }
     }
