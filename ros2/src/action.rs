@@ -380,9 +380,6 @@ impl std::fmt::Debug for TrajectoryActionClient {
     }
 }
 
-/// The answer to a goal: accepted or not.
-pub type GoalAnswer = bool;
-
 impl TrajectoryActionClient {
     pub fn new(
         participant: &mut Participant,
@@ -440,12 +437,12 @@ impl TrajectoryActionClient {
         }
     }
 
-    /// Sends `goal`; waits up to `timeout` for the answer.
+    /// Sends `goal`; waits up to `timeout` for the answer: accepted or not, `None` if none came.
     pub fn send(
         &self,
         goal: FollowJointTrajectoryGoal,
         timeout: std::time::Duration,
-    ) -> Result<(GoalId, Option<GoalAnswer>), Ros2Error> {
+    ) -> Result<(GoalId, Option<bool>), Ros2Error> {
         let (request, id) = self.client.send_goal(goal).map_err(Self::fail)?;
         let until = std::time::Instant::now() + timeout;
         while std::time::Instant::now() < until {

@@ -218,11 +218,6 @@ impl Participant {
             .map(|r| r.map(|b| b.data))
             .collect()
     }
-
-    /// How many subscribers other nodes have on `topic` (by its name).
-    pub fn subscribers_of(&self, topic: &Topic) -> usize {
-        self.node.subscription_count(&topic.name)
-    }
 }
 
 fn take_all<M>(from: &Subscription<M>, topic: &Topic) -> Vec<Result<M, Ros2Error>>

@@ -193,21 +193,13 @@ impl RunningGoal {
 mod tests {
     use super::*;
     use nalgebra::Isometry3;
-    use twinpick_ros2::msg::{Duration, JointTrajectory};
+    use twinpick_ros2::msg::JointTrajectory;
 
     const HOME: [f64; 6] = [0.0, -1.57, 1.57, -1.57, -1.57, 0.0];
 
     fn goal(to: [f64; 6], seconds: f64) -> FollowJointTrajectoryGoal {
         FollowJointTrajectoryGoal {
-            trajectory: JointTrajectory {
-                joint_names: JOINT_NAMES.iter().map(|s| s.to_string()).collect(),
-                points: vec![JointTrajectoryPoint {
-                    positions: to.to_vec(),
-                    time_from_start: Duration::from_secs(seconds),
-                    ..JointTrajectoryPoint::default()
-                }],
-                ..JointTrajectory::default()
-            },
+            trajectory: JointTrajectory::through(&JOINT_NAMES, &[(seconds, &to)]),
             ..FollowJointTrajectoryGoal::default()
         }
     }

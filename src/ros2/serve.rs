@@ -350,16 +350,7 @@ impl StateLoop {
         now: f64,
     ) -> Result<(), twinpick_ros2::Ros2Error> {
         let stamp = Time::from_secs(now);
-        if let Some((old, ..)) = self.running.take() {
-            self.action.finish(
-                old,
-                GoalEnd::Aborted,
-                Code {
-                    error_code: Code::INVALID_GOAL,
-                    error_string: "preempted by a newer goal".into(),
-                },
-            )?;
-        }
+        self.preempt("preempted by a newer goal")?;
         let (q, _, tool0_from_tcp, period) = self.arm_now();
         let planned = RunningGoal::plan(
             goal,
@@ -432,17 +423,26 @@ impl StateLoop {
         }
     }
 
-    fn run_trajectory(&self, trajectory: &twinpick_ros2::msg::JointTrajectory) -> String {
-        let (q_now, tool0_from_tcp, period) = {
-            let world = self.twin.world();
-            let w = lock(&world);
-            (
-                w.joint_positions(),
-                twinpick_sim::backend::tool0_from_tcp(&w),
-                w.dt(),
-            )
-        };
-        match trajectory_path(
+    /// Ends the running goal, if one runs, because something else now drives the arm.
+    fn preempt(&mut self, why: &str) -> Result<(), twinpick_ros2::Ros2Error> {
+        match self.running.take() {
+            Some((old, ..)) => self.action.finish(
+                old,
+                GoalEnd::Aborted,
+                Code {
+                    error_code: Code::INVALID_GOAL,
+                    error_string: why.into(),
+                },
+            ),
+            None => Ok(()),
+        }
+    }
+
+    /// A trajectory from the topic: it replaces whatever the arm follows, a goal of the
+    /// action's included, which then ends preempted.
+    fn run_trajectory(&mut self, trajectory: &twinpick_ros2::msg::JointTrajectory) -> String {
+        let (q_now, _, tool0_from_tcp, period) = self.arm_now();
+        let samples = match trajectory_path(
             trajectory,
             q_now,
             &self.controller.motion_model(),
@@ -450,17 +450,20 @@ impl StateLoop {
             &tool0_from_tcp,
             period,
         ) {
-            Err(e) => format!("trajectory refused (error code {}): {e}", e.code()),
-            Ok(samples) => {
-                let duration = samples.last().map_or(0.0, |s| s.0);
-                match self.twin.follow_path(ArmPath::Samples(samples)) {
-                    Ok(()) => format!(
-                        "trajectory of {} points, {duration:.2} s: running",
-                        trajectory.points.len()
-                    ),
-                    Err(why) => format!("trajectory refused: {why}"),
-                }
-            }
+            Err(e) => return format!("trajectory refused (error code {}): {e}", e.code()),
+            Ok(samples) => samples,
+        };
+        let duration = samples.last().map_or(0.0, |s| s.0);
+        if let Err(why) = self.twin.follow_path(ArmPath::Samples(samples)) {
+            return format!("trajectory refused: {why}");
+        }
+        let running = format!(
+            "trajectory of {} points, {duration:.2} s: running",
+            trajectory.points.len()
+        );
+        match self.preempt("preempted by a trajectory on the topic") {
+            Ok(()) => running,
+            Err(e) => format!("{running}; the goal it preempted was not told: {e}"),
         }
     }
 }

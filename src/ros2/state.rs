@@ -135,21 +135,8 @@ fn joined_urdf(
             source,
         })
     };
-    let absolute = |text: String, path: &std::path::Path| {
-        let dir = path.parent().unwrap_or(std::path::Path::new("."));
-        let dir = std::fs::canonicalize(dir).unwrap_or_else(|_| dir.to_path_buf());
-        text.replace(
-            "filename=\"",
-            &format!("filename=\"file://{}/", dir.display()),
-        )
-        .replace(
-            &format!("file://{}/package://", dir.display()),
-            "package://",
-        )
-        .replace(&format!("file://{}//", dir.display()), "file:///")
-    };
-    let arm_text = absolute(read(arm)?, arm);
-    let tool_text = absolute(read(gripper)?, gripper);
+    let arm_text = absolute_mesh_paths(&read(arm)?, arm);
+    let tool_text = absolute_mesh_paths(&read(gripper)?, gripper);
     let body = |text: &str| -> Option<String> {
         let start = text.find("<robot")?;
         let open_end = start + text[start..].find('>')? + 1;
@@ -168,4 +155,38 @@ fn joined_urdf(
         "{}{tool_body}  <joint name=\"{mount_link}-{root}\" type=\"fixed\"><parent link=\"{mount_link}\"/><child link=\"{root}\"/><origin xyz=\"0 0 0\" rpy=\"0 0 0\"/></joint>\n</robot>\n",
         &arm_text[..close]
     ))
+}
+
+/// `text` with each relative `filename="..."` made a `file://` URL against `urdf`'s folder;
+/// URLs (`package://`, `file://`) and absolute paths are kept, absolute ones as URLs.
+fn absolute_mesh_paths(text: &str, urdf: &std::path::Path) -> String {
+    let dir = urdf.parent().unwrap_or(std::path::Path::new("."));
+    let dir = std::fs::canonicalize(dir).unwrap_or_else(|_| dir.to_path_buf());
+    let mut parts = text.split("filename=\"");
+    let mut out = parts.next().unwrap_or_default().to_string();
+    for part in parts {
+        out.push_str("filename=\"");
+        if part.starts_with('/') {
+            out.push_str("file://");
+        } else if !part.contains("://") || part.find("://") > part.find('"') {
+            out.push_str(&format!("file://{}/", dir.display()));
+        }
+        out.push_str(part);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::absolute_mesh_paths;
+
+    #[test]
+    fn mesh_paths_become_urls_against_the_files_folder() {
+        let text = r#"<mesh filename="meshes/a.obj"/><mesh filename="package://ur/b.dae"/><mesh filename="/x/c.stl"/>"#;
+        let out = absolute_mesh_paths(text, std::path::Path::new("/nowhere/robot.urdf"));
+        assert_eq!(
+            out,
+            r#"<mesh filename="file:///nowhere/meshes/a.obj"/><mesh filename="package://ur/b.dae"/><mesh filename="file:///x/c.stl"/>"#
+        );
+    }
 }

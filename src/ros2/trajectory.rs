@@ -177,23 +177,12 @@ fn between(a: &Knot, b: &Knot, t: f64) -> [f64; 6] {
 mod tests {
     use super::*;
     use nalgebra::Isometry3;
-    use twinpick_ros2::msg::{Duration, JointTrajectoryPoint};
 
     const HOME: [f64; 6] = [0.0, -1.57, 1.57, -1.57, -1.57, 0.0];
 
     fn message(names: &[&str], points: &[(f64, [f64; 6])]) -> JointTrajectory {
-        JointTrajectory {
-            joint_names: names.iter().map(|s| s.to_string()).collect(),
-            points: points
-                .iter()
-                .map(|(t, q)| JointTrajectoryPoint {
-                    positions: q.to_vec(),
-                    time_from_start: Duration::from_secs(*t),
-                    ..JointTrajectoryPoint::default()
-                })
-                .collect(),
-            ..JointTrajectory::default()
-        }
+        let points: Vec<(f64, &[f64])> = points.iter().map(|(t, q)| (*t, &q[..])).collect();
+        JointTrajectory::through(names, &points)
     }
 
     fn path(m: &JointTrajectory) -> Result<Vec<(f64, [f64; 6])>, TrajectoryError> {

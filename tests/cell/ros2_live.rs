@@ -14,11 +14,8 @@ use twinpick_frame::Camera;
 use twinpick_robot::controller_model::ControllerModel;
 use twinpick_robot::ur::JOINT_NAMES;
 use twinpick_ros2::action::TrajectoryActionClient;
-use twinpick_ros2::msg::{
-    Duration as RosDuration, FollowJointTrajectoryGoal, JointTolerance, JointTrajectory,
-    JointTrajectoryPoint,
-};
-use twinpick_ros2::{GoalStatusEnum, Participant, ParticipantConfig};
+use twinpick_ros2::msg::{FollowJointTrajectoryGoal, JointTolerance, JointTrajectory};
+use twinpick_ros2::{GoalStatusEnum, Participant, ParticipantConfig, Sink};
 use twinpick_sim::server::{ServerConfig, TwinServer, scene_for};
 use twinpick_sim::world::{lock, share};
 use twinpick_sim::{World, XtionSim};
@@ -172,15 +169,7 @@ fn served_twin(salt: u32) -> (Arc<TwinServer>, Ros2Server, u16, twinpick_sim::Sh
 
 fn goal_to(q: [f64; 6], seconds: f64) -> FollowJointTrajectoryGoal {
     FollowJointTrajectoryGoal {
-        trajectory: JointTrajectory {
-            joint_names: JOINT_NAMES.iter().map(|s| s.to_string()).collect(),
-            points: vec![JointTrajectoryPoint {
-                positions: q.to_vec(),
-                time_from_start: RosDuration::from_secs(seconds),
-                ..JointTrajectoryPoint::default()
-            }],
-            ..JointTrajectory::default()
-        },
+        trajectory: JointTrajectory::through(&JOINT_NAMES, &[(seconds, &q)]),
         goal_tolerance: vec![JointTolerance {
             name: "shoulder_pan_joint".into(),
             position: 1e-3,
@@ -276,6 +265,39 @@ fn the_trajectory_action_runs_reports_refuses_and_cancels() {
     assert!(
         (0..6).all(|j| (arm()[j] - here[j]).abs() < 1e-3),
         "the refused goals moved nothing"
+    );
+
+    // A trajectory on the topic takes the arm over from a goal, which ends preempted.
+    let mut away = here;
+    away[0] += 0.4;
+    let id = send(goal_to(away, 6.0));
+    let t0 = lock(&world).time_s();
+    while lock(&world).time_s() < t0 + 0.5 {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let back = JointTrajectory::through(&JOINT_NAMES, &[(1.5, &here)]);
+    let topic = twinpick_ros2::Topics::default().joint_trajectory;
+    participant
+        .write(&topic, twinpick_ros2::msg::Time::default(), back)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let (status, result) = client
+        .result(id, wait)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .unwrap_or_else(|| panic!("no result: {}", log()));
+    assert_eq!(status, GoalStatusEnum::Aborted, "{}", log());
+    assert!(
+        result.error_string.contains("topic"),
+        "{}",
+        result.error_string
+    );
+    let t1 = lock(&world).time_s();
+    while lock(&world).time_s() < t1 + 2.0 {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(
+        (0..6).all(|j| (arm()[j] - here[j]).abs() < 1e-3),
+        "the topic's trajectory brought the arm back: {:?}",
+        arm()
     );
 
     // Canceled on the way: the arm stops short of the goal and stays there.

@@ -32,3 +32,22 @@ impl RosMessage for JointTrajectory {
         "std_msgs/Header header\nstring[] joint_names\nJointTrajectoryPoint[] points\n";
     const DEPENDENCIES: &'static [(&'static str, &'static str)] = &[HEADER, TIME, POINT, DURATION];
 }
+
+impl JointTrajectory {
+    /// Positions only (the controller derives the rest), each point `(t, positions)` reached
+    /// `t` seconds after the start.
+    pub fn through(joint_names: &[&str], points: &[(f64, &[f64])]) -> JointTrajectory {
+        JointTrajectory {
+            joint_names: joint_names.iter().map(|s| s.to_string()).collect(),
+            points: points
+                .iter()
+                .map(|(t, q)| JointTrajectoryPoint {
+                    positions: q.to_vec(),
+                    time_from_start: Duration::from_secs(*t),
+                    ..JointTrajectoryPoint::default()
+                })
+                .collect(),
+            ..JointTrajectory::default()
+        }
+    }
+}
