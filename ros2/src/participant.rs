@@ -149,6 +149,21 @@ impl Participant {
         })
     }
 
+    /// Waits up to `timeout` for another node's subscriber on `topic` to be discovered: a
+    /// reliable message published before it is reaches no one.
+    pub fn wait_for_subscriber(&self, topic: &Topic, timeout: std::time::Duration) -> bool {
+        let until = std::time::Instant::now() + timeout;
+        while self.node.subscription_count(&topic.name) == 0 {
+            if std::time::Instant::now() >= until {
+                return false;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        // Discovered is not yet matched: the endpoints' own handshake follows.
+        std::thread::sleep(std::time::Duration::from_millis(200));
+        true
+    }
+
     /// Whether another participant has a reader (`reader` true) or a writer on the DDS topic
     /// `dds_name` (`rq/.../send_goalRequest`, say): what a request needs before it is sent,
     /// since a request sent before its service is discovered reaches no one.

@@ -208,6 +208,11 @@ fn the_trajectory_action_runs_reports_refuses_and_cancels() {
         client.wait_for_server(&participant, wait),
         "the action server was never discovered"
     );
+    // Declared now, so that it is matched with the twin's subscriber long before it is used.
+    let topic = twinpick_ros2::Topics::default().joint_trajectory;
+    participant
+        .declare::<JointTrajectory>(&topic)
+        .unwrap_or_else(|e| panic!("{e}"));
     let arm = || lock(&world).joint_positions();
     let send = |goal| {
         let (id, answer) = client.send(goal, wait).unwrap_or_else(|e| panic!("{e}"));
@@ -276,7 +281,10 @@ fn the_trajectory_action_runs_reports_refuses_and_cancels() {
         std::thread::sleep(Duration::from_millis(20));
     }
     let back = JointTrajectory::through(&JOINT_NAMES, &[(1.5, &here)]);
-    let topic = twinpick_ros2::Topics::default().joint_trajectory;
+    assert!(
+        participant.wait_for_subscriber(&topic, wait),
+        "the twin's trajectory topic was never discovered"
+    );
     participant
         .write(&topic, twinpick_ros2::msg::Time::default(), back)
         .unwrap_or_else(|e| panic!("{e}"));
